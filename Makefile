@@ -1,0 +1,36 @@
+# mjpath: `make test` and `make demo` work on a fresh machine (Python 3.11).
+PY      ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+
+.PHONY: setup test test-slow demo bench lint clean
+
+setup: $(STAMP)
+
+# torch is pinned and installed first: that wheel is a CPU build on local disk,
+# whereas an unpinned `torch` requirement would pull a multi-GB CUDA build.
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q torch==2.13.0
+	$(BIN)/pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+test: setup
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -n 2
+
+test-slow: setup
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -m slow
+
+demo: setup
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python scripts/demo.py
+
+bench: setup
+	$(BIN)/python scripts/bench.py all
+
+lint: setup
+	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -1,0 +1,1 @@
+"""mjpath physics and tasks: scenes, the MuJoCo world, lattices, envs, replay, render."""

@@ -1,0 +1,1 @@
+"""Gymnasium task adapters, one file per task, registered under the ``mjpath/`` namespace."""
