@@ -33,7 +33,7 @@ import json
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -232,7 +232,16 @@ def _require(raw: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
         raise SceneError(f"{where}: unknown field(s) {unknown}")
 
 
-_SCENE_KEYS = ("version", "name", "workspace", "delta", "robot_radius", "start", "goal", "obstacles")
+_SCENE_KEYS = (
+    "version",
+    "name",
+    "workspace",
+    "delta",
+    "robot_radius",
+    "start",
+    "goal",
+    "obstacles",
+)
 
 
 def scene_from_dict(raw: Any) -> Scene:

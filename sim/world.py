@@ -1,0 +1,474 @@
+"""Scene -> MuJoCo, and every geometry question the project asks.
+
+A :class:`World` compiles a :class:`~sim.scene.Scene` into MuJoCo once and answers
+collision, swept-segment, clearance, ray and occupancy queries through MuJoCo's
+own collision pipeline (``mj_collision``, ``mj_geomDistance``, ``mj_ray``). No
+other module keeps a copy of the geometry.
+
+Three models are built from the same obstacle-building code:
+
+* ``World.model`` -- the physics model: the UAV of ``models/uav/scene.xml`` plus
+  the obstacles. This is what replay steps with ``mj_step``.
+* a query model with one capsule *probe* on a free joint -- single point and
+  segment queries. A probe sits on a joint because MuJoCo never collides two
+  geoms that are both welded to the world (obstacles are static world geoms).
+* a batch model with ``batch`` probes -- one ``mj_collision`` answers up to
+  ``batch`` points or segments at once, which is what makes a full occupancy
+  lattice cheap.
+
+The query models are never stepped, so their free joints cost nothing in the
+physics. A point query is a capsule of half-length 0 (a sphere of the robot's
+radius); a segment query is the capsule from ``a`` to ``b`` -- the exact swept
+volume of the sphere, so a step cannot tunnel through a thin cylinder.
+
+A collision is a contact deeper than :data:`CONTACT_TOLERANCE` (1 um): exact
+touching is free. Collision bits: the UAV has contype 1, probes contype 2, obstacles conaffinity
+1|2 and contype 0, so robots and probes only ever touch obstacles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sim.lattice import Lattice
+from sim.paths import model_path
+from sim.scene import Box, Scene, SceneError
+
+ROBOT_CONTYPE = 1
+PROBE_CONTYPE = 2
+OBSTACLE_CONAFFINITY = ROBOT_CONTYPE | PROBE_CONTYPE
+OBSTACLE_GROUP = 0
+PROBE_GROUP = 5
+_PARK = 1.0e3  # parked probes sit this far outside any workspace (m)
+_MIN_HALF_LENGTH = 1e-9  # m
+#: Penetration (m) below which a contact is "touching", not a collision. Lattice
+#: points often sit exactly one robot radius from a face; without a tolerance,
+#: rounding decides whether they collide.
+CONTACT_TOLERANCE = 1e-6
+_Z_AXIS_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class _Slots:
+    """Geom ids of the obstacle slots of one model, by type."""
+
+    boxes: np.ndarray
+    cylinders: np.ndarray
+
+
+def _add_obstacle_slots(spec: mujoco.MjSpec, n_boxes: int, n_cylinders: int) -> None:
+    """Add named, disabled obstacle geoms; :func:`_place_obstacles` fills them."""
+    for kind, count, gtype in (
+        ("box", n_boxes, mujoco.mjtGeom.mjGEOM_BOX),
+        ("cylinder", n_cylinders, mujoco.mjtGeom.mjGEOM_CYLINDER),
+    ):
+        for i in range(count):
+            geom = spec.worldbody.add_geom(
+                name=f"{kind}_{i}",
+                type=gtype,
+                size=[0.1, 0.1, 0.1],
+                pos=[_PARK, _PARK, _PARK],
+                contype=0,
+                conaffinity=OBSTACLE_CONAFFINITY,
+                group=OBSTACLE_GROUP,
+            )
+            if "obstacle" in [m.name for m in spec.materials]:
+                geom.material = "obstacle"
+            else:
+                geom.rgba = [0.15, 0.15, 0.18, 1.0]
+
+
+def _disable_midphase(model: mujoco.MjModel) -> None:
+    """Obstacles are moved at run time, which leaves the compiled bounding-volume
+    tree of the world body stale; MuJoCo's midphase would then miss contacts. The
+    broadphase reads the (updated) per-geom bounds, and with a handful of geoms
+    per body the midphase saves nothing, so it is switched off."""
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MIDPHASE)
+
+
+def _slots_of(model: mujoco.MjModel, n_boxes: int, n_cylinders: int) -> _Slots:
+    return _Slots(
+        np.array([model.geom(f"box_{i}").id for i in range(n_boxes)], dtype=np.int64),
+        np.array([model.geom(f"cylinder_{i}").id for i in range(n_cylinders)], dtype=np.int64),
+    )
+
+
+def _place_obstacles(model: mujoco.MjModel, slots: _Slots, scene: Scene) -> None:
+    """Move and resize the obstacle slots of ``model`` to ``scene``'s obstacles.
+
+    Besides ``geom_pos``/``geom_size`` the broadphase reads ``geom_rbound`` and
+    ``geom_aabb``, so those are rewritten too; unused slots are parked, made
+    non-colliding and transparent. This is what lets an env re-draw a layout
+    without recompiling.
+    """
+    for ids, obstacles in ((slots.boxes, scene.boxes), (slots.cylinders, scene.cylinders)):
+        if len(obstacles) > len(ids):
+            raise ValueError("scene has more obstacles of a type than the model has slots")
+        for gid, obstacle in zip(ids, obstacles, strict=False):
+            if isinstance(obstacle, Box):
+                size = obstacle.half_extents
+                rbound = float(np.linalg.norm(size))
+            else:
+                size = (obstacle.radius, obstacle.height / 2, 0.0)
+                rbound = float(np.hypot(obstacle.radius, obstacle.height / 2))
+            model.geom_pos[gid] = obstacle.center
+            model.geom_size[gid] = size
+            model.geom_rbound[gid] = rbound
+            model.geom_aabb[gid] = (0.0, 0.0, 0.0, *obstacle.half_extents)
+            model.geom_conaffinity[gid] = OBSTACLE_CONAFFINITY
+            model.geom_rgba[gid, 3] = 1.0
+        for gid in ids[len(obstacles) :]:
+            model.geom_pos[gid] = (_PARK, _PARK, _PARK)
+            model.geom_conaffinity[gid] = 0
+            model.geom_rgba[gid, 3] = 0.0
+
+
+def _obstacle_ids(slots: _Slots, scene: Scene) -> np.ndarray:
+    """Geom ids of ``scene.obstacles`` in scene order."""
+    ids, counters = [], {"box": 0, "cylinder": 0}
+    for obstacle in scene.obstacles:
+        kind = "box" if isinstance(obstacle, Box) else "cylinder"
+        pool = slots.boxes if kind == "box" else slots.cylinders
+        ids.append(pool[counters[kind]])
+        counters[kind] += 1
+    return np.array(ids, dtype=np.int64)
+
+
+def _quat_z_to(directions: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(N, 4)`` rotating +z onto each row of ``directions`` (N, 3)."""
+    norms = np.linalg.norm(directions, axis=1, keepdims=True)
+    u = np.divide(directions, norms, out=np.zeros_like(directions), where=norms > 0)
+    quat = np.stack([1.0 + u[:, 2], -u[:, 1], u[:, 0], np.zeros(len(u))], axis=1)
+    flipped = quat[:, 0] < 1e-12  # u == -z: any half turn about a horizontal axis
+    quat[flipped] = (0.0, 1.0, 0.0, 0.0)
+    quat[norms[:, 0] == 0] = _Z_AXIS_QUAT
+    return quat / np.linalg.norm(quat, axis=1, keepdims=True)
+
+
+class _ProbeModel:
+    """Obstacles plus ``count`` capsule probes; answers batched queries."""
+
+    def __init__(self, scene: Scene, n_boxes: int, n_cylinders: int, count: int) -> None:
+        spec = mujoco.MjSpec()
+        spec.modelname = "mjpath_probes"
+        spec.option.gravity = [0.0, 0.0, 0.0]
+        _add_obstacle_slots(spec, n_boxes, n_cylinders)
+        for k in range(count):
+            body = spec.worldbody.add_body(name=f"probe_{k}", pos=[_PARK, _PARK, _PARK])
+            body.add_freejoint(name=f"probe_{k}")
+            body.add_geom(
+                name=f"probe_{k}",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                size=[scene.robot_radius, 1e-6, 0.0],  # half-length set per query
+                contype=PROBE_CONTYPE,
+                conaffinity=0,
+                group=PROBE_GROUP,
+                mass=1.0,
+            )
+        self.model = spec.compile()
+        _disable_midphase(self.model)
+        self.data = mujoco.MjData(self.model)
+        self.count = count
+        self.slots = _slots_of(self.model, n_boxes, n_cylinders)
+        self.probe_ids = np.array([self.model.geom(f"probe_{k}").id for k in range(count)])
+        self._first_probe = int(self.probe_ids[0])
+        self._qpos = self.data.qpos.reshape(count, 7)
+        self._park = np.column_stack(
+            [np.full((count, 3), _PARK) + 3.0 * np.arange(count)[:, None], np.zeros((count, 4))]
+        )
+        self._park[:, 3] = 1.0
+        self._qpos[:] = self._park
+        self.radius = scene.robot_radius
+        self.set_radius(scene.robot_radius)
+
+    def set_radius(self, radius: float) -> None:
+        self.radius = radius
+        self.model.geom_size[self.probe_ids, 0] = radius
+        self._set_half_lengths(np.zeros(self.count))
+
+    def _set_half_lengths(self, half: np.ndarray) -> None:
+        # MuJoCo's capsule colliders ignore a zero-length capsule; 1 nm is a sphere.
+        half = np.maximum(half, _MIN_HALF_LENGTH)
+        ids = self.probe_ids[: len(half)]
+        self.model.geom_size[ids, 1] = half
+        self.model.geom_rbound[ids] = self.radius + half
+        self.model.geom_aabb[ids, 3:5] = self.radius
+        self.model.geom_aabb[ids, 5] = self.radius + half
+
+    def _collide(self, n: int) -> np.ndarray:
+        """Run MuJoCo on the first ``n`` probes; True where a probe touches an obstacle."""
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_collision(self.model, self.data)
+        hit = np.zeros(self.count, dtype=bool)
+        ncon = self.data.ncon
+        if ncon:
+            deep = self.data.contact.dist[:ncon] < -CONTACT_TOLERANCE
+            geoms = self.data.contact.geom[:ncon][deep]
+            probe = np.maximum(geoms[:, 0], geoms[:, 1]) - self._first_probe
+            hit[probe[probe >= 0]] = True
+        self._qpos[:n] = self._park[:n]
+        return hit[:n]
+
+    def points(self, points: np.ndarray) -> np.ndarray:
+        """Collision of the robot sphere at each of ``points`` (N, 3) -> bool (N,)."""
+        out = np.empty(len(points), dtype=bool)
+        self._set_half_lengths(np.zeros(self.count))
+        for start in range(0, len(points), self.count):
+            chunk = points[start : start + self.count]
+            self._qpos[: len(chunk), :3] = chunk
+            self._qpos[: len(chunk), 3:] = _Z_AXIS_QUAT
+            out[start : start + len(chunk)] = self._collide(len(chunk))
+        return out
+
+    def segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Collision of the sphere swept from ``a`` to ``b`` (both (N, 3)) -> bool (N,)."""
+        out = np.empty(len(a), dtype=bool)
+        for start in range(0, len(a), self.count):
+            ca, cb = a[start : start + self.count], b[start : start + self.count]
+            vec = cb - ca
+            self._set_half_lengths(np.linalg.norm(vec, axis=1) / 2)
+            self._qpos[: len(ca), :3] = (ca + cb) / 2
+            self._qpos[: len(ca), 3:] = _quat_z_to(vec)
+            out[start : start + len(ca)] = self._collide(len(ca))
+        self._set_half_lengths(np.zeros(self.count))
+        return out
+
+
+class World:
+    """A compiled Scene and the geometry queries on it.
+
+    Args:
+        scene: the scene to compile.
+        batch: probes in the batch model (points/segments per ``mj_collision``).
+        capacity: obstacle slots ``(boxes, cylinders)`` to compile; defaults to the
+            scene's counts. :meth:`set_obstacles` recompiles when a later scene
+            needs more.
+
+    Attributes:
+        model, data: the physics model (UAV + obstacles) and its data.
+        scene: the scene currently placed.
+        lattice: the scene's waypoint lattice.
+        compiles: how many times the models were compiled (1 unless capacity grew).
+    """
+
+    def __init__(
+        self, scene: Scene, *, batch: int = 64, capacity: tuple[int, int] | None = None
+    ) -> None:
+        self._batch_size = batch
+        self.compiles = 0
+        self._compile(scene, capacity or (len(scene.boxes), len(scene.cylinders)))
+        self.set_obstacles(scene)
+
+    # -- building ---------------------------------------------------------------
+    def _compile(self, scene: Scene, capacity: tuple[int, int]) -> None:
+        n_boxes, n_cylinders = capacity
+        spec = mujoco.MjSpec.from_file(str(model_path("uav/scene.xml")))
+        _add_obstacle_slots(spec, n_boxes, n_cylinders)
+        self.model = spec.compile()
+        _disable_midphase(self.model)
+        self.data = mujoco.MjData(self.model)
+        self._slots = _slots_of(self.model, n_boxes, n_cylinders)
+        self._robot_geoms = np.array(
+            [self.model.geom("uav_collision").id, self.model.geom("uav_visual").id]
+        )
+        self._single = _ProbeModel(scene, n_boxes, n_cylinders, 1)
+        self._batch = _ProbeModel(scene, n_boxes, n_cylinders, self._batch_size)
+        self.capacity = capacity
+        self.compiles += 1
+
+    def set_obstacles(self, scene: Scene) -> None:
+        """Place ``scene``'s obstacles, radius, start and goal without recompiling.
+
+        Gives the same answers as ``World(scene)``; recompiles only when the scene
+        has more boxes or cylinders than the compiled slots.
+        """
+        need = (len(scene.boxes), len(scene.cylinders))
+        if need[0] > self.capacity[0] or need[1] > self.capacity[1]:
+            self._compile(scene, (max(need[0], self.capacity[0]), max(need[1], self.capacity[1])))
+        for model, slots in (
+            (self.model, self._slots),
+            (self._single.model, self._single.slots),
+            (self._batch.model, self._batch.slots),
+        ):
+            _place_obstacles(model, slots, scene)
+        if scene.robot_radius != self._single.radius:
+            self._single.set_radius(scene.robot_radius)
+            self._batch.set_radius(scene.robot_radius)
+        self.model.geom_size[self._robot_geoms, 0] = scene.robot_radius
+        self.model.geom_rbound[self._robot_geoms] = scene.robot_radius
+        self.model.geom_aabb[self._robot_geoms, 3:] = scene.robot_radius
+        self.scene = scene
+        self.lattice = Lattice.over(scene.workspace, scene.delta)
+        self.obstacle_geoms = _obstacle_ids(self._slots, scene)
+        self._query_obstacles = _obstacle_ids(self._single.slots, scene)
+        mujoco.mj_kinematics(self._single.model, self._single.data)
+        mujoco.mj_kinematics(self._batch.model, self._batch.data)
+        self._aabb_low, self._aabb_high = self._obstacle_aabbs()
+
+    def _obstacle_aabbs(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame AABBs ``(K, 3)`` of the obstacles, read from MuJoCo's model."""
+        model, data = self._batch.model, self._batch.data
+        ids = _obstacle_ids(self._batch.slots, self.scene)
+        if len(ids) == 0:
+            return np.empty((0, 3)), np.empty((0, 3))
+        rot = data.geom_xmat[ids].reshape(-1, 3, 3)
+        center = data.geom_xpos[ids] + np.einsum("kij,kj->ki", rot, model.geom_aabb[ids, :3])
+        half = np.einsum("kij,kj->ki", np.abs(rot), model.geom_aabb[ids, 3:])
+        return center - half, center + half
+
+    def _near_obstacles(self, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+        """True for each box ``[low, high]`` (N, 3) that the robot-inflated obstacle AABBs touch."""
+        if len(self._aabb_low) == 0:
+            return np.zeros(len(low), dtype=bool)
+        r = self.scene.robot_radius
+        lo = self._aabb_low[None] - r
+        hi = self._aabb_high[None] + r
+        overlap = np.all((high[:, None] >= lo) & (low[:, None] <= hi), axis=2)
+        return overlap.any(axis=1)
+
+    # -- queries ----------------------------------------------------------------
+    def collides(self, p: np.ndarray | tuple[float, float, float]) -> bool:
+        """Does the robot sphere centred at ``p`` (m) touch an obstacle?
+
+        The hot path of kinematic env steps: one probe, no array bookkeeping.
+        """
+        probe = self._single
+        probe.data.qpos[:3] = p
+        mujoco.mj_kinematics(probe.model, probe.data)
+        mujoco.mj_collision(probe.model, probe.data)
+        ncon = probe.data.ncon
+        return bool(ncon) and bool((probe.data.contact.dist[:ncon] < -CONTACT_TOLERANCE).any())
+
+    def collides_many(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`collides` for each row of ``points`` (N, 3) -> bool (N,)."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = np.zeros(len(points), dtype=bool)
+        near = self._near_obstacles(points, points)
+        if near.any():
+            out[near] = self._batch.points(points[near])
+        return out
+
+    def segment_free(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Is the sphere swept along the segment ``a -> b`` (m) free of obstacles?"""
+        a = np.asarray(a, dtype=np.float64).reshape(1, 3)
+        b = np.asarray(b, dtype=np.float64).reshape(1, 3)
+        return not bool(self._single.segments(a, b)[0])
+
+    def segments_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """:meth:`segment_free` for each row pair of ``a``, ``b`` (N, 3) -> bool (N,)."""
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 3)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
+        free = np.ones(len(a), dtype=bool)
+        near = self._near_obstacles(np.minimum(a, b), np.maximum(a, b))
+        if near.any():
+            free[near] = ~self._batch.segments(a[near], b[near])
+        return free
+
+    def clearance(self, p: np.ndarray | tuple[float, float, float], distmax: float = 10.0) -> float:
+        """Signed distance (m) from the robot's surface at ``p`` to the nearest obstacle.
+
+        Negative means penetration; ``distmax`` caps the search (and the answer).
+        Computed with ``mj_geomDistance`` against every obstacle geom.
+        """
+        probe = self._single
+        probe._qpos[0, :3] = p
+        probe._qpos[0, 3:] = _Z_AXIS_QUAT
+        mujoco.mj_kinematics(probe.model, probe.data)
+        best = distmax
+        gid = int(probe.probe_ids[0])
+        for obstacle in self._query_obstacles:
+            dist = mujoco.mj_geomDistance(probe.model, probe.data, gid, int(obstacle), best, None)
+            best = min(best, dist)
+        probe._qpos[0] = probe._park[0]
+        return float(best)
+
+    def ray(self, origin: np.ndarray, direction: np.ndarray, max_range: float = np.inf) -> float:
+        """Distance (m) along the unit ``direction`` from ``origin`` to the first obstacle.
+
+        Returns ``max_range`` when nothing is hit within it. Uses ``mj_ray`` on
+        obstacle geoms only.
+        """
+        groups = np.zeros(6, dtype=np.uint8)
+        groups[OBSTACLE_GROUP] = 1
+        probe = self._single
+        dist = mujoco.mj_ray(
+            probe.model,
+            probe.data,
+            np.asarray(origin, dtype=np.float64),
+            np.asarray(direction, dtype=np.float64),
+            groups,
+            True,
+            -1,
+            None,
+        )
+        return float(max_range) if dist < 0 or dist > max_range else float(dist)
+
+    def occupancy(self, lattice: Lattice | None = None) -> np.ndarray:
+        """Collision of the robot at every lattice point -> bool ``lattice.shape``.
+
+        Only points inside a robot-inflated obstacle AABB (MuJoCo's own bounding
+        boxes) are sent to ``mj_collision``; all others are free by construction.
+        """
+        lattice = lattice or self.lattice
+        return self.collides_many(lattice.positions().reshape(-1, 3)).reshape(lattice.shape)
+
+    def edges_free(self, moves: np.ndarray, lattice: Lattice | None = None) -> np.ndarray:
+        """Which lattice moves are legal -> bool ``(*lattice.shape, len(moves))``.
+
+        A move from index ``i`` by offset ``moves[k]`` is legal when the target is
+        inside the lattice, both ends are free and the swept segment is free.
+        """
+        lattice = lattice or self.lattice
+        moves = np.asarray(moves, dtype=np.int64)
+        index = np.stack(
+            np.meshgrid(*(np.arange(n) for n in lattice.shape), indexing="ij"), axis=-1
+        ).reshape(-1, 3)
+        free = ~self.occupancy(lattice).reshape(-1)
+        flat = np.ravel_multi_index(index.T, lattice.shape)
+        legal = np.zeros((len(index), len(moves)), dtype=bool)
+        for k, move in enumerate(moves):
+            target = index + move
+            inside = lattice.contains(target)
+            ok = inside & free
+            tflat = np.ravel_multi_index(np.where(inside[:, None], target, 0).T, lattice.shape)
+            ok &= free[tflat]
+            if ok.any():
+                src = lattice.position(index[ok])
+                dst = lattice.position(target[ok])
+                ok[ok] = self.segments_free(src, dst)
+            legal[flat, k] = ok
+        return legal.reshape(*lattice.shape, len(moves))
+
+    # -- physics model helpers --------------------------------------------------
+    def reset_physics(self, position: np.ndarray | None = None) -> None:
+        """Reset the physics data with the UAV at rest at ``position`` (default: start)."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:3] = self.scene.start if position is None else position
+        mujoco.mj_forward(self.model, self.data)
+
+    def contacts(self) -> list[tuple[str, str, float]]:
+        """Current contacts of the physics data as ``(geom1, geom2, dist)`` (m)."""
+        out = []
+        for i in range(self.data.ncon):
+            g1, g2 = self.data.contact.geom[i]
+            out.append(
+                (
+                    self.model.geom(g1).name,
+                    self.model.geom(g2).name,
+                    float(self.data.contact.dist[i]),
+                )
+            )
+        return out
+
+
+def check_scene(scene: Scene, world: World | None = None) -> World:
+    """Raise :class:`SceneError` when start or goal is in collision; return the World."""
+    world = world or World(scene)
+    for name in ("start", "goal"):
+        point = getattr(scene, name)
+        if world.collides(point):
+            raise SceneError(f"{name}: {list(point)} is in collision with an obstacle")
+    return world
