@@ -43,7 +43,7 @@ OBSTACLE_CONAFFINITY = ROBOT_CONTYPE | PROBE_CONTYPE
 OBSTACLE_GROUP = 0
 PROBE_GROUP = 5
 _PARK = 1.0e3  # parked probes sit this far outside any workspace (m)
-_MIN_HALF_LENGTH = 1e-9  # m
+_MIN_SEGMENT = 1e-4  # m: shorter swept segments are checked as two spheres
 #: Penetration (m) below which a contact is "touching", not a collision. Lattice
 #: points often sit exactly one robot radius from a face; without a tolerance,
 #: rounding decides whether they collide.
@@ -149,7 +149,13 @@ def _quat_z_to(directions: np.ndarray) -> np.ndarray:
 
 
 class _ProbeModel:
-    """Obstacles plus ``count`` capsule probes; answers batched queries."""
+    """Obstacles plus ``count`` probe bodies; answers batched queries.
+
+    Each probe body carries a sphere (point queries) and a capsule (segment
+    queries); only one of the two kinds collides at a time. A capsule is not
+    used as a sphere by shrinking it: MuJoCo's capsule-box collider misses
+    contacts at box edges for a near-zero-length capsule.
+    """
 
     def __init__(self, scene: Scene, n_boxes: int, n_cylinders: int, count: int) -> None:
         spec = mujoco.MjSpec()
@@ -159,40 +165,58 @@ class _ProbeModel:
         for k in range(count):
             body = spec.worldbody.add_body(name=f"probe_{k}", pos=[_PARK, _PARK, _PARK])
             body.add_freejoint(name=f"probe_{k}")
-            body.add_geom(
-                name=f"probe_{k}",
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                size=[scene.robot_radius, 1e-6, 0.0],  # half-length set per query
-                contype=PROBE_CONTYPE,
-                conaffinity=0,
-                group=PROBE_GROUP,
-                mass=1.0,
-            )
+            for kind, gtype in (
+                ("sphere", mujoco.mjtGeom.mjGEOM_SPHERE),
+                ("capsule", mujoco.mjtGeom.mjGEOM_CAPSULE),
+            ):
+                body.add_geom(
+                    name=f"probe_{kind}_{k}",
+                    type=gtype,
+                    size=[scene.robot_radius, 0.01, 0.0],  # capsule half-length set per query
+                    contype=PROBE_CONTYPE,
+                    conaffinity=0,
+                    group=PROBE_GROUP,
+                    mass=1.0,
+                )
         self.model = spec.compile()
         _disable_midphase(self.model)
         self.data = mujoco.MjData(self.model)
         self.count = count
         self.slots = _slots_of(self.model, n_boxes, n_cylinders)
-        self.probe_ids = np.array([self.model.geom(f"probe_{k}").id for k in range(count)])
-        self._first_probe = int(self.probe_ids[0])
-        self._qpos = self.data.qpos.reshape(count, 7)
-        self._park = np.column_stack(
-            [np.full((count, 3), _PARK) + 3.0 * np.arange(count)[:, None], np.zeros((count, 4))]
+        self.sphere_ids = np.array([self.model.geom(f"probe_sphere_{k}").id for k in range(count)])
+        self.capsule_ids = np.array(
+            [self.model.geom(f"probe_capsule_{k}").id for k in range(count)]
         )
+        self._probe_of_geom = np.full(self.model.ngeom, -1, dtype=np.int64)
+        self._probe_of_geom[self.sphere_ids] = np.arange(count)
+        self._probe_of_geom[self.capsule_ids] = np.arange(count)
+        self._qpos = self.data.qpos.reshape(count, 7)
+        self._park = np.zeros((count, 7))
+        self._park[:, :3] = _PARK + 3.0 * np.arange(count)[:, None]
         self._park[:, 3] = 1.0
         self._qpos[:] = self._park
+        self.mode = ""
+        self.use("point")
         self.radius = scene.robot_radius
         self.set_radius(scene.robot_radius)
 
+    def use(self, mode: str) -> None:
+        """Make the sphere (``"point"``) or the capsule (``"segment"``) geoms collide."""
+        point = mode == "point"
+        self.model.geom_contype[self.sphere_ids] = PROBE_CONTYPE if point else 0
+        self.model.geom_contype[self.capsule_ids] = 0 if point else PROBE_CONTYPE
+        self.mode = mode
+
     def set_radius(self, radius: float) -> None:
         self.radius = radius
-        self.model.geom_size[self.probe_ids, 0] = radius
-        self._set_half_lengths(np.zeros(self.count))
+        self.model.geom_size[self.sphere_ids, 0] = radius
+        self.model.geom_rbound[self.sphere_ids] = radius
+        self.model.geom_aabb[self.sphere_ids, 3:] = radius
+        self.model.geom_size[self.capsule_ids, 0] = radius
+        self._set_half_lengths(np.full(self.count, 0.01))
 
     def _set_half_lengths(self, half: np.ndarray) -> None:
-        # MuJoCo's capsule colliders ignore a zero-length capsule; 1 nm is a sphere.
-        half = np.maximum(half, _MIN_HALF_LENGTH)
-        ids = self.probe_ids[: len(half)]
+        ids = self.capsule_ids[: len(half)]
         self.model.geom_size[ids, 1] = half
         self.model.geom_rbound[ids] = self.radius + half
         self.model.geom_aabb[ids, 3:5] = self.radius
@@ -207,7 +231,7 @@ class _ProbeModel:
         if ncon:
             deep = self.data.contact.dist[:ncon] < -CONTACT_TOLERANCE
             geoms = self.data.contact.geom[:ncon][deep]
-            probe = np.maximum(geoms[:, 0], geoms[:, 1]) - self._first_probe
+            probe = self._probe_of_geom[geoms].max(axis=1)
             hit[probe[probe >= 0]] = True
         self._qpos[:n] = self._park[:n]
         return hit[:n]
@@ -215,25 +239,35 @@ class _ProbeModel:
     def points(self, points: np.ndarray) -> np.ndarray:
         """Collision of the robot sphere at each of ``points`` (N, 3) -> bool (N,)."""
         out = np.empty(len(points), dtype=bool)
-        self._set_half_lengths(np.zeros(self.count))
+        if self.mode != "point":
+            self.use("point")
         for start in range(0, len(points), self.count):
             chunk = points[start : start + self.count]
             self._qpos[: len(chunk), :3] = chunk
-            self._qpos[: len(chunk), 3:] = _Z_AXIS_QUAT
             out[start : start + len(chunk)] = self._collide(len(chunk))
         return out
 
     def segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Collision of the sphere swept from ``a`` to ``b`` (both (N, 3)) -> bool (N,)."""
+        """Collision of the sphere swept from ``a`` to ``b`` (both (N, 3)) -> bool (N,).
+
+        Segments shorter than :data:`_MIN_SEGMENT` are checked as spheres at both ends.
+        """
         out = np.empty(len(a), dtype=bool)
-        for start in range(0, len(a), self.count):
-            ca, cb = a[start : start + self.count], b[start : start + self.count]
-            vec = cb - ca
-            self._set_half_lengths(np.linalg.norm(vec, axis=1) / 2)
-            self._qpos[: len(ca), :3] = (ca + cb) / 2
-            self._qpos[: len(ca), 3:] = _quat_z_to(vec)
-            out[start : start + len(ca)] = self._collide(len(ca))
-        self._set_half_lengths(np.zeros(self.count))
+        length = np.linalg.norm(b - a, axis=1)
+        short = length < _MIN_SEGMENT
+        if short.any():
+            out[short] = self.points(a[short]) | self.points(b[short])
+        long_ = np.flatnonzero(~short)
+        if len(long_):
+            self.use("segment")
+            for start in range(0, len(long_), self.count):
+                rows = long_[start : start + self.count]
+                ca, cb = a[rows], b[rows]
+                self._set_half_lengths(length[rows] / 2)
+                self._qpos[: len(rows), :3] = (ca + cb) / 2
+                self._qpos[: len(rows), 3:] = _quat_z_to(cb - ca)
+                out[rows] = self._collide(len(rows))
+            self.use("point")
         return out
 
 
@@ -336,6 +370,8 @@ class World:
         The hot path of kinematic env steps: one probe, no array bookkeeping.
         """
         probe = self._single
+        if probe.mode != "point":
+            probe.use("point")
         probe.data.qpos[:3] = p
         mujoco.mj_kinematics(probe.model, probe.data)
         mujoco.mj_collision(probe.model, probe.data)
@@ -375,10 +411,9 @@ class World:
         """
         probe = self._single
         probe._qpos[0, :3] = p
-        probe._qpos[0, 3:] = _Z_AXIS_QUAT
         mujoco.mj_kinematics(probe.model, probe.data)
         best = distmax
-        gid = int(probe.probe_ids[0])
+        gid = int(probe.sphere_ids[0])
         for obstacle in self._query_obstacles:
             dist = mujoco.mj_geomDistance(probe.model, probe.data, gid, int(obstacle), best, None)
             best = min(best, dist)

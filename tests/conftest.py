@@ -1,0 +1,18 @@
+"""Shared fixtures. ``SHARED_DATA`` is the external ground truth beside the repo."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+@pytest.fixture
+def shared_data() -> Path:
+    """``../shared/data``; skips the test with a reason when it is absent."""
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"external ground truth not found at {SHARED_DATA}")
+    return SHARED_DATA

@@ -1,0 +1,75 @@
+"""Seeded layouts: reproducible, shaped as the thesis says, always solvable."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+from sim.lattice import THESIS_MOVES
+from sim.layouts import Layout, LayoutConfig, random_scene
+from sim.scene import Box, Cylinder
+from sim.world import World
+
+
+def _bfs_reaches(world, start, goal):
+    """Independent check: BFS with one MuJoCo segment query per edge."""
+    lat = world.lattice
+    s, g = tuple(lat.index(start)), tuple(lat.index(goal))
+    seen, queue = {s}, deque([s])
+    while queue:
+        node = queue.popleft()
+        if node == g:
+            return True
+        for move in THESIS_MOVES:
+            nxt = tuple(np.add(node, move))
+            if nxt in seen or not lat.contains(np.array(nxt)):
+                continue
+            a, b = lat.position(node), lat.position(nxt)
+            if not world.collides(b) and world.segment_free(a, b):
+                seen.add(nxt)
+                queue.append(nxt)
+    return False
+
+
+@pytest.mark.parametrize("layout", list(Layout))
+def test_same_seed_same_scene(layout):
+    cfg = LayoutConfig(delta=0.5)
+    a = random_scene(layout, np.random.default_rng(11), cfg)
+    b = random_scene(layout, np.random.default_rng(11), cfg)
+    assert a == b and a.digest() == b.digest()
+
+
+@pytest.mark.parametrize("layout", [Layout.D3, Layout.D4, Layout.CLUTTER])
+def test_layouts_are_always_solvable_and_vary(layout):
+    cfg = LayoutConfig(delta=0.5, density=0.2)
+    rng = np.random.default_rng(0)
+    world = None
+    digests = set()
+    for _ in range(15):
+        scene = random_scene(layout, rng, cfg, world=world)
+        world = world or World(scene)
+        assert not world.collides(scene.start) and not world.collides(scene.goal)
+        assert scene.start[0] == 0.0 and scene.goal[0] == 3.0
+        assert _bfs_reaches(world, scene.start, scene.goal)
+        digests.add(scene.digest())
+    assert len(digests) == 15
+
+
+def test_thesis_shapes():
+    rng = np.random.default_rng(1)
+    d3 = random_scene(Layout.D3, rng, LayoutConfig())
+    (cube,) = d3.obstacles
+    assert isinstance(cube, Box) and cube.size == (1.5, 1.5, 1.5)
+    d4 = random_scene(Layout.D4, rng, LayoutConfig())
+    assert len(d4.obstacles) == 2
+    assert all(
+        isinstance(c, Cylinder) and c.height == 3.0 and c.radius == 0.3 for c in d4.obstacles
+    )
+    clutter = random_scene(Layout.CLUTTER, rng, LayoutConfig(density=0.15))
+    volume = sum(
+        np.prod(o.size) if isinstance(o, Box) else np.pi * o.radius**2 * o.height
+        for o in clutter.obstacles
+    )
+    assert volume >= 0.15 * 27
