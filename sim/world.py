@@ -28,6 +28,7 @@ touching is free. Collision bits: the UAV has contype 1, probes contype 2, obsta
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -292,6 +293,7 @@ class World:
         self, scene: Scene, *, batch: int = 64, capacity: tuple[int, int] | None = None
     ) -> None:
         self._batch_size = batch
+        self._quat = np.zeros(4)
         self.compiles = 0
         self._compile(scene, capacity or (len(scene.boxes), len(scene.cylinders)))
         self.set_obstacles(scene)
@@ -388,10 +390,36 @@ class World:
         return out
 
     def segment_free(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """Is the sphere swept along the segment ``a -> b`` (m) free of obstacles?"""
-        a = np.asarray(a, dtype=np.float64).reshape(1, 3)
-        b = np.asarray(b, dtype=np.float64).reshape(1, 3)
-        return not bool(self._single.segments(a, b)[0])
+        """Is the sphere swept along the segment ``a -> b`` (m) free of obstacles?
+
+        The hot path of every env step: scalar writes into the single-probe model
+        and MuJoCo's own ``mju_quatZ2Vec``, no per-call array bookkeeping.
+        """
+        a = np.asarray(a, dtype=np.float64)
+        b = np.asarray(b, dtype=np.float64)
+        vec = b - a
+        length = math.sqrt(vec @ vec)
+        if length < _MIN_SEGMENT:
+            return not (self.collides(a) or self.collides(b))
+        probe = self._single
+        model, data = probe.model, probe.data
+        sphere, capsule = probe.sphere_ids[0], probe.capsule_ids[0]
+        model.geom_contype[sphere] = 0
+        model.geom_contype[capsule] = PROBE_CONTYPE
+        half = 0.5 * length
+        model.geom_size[capsule, 1] = half
+        model.geom_rbound[capsule] = probe.radius + half
+        model.geom_aabb[capsule, 5] = probe.radius + half
+        data.qpos[:3] = 0.5 * (a + b)
+        mujoco.mju_quatZ2Vec(self._quat, vec)
+        data.qpos[3:7] = self._quat
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        ncon = data.ncon
+        hit = bool(ncon) and bool((data.contact.dist[:ncon] < -CONTACT_TOLERANCE).any())
+        model.geom_contype[sphere] = PROBE_CONTYPE if probe.mode == "point" else 0
+        model.geom_contype[capsule] = 0 if probe.mode == "point" else PROBE_CONTYPE
+        return not hit
 
     def segments_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """:meth:`segment_free` for each row pair of ``a``, ``b`` (N, 3) -> bool (N,)."""

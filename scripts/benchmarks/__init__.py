@@ -1,0 +1,1 @@
+"""Benchmark functions: each module has ``run() -> dict`` and ``main()``; see scripts/bench.py."""
