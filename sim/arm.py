@@ -1,0 +1,386 @@
+"""The 3-DOF arm among box obstacles: kinematics, collision, clearance and IK.
+
+:class:`ArmWorld` compiles ``models/arm3/scene.xml`` once, adds the boxes as static
+world geoms (``obstacle_<i>``) and answers every geometry question with MuJoCo on
+that model, using a private :class:`mujoco.MjData` (no dynamics are stepped here):
+
+- :meth:`ArmWorld.ee_position` -- forward kinematics of the ``ee`` site,
+- :meth:`ArmWorld.collides_arm` -- ``mj_collision`` contacts of the arm,
+- :meth:`ArmWorld.clearance_arm` -- ``mj_geomDistance`` over the same geom pairs,
+- :meth:`ArmWorld.solve_ik` -- position-only inverse kinematics.
+
+Which geoms the arm can hit is decided by the model's contype/conaffinity bits and
+explicit ``<pair>`` elements (see the comment in ``models/arm3/arm3.xml``): the
+obstacles, the floor (moving links only) and the forearm against the base column.
+
+IK is a damped-least-squares loop on ``mj_jacSite`` (Nakamura & Hanafusa 1986,
+Wampler 1986) with the joint limits enforced by projection after every step,
+restarted from random configurations when a run ends in a collision or short of
+the target. It is used instead of ``dm_control.utils.inverse_kinematics`` because
+it works on the same private MjData as the collision check, honours the joint
+limits, and does not pull in dm_control's rendering stack (which probes for a GL
+display on import).
+
+Moving obstacles between episodes (:meth:`ArmWorld.set_boxes`) edits the compiled
+model in place: the geom poses and sizes, their bounding radius and box, and the
+world body's bounding-volume hierarchy, which MuJoCo's midphase reads and which
+the compiler builds only once. Unused obstacle slots are switched off
+(contype = conaffinity = 0, hidden in geom group 5).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sim.paths import model_path
+from sim.scene import Box
+
+ARM_JOINTS: tuple[str, str, str] = ("base_yaw", "shoulder", "elbow")
+"""Joint names of the arm, in the order of every ``q`` array here."""
+
+EE_SITE = "ee"
+OBSTACLE_CONTYPE = 0
+OBSTACLE_CONAFFINITY = 3
+_HIDDEN_GROUP = 5
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """Settings of :class:`ArmWorld`.
+
+    Attributes:
+        model: model file relative to ``models/``.
+        obstacle_slots: obstacle geoms compiled at least, so that
+            :meth:`ArmWorld.set_boxes` can take up to ``max(obstacle_slots, len(boxes))``
+            boxes without recompiling.
+        clearance_max: distance (m) beyond which :meth:`ArmWorld.clearance_arm`
+            stops looking; it returns at most this value.
+        ik_max_iters: damped-least-squares iterations per IK start.
+        ik_damping: damping lambda (m) of the least-squares step.
+        ik_max_step: largest joint step (rad, 2-norm) per iteration.
+        ik_restarts: random starts tried after the first one.
+        goal_attempts: configurations drawn by :meth:`ArmWorld.sample_reachable_goal`
+            before it gives up.
+    """
+
+    model: str = "arm3/scene.xml"
+    obstacle_slots: int = 8
+    clearance_max: float = 10.0
+    ik_max_iters: int = 200
+    ik_damping: float = 1e-2
+    ik_max_step: float = 0.5
+    ik_restarts: int = 30
+    goal_attempts: int = 10_000
+
+    def __post_init__(self) -> None:
+        for name in ("obstacle_slots", "ik_restarts"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"ArmConfig.{name}: must be >= 0, got {getattr(self, name)}")
+        for name in ("ik_max_iters", "goal_attempts"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"ArmConfig.{name}: must be >= 1, got {getattr(self, name)}")
+        for name in ("clearance_max", "ik_damping", "ik_max_step"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"ArmConfig.{name}: must be > 0, got {getattr(self, name)}")
+
+
+class ArmWorld:
+    """The arm of ``models/arm3`` with box obstacles, compiled once.
+
+    Args:
+        boxes: obstacles, axis-aligned, in the world frame (the arm base is at the
+            origin, the floor is z = 0).
+        config: see :class:`ArmConfig`.
+
+    Every ``q`` is a ``(3,)`` array of joint angles (rad) in :data:`ARM_JOINTS` order.
+    """
+
+    def __init__(self, boxes: Sequence[Box] = (), config: ArmConfig | None = None) -> None:
+        self.config = config if config is not None else ArmConfig()
+        boxes = tuple(boxes)
+        spec = mujoco.MjSpec.from_file(str(model_path(self.config.model)))
+        slots = max(len(boxes), self.config.obstacle_slots)
+        for i in range(slots):
+            spec.worldbody.add_geom(
+                name=f"obstacle_{i}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[0.05, 0.05, 0.05],
+                pos=[0.0, 0.0, -1.0 - i],
+                material="obstacle",
+                contype=OBSTACLE_CONTYPE,
+                conaffinity=OBSTACLE_CONAFFINITY,
+                group=0,
+            )
+        self._model = spec.compile()
+        self._data = mujoco.MjData(self._model)
+        m = self._model
+        self._qadr = np.array([m.joint(n).qposadr[0] for n in ARM_JOINTS])
+        self._dofadr = np.array([m.joint(n).dofadr[0] for n in ARM_JOINTS])
+        self._limits = np.array([m.joint(n).range for n in ARM_JOINTS], dtype=float)
+        self._site = m.site(EE_SITE).id
+        self._slots = np.array([m.geom(f"obstacle_{i}").id for i in range(slots)])
+        arm_bodies = {m.body(n).id for n in ("base_link", "upper_arm", "forearm")}
+        self._arm_geoms = np.array(
+            [
+                g
+                for g in range(m.ngeom)
+                if m.geom_bodyid[g] in arm_bodies and (m.geom_contype[g] or m.geom_conaffinity[g])
+            ]
+        )
+        self._is_arm_geom = np.zeros(m.ngeom, dtype=bool)
+        self._is_arm_geom[self._arm_geoms] = True
+        home = m.key("home").qpos[self._qadr]
+        self._home = np.array(home, dtype=float)
+        self._boxes: tuple[Box, ...] = ()
+        self.set_boxes(boxes)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The compiled model (obstacle geoms included). Do not recompile it."""
+        return self._model
+
+    @property
+    def boxes(self) -> tuple[Box, ...]:
+        """The obstacles now in the model, in slot order."""
+        return self._boxes
+
+    @property
+    def capacity(self) -> int:
+        """How many boxes :meth:`set_boxes` accepts without a new ArmWorld."""
+        return len(self._slots)
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """``(3, 2)`` array of ``[low, high]`` joint limits (rad), :data:`ARM_JOINTS` order."""
+        return self._limits.copy()
+
+    @property
+    def home(self) -> np.ndarray:
+        """``(3,)`` joint angles (rad) of the ``home`` keyframe."""
+        return self._home.copy()
+
+    # ------------------------------------------------------------------ obstacles
+    def set_boxes(self, boxes: Sequence[Box]) -> None:
+        """Replace the obstacles without recompiling.
+
+        Gives the same answers as ``ArmWorld(boxes)``. Raises ValueError when there
+        are more boxes than :attr:`capacity`.
+        """
+        boxes = tuple(boxes)
+        if len(boxes) > self.capacity:
+            raise ValueError(
+                f"set_boxes: {len(boxes)} boxes but this ArmWorld has {self.capacity} obstacle "
+                f"slots; build it with ArmConfig(obstacle_slots={len(boxes)}) or more"
+            )
+        m = self._model
+        for i, g in enumerate(self._slots):
+            if i < len(boxes):
+                half = np.asarray(boxes[i].half_extents, dtype=float)
+                if not np.all(half > 0):
+                    raise ValueError(f"set_boxes: boxes[{i}] has a non-positive edge {boxes[i]}")
+                m.geom_pos[g] = boxes[i].center
+                m.geom_size[g] = half
+                m.geom_contype[g] = OBSTACLE_CONTYPE
+                m.geom_conaffinity[g] = OBSTACLE_CONAFFINITY
+                m.geom_group[g] = 0
+            else:
+                # Parked below the floor, tiny and with no collision bits.
+                half = np.full(3, 1e-3)
+                m.geom_pos[g] = (0.0, 0.0, -1.0 - i)
+                m.geom_size[g] = half
+                m.geom_contype[g] = 0
+                m.geom_conaffinity[g] = 0
+                m.geom_group[g] = _HIDDEN_GROUP
+            m.geom_quat[g] = (1.0, 0.0, 0.0, 0.0)
+            m.geom_rbound[g] = float(np.linalg.norm(half))
+            m.geom_aabb[g] = (0.0, 0.0, 0.0, *half)
+        self._refit_world_bvh()
+        self._boxes = boxes
+        self._pairs = self._collision_pairs()
+
+    def _refit_world_bvh(self) -> None:
+        """Recompute the world body's bounding boxes (midphase) from its geoms.
+
+        The tree's shape stays what the compiler built; only the boxes change, which
+        keeps it a valid hierarchy wherever the geoms have moved.
+        """
+        m = self._model
+        start, count = int(m.body_bvhadr[0]), int(m.body_bvhnum[0])
+        for node in range(start + count - 1, start - 1, -1):
+            geom = int(m.bvh_nodeid[node])
+            if geom >= 0:
+                if geom in self._slots:
+                    m.bvh_aabb[node] = (*m.geom_pos[geom], *m.geom_size[geom])
+                continue
+            # Children are numbered from the body's first node.
+            left, right = (start + int(c) for c in m.bvh_child[node])
+            lo = np.minimum(
+                m.bvh_aabb[left, :3] - m.bvh_aabb[left, 3:],
+                m.bvh_aabb[right, :3] - m.bvh_aabb[right, 3:],
+            )
+            hi = np.maximum(
+                m.bvh_aabb[left, :3] + m.bvh_aabb[left, 3:],
+                m.bvh_aabb[right, :3] + m.bvh_aabb[right, 3:],
+            )
+            m.bvh_aabb[node] = (*((lo + hi) / 2), *((hi - lo) / 2))
+
+    # ------------------------------------------------------------------ queries
+    def _set_q(self, q: np.ndarray) -> None:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (3,):
+            raise ValueError(f"q: expected shape (3,), got {q.shape}")
+        self._data.qpos[self._qadr] = q
+        mujoco.mj_kinematics(self._model, self._data)
+
+    def ee_position(self, q: np.ndarray) -> np.ndarray:
+        """``(3,)`` world position (m) of the ``ee`` site at joint angles ``q`` (rad)."""
+        self._set_q(q)
+        return self._data.site_xpos[self._site].copy()
+
+    def within_limits(self, q: np.ndarray) -> bool:
+        """True when every joint angle of ``q`` (rad) is inside its range."""
+        q = np.asarray(q, dtype=float)
+        return bool(np.all(q >= self._limits[:, 0]) and np.all(q <= self._limits[:, 1]))
+
+    def collides_arm(self, q: np.ndarray) -> bool:
+        """True when a geom of the arm is in contact at ``q`` (rad).
+
+        Contacts come from ``mj_collision``; the arm's bits only admit obstacles,
+        the floor (moving links) and the forearm/base-column pair.
+        """
+        self._set_q(q)
+        mujoco.mj_collision(self._model, self._data)
+        n = self._data.ncon
+        if n == 0:
+            return False
+        contact = self._data.contact
+        return bool(
+            np.any(self._is_arm_geom[contact.geom1[:n]] | self._is_arm_geom[contact.geom2[:n]])
+        )
+
+    def is_valid(self, q: np.ndarray) -> bool:
+        """Inside the joint limits and free of collision: a validity callable for planners."""
+        return self.within_limits(q) and not self.collides_arm(q)
+
+    def _collision_pairs(self) -> list[tuple[int, int]]:
+        m = self._model
+        pairs = set()
+        for a in self._arm_geoms:
+            for b in range(m.ngeom):
+                if self._is_arm_geom[b] or m.geom_bodyid[b] == m.geom_bodyid[a]:
+                    continue
+                if (m.geom_contype[a] & m.geom_conaffinity[b]) or (
+                    m.geom_contype[b] & m.geom_conaffinity[a]
+                ):
+                    pairs.add((int(a), b))
+        for a, b in zip(m.pair_geom1, m.pair_geom2, strict=True):
+            if self._is_arm_geom[a] or self._is_arm_geom[b]:
+                pairs.add((int(a), int(b)))
+        return sorted(pairs)
+
+    def clearance_arm(self, q: np.ndarray) -> float:
+        """Smallest signed distance (m) from the arm to anything it can collide with.
+
+        Negative means penetration. The same geom pairs as :meth:`collides_arm`
+        (obstacles, floor, forearm/base column), capped at ``config.clearance_max``.
+        """
+        self._set_q(q)
+        best = self.config.clearance_max
+        for a, b in self._pairs:
+            dist = mujoco.mj_geomDistance(self._model, self._data, a, b, best, None)
+            best = min(best, dist)
+        return float(best)
+
+    # ------------------------------------------------------------------ sampling and IK
+    def sample_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """``(3,)`` collision-free joint angles (rad), uniform within the limits.
+
+        Raises RuntimeError after ``config.goal_attempts`` colliding draws.
+        """
+        low, high = self._limits[:, 0], self._limits[:, 1]
+        for _ in range(self.config.goal_attempts):
+            q = rng.uniform(low, high)
+            if not self.collides_arm(q):
+                return q
+        raise RuntimeError(
+            f"no collision-free arm configuration in {self.config.goal_attempts} draws; "
+            "the obstacles fill the arm's workspace"
+        )
+
+    def sample_reachable_goal(self, rng: np.random.Generator) -> np.ndarray:
+        """``(3,)`` ee position (m) of a random collision-free configuration."""
+        return self.ee_position(self.sample_configuration(rng))
+
+    def _dls(self, target: np.ndarray, q: np.ndarray, tol: float) -> tuple[np.ndarray, float]:
+        """One damped-least-squares run from ``q``; returns (q, |ee - target|)."""
+        m, d, cfg = self._model, self._data, self.config
+        low, high = self._limits[:, 0], self._limits[:, 1]
+        jac = np.zeros((3, m.nv))
+        lam2 = cfg.ik_damping**2
+        q = np.clip(np.asarray(q, dtype=float), low, high)
+        err = np.inf
+        for _ in range(cfg.ik_max_iters):
+            self._set_q(q)
+            residual = target - d.site_xpos[self._site]
+            err = float(np.linalg.norm(residual))
+            if err <= tol:
+                break
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_jacSite(m, d, jac, None, self._site)
+            j = jac[:, self._dofadr]
+            step = j.T @ np.linalg.solve(j @ j.T + lam2 * np.eye(3), residual)
+            norm = float(np.linalg.norm(step))
+            if norm > cfg.ik_max_step:
+                step *= cfg.ik_max_step / norm
+            q = np.clip(q + step, low, high)
+        else:
+            self._set_q(q)
+            err = float(np.linalg.norm(target - d.site_xpos[self._site]))
+        return q, err
+
+    def solve_ik(
+        self,
+        target_xyz: np.ndarray,
+        q0: np.ndarray | None = None,
+        *,
+        tol: float = 1e-3,
+        rng: np.random.Generator | None = None,
+    ) -> tuple[np.ndarray, bool]:
+        """Joint angles that put the ``ee`` site at ``target_xyz``.
+
+        Args:
+            target_xyz: ``(3,)`` world position (m).
+            q0: ``(3,)`` first start (rad); the ``home`` keyframe when None.
+            tol: accepted distance (m) between the ee site and the target.
+            rng: draws the restarts; ``np.random.default_rng(0)`` when None, so the
+                answer is reproducible either way.
+
+        Returns:
+            ``(q, success)``: ``q`` is ``(3,)`` within the limits. On success it is
+            collision-free and within ``tol``; otherwise it is the closest
+            collision-free configuration found (or the clipped start when none was).
+        """
+        target = np.asarray(target_xyz, dtype=float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            raise ValueError(f"target_xyz: expected 3 finite numbers, got {target_xyz!r}")
+        if not tol > 0:
+            raise ValueError(f"tol: must be > 0, got {tol}")
+        rng = rng if rng is not None else np.random.default_rng(0)
+        low, high = self._limits[:, 0], self._limits[:, 1]
+        start = self._home if q0 is None else np.asarray(q0, dtype=float)
+        best_q, best_err = np.clip(start, low, high), np.inf
+        for attempt in range(self.config.ik_restarts + 1):
+            seed_q = start if attempt == 0 else rng.uniform(low, high)
+            q, err = self._dls(target, seed_q, tol)
+            if self.collides_arm(q):
+                continue
+            if err <= tol:
+                return q, True
+            if err < best_err:
+                best_q, best_err = q, err
+        return best_q, False
