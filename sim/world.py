@@ -295,6 +295,7 @@ class World:
         self._batch_size = batch
         self._quat = np.zeros(4)
         self.compiles = 0
+        self._clear_caches()
         self._compile(scene, capacity or (len(scene.boxes), len(scene.cylinders)))
         self.set_obstacles(scene)
 
@@ -321,6 +322,19 @@ class World:
         Gives the same answers as ``World(scene)``; recompiles only when the scene
         has more boxes or cylinders than the compiled slots.
         """
+        old = self.__dict__.get("scene")
+        if (
+            old is not None
+            and scene.obstacles == old.obstacles
+            and scene.robot_radius == old.robot_radius
+            and scene.workspace == old.workspace
+            and scene.delta == old.delta
+        ):
+            # same geometry (e.g. only start/goal changed): every model array and
+            # cached table is already right
+            self.scene = scene
+            return
+        self._clear_caches()
         need = (len(scene.boxes), len(scene.cylinders))
         if need[0] > self.capacity[0] or need[1] > self.capacity[1]:
             self._compile(scene, (max(need[0], self.capacity[0]), max(need[1], self.capacity[1])))
@@ -357,13 +371,74 @@ class World:
 
     def _near_obstacles(self, low: np.ndarray, high: np.ndarray) -> np.ndarray:
         """True for each box ``[low, high]`` (N, 3) that the robot-inflated obstacle AABBs touch."""
+        near = np.zeros(len(low), dtype=bool)
         if len(self._aabb_low) == 0:
-            return np.zeros(len(low), dtype=bool)
+            return near
         r = self.scene.robot_radius
-        lo = self._aabb_low[None] - r
-        hi = self._aabb_high[None] + r
-        overlap = np.all((high[:, None] >= lo) & (low[:, None] <= hi), axis=2)
-        return overlap.any(axis=1)
+        lo = self._aabb_low - r
+        hi = self._aabb_high + r
+        # one obstacle and one axis at a time: a (N, K, 3) temporary costs more than the test
+        for k in range(len(lo)):
+            hit = (high[:, 0] >= lo[k, 0]) & (low[:, 0] <= hi[k, 0])
+            hit &= (high[:, 1] >= lo[k, 1]) & (low[:, 1] <= hi[k, 1])
+            hit &= (high[:, 2] >= lo[k, 2]) & (low[:, 2] <= hi[k, 2])
+            near |= hit
+        return near
+
+    def _near_lattice(self, lattice: Lattice, move: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`_near_obstacles` for every lattice point, or for every segment from
+        each point ``i`` to ``i + move`` -> bool ``lattice.shape``.
+
+        The lattice is a product of three axes, so the box test factors into three
+        1-D tests and an outer product. Entries whose ``i + move`` leaves the lattice
+        are meaningless (callers mask them out).
+        """
+        near = np.zeros(lattice.shape, dtype=bool)
+        if len(self._aabb_low) == 0:
+            return near
+        r = self.scene.robot_radius
+        lo = self._aabb_low - r
+        hi = self._aabb_high + r
+        low, high = [], []
+        for a, coords in enumerate(self._axes(lattice)):
+            m = 0 if move is None else int(move[a])
+            other = coords.copy()
+            if m > 0:
+                other[:-m] = coords[m:]
+            elif m < 0:
+                other[-m:] = coords[:m]
+            low.append(np.minimum(coords, other))
+            high.append(np.maximum(coords, other))
+        for k in range(len(lo)):
+            x, y, z = ((high[a] >= lo[k, a]) & (low[a] <= hi[k, a]) for a in range(3))
+            near |= x[:, None, None] & y[None, :, None] & z[None, None, :]
+        return near
+
+    # -- lattice caches -----------------------------------------------------------
+    # Occupancy and edge tables depend only on the placed geometry and the lattice,
+    # so they are kept until set_obstacles changes the geometry; callers get copies.
+    _CACHE_ENTRIES = 8
+
+    def _axes(self, lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-axis coordinates (m): ``lattice.position(i)[a] == axes[a][i[a]]`` bitwise."""
+        return tuple(  # same arithmetic as Lattice.position, so the same floats
+            np.asarray(lattice.origin)[a] + lattice.delta * np.arange(n, dtype=np.float64)
+            for a, n in enumerate(lattice.shape)
+        )
+
+    def _flat_positions(self, lattice: Lattice) -> np.ndarray:
+        """``lattice.positions().reshape(-1, 3)``, cached (it does not depend on obstacles)."""
+        cache = self.__dict__.setdefault("_position_cache", {})
+        pos = cache.get(lattice)
+        if pos is None:
+            if len(cache) >= self._CACHE_ENTRIES:
+                cache.clear()
+            pos = cache[lattice] = lattice.positions().reshape(-1, 3)
+        return pos
+
+    def _clear_caches(self) -> None:
+        self._occupancy_cache: dict[Lattice, np.ndarray] = {}
+        self._edges_cache: dict[tuple, np.ndarray] = {}
 
     # -- queries ----------------------------------------------------------------
     def collides(self, p: np.ndarray | tuple[float, float, float]) -> bool:
@@ -474,36 +549,62 @@ class World:
 
         Only points inside a robot-inflated obstacle AABB (MuJoCo's own bounding
         boxes) are sent to ``mj_collision``; all others are free by construction.
+        The answer is cached until :meth:`set_obstacles` changes the geometry.
         """
         lattice = lattice or self.lattice
-        return self.collides_many(lattice.positions().reshape(-1, 3)).reshape(lattice.shape)
+        occ = self._occupancy_cache.get(lattice)
+        if occ is None:
+            occ = np.zeros(lattice.shape, dtype=bool)
+            near = np.flatnonzero(self._near_lattice(lattice))
+            if len(near):
+                occ.reshape(-1)[near] = self._batch.points(self._flat_positions(lattice)[near])
+            if len(self._occupancy_cache) >= self._CACHE_ENTRIES:
+                self._occupancy_cache.clear()
+            self._occupancy_cache[lattice] = occ
+        return occ.copy()
 
     def edges_free(self, moves: np.ndarray, lattice: Lattice | None = None) -> np.ndarray:
         """Which lattice moves are legal -> bool ``(*lattice.shape, len(moves))``.
 
         A move from index ``i`` by offset ``moves[k]`` is legal when the target is
         inside the lattice, both ends are free and the swept segment is free.
+        The answer is cached until :meth:`set_obstacles` changes the geometry.
         """
         lattice = lattice or self.lattice
-        moves = np.asarray(moves, dtype=np.int64)
-        index = np.stack(
-            np.meshgrid(*(np.arange(n) for n in lattice.shape), indexing="ij"), axis=-1
-        ).reshape(-1, 3)
-        free = ~self.occupancy(lattice).reshape(-1)
-        flat = np.ravel_multi_index(index.T, lattice.shape)
-        legal = np.zeros((len(index), len(moves)), dtype=bool)
+        moves = np.asarray(moves, dtype=np.int64).reshape(-1, 3)
+        key = (lattice, moves.tobytes())
+        legal = self._edges_cache.get(key)
+        if legal is None:
+            legal = self._edges_free(moves, lattice)
+            if len(self._edges_cache) >= self._CACHE_ENTRIES:
+                self._edges_cache.clear()
+            self._edges_cache[key] = legal
+        return legal.copy()
+
+    def _edges_free(self, moves: np.ndarray, lattice: Lattice) -> np.ndarray:
+        shape = lattice.shape
+        free = ~self.occupancy(lattice)
+        strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
+        legal = np.zeros((len(moves), *shape), dtype=bool)
+        sources, targets, where = [], [], []
         for k, move in enumerate(moves):
-            target = index + move
-            inside = lattice.contains(target)
-            ok = inside & free
-            tflat = np.ravel_multi_index(np.where(inside[:, None], target, 0).T, lattice.shape)
-            ok &= free[tflat]
-            if ok.any():
-                src = lattice.position(index[ok])
-                dst = lattice.position(target[ok])
-                ok[ok] = self.segments_free(src, dst)
-            legal[flat, k] = ok
-        return legal.reshape(*lattice.shape, len(moves))
+            # sources whose target i + move stays inside, and those targets
+            src = tuple(slice(max(0, -m), n - max(0, m)) for m, n in zip(move, shape, strict=True))
+            dst = tuple(slice(max(0, m), n - max(0, -m)) for m, n in zip(move, shape, strict=True))
+            if any(s.start >= s.stop for s in src):
+                continue
+            ok = legal[k]
+            ok[src] = free[src] & free[dst]
+            check = np.flatnonzero(ok & self._near_lattice(lattice, move))
+            sources.append(check)
+            targets.append(check + int(move @ strides))
+            where.append(check + k * lattice.size)
+        if sources and sum(map(len, sources)):
+            # one batched query for every move: fewer, fuller mj_collision calls
+            pos = self._flat_positions(lattice)
+            src, dst = np.concatenate(sources), np.concatenate(targets)
+            legal.reshape(-1)[np.concatenate(where)] = ~self._batch.segments(pos[src], pos[dst])
+        return np.moveaxis(legal, 0, -1).copy()
 
     # -- physics model helpers --------------------------------------------------
     def reset_physics(self, position: np.ndarray | None = None) -> None:
