@@ -1,0 +1,200 @@
+"""Run folders, atomic writes and checkpoint IO.
+
+A run folder ``runs/<env>__<algo>__<seed>__<time>/`` holds ``config.json``,
+``metrics.csv`` (one row per episode), ``checkpoint.pt`` (what a policy needs:
+network weights, network shape, config, env id and kwargs, normalisation),
+``resume.pt`` (what an exact resume needs on top: target network, optimiser,
+replay buffer, RNG states, counters), ``reward.png`` and ``eval.json``.
+Every file is written to a temporary sibling and renamed, so a killed run never
+leaves a half-written file behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from learning.networks import ObsNormaliser, QNetwork
+
+CHECKPOINT_FORMAT = "mjpath-dqn-v1"
+
+#: metrics.csv columns, in order.
+METRIC_FIELDS = ("episode", "step", "return", "length", "epsilon", "loss", "success", "collisions")
+
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be read, or does not fit the requested env."""
+
+
+def default_run_dir(
+    env_id: str, algo: str, seed: int, root: str | os.PathLike[str] = "runs"
+) -> Path:
+    """``<root>/<env>__<algo>__<seed>__<unix time>`` with ``/`` in the env id made ``-``."""
+    return Path(root) / f"{env_id.replace('/', '-')}__{algo}__{seed}__{int(time.time())}"
+
+
+def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder + rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_json_atomic(path: str | os.PathLike[str], payload: Any) -> None:
+    write_bytes_atomic(path, (json.dumps(payload, indent=2, sort_keys=True) + "\n").encode())
+
+
+def torch_save_atomic(path: str | os.PathLike[str], payload: Any) -> None:
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    write_bytes_atomic(path, buffer.getvalue())
+
+
+def write_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
+    """All episode rows, atomically (cheap: a few thousand rows)."""
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=METRIC_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row[k] for k in METRIC_FIELDS})
+    write_bytes_atomic(path, out.getvalue().encode())
+
+
+def read_metrics_csv(path: str | os.PathLike[str]) -> list[dict[str, float]]:
+    with open(path, newline="") as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def save_policy_checkpoint(
+    path: str | os.PathLike[str],
+    q_network: QNetwork,
+    normaliser: ObsNormaliser,
+    *,
+    hidden: Sequence[int],
+    config: dict[str, Any],
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    extra: dict[str, Any] | None = None,
+) -> None:
+    """``checkpoint.pt``: everything :func:`load_policy_checkpoint` needs to act."""
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "algo": "dqn",
+        "env_id": env_id,
+        "env_kwargs": dict(env_kwargs),
+        "config": config,
+        "network": {
+            "obs_dim": q_network.obs_dim,
+            "n_actions": q_network.n_actions,
+            "hidden": list(hidden),
+            "dueling": q_network.dueling,
+        },
+        "normalisation": normaliser.to_dict(),
+        "state_dict": q_network.state_dict(),
+        **(extra or {}),
+    }
+    torch_save_atomic(path, payload)
+
+
+def load_policy_checkpoint(
+    path: str | os.PathLike[str],
+) -> tuple[QNetwork, ObsNormaliser, dict[str, Any]]:
+    """The Q-network (eval mode), its observation normaliser and the checkpoint dict.
+
+    Raises:
+        CheckpointError: missing, unreadable, foreign or inconsistent file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint not found: {path}")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # torch raises several types for a damaged file
+        raise CheckpointError(
+            f"cannot read checkpoint {path}: {exc.__class__.__name__}: {exc}"
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(
+            f"{path} is not an mjpath DQN checkpoint (format {CHECKPOINT_FORMAT})"
+        )
+    try:
+        net = payload["network"]
+        q = QNetwork(
+            int(net["obs_dim"]),
+            int(net["n_actions"]),
+            tuple(net["hidden"]),
+            dueling=bool(net["dueling"]),
+        )
+        q.load_state_dict(payload["state_dict"])
+        normaliser = ObsNormaliser.from_dict(payload["normalisation"])
+        if normaliser.offset.shape != (q.obs_dim,) or normaliser.scale.shape != (q.obs_dim,):
+            raise ValueError(f"normalisation shape {normaliser.offset.shape} != ({q.obs_dim},)")
+    except (KeyError, TypeError, RuntimeError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint {path} is inconsistent: {exc}") from None
+    q.eval()
+    return q, normaliser, payload
+
+
+def check_checkpoint_fits(
+    payload: dict[str, Any], obs_dim: int, n_actions: int, env_id: str
+) -> None:
+    """Raise CheckpointError when a checkpoint's network does not fit an env's spaces."""
+    net = payload["network"]
+    if (net["obs_dim"], net["n_actions"]) != (obs_dim, n_actions):
+        raise CheckpointError(
+            f"checkpoint was trained on {payload['env_id']} with obs_dim={net['obs_dim']}, "
+            f"n_actions={net['n_actions']}; {env_id} has obs_dim={obs_dim}, n_actions={n_actions}"
+        )
+
+
+def plot_rewards(
+    path: str | os.PathLike[str], returns: Sequence[float], *, title: str, window: int = 50
+) -> None:
+    """Return per episode and its moving average (the thesis' figures 3.2a-3.9a)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    returns = np.asarray(returns, dtype=np.float64)
+    fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
+    episodes = np.arange(1, len(returns) + 1)
+    ax.plot(episodes, returns, lw=0.6, alpha=0.45, label="return")
+    if len(returns) >= 2:
+        w = max(1, min(window, len(returns) // 5 or 1))
+        avg = np.convolve(returns, np.ones(w) / w, mode="valid")
+        ax.plot(episodes[w - 1 :], avg, lw=1.8, label=f"moving average ({w})")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("return")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    write_bytes_atomic(path, buffer.getvalue())
