@@ -1,0 +1,557 @@
+"""Imitation of the A* expert on GridNav: expert datasets, behaviour cloning, DAgger.
+
+* **Dataset** (:func:`expert_dataset`): one sample per expert step on each map: the
+  features of :class:`sim.gridmaps.ObsSpec` at the current cell (history and visits
+  as the expert produced them), the label = the A* path's next move (4-connected,
+  ``planners.astar.GridSearch``), and the set of *all* optimal moves from the
+  distance field (``(N, 4)`` bool), because several moves are often equally short.
+* **Split** (:func:`split_by_map`): train/val/test by map, never by sample: the
+  samples of one map are correlated.
+* **Behaviour cloning** (:func:`train_bc`): an MLP policy (the seed's 11-64-32-4 with
+  ReLU and dropout 0.2 by default), Adam with exponential learning-rate decay, early
+  stopping on the validation loss. ``loss="label"`` is cross-entropy on the expert's
+  move; ``loss="optimal"`` is ``-log sum_{a optimal} p(a)``, which does not punish
+  an equally short move that A*'s tie-breaking did not pick.
+* **DAgger** (:func:`dagger`; Ross, Gordon, Bagnell, "A Reduction of Imitation
+  Learning and Structured Prediction to No-Regret Online Learning", AISTATS 2011):
+  roll out the mixture ``beta_i * expert + (1 - beta_i) * learner`` on the training
+  maps, label every visited state with the expert from that state, aggregate,
+  retrain.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from planners.astar import GridSearch
+from sim.gridmaps import MOVES, GridMap, GridNavSim, ObsSpec, optimal_moves
+
+# ----------------------------------------------------------------------------- data
+
+
+@dataclass
+class NavDataset:
+    """Samples with their maps; ``.npz`` keys extend the external file's layout.
+
+    Attributes:
+        X: ``(N, F)`` float32 features (``spec`` layout).
+        y: ``(N,)`` int8 expert move.
+        optimal: ``(N, 4)`` bool, every move on some shortest path.
+        map_ids: ``(N,)`` int64 index into the per-map arrays.
+        maps: the maps (per-map arrays are derived from them).
+        spec: feature layout.
+    """
+
+    X: np.ndarray
+    y: np.ndarray
+    optimal: np.ndarray
+    map_ids: np.ndarray
+    maps: list[GridMap]
+    spec: ObsSpec
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+    def subset_maps(self, keep: np.ndarray) -> NavDataset:
+        """The samples of the maps whose index is in ``keep`` (maps renumbered)."""
+        keep = np.asarray(keep, dtype=np.int64)
+        new_id = np.full(len(self.maps), -1, np.int64)
+        new_id[keep] = np.arange(len(keep))
+        rows = new_id[self.map_ids] >= 0
+        return NavDataset(
+            self.X[rows],
+            self.y[rows],
+            self.optimal[rows],
+            new_id[self.map_ids[rows]],
+            [self.maps[i] for i in keep],
+            self.spec,
+        )
+
+    def save(self, path: str | Path) -> None:
+        """Write ``.npz`` atomically: ``X_train y_train env_indices path_lengths
+        obstacle_counts obstacle_densities`` (external layout; ``path_lengths`` =
+        samples + 1 per map) plus ``map_ids map_seeds optimal_moves starts goals
+        occupancy obs_spec``."""
+        path = Path(path)
+        n_cells = np.array([m.occupancy.size for m in self.maps])
+        counts = np.array([m.occupancy.sum() for m in self.maps], np.int64)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez_compressed(
+            tmp,
+            X_train=self.X.astype(np.float32),
+            y_train=self.y.astype(np.int8),
+            env_indices=np.arange(len(self.maps), dtype=np.int64),
+            path_lengths=np.bincount(self.map_ids, minlength=len(self.maps)) + 1,
+            obstacle_counts=counts,
+            obstacle_densities=counts / n_cells,
+            map_ids=self.map_ids,
+            map_seeds=np.array([m.seed for m in self.maps], np.int64),
+            optimal_moves=self.optimal,
+            starts=np.array([m.start for m in self.maps], np.int64),
+            goals=np.array([m.goal for m in self.maps], np.int64),
+            occupancy=np.stack([m.occupancy for m in self.maps]),
+            obs_spec=json.dumps(dataclasses.asdict(self.spec)),
+        )
+        tmp.replace(path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> NavDataset:
+        """Read a file written by :meth:`save`."""
+        with np.load(path) as d:
+            maps = [
+                GridMap(o, tuple(s), tuple(g), int(seed))
+                for o, s, g, seed in zip(
+                    d["occupancy"], d["starts"], d["goals"], d["map_seeds"], strict=True
+                )
+            ]
+            spec = ObsSpec(**json.loads(str(d["obs_spec"])))
+            return cls(d["X_train"], d["y_train"], d["optimal_moves"], d["map_ids"], maps, spec)
+
+
+def path_actions(path: np.ndarray) -> np.ndarray:
+    """Move indices ``(N-1,)`` along a 4-connected cell path ``(N, 2)``."""
+    steps = np.diff(path, axis=0)
+    match = np.all(steps[:, None, :] == MOVES[None], axis=2)
+    if not np.all(match.sum(axis=1) == 1):
+        raise ValueError("path is not a sequence of 4-connected moves")
+    return match.argmax(axis=1)
+
+
+class Expert:
+    """The A* expert on a set of maps: next move and optimal-move set from any cell."""
+
+    def __init__(self, maps: list[GridMap]) -> None:
+        self.maps = maps
+        self.searches = [GridSearch(m.occupancy, connectivity=4, cost="unit") for m in maps]
+        self.dist = np.stack([m.distance() for m in maps])
+
+    def act(self, idx: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """A*'s first move from ``pos[i]`` on map ``idx[i]`` (pos must not be the goal)."""
+        out = np.empty(len(idx), np.int64)
+        for k, (i, p) in enumerate(zip(idx, pos, strict=True)):
+            path = self.searches[i].plan(p, self.maps[i].goal).path
+            out[k] = path_actions(path[:2])[0]
+        return out
+
+    def optimal(self, idx: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """``(B, 4)`` optimal-move masks."""
+        return optimal_moves(self.dist[idx], pos)
+
+
+def expert_dataset(maps: list[GridMap], spec: ObsSpec) -> NavDataset:
+    """One sample per step of the A* path on every map (see the module docstring)."""
+    expert = Expert(maps)
+    plans = [s.plan(m.start, m.goal) for s, m in zip(expert.searches, maps, strict=True)]
+    actions = [path_actions(p.path) for p in plans]
+    sim = GridNavSim(maps, spec)
+    xs, ys, opts, ids = [], [], [], []
+    for t in range(max(len(a) for a in actions)):
+        rows = np.flatnonzero(~sim.done)
+        a = np.zeros(len(maps), np.int64)
+        a[rows] = [actions[i][t] for i in rows]
+        xs.append(sim.observe()[rows])
+        ys.append(a[rows])
+        opts.append(expert.optimal(rows, sim.pos[rows]))
+        ids.append(rows)
+        sim.step(a)
+    if not sim.success.all():
+        raise RuntimeError("the A* expert did not reach every goal")
+    order = np.argsort(np.concatenate(ids), kind="stable")  # map-contiguous, like the external file
+    return NavDataset(
+        np.concatenate(xs)[order],
+        np.concatenate(ys)[order].astype(np.int8),
+        np.concatenate(opts)[order],
+        np.concatenate(ids)[order].astype(np.int64),
+        maps,
+        spec,
+    )
+
+
+def split_by_map(
+    n_maps: int, fractions: tuple[float, float, float], rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Disjoint map indices ``(train, val, test)`` in the given proportions."""
+    f = np.asarray(fractions, dtype=float)
+    if f.shape != (3,) or np.any(f < 0) or not np.isclose(f.sum(), 1.0):
+        raise ValueError(
+            f"fractions must be three non-negative numbers summing to 1, got {fractions}"
+        )
+    perm = rng.permutation(n_maps)
+    a, b = round(f[0] * n_maps), round((f[0] + f[1]) * n_maps)
+    return np.sort(perm[:a]), np.sort(perm[a:b]), np.sort(perm[b:])
+
+
+# ----------------------------------------------------------------------------- policy
+
+
+class PolicyMLP(nn.Module):
+    """``features (B, F) -> logits (B, 4)``; ReLU hidden layers with dropout.
+
+    The goal delta is scaled by ``1/9`` inside the network (a buffer), so a saved
+    state dict carries its input normalisation.
+    """
+
+    def __init__(self, spec: ObsSpec, hidden: tuple[int, ...] = (64, 32), dropout: float = 0.2):
+        super().__init__()
+        self.spec, self.hidden, self.dropout = spec, tuple(hidden), dropout
+        scale = np.ones(spec.size, np.float32)
+        if spec.goal_delta:
+            v2 = spec.view * spec.view
+            scale[v2 : v2 + 2] = 9.0
+        self.register_buffer("obs_scale", torch.as_tensor(scale))
+        layers: list[nn.Module] = []
+        width = spec.size
+        for h in hidden:
+            layers += [nn.Linear(width, h), nn.ReLU(), nn.Dropout(dropout)]
+            width = h
+        layers.append(nn.Linear(width, 4))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x / self.obs_scale)
+
+    def checkpoint(self, extra: dict | None = None) -> dict:
+        """Everything needed to rebuild and act: weights, spec, architecture."""
+        return {
+            "state_dict": self.state_dict(),
+            "spec": dataclasses.asdict(self.spec),
+            "hidden": list(self.hidden),
+            "dropout": self.dropout,
+            **(extra or {}),
+        }
+
+    @classmethod
+    def from_checkpoint(cls, ckpt: dict) -> PolicyMLP:
+        net = cls(ObsSpec(**ckpt["spec"]), tuple(ckpt["hidden"]), ckpt["dropout"])
+        net.load_state_dict(ckpt["state_dict"])
+        return net.eval()
+
+
+def policy_actions(net: PolicyMLP, X: np.ndarray, free: np.ndarray | None = None) -> np.ndarray:
+    """Greedy moves ``(B,)``; with ``free (B, 4)`` blocked moves are masked out."""
+    with torch.no_grad():
+        logits = net(torch.from_numpy(np.ascontiguousarray(X, dtype=np.float32)))
+    if free is not None:
+        logits = logits.masked_fill(torch.from_numpy(~free), -torch.inf)
+    return logits.argmax(dim=1).numpy()
+
+
+# ----------------------------------------------------------------------------- BC
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """Behaviour-cloning settings.
+
+    Attributes:
+        hidden: hidden widths; ``(64, 32)`` is the seed's network.
+        dropout: dropout after each hidden layer.
+        lr: Adam learning rate.
+        lr_decay: per-epoch multiplicative decay of the learning rate.
+        batch_size: minibatch size.
+        max_epochs: epoch limit.
+        patience: epochs without a better validation loss before stopping.
+        loss: ``"label"`` (cross-entropy on A*'s move) or ``"optimal"``.
+        weight_decay: Adam L2 coefficient.
+        seed: torch seed for initialisation and shuffling.
+    """
+
+    hidden: tuple[int, ...] = (64, 32)
+    dropout: float = 0.2
+    lr: float = 1e-3
+    lr_decay: float = 0.98
+    batch_size: int = 64
+    max_epochs: int = 100
+    patience: int = 10
+    loss: str = "label"
+    weight_decay: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.loss not in ("label", "optimal"):
+            raise ValueError(f"loss must be 'label' or 'optimal', got {self.loss!r}")
+        if self.batch_size < 1 or self.max_epochs < 1 or self.lr <= 0:
+            raise ValueError(f"bad BC settings: {self}")
+
+
+@dataclass
+class BCResult:
+    """Trained policy and its learning curve (one entry per epoch)."""
+
+    net: PolicyMLP
+    train_loss: list[float]
+    val_loss: list[float]
+    val_optimal_acc: list[float]
+    best_epoch: int
+    seconds: float
+
+
+def _loss(logits: torch.Tensor, y: torch.Tensor, opt: torch.Tensor, kind: str) -> torch.Tensor:
+    if kind == "label":
+        return nn.functional.cross_entropy(logits, y)
+    logp = torch.log_softmax(logits, dim=1).masked_fill(~opt, -torch.inf)
+    return -torch.logsumexp(logp, dim=1).mean()
+
+
+def train_bc(
+    train: NavDataset, val: NavDataset, cfg: BCConfig, init: PolicyMLP | None = None
+) -> BCResult:
+    """Fit a policy on ``train``; keep the weights of the best validation epoch."""
+    if len(train) == 0 or len(val) == 0:
+        raise ValueError("train_bc needs non-empty train and validation sets")
+    if train.spec != val.spec:
+        raise ValueError("train and validation sets have different feature layouts")
+    t0 = time.perf_counter()
+    gen = torch.Generator().manual_seed(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    net = (
+        copy.deepcopy(init) if init is not None else PolicyMLP(train.spec, cfg.hidden, cfg.dropout)
+    )
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=cfg.lr_decay)
+    tx, ty = torch.from_numpy(train.X), torch.from_numpy(train.y.astype(np.int64))
+    to = torch.from_numpy(train.optimal)
+    vx, vy = torch.from_numpy(val.X), torch.from_numpy(val.y.astype(np.int64))
+    vo = torch.from_numpy(val.optimal)
+    best, best_state, best_epoch, since = np.inf, copy.deepcopy(net.state_dict()), 0, 0
+    tl, vl, va = [], [], []
+    for epoch in range(cfg.max_epochs):
+        net.train()
+        perm = torch.randperm(len(tx), generator=gen)
+        total = 0.0
+        for i in range(0, len(perm), cfg.batch_size):
+            b = perm[i : i + cfg.batch_size]
+            loss = _loss(net(tx[b]), ty[b], to[b], cfg.loss)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(b)
+        sched.step()
+        net.eval()
+        with torch.no_grad():
+            logits = net(vx)
+            v = float(_loss(logits, vy, vo, cfg.loss))
+            pred = logits.argmax(dim=1)
+            acc = float(vo[torch.arange(len(pred)), pred].float().mean())
+        tl.append(total / len(tx))
+        vl.append(v)
+        va.append(acc)
+        if v < best - 1e-6:
+            best, best_state, best_epoch, since = v, copy.deepcopy(net.state_dict()), epoch, 0
+        else:
+            since += 1
+            if since >= cfg.patience:
+                break
+    net.load_state_dict(best_state)
+    net.eval()
+    return BCResult(net, tl, vl, va, best_epoch, time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- DAgger
+
+
+@dataclass(frozen=True)
+class DAggerConfig:
+    """DAgger settings.
+
+    Attributes:
+        iterations: rollout-aggregate-retrain rounds after the initial BC fit.
+        beta: expert mixing probability in the first round; round ``i`` (from 0)
+            uses ``beta * beta_decay**i`` (per step, per episode independently).
+        beta_decay: see ``beta``.
+        rollout_steps: steps per rollout episode.
+        warm_start: retrain from the previous weights (else from scratch).
+        mask_blocked: the learner never picks a blocked move during rollouts.
+        seed: Generator seed for the mixing draws.
+    """
+
+    iterations: int = 5
+    beta: float = 0.5
+    beta_decay: float = 0.5
+    rollout_steps: int = 50
+    warm_start: bool = True
+    mask_blocked: bool = True
+    seed: int = 0
+
+
+@dataclass
+class DAggerResult:
+    """Final policy, the aggregated data and per-round statistics."""
+
+    net: PolicyMLP
+    data: NavDataset
+    rounds: list[dict]
+
+
+def _unique_rows(ds: NavDataset) -> NavDataset:
+    """Drop repeated (map, features) samples, keeping the first (loops repeat states)."""
+    key = np.concatenate([ds.map_ids[:, None].astype(np.float32), ds.X], axis=1)
+    _, first = np.unique(
+        np.ascontiguousarray(key).view(np.void(key.shape[1] * 4)), return_index=True
+    )
+    keep = np.sort(first)
+    return NavDataset(ds.X[keep], ds.y[keep], ds.optimal[keep], ds.map_ids[keep], ds.maps, ds.spec)
+
+
+def collect_on_policy(
+    net: PolicyMLP,
+    expert: Expert,
+    maps: list[GridMap],
+    beta: float,
+    steps: int,
+    rng: np.random.Generator,
+    mask_blocked: bool = True,
+) -> tuple[NavDataset, float]:
+    """Roll out the mixed policy on ``maps``; every visited state, expert-labelled.
+
+    Returns the samples and the success rate of these (mixed-policy) episodes.
+    """
+    sim = GridNavSim(maps, net.spec)
+    xs, ys, opts, ids = [], [], [], []
+    for _ in range(steps):
+        rows = np.flatnonzero(~sim.done)
+        if len(rows) == 0:
+            break
+        x = sim.observe()[rows]
+        label = expert.act(rows, sim.pos[rows])
+        learner = policy_actions(net, x, sim.free_moves()[rows] if mask_blocked else None)
+        use_expert = rng.random(len(rows)) < beta
+        a = np.zeros(len(maps), np.int64)
+        a[rows] = np.where(use_expert, label, learner)
+        xs.append(x)
+        ys.append(label)
+        opts.append(expert.optimal(rows, sim.pos[rows]))
+        ids.append(rows)
+        sim.step(a)
+    ds = NavDataset(
+        np.concatenate(xs),
+        np.concatenate(ys).astype(np.int8),
+        np.concatenate(opts),
+        np.concatenate(ids).astype(np.int64),
+        maps,
+        net.spec,
+    )
+    return ds, float(sim.success.mean())
+
+
+def _concat(a: NavDataset, b: NavDataset) -> NavDataset:
+    if a.maps is not b.maps:
+        raise ValueError("DAgger aggregates samples of one map list")
+    return NavDataset(
+        np.concatenate([a.X, b.X]),
+        np.concatenate([a.y, b.y]),
+        np.concatenate([a.optimal, b.optimal]),
+        np.concatenate([a.map_ids, b.map_ids]),
+        a.maps,
+        a.spec,
+    )
+
+
+def dagger(
+    train: NavDataset,
+    val: NavDataset,
+    bc: BCConfig,
+    cfg: DAggerConfig,
+    init: PolicyMLP | None = None,
+) -> DAggerResult:
+    """BC on ``train`` (unless ``init``), then ``cfg.iterations`` DAgger rounds."""
+    rng = np.random.default_rng(cfg.seed)
+    expert = Expert(train.maps)
+    net = init if init is not None else train_bc(train, val, bc).net
+    data, rounds = train, []
+    for i in range(cfg.iterations):
+        beta = cfg.beta * cfg.beta_decay**i
+        new, success = collect_on_policy(
+            net, expert, train.maps, beta, cfg.rollout_steps, rng, cfg.mask_blocked
+        )
+        data = _unique_rows(_concat(data, new))
+        res = train_bc(data, val, bc, init=net if cfg.warm_start else None)
+        net = res.net
+        rounds.append(
+            {
+                "round": i,
+                "beta": beta,
+                "new_samples": len(new),
+                "total_samples": len(data),
+                "rollout_success": success,
+                "val_optimal_acc": res.val_optimal_acc[res.best_epoch],
+                "epochs": len(res.val_loss),
+                "seconds": res.seconds,
+            }
+        )
+    return DAggerResult(net, data, rounds)
+
+
+# ----------------------------------------------------------------------------- runs
+
+
+@dataclass(frozen=True)
+class ImitateConfig:
+    """One imitation experiment: maps, features, split, learner.
+
+    Attributes:
+        algo: ``"bc"`` or ``"dagger"``.
+        train_maps: maps drawn for train + validation + test (seeds
+            ``sim.gridmaps.map_seeds(map_root, train_maps)``).
+        map_root: seed root of those maps (held-out evaluation uses another root).
+        split: (train, val, test) fractions, by map.
+        split_seed: Generator seed of the split.
+        spec: feature layout.
+        bc: behaviour-cloning settings (also each DAgger retrain).
+        dagger: DAgger settings (``algo="dagger"`` only).
+    """
+
+    algo: str = "bc"
+    train_maps: int = 2000
+    map_root: int = 0
+    split: tuple[float, float, float] = (0.8, 0.1, 0.1)
+    split_seed: int = 0
+    spec: ObsSpec = dataclasses.field(default_factory=ObsSpec)
+    bc: BCConfig = dataclasses.field(default_factory=BCConfig)
+    dagger: DAggerConfig = dataclasses.field(default_factory=DAggerConfig)
+
+    def __post_init__(self) -> None:
+        if self.algo not in ("bc", "dagger"):
+            raise ValueError(f"algo must be 'bc' or 'dagger', got {self.algo!r}")
+        if self.train_maps < 10:
+            raise ValueError(f"train_maps must be >= 10, got {self.train_maps}")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class ImitateResult:
+    """Trained policy, the three map-disjoint datasets and DAgger's rounds."""
+
+    net: PolicyMLP
+    train: NavDataset
+    val: NavDataset
+    test: NavDataset
+    rounds: list[dict]
+    seconds: float
+
+
+def imitate(cfg: ImitateConfig) -> ImitateResult:
+    """Draw maps, build the expert dataset, split by map, train (BC or DAgger)."""
+    from sim.gridmaps import map_seeds, maps_from_seeds
+
+    t0 = time.perf_counter()
+    data = expert_dataset(maps_from_seeds(map_seeds(cfg.map_root, cfg.train_maps)), cfg.spec)
+    tr, va, te = split_by_map(len(data.maps), cfg.split, np.random.default_rng(cfg.split_seed))
+    train, val, test = data.subset_maps(tr), data.subset_maps(va), data.subset_maps(te)
+    if cfg.algo == "bc":
+        net, rounds = train_bc(train, val, cfg.bc).net, []
+    else:
+        res = dagger(train, val, cfg.bc, cfg.dagger)
+        net, rounds = res.net, res.rounds
+    return ImitateResult(net, train, val, test, rounds, time.perf_counter() - t0)

@@ -1,0 +1,139 @@
+"""Expert datasets, map splits, behaviour cloning, DAgger and the navigation metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from learning.imitation import (
+    BCConfig,
+    DAggerConfig,
+    Expert,
+    NavDataset,
+    PolicyMLP,
+    collect_on_policy,
+    dagger,
+    expert_dataset,
+    split_by_map,
+    train_bc,
+)
+from learning.imitation_eval import (
+    dataset_accuracy,
+    decision_timing,
+    expert_navigator,
+    learner_navigator,
+    random_navigator,
+    rollout,
+)
+from sim.gridmaps import DOWN, RIGHT, GridMap, ObsSpec, map_seeds, maps_from_seeds
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def maps() -> list[GridMap]:
+    return maps_from_seeds(map_seeds(3, 150))
+
+
+@pytest.fixture(scope="module")
+def data(maps) -> NavDataset:
+    return expert_dataset(maps, ObsSpec())
+
+
+def test_expert_dataset_of_a_hand_built_map_equals_the_documented_layout():
+    occ = np.zeros((10, 10), bool)
+    occ[1, 0] = occ[1, 1] = True  # wall below the start: the only way is right first
+    ds = expert_dataset([GridMap(occ, (0, 0), (2, 0))], ObsSpec(history=1))
+    # path (0,0) (0,1) (0,2) (1,2) (2,2) (2,1) (2,0): 6 moves
+    assert len(ds) == 6 and ds.y.dtype == np.int8 and ds.X.dtype == np.float32
+    np.testing.assert_array_equal(ds.y, [RIGHT, RIGHT, DOWN, DOWN, 2, 2])
+    np.testing.assert_array_equal(ds.X[0], [1, 1, 1, 1, 0, 0, 1, 1, 1, 2, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(ds.X[1], [1, 1, 1, 0, 0, 0, 1, 1, 0, 2, -1, 0, 0, 0, 1])
+    np.testing.assert_array_equal(ds.optimal[0], [False, False, False, True])
+
+
+def test_every_label_is_an_optimal_move(data):
+    assert np.all(data.optimal[np.arange(len(data)), data.y])
+    assert data.optimal.sum(axis=1).min() >= 1
+
+
+def test_split_has_no_map_in_two_parts(data):
+    tr, va, te = split_by_map(len(data.maps), (0.7, 0.15, 0.15), np.random.default_rng(0))
+    assert len(np.intersect1d(tr, va)) == len(np.intersect1d(tr, te)) == 0
+    assert len(np.intersect1d(va, te)) == 0
+    assert len(tr) + len(va) + len(te) == len(data.maps)
+    seeds = [{m.seed for m in data.subset_maps(p).maps} for p in (tr, va, te)]
+    assert not (seeds[0] & seeds[1]) and not (seeds[0] & seeds[2]) and not (seeds[1] & seeds[2])
+    sub = data.subset_maps(va)
+    assert len(sub) == np.isin(data.map_ids, va).sum()
+
+
+def test_saved_file_has_the_external_key_layout(data, tmp_path, shared_data):
+    path = tmp_path / "d.npz"
+    data.save(path)
+    ours = np.load(path)
+    ext = np.load(shared_data / "robot_navigation" / "large_training_dataset.npz")
+    for key in ext.files:
+        assert ours[key].dtype == ext[key].dtype, key
+        assert ours[key].shape[1:] == ext[key].shape[1:], key
+    assert ours["path_lengths"].sum() - len(data.maps) == len(ours["X_train"])
+    back = NavDataset.load(path)
+    np.testing.assert_array_equal(back.X, data.X)
+    assert [m.seed for m in back.maps] == [m.seed for m in data.maps]
+
+
+def test_bc_on_a_tiny_dataset_learns_past_a_threshold(data):
+    tr, va, _ = split_by_map(len(data.maps), (0.8, 0.2, 0.0), np.random.default_rng(1))
+    res = train_bc(data.subset_maps(tr), data.subset_maps(va), BCConfig(max_epochs=25, patience=25))
+    acc = dataset_accuracy(
+        res.net, data.subset_maps(va).X, data.subset_maps(va).y, data.subset_maps(va).optimal
+    )
+    # always-most-common-move scores ~0.3; a 3x3 view + goal delta MLP reaches ~0.9
+    assert acc["optimal_acc"] > 0.8
+    assert res.val_loss[res.best_epoch] < res.val_loss[0]
+
+
+def test_dagger_adds_expert_labelled_learner_states(maps, data):
+    net = PolicyMLP(ObsSpec()).eval()  # untrained: wanders off the expert's path
+    expert = Expert(maps)
+    new, _ = collect_on_policy(net, expert, maps, beta=0.0, steps=20, rng=np.random.default_rng(0))
+    assert len(new) > len(data)
+    # the labels are the expert's move from the learner's state
+    pos = np.stack([new.X[:, 9], new.X[:, 10]], axis=1)  # goal delta -> position
+    goals = np.array([maps[i].goal for i in new.map_ids])
+    cells = goals - pos.astype(np.int64)
+    np.testing.assert_array_equal(new.y, expert.act(new.map_ids, cells))
+    assert np.all(new.optimal[np.arange(len(new)), new.y])
+    tr, va, _ = split_by_map(len(maps), (0.8, 0.2, 0.0), np.random.default_rng(0))
+    res = dagger(
+        data.subset_maps(tr),
+        data.subset_maps(va),
+        BCConfig(max_epochs=3),
+        DAggerConfig(iterations=1, beta=0.0),
+    )
+    assert len(res.data) > len(data.subset_maps(tr)) and res.rounds[0]["new_samples"] > 0
+
+
+def test_success_metric_known_answers(maps):
+    expert = Expert(maps)
+    spec = ObsSpec()
+    ex = rollout(expert_navigator(expert), maps, spec, expert=expert).summary()
+    assert ex["success_rate"] == 1.0 and ex["path_efficiency"] == 1.0
+    assert ex["collisions_per_episode"] == 0 and ex["on_policy_optimal_acc"] == 1.0
+    rnd = rollout(
+        random_navigator(np.random.default_rng(0)), maps, spec, max_steps=50, expert=expert
+    ).summary()
+    assert rnd["success_rate"] < 0.4 and rnd["collisions_per_episode"] > 1
+    assert rnd["loop_rate"] > 0.5
+
+
+def test_masked_learner_never_collides(maps):
+    net = PolicyMLP(ObsSpec()).eval()
+    stats = rollout(learner_navigator(net, mask_blocked=True), maps[:40], ObsSpec(), 30)
+    assert stats.collisions.sum() == 0
+
+
+def test_decision_timing_is_measured(maps):
+    t = decision_timing(PolicyMLP(ObsSpec()).eval(), maps[:20], repeats=5)
+    assert 0 < t["astar_search_s"] < 1 and 0 < t["policy_decision_s"] < 1
