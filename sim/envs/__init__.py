@@ -1,1 +1,59 @@
-"""Gymnasium task adapters, one file per task, registered under the ``mjpath/`` namespace."""
+"""Gymnasium task adapters, one file per task, registered under the ``mjpath/`` namespace.
+
+``import sim`` (or ``import sim.envs``) registers every id below, so that
+``gymnasium.make("mjpath/UavGrid-D4-v0")`` works; without importing first, use
+gymnasium's module prefix: ``gymnasium.make("sim.envs:mjpath/UavGrid-D4-v0")``
+(gymnasium 1.x has no entry-point plugins any more). Keyword arguments of
+``make`` reach the env's constructor (e.g. ``delta=0.1``, ``obs_mode="relative"``).
+
+==============================  ===========================  ==========================
+id                              entry point                  task
+==============================  ===========================  ==========================
+mjpath/CartPole-v0              sim.envs.cartpole            thesis A: cart-pole
+mjpath/Cubli-v0                 sim.envs.cubli               thesis B: one-wheel Cubli
+mjpath/ArmReach-v0              sim.envs.arm_reach           thesis C: 3-DOF arm reach
+mjpath/ArmReachObstacles-v0     sim.envs.arm_reach           arm reach among boxes
+mjpath/UavGrid-D1-v0 .. D4-v0   sim.envs.uav_grid            thesis D.1-D.4 (D4: delta 0.5)
+mjpath/UavGrid-D4T1-v0          sim.envs.uav_grid            D.4 training T1 (delta 0.1)
+mjpath/UavSensor-v0             sim.envs.uav_sensor          UAV in clutter, sensor obs
+mjpath/GridNav-v0               sim.envs.gridnav             seed 2-D navigator
+==============================  ===========================  ==========================
+
+Episode lengths are the envs' own ``max_steps`` arguments (they truncate
+themselves), so the specs carry no ``max_episode_steps``.
+"""
+
+from __future__ import annotations
+
+from importlib.util import find_spec
+
+from gymnasium.envs.registration import register, registry
+
+NAMESPACE = "mjpath"
+
+_ENVS: dict[str, tuple[str, dict]] = {
+    "CartPole-v0": ("sim.envs.cartpole:CartPoleEnv", {}),
+    "Cubli-v0": ("sim.envs.cubli:CubliEnv", {}),
+    "ArmReach-v0": ("sim.envs.arm_reach:ArmReachEnv", {}),
+    "ArmReachObstacles-v0": ("sim.envs.arm_reach:ArmReachEnv", {"n_boxes": 3}),
+    "UavGrid-D1-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D1"}),
+    "UavGrid-D2-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D2"}),
+    "UavGrid-D3-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D3"}),
+    "UavGrid-D4-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D4"}),
+    "UavGrid-D4T1-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D4T1"}),
+    "UavSensor-v0": ("sim.envs.uav_sensor:UavSensorEnv", {}),
+}
+# GridNav is written in another module; register it only once that module exists,
+# so that importing sim never fails on a partial checkout.
+if find_spec("sim.envs.gridnav") is not None:
+    _ENVS["GridNav-v0"] = ("sim.envs.gridnav:GridNavEnv", {})
+
+
+def env_ids() -> list[str]:
+    """Every registered mjpath id, e.g. ``"mjpath/UavGrid-D4-v0"``."""
+    return [f"{NAMESPACE}/{name}" for name in _ENVS]
+
+
+for _name, (_entry, _kwargs) in _ENVS.items():
+    if f"{NAMESPACE}/{_name}" not in registry:
+        register(id=f"{NAMESPACE}/{_name}", entry_point=_entry, kwargs=dict(_kwargs))

@@ -1,0 +1,218 @@
+"""``mjpath/Cubli-v0``: the thesis' one-wheel Cubli (experiment B, table 3.2, eq. 3.2).
+
+A 15 cm cube on the floor with one momentum wheel about its x axis
+(``models/cubli``). Spinning the wheel up and braking it hands the wheel's angular
+momentum to the cube, which tips about an edge onto its next face and so advances
+along y by one edge (0.15 m). The task is to travel as far as possible along +y.
+
+The controller keeps a wheel-speed set point ``direction * speed`` for the velocity
+servo ``wheel_speed`` (direction -1 = cw, +1 = ccw about the wheel's +x axis; braking
+at a cw speed tips the cube towards +y).
+
+Actions (``Discrete(5)``, table 3.2):
+
+==  ===================  ===================================================
+id  name                 effect on the set point (the brake is released
+                         by every action but 2)
+==  ===================  ===================================================
+0   rotate the disk cw   direction = -1
+1   rotate the disk ccw  direction = +1
+2   brake disk           brake on (damper ``brake``), set point 0, speed 0
+3   increase velocity    speed += ``speed_step`` (at most 350 rad/s)
+4   decrease velocity    speed -= ``speed_step`` (at least 0)
+==  ===================  ===================================================
+
+Observation (``Box``, float32, table 3.2):
+
+=====  ===================  =====  ==================================================
+index  name                 unit   range in the space
+=====  ===================  =====  ==================================================
+0      disk velocity        rad/s  [-400, 400], the wheel relative to the cube
+1      distance in Y        m      [y_min - 0.15, y_goal + 0.15], cube centre y (starts at 0)
+2      linear velocity Y    m/s    [-5, 5]
+3      phi (roll, about x)  rad    [0, 2 pi), wrapped; a tip towards +y is -pi/2
+4      theta (pitch, y)     rad    [-pi/2, pi/2]
+5      psi (yaw, z)         rad    [-pi, pi]
+=====  ===================  =====  ==================================================
+
+Euler angles are z-y-x (yaw psi, pitch theta, roll phi) of the cube's orientation.
+Table 3.2's ranges (y in [0, 2] m, theta in [0, 0.2], psi in [0, 0.1] rad) are the
+episode constraints below, read as magnitudes.
+
+Reward (eq. 3.2 with the thesis' final weights, ``info`` terms ``reward_dy``,
+``reward_vy``, ``reward_psi``): ``w_dy * (y_t - y_{t-1}) + w_vy * v_y - w_psi * |sin psi|``
+with w = (2.0, 1.0, 0.5).
+
+Start: the cube at rest on a face at the origin (keyframe ``rest``), the wheel at
+a speed uniform in [-``reset_noise``, ``reset_noise``] rad/s (1), from
+``self.np_random``.
+
+Episode end: terminated when y >= ``y_goal`` (2 m, ``info["is_success"]``), when
+|theta| > 0.2 rad or |psi| > 0.1 rad (the cube left its rolling plane), or when
+y < ``y_min`` (-0.15 m: it rolled a face backwards); truncated after
+``max_steps`` control steps (400 = 20 s; the thesis gives no length).
+
+Arguments: ``speed_step`` (50 rad/s), ``control_dt`` (0.05 s = 50 physics steps),
+``w_dy``, ``w_vy``, ``w_psi``, ``y_goal``, ``y_min``, ``theta_limit``, ``psi_limit``,
+``max_steps``, ``reset_noise``, ``render_mode`` (None or ``"rgb_array"``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from sim.envs._common import RenderHook
+from sim.mjutil import raise_on_warnings
+from sim.paths import model_path
+
+CW, CCW, BRAKE, SPEED_UP, SLOW_DOWN = range(5)
+
+#: Observation bounds. The servo caps the wheel at 350 rad/s (plus the cube's own
+#: turn rate, ~10 rad/s while tipping); a tip reaches ~1 m/s; an episode ends
+#: within one control step (< 0.1 m of travel) of y_goal or y_min.
+WHEEL_MARGIN, VY_MAX, CUBE_EDGE = 50.0, 5.0, 0.15
+
+
+def euler_zyx(quat: np.ndarray) -> tuple[float, float, float]:
+    """(phi, theta, psi) (rad): roll about x, pitch about y, yaw about z of ``quat`` (w, x, y, z)."""
+    w, x, y, z = (float(v) for v in quat)
+    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return phi, theta, psi
+
+
+class CubliEnv(gym.Env):
+    """See the module docstring (the spec)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        *,
+        speed_step: float = 50.0,
+        control_dt: float = 0.05,
+        w_dy: float = 2.0,
+        w_vy: float = 1.0,
+        w_psi: float = 0.5,
+        y_goal: float = 2.0,
+        y_min: float = -0.15,
+        theta_limit: float = 0.2,
+        psi_limit: float = 0.1,
+        max_steps: int = 400,
+        reset_noise: float = 1.0,
+        render_mode: str | None = None,
+    ) -> None:
+        m = self.model = mujoco.MjModel.from_xml_path(str(model_path("cubli/scene.xml")))
+        self.data = mujoco.MjData(m)
+        if max_steps < 1:
+            raise ValueError(f"max_steps: must be >= 1, got {max_steps}")
+        if not speed_step > 0:
+            raise ValueError(f"speed_step: must be > 0, got {speed_step}")
+        self.n_substeps = max(1, round(control_dt / m.opt.timestep))
+        self.speed_step, self.max_speed = speed_step, float(m.actuator("wheel_speed").ctrlrange[1])
+        self.w_dy, self.w_vy, self.w_psi = w_dy, w_vy, w_psi
+        self.y_goal, self.y_min = y_goal, y_min
+        self.theta_limit, self.psi_limit = theta_limit, psi_limit
+        self.max_steps, self.reset_noise = max_steps, reset_noise
+        self._speed_act = m.actuator("wheel_speed").id
+        self._brake_act = m.actuator("brake").id
+        self._wheel_dof = m.joint("wheel").dofadr[0]
+        free = m.joint("cube_free")
+        self._pos = free.qposadr[0]
+        self._quat = slice(free.qposadr[0] + 3, free.qposadr[0] + 7)
+        self._vel = free.dofadr[0]
+        self.action_space = gym.spaces.Discrete(5)
+        w_max, margin = self.max_speed + WHEEL_MARGIN, CUBE_EDGE
+        self.observation_space = gym.spaces.Box(
+            np.array(
+                [-w_max, y_min - margin, -VY_MAX, 0.0, -math.pi / 2, -math.pi], dtype=np.float32
+            ),
+            np.array(
+                [w_max, y_goal + margin, VY_MAX, 2 * math.pi, math.pi / 2, math.pi],
+                dtype=np.float32,
+            ),
+            dtype=np.float32,
+        )
+        self.render_mode = render_mode
+        self._render = RenderHook(render_mode, camera="side")
+        self.direction, self.speed, self._steps = -1, 0.0, 0
+
+    @property
+    def wheel_speed(self) -> float:
+        """Wheel angular velocity relative to the cube (rad/s)."""
+        return float(self.data.qvel[self._wheel_dof])
+
+    def _state(self) -> tuple[float, float, float, float, float, float]:
+        qpos, qvel = self.data.qpos, self.data.qvel
+        phi, theta, psi = euler_zyx(qpos[self._quat])
+        y, vy = float(qpos[self._pos + 1]), float(qvel[self._vel + 1])
+        return self.wheel_speed, y, vy, phi % (2 * math.pi), theta, psi
+
+    def _obs(self, state: tuple[float, ...]) -> np.ndarray:
+        obs = np.array(state, dtype=np.float32)
+        # phi % 2pi can round up to 2pi in float32; the space is [0, 2pi]
+        obs[3] = min(obs[3], np.float32(2 * math.pi))
+        return obs
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("rest").id)
+        self.data.qvel[self._wheel_dof] = self.np_random.uniform(
+            -self.reset_noise, self.reset_noise
+        )
+        mujoco.mj_forward(self.model, self.data)
+        self.direction, self.speed, self._steps = -1, 0.0, 0
+        state = self._state()
+        self._y = state[1]
+        return self._obs(state), {"y": state[1]}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = int(action)
+        if not 0 <= a < 5:
+            raise ValueError(f"action: expected 0..4, got {action!r}")
+        brake = 0.0
+        if a == CW:
+            self.direction = -1
+        elif a == CCW:
+            self.direction = 1
+        elif a == BRAKE:
+            brake, self.speed = 1.0, 0.0
+        elif a == SPEED_UP:
+            self.speed = min(self.speed + self.speed_step, self.max_speed)
+        else:
+            self.speed = max(self.speed - self.speed_step, 0.0)
+        self.data.ctrl[self._speed_act] = self.direction * self.speed
+        self.data.ctrl[self._brake_act] = brake
+        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        raise_on_warnings(self.data, "Cubli step")
+        self._steps += 1
+        state = self._state()
+        _, y, vy, _, theta, psi = state
+        dy, self._y = y - self._y, y
+        terms = {
+            "reward_dy": self.w_dy * dy,
+            "reward_vy": self.w_vy * vy,
+            "reward_psi": -self.w_psi * abs(math.sin(psi)),
+        }
+        reward = terms["reward_dy"] + terms["reward_vy"] + terms["reward_psi"]
+        success = y >= self.y_goal
+        failed = abs(theta) > self.theta_limit or abs(psi) > self.psi_limit or y < self.y_min
+        terminated = success or failed
+        truncated = not terminated and self._steps >= self.max_steps
+        info = {"y": y, "is_success": success, "set_point": self.direction * self.speed, **terms}
+        return self._obs(state), reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        return self._render.frame(self.model, self.data)
+
+    def close(self) -> None:
+        self._render.close()
+        super().close()
