@@ -128,9 +128,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     r = report["rollout"]
+    eff = "n/a" if r["path_efficiency"] is None else f"{r['path_efficiency']:.3f}"
     print(
-        f"{run_dir}: success {r['success_rate']:.3f}  efficiency {r['path_efficiency']:.3f}  "
-        f"collisions/ep {r['collisions_per_episode']:.3f}  on-policy optimal {r['on_policy_optimal_acc']:.3f}"
+        f"{run_dir}: success {r['success_rate']:.3f}  efficiency {eff}  "
+        f"collisions/ep {r['collisions_per_episode']:.3f}  "
+        f"on-policy optimal {r['on_policy_optimal_acc']:.3f}"
     )
     return 0
 

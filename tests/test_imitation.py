@@ -137,3 +137,31 @@ def test_masked_learner_never_collides(maps):
 def test_decision_timing_is_measured(maps):
     t = decision_timing(PolicyMLP(ObsSpec()).eval(), maps[:20], repeats=5)
     assert 0 < t["astar_search_s"] < 1 and 0 < t["policy_decision_s"] < 1
+
+
+def test_cli_dataset_writes_file_and_refuses_bad_spec(tmp_path):
+    import scripts.dataset as cli
+
+    out = tmp_path / "d.npz"
+    assert cli.main(["--maps", "5", "--history", "2", "--out", str(out)]) == 0
+    assert np.load(out)["X_train"].shape[1] == ObsSpec(history=2).size
+    assert cli.main(["--maps", "5", "--view", "4", "--out", str(tmp_path / "bad.npz")]) == 1
+    assert not (tmp_path / "bad.npz").exists()
+
+
+def test_cli_imitate_trains_evaluates_and_reloads(tmp_path):
+    import json
+
+    import scripts.imitate as cli
+
+    run = tmp_path / "run"
+    args = ["--train-maps", "40", "--eval-maps", "10", "--epochs", "2", "--run-dir", str(run)]
+    assert cli.main(["--algo", "dagger", "--dagger-iters", "1", *args]) == 0
+    report = json.loads((run / "eval.json").read_text())
+    assert {"rollout", "rollout_unmasked", "test_split", "timing"} <= report.keys()
+    again = tmp_path / "again"
+    ckpt = ["--checkpoint", str(run / "checkpoint.pt"), "--eval-maps", "10"]
+    assert cli.main([*ckpt, "--run-dir", str(again)]) == 0
+    again_report = json.loads((again / "eval.json").read_text())
+    assert again_report["rollout"] == report["rollout"]  # same maps, same greedy policy
+    assert cli.main(["--map-root", "4", "--eval-root", "4", *args]) == 1
