@@ -33,7 +33,15 @@ import torch
 from torch import nn
 
 from planners.astar import GridSearch
-from sim.gridmaps import MOVES, GridMap, GridNavSim, ObsSpec, optimal_moves
+from sim.gridmaps import (
+    MOVES,
+    GridMap,
+    GridNavSim,
+    ObsSpec,
+    map_seeds,
+    maps_from_seeds,
+    optimal_moves,
+)
 
 # ----------------------------------------------------------------------------- data
 
@@ -372,6 +380,10 @@ class DAggerConfig:
         warm_start: retrain from the previous weights (else from scratch).
         mask_blocked: the learner never picks a blocked move during rollouts.
         seed: Generator seed for the mixing draws.
+        fresh_maps: 0 = roll out on the training maps every round; n > 0 = roll
+            out on n new maps per round, seeds ``map_seeds(fresh_root, ...)`` (more
+            map diversity, the expert labels them like any other).
+        fresh_root: seed root of those maps (must differ from the held-out root).
     """
 
     iterations: int = 5
@@ -381,6 +393,8 @@ class DAggerConfig:
     warm_start: bool = True
     mask_blocked: bool = True
     seed: int = 0
+    fresh_maps: int = 0
+    fresh_root: int = 1
 
 
 @dataclass
@@ -444,14 +458,14 @@ def collect_on_policy(
 
 
 def _concat(a: NavDataset, b: NavDataset) -> NavDataset:
-    if a.maps is not b.maps:
-        raise ValueError("DAgger aggregates samples of one map list")
+    """Samples of both; map lists are joined unless ``b`` refers to ``a``'s maps."""
+    same = a.maps is b.maps
     return NavDataset(
         np.concatenate([a.X, b.X]),
         np.concatenate([a.y, b.y]),
         np.concatenate([a.optimal, b.optimal]),
-        np.concatenate([a.map_ids, b.map_ids]),
-        a.maps,
+        np.concatenate([a.map_ids, b.map_ids + (0 if same else len(a.maps))]),
+        a.maps if same else a.maps + b.maps,
         a.spec,
     )
 
@@ -468,10 +482,15 @@ def dagger(
     expert = Expert(train.maps)
     net = init if init is not None else train_bc(train, val, bc).net
     data, rounds = train, []
+    fresh = map_seeds(cfg.fresh_root, cfg.fresh_maps * cfg.iterations)
     for i in range(cfg.iterations):
         beta = cfg.beta * cfg.beta_decay**i
+        maps, ex = train.maps, expert
+        if cfg.fresh_maps:
+            maps = maps_from_seeds(fresh[i * cfg.fresh_maps : (i + 1) * cfg.fresh_maps])
+            ex = Expert(maps)
         new, success = collect_on_policy(
-            net, expert, train.maps, beta, cfg.rollout_steps, rng, cfg.mask_blocked
+            net, ex, maps, beta, cfg.rollout_steps, rng, cfg.mask_blocked
         )
         data = _unique_rows(_concat(data, new))
         res = train_bc(data, val, bc, init=net if cfg.warm_start else None)
@@ -543,8 +562,8 @@ class ImitateResult:
 
 def imitate(cfg: ImitateConfig) -> ImitateResult:
     """Draw maps, build the expert dataset, split by map, train (BC or DAgger)."""
-    from sim.gridmaps import map_seeds, maps_from_seeds
-
+    if cfg.algo == "dagger" and cfg.dagger.fresh_maps and cfg.dagger.fresh_root == cfg.map_root:
+        raise ValueError("DAgger's fresh maps need a seed root other than the training maps'")
     t0 = time.perf_counter()
     data = expert_dataset(maps_from_seeds(map_seeds(cfg.map_root, cfg.train_maps)), cfg.spec)
     tr, va, te = split_by_map(len(data.maps), cfg.split, np.random.default_rng(cfg.split_seed))

@@ -57,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--beta", type=float, default=0.5)
     p.add_argument("--beta-decay", type=float, default=0.5)
     p.add_argument("--rollout-steps", type=int, default=50)
+    p.add_argument("--fresh-maps", type=int, default=0, help="DAgger: new maps per round")
+    p.add_argument("--fresh-root", type=int, default=1, help="DAgger: seed root of those")
     p.add_argument("--checkpoint", type=Path, help="evaluate this checkpoint instead of training")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     p.add_argument("--run-dir", type=Path, help="default runs/GridNav-v0__<algo>__<seed>__<time>")
@@ -64,8 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     seed_everything(args.seed)
     try:
-        if args.map_root == args.eval_root:
-            raise ValueError("--map-root and --eval-root must differ (held-out maps)")
+        if args.eval_root in (args.map_root, args.fresh_root if args.fresh_maps else None):
+            raise ValueError("--eval-root must differ from --map-root and --fresh-root")
         eval_maps = maps_from_seeds(map_seeds(args.eval_root, args.eval_maps))
         run_dir = args.run_dir or runs.default_run_dir("mjpath/GridNav-v0", args.algo, args.seed)
         config, test, net = vars(args).copy(), None, None
@@ -96,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
                     args.beta_decay,
                     args.rollout_steps,
                     seed=args.seed,
+                    fresh_maps=args.fresh_maps,
+                    fresh_root=args.fresh_root,
                 ),
             )
             res = imitate(cfg)

@@ -165,3 +165,19 @@ def test_cli_imitate_trains_evaluates_and_reloads(tmp_path):
     again_report = json.loads((again / "eval.json").read_text())
     assert again_report["rollout"] == report["rollout"]  # same maps, same greedy policy
     assert cli.main(["--map-root", "4", "--eval-root", "4", *args]) == 1
+    assert cli.main(["--fresh-maps", "5", "--fresh-root", "999", *args]) == 1
+
+
+def test_dagger_on_fresh_maps_aggregates_their_samples(data):
+    tr, va, _ = split_by_map(len(data.maps), (0.8, 0.2, 0.0), np.random.default_rng(0))
+    train = data.subset_maps(tr)
+    res = dagger(
+        train,
+        data.subset_maps(va),
+        BCConfig(max_epochs=2),
+        DAggerConfig(iterations=2, fresh_maps=15, fresh_root=7),
+    )
+    assert len(res.data.maps) == len(train.maps) + 30
+    assert {m.seed for m in res.data.maps[-30:]} == set(range(7_000_000, 7_000_030))
+    fresh = res.data.map_ids >= len(train.maps)
+    assert fresh.any() and np.all(res.data.optimal[np.arange(len(res.data)), res.data.y])
