@@ -1,0 +1,432 @@
+"""Rollouts and the thesis' reliability harness (found-path and collision rates).
+
+The test of thesis section 3.4.4 (table 3.13): ``repeats`` x ``trials`` episodes,
+each on a fresh random layout with random start and goal, drawn from the env's
+``reset(seed=...)``. Trial ``i`` of repeat ``r`` always uses the env seed
+``seeds(seed, r, trials)[i]``, so every policy -- a trained Q-network, a scripted
+policy, the A* planner -- is scored on the very same pairs and layouts, and the
+numbers do not depend on how many envs run side by side.
+
+Per trial:
+
+* *found* -- the episode ended with ``info["is_success"]`` (for the UAV tasks:
+  the goal was reached within the step limit; for other tasks the env's own
+  success flag, e.g. ArmReach reaching sigma);
+* *collided* -- at least one move was refused for collision (``info["collision"]``);
+* *path ratio* (found trials) -- accepted moves / the lattice-optimal number of moves
+  (``info["optimal_steps"]`` on the episode's last step, from the env's
+  breadth-first search on the same edge graph the step rule uses), i.e. path
+  length / A*-optimal length.
+
+The report (:class:`EvalReport`, written as JSON) has per-repeat rates and their
+means. Policies act on batches: :class:`QPolicy` (greedy on a checkpoint),
+:class:`ScriptedPolicy` (a function of the observation) and
+:class:`LatticePlannerPolicy` (follows a shortest lattice path).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from learning import runs
+from learning.dqn import make_env
+from learning.networks import ObsNormaliser, QNetwork
+
+
+class Policy(Protocol):
+    """A batched policy; ``slot`` identifies one of the envs run side by side."""
+
+    name: str
+
+    def reset(self, slot: int, env: gym.Env, obs: np.ndarray, info: dict[str, Any]) -> None:
+        """A new trial starts in ``slot`` (``env`` is that slot's env)."""
+
+    def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        """Actions ``(k,)`` for observations ``(k, obs_dim)`` of the envs in ``slots``."""
+
+
+class QPolicy:
+    """Greedy policy of a Q-network: ``argmax_a Q(normalise(obs), a)``."""
+
+    def __init__(self, q_network: QNetwork, normaliser: ObsNormaliser, name: str = "dqn") -> None:
+        self.q, self.normalise, self.name = q_network.eval(), normaliser, name
+
+    @classmethod
+    def from_checkpoint(cls, path: str) -> tuple[QPolicy, dict[str, Any]]:
+        q, normaliser, payload = runs.load_policy_checkpoint(path)
+        return cls(q, normaliser), payload
+
+    def reset(self, slot: int, env: gym.Env, obs: np.ndarray, info: dict[str, Any]) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return self.q(torch.from_numpy(self.normalise(obs))).argmax(dim=1).numpy()
+
+
+class ScriptedPolicy:
+    """``fn(obs) -> action`` applied to each observation (tests, baselines)."""
+
+    def __init__(self, fn: Callable[[np.ndarray], int], name: str = "scripted") -> None:
+        self.fn, self.name = fn, name
+
+    def reset(self, slot: int, env: gym.Env, obs: np.ndarray, info: dict[str, Any]) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        return np.array([self.fn(o) for o in obs], dtype=np.int64)
+
+
+class LatticePlannerPolicy:
+    """Follows a shortest path on the env's own lattice graph (the A* expert).
+
+    ``planner="astar"``: at reset, a breadth-first distance field from the goal is
+    computed on the episode's edge table (``task.plus``, the very edges the step
+    rule accepts; BFS is A* with a zero heuristic on these unit-cost moves, and
+    exact, unlike an occupancy-grid A* that misses a segment clipping a thin
+    cylinder between two free points). Each step takes the first thesis action
+    (in action order) that leads to a waypoint one move closer, so the path is
+    lattice-optimal and never refused. Sampling planners are scored by
+    :class:`ContinuousPlanner` instead.
+    """
+
+    def __init__(self, planner: str = "astar") -> None:
+        if planner != "astar":
+            raise ValueError(f"LatticePlannerPolicy follows lattice paths; {planner!r} is not one")
+        self.planner, self.name = planner, planner
+        self.tasks: dict[int, Any] = {}
+        self.fields: dict[int, np.ndarray] = {}
+
+    def reset(self, slot: int, env: gym.Env, obs: np.ndarray, info: dict[str, Any]) -> None:
+        task = getattr(env.unwrapped, "task", None)
+        if task is None or not hasattr(task, "plus"):
+            raise ValueError(
+                f"{env.spec.id if env.spec else env}: planner baselines need a UavGrid env"
+            )
+        self.tasks[slot] = task
+        self.fields[slot] = lattice_distance_field(task.plus, tuple(task.goal_index))
+
+    def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(slots), np.int64)
+        for n, s in enumerate(slots):
+            task, dist = self.tasks[s], self.fields[s]
+            here = tuple(task.index)
+            for action, target in _neighbours(task.plus, here):
+                if dist[target] == dist[here] - 1:
+                    out[n] = action
+                    break
+        return out
+
+
+# thesis action -> (axis, sign) on (x, y, z); the edge table's columns are +z, +y, +x
+_MOVES = ((2, 1), (2, -1), (1, 1), (1, -1), (0, 1), (0, -1))
+_COLUMN = {2: 0, 1: 1, 0: 2}
+
+
+def _neighbours(plus: np.ndarray, here: tuple[int, int, int]):
+    """``(action, index)`` of every move from ``here`` whose segment is free."""
+    for action, (axis, sign) in enumerate(_MOVES):
+        target = list(here)
+        target[axis] += sign
+        if not 0 <= target[axis] < plus.shape[axis]:
+            continue
+        low = here if sign > 0 else tuple(target)
+        if plus[low + (_COLUMN[axis],)]:
+            yield action, tuple(target)
+
+
+def lattice_distance_field(plus: np.ndarray, goal: tuple[int, int, int]) -> np.ndarray:
+    """Fewest moves from every waypoint to ``goal`` (-1 where unreachable), int32.
+
+    ``plus`` (nx, ny, nz, 3): free +z, +y, +x moves (``World.edges_free`` of
+    ``THESIS_MOVES[[0, 2, 4]]``); wavefront BFS over the undirected edge graph.
+    """
+    shape = plus.shape[:3]
+    dist = np.full(shape, -1, np.int32)
+    front = np.zeros(shape, bool)
+    front[goal] = True
+    dist[goal] = 0
+    d = 0
+    while front.any():
+        d += 1
+        nxt = np.zeros(shape, bool)
+        # the edge table stores moves from their low end: +axis from i, -axis into i
+        for axis, column in ((0, 2), (1, 1), (2, 0)):
+            edge = plus[..., column]
+            lo = [slice(None)] * 3
+            hi = [slice(None)] * 3
+            lo[axis], hi[axis] = slice(0, -1), slice(1, None)
+            lo, hi = tuple(lo), tuple(hi)
+            nxt[hi] |= front[lo] & edge[lo]  # low end in the front -> high end
+            nxt[lo] |= front[hi] & edge[lo]  # high end in the front -> low end
+        nxt &= dist < 0
+        dist[nxt] = d
+        front = nxt
+    return dist
+
+
+class ContinuousPlanner:
+    """A sampling planner (``planners.sampling``, e.g. RRT-Connect) on each trial's scene.
+
+    Not a step-by-step policy: for each trial the env is reset with the trial's seed
+    (same layout, start and goal as every other policy) and the planner searches the
+    continuous workspace with the env's MuJoCo point test (``World.collides`` of the
+    robot sphere) at a motion-check resolution of ``delta / 10``. *found* = the
+    planner returned a path; *collided* is always False (its motions are checked);
+    the path ratio is its **continuous** Euclidean length over the lattice-optimal
+    length, so it can be below 1 (no snapping to lattice moves).
+    """
+
+    def __init__(self, planner: str = "rrt_connect", max_iterations: int = 20_000) -> None:
+        try:
+            self.sampling = importlib.import_module("planners.sampling")
+        except ImportError as exc:
+            raise ValueError(f"planner {planner!r} needs planners.sampling ({exc})") from None
+        self.planner, self.name, self.max_iterations = planner, planner, max_iterations
+
+    def trial(self, env: gym.Env, seed: int) -> TrialResult:
+        env.reset(seed=seed)
+        base = env.unwrapped
+        task = getattr(base, "task", None)
+        if task is None or not hasattr(task, "world"):
+            raise ValueError("sampling-planner baselines need a UavGrid env")
+        scene, world, delta = task.scene, task.world, float(base.config.delta)
+        bounds = np.array([[0.0, side] for side in scene.workspace])
+        result = self.sampling.plan(
+            self.planner, bounds, lambda x: not world.collides(x), scene.start, scene.goal,
+            seed=seed, resolution=delta / 10, max_iterations=self.max_iterations,
+        )  # fmt: skip
+        optimal = float(base.optimal_steps())
+        moves = result.cost / delta if result.success else 0.0
+        path = [list(map(float, p)) for p in result.path]
+        return TrialResult(seed, bool(result.success), False, math.nan, max(0, len(path) - 1),
+                           moves, optimal, path)  # fmt: skip
+
+
+@dataclass
+class TrialResult:
+    """One trial's outcome."""
+
+    seed: int
+    found: bool
+    collided: bool
+    ret: float
+    steps: int
+    moves: float  #: accepted moves (steps minus refused ones); planners: length / delta
+    optimal_steps: float  #: lattice-optimal moves from the start (nan if unknown)
+    waypoints: list[list[float]] = field(default_factory=list)  #: visited positions (m)
+
+
+@dataclass
+class EvalReport:
+    """The JSON written by ``scripts/evaluate.py`` (see the module docstring)."""
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+    policy: str
+    trials: int
+    seed: int
+    mode: str
+    repeats: list[dict[str, float]]
+    found_path_rate: float
+    collision_rate: float
+    found_path_rate_std: float
+    collision_rate_std: float
+    mean_return: float
+    mean_path_ratio: float
+    mean_steps: float
+    seconds: float
+    physics: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def trial_seeds(seed: int, repeat: int, trials: int) -> np.ndarray:
+    """The env seeds of repeat ``repeat``: identical for every policy."""
+    return np.random.default_rng([seed, repeat]).integers(0, 2**31 - 1, size=trials)
+
+
+def _position(env: gym.Env, info: Mapping[str, Any]) -> list[float] | None:
+    pos = info.get("position", info.get("pos"))
+    if pos is None:
+        pos = getattr(getattr(env.unwrapped, "task", None), "position", None)
+    return None if pos is None else [float(x) for x in np.asarray(pos).reshape(-1)]
+
+
+def run_trials(
+    env_id: str,
+    policy: Policy,
+    seeds: np.ndarray,
+    *,
+    env_kwargs: Mapping[str, Any] | None = None,
+    batch: int = 32,
+    record_waypoints: bool = False,
+) -> list[TrialResult]:
+    """Run one greedy episode per seed, ``batch`` envs side by side; results in seed order."""
+    if isinstance(policy, ContinuousPlanner):
+        env = make_env(env_id, env_kwargs)
+        out = [policy.trial(env, int(s)) for s in seeds]
+        env.close()
+        return out
+    envs = [make_env(env_id, env_kwargs) for _ in range(min(batch, len(seeds)))]
+    results: list[TrialResult | None] = [None] * len(seeds)
+    obs = np.zeros((len(envs), *envs[0].observation_space.shape), np.float32)
+    current = np.full(len(envs), -1)  # trial index per slot, -1 idle
+    acc: list[TrialResult | None] = [None] * len(envs)
+    next_trial = 0
+
+    def start(slot: int) -> None:
+        nonlocal next_trial
+        if next_trial >= len(seeds):
+            current[slot] = -1
+            return
+        i, next_trial = next_trial, next_trial + 1
+        o, info = envs[slot].reset(seed=int(seeds[i]))
+        obs[slot], current[slot] = o, i
+        acc[slot] = TrialResult(int(seeds[i]), False, False, 0.0, 0, 0, math.nan)
+        if record_waypoints:
+            acc[slot].waypoints.append(_position(envs[slot], info) or [])
+        policy.reset(slot, envs[slot], obs[slot], info)
+
+    for slot in range(len(envs)):
+        start(slot)
+    while (current >= 0).any():
+        slots = np.flatnonzero(current >= 0)
+        actions = policy.act(obs[slots], slots)
+        for slot, action in zip(slots, actions, strict=True):
+            o, r, term, trunc, info = envs[slot].step(int(action))
+            t = acc[slot]
+            t.ret += float(r)
+            t.steps += 1
+            refused = bool(info.get("collision", False))
+            t.collided |= refused
+            t.moves += not refused
+            if record_waypoints and not refused:
+                t.waypoints.append(_position(envs[slot], info) or [])
+            obs[slot] = o
+            if term or trunc:
+                t.found = bool(info.get("is_success", info.get("success", False)))
+                t.optimal_steps = _optimal(info)
+                results[current[slot]] = t
+                start(slot)
+    for env in envs:
+        env.close()
+    return results  # type: ignore[return-value]
+
+
+def _optimal(info: Mapping[str, Any]) -> float:
+    value = info.get("optimal_steps")
+    return float(value) if value is not None and value >= 0 else math.nan
+
+
+def evaluate(
+    env_id: str,
+    policy: Policy,
+    *,
+    trials: int = 1000,
+    repeats: int = 3,
+    seed: int = 0,
+    env_kwargs: Mapping[str, Any] | None = None,
+    mode: str = "kinematic",
+    batch: int = 32,
+) -> EvalReport:
+    """The reliability test: ``repeats`` x ``trials`` greedy episodes.
+
+    ``mode="dynamic"`` also flies every found path in MuJoCo dynamics through
+    :func:`sim.replay.evaluate_paths` and adds its figures under ``physics``.
+
+    Raises:
+        ValueError: bad counts or mode; RuntimeError: dynamic mode without sim.replay.
+    """
+    if trials < 1 or repeats < 1:
+        raise ValueError(f"trials and repeats must be >= 1, got {trials}, {repeats}")
+    if mode not in ("kinematic", "dynamic"):
+        raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
+    evaluate_paths = _physics_batch() if mode == "dynamic" else None
+    t0 = time.perf_counter()
+    per_repeat, all_trials = [], []
+    for r in range(repeats):
+        results = run_trials(
+            env_id, policy, trial_seeds(seed, r, trials), env_kwargs=env_kwargs, batch=batch,
+            record_waypoints=mode == "dynamic",
+        )  # fmt: skip
+        all_trials.extend(results)
+        per_repeat.append(_summary(results))
+    found = [p["found_path_rate"] for p in per_repeat]
+    collided = [p["collision_rate"] for p in per_repeat]
+    overall = _summary(all_trials)
+    physics = None
+    if evaluate_paths is not None:
+        physics = _physics(env_id, env_kwargs, all_trials, evaluate_paths)
+    return EvalReport(
+        env_id=env_id,
+        env_kwargs=dict(env_kwargs or {}),
+        policy=policy.name,
+        trials=trials,
+        seed=seed,
+        mode=mode,
+        repeats=per_repeat,
+        found_path_rate=float(np.mean(found)),
+        collision_rate=float(np.mean(collided)),
+        found_path_rate_std=float(np.std(found)),
+        collision_rate_std=float(np.std(collided)),
+        mean_return=overall["mean_return"],
+        mean_path_ratio=overall["mean_path_ratio"],
+        mean_steps=overall["mean_steps"],
+        seconds=time.perf_counter() - t0,
+        physics=physics,
+    )
+
+
+def _summary(results: list[TrialResult]) -> dict[str, float]:
+    ratios = [t.moves / t.optimal_steps for t in results if t.found and t.optimal_steps > 0]
+    return {
+        "found_path_rate": float(np.mean([t.found for t in results])),
+        "collision_rate": float(np.mean([t.collided for t in results])),
+        "mean_return": float(np.mean([t.ret for t in results])) if results else math.nan,
+        "mean_path_ratio": float(np.mean(ratios)) if ratios else math.nan,
+        "mean_steps": float(np.mean([t.steps for t in results])),
+    }
+
+
+def _physics_batch() -> Callable[..., Any]:
+    try:
+        from sim.replay import evaluate_paths
+    except ImportError as exc:
+        raise RuntimeError(f"--mode dynamic needs sim.replay.evaluate_paths ({exc})") from None
+    return evaluate_paths
+
+
+def _physics(
+    env_id: str,
+    env_kwargs: Mapping[str, Any] | None,
+    results: list[TrialResult],
+    evaluate_paths: Callable[..., Any],
+) -> dict[str, Any]:
+    """Fly the found paths: rebuild each trial's scene from its seed (same layout)."""
+    env = make_env(env_id, env_kwargs)
+    task = getattr(env.unwrapped, "task", None)
+    if not hasattr(task, "scene"):
+        raise RuntimeError(
+            f"--mode dynamic needs a UavGrid env (with task.scene); {env_id} is not one"
+        )
+    pairs = []
+    for t in results:
+        env.reset(seed=t.seed)
+        path = np.asarray(t.waypoints, np.float64) if t.found and len(t.waypoints) > 1 else None
+        pairs.append((task.scene, path))
+    env.close()
+    report = evaluate_paths(pairs)
+    out = report.to_dict()
+    out.pop("summaries", None)
+    return out

@@ -1,0 +1,90 @@
+"""The thesis' reliability test for a trained policy or a planner, on the same random trials.
+
+    python scripts/evaluate.py --checkpoint runs/X/checkpoint.pt --trials 1000 --repeats 3 --json out.json
+    python scripts/evaluate.py --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
+    python scripts/evaluate.py --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
+
+Trials are drawn from ``--seed``: the same seed gives every policy the same layouts,
+starts and goals (see learning/evaluate.py). A checkpoint brings its env id and
+kwargs; ``--env`` may name another env with the same spaces (e.g. the T1 variant).
+Exit 0 on success; 1 with one line on stderr for a corrupt or mismatched checkpoint,
+an unknown env or an unavailable mode; 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+
+from learning import runs
+from learning.dqn import make_env
+from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--checkpoint", type=Path, help="checkpoint.pt of a trained DQN")
+    source.add_argument("--planner", choices=["astar", "rrt_connect", "rrt", "prm"],
+                        help="baseline: astar follows the lattice-optimal path; the sampling planners "
+                        "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip
+    parser.add_argument("--env", help="gymnasium id (default: the checkpoint's)")
+    parser.add_argument("--set-env", action="append", default=[], metavar="KEY=VALUE",
+                        help="env keyword (JSON value); default: the checkpoint's env kwargs")  # fmt: skip
+    parser.add_argument("--trials", type=int, default=1000)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--mode", choices=["kinematic", "dynamic"], default="kinematic")
+    parser.add_argument("--json", type=Path, help="write the report here")
+    args = parser.parse_args(argv)
+    try:
+        if args.checkpoint is not None:
+            policy, payload = QPolicy.from_checkpoint(str(args.checkpoint))
+            env_id = args.env or payload["env_id"]
+            env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
+        else:
+            if args.env is None:
+                raise ValueError("--planner needs --env")
+            planner = LatticePlannerPolicy if args.planner == "astar" else ContinuousPlanner
+            policy, payload, env_id, env_kwargs = planner(args.planner), None, args.env, {}
+        for item in args.set_env:
+            key, _, value = item.partition("=")
+            try:
+                env_kwargs[key] = json.loads(value)
+            except json.JSONDecodeError:
+                env_kwargs[key] = value
+        if payload is not None:
+            env = make_env(env_id, env_kwargs)
+            runs.check_checkpoint_fits(
+                payload, int(env.observation_space.shape[0]), int(env.action_space.n), env_id
+            )
+            env.close()
+        report = evaluate(env_id, policy, trials=args.trials, repeats=args.repeats, seed=args.seed,
+                          env_kwargs=env_kwargs, mode=args.mode)  # fmt: skip
+    except (ValueError, RuntimeError, runs.CheckpointError, gym.error.Error) as exc:
+        print(f"evaluate.py: error: {exc}", file=sys.stderr)
+        return 1
+    out = report.to_dict()
+    if args.checkpoint is not None:
+        out["checkpoint"] = str(args.checkpoint)
+    if args.json is not None:
+        runs.write_json_atomic(args.json, out)
+    print(
+        f"{env_id} {policy.name}: found {report.found_path_rate:.1%} (std {report.found_path_rate_std:.1%}), "
+        f"collisions {report.collision_rate:.1%}, path ratio {report.mean_path_ratio:.3f}, "
+        f"{report.trials} x {len(report.repeats)} trials in {report.seconds:.1f} s"
+    )
+    if report.physics is not None:
+        p = report.physics
+        print(
+            f"physics: found {p['physics_found_path_rate']:.1%}, collisions {p['physics_collision_rate']:.1%}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
