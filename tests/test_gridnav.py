@@ -164,6 +164,7 @@ def test_env_refuses_and_counts_collisions_and_ends_at_goal():
     env.reset(seed=0, options={"map": hand_map()})
     _, r, _, _, info = env.step(RIGHT)  # (0, 1) is an obstacle
     assert info["collision"] and info["pos"] == (0, 0) and info["collisions"] == 1
+    assert info["optimal_steps"] == 18 and not info["is_success"]
     assert r == pytest.approx(-0.11) and sum(info["reward_terms"].values()) == pytest.approx(r)
     _, _, _, _, info = env.step(UP)  # off the grid
     assert info["collision"] and info["collisions"] == 2

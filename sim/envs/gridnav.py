@@ -46,8 +46,9 @@ count uniform in density 0.1-0.4 of the cells, start/goal free and at Manhattan
 distance >= 3, goal reachable), unless ``options={"map": GridMap}`` fixes one.
 
 Episode end: terminated on reaching the goal; truncated after ``max_steps`` steps
-(100). ``info``: ``collision``, ``success``, ``collisions``, ``steps``, ``pos``,
-``goal``, ``reward_terms``.
+(100). ``info``: ``collision``, ``success`` (= ``is_success``, the key of
+``learning.evaluate``), ``optimal_steps`` (A* moves start -> goal), ``collisions``,
+``steps``, ``pos``, ``goal``, ``reward_terms``.
 
 Arguments: ``size``, ``density``, ``min_manhattan`` (map distribution,
 :class:`sim.gridmaps.MapConfig`), ``max_steps``, ``view``, ``goal_delta``,
@@ -123,6 +124,7 @@ class GridNavEnv(gym.Env):
             )
         self.map = fixed if fixed is not None else random_gridmap(self.np_random, self.map_config)
         self._sim = GridNavSim([self.map], self.spec_obs)
+        self._optimal_steps = int(self.map.distance()[self.map.start])
         return self._sim.observe()[0], self._info(False, (0.0, 0.0, 0.0))
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -143,6 +145,8 @@ class GridNavEnv(gym.Env):
         return {
             "collision": bool(collided),
             "success": bool(sim.success[0]),
+            "is_success": bool(sim.success[0]),
+            "optimal_steps": self._optimal_steps,
             "collisions": int(sim.collisions[0]),
             "steps": int(sim.steps[0]),
             "pos": tuple(int(x) for x in sim.pos[0]),
