@@ -261,13 +261,17 @@ class _ProbeModel:
         long_ = np.flatnonzero(~short)
         if len(long_):
             self.use("segment")
+            # poses of every segment at once (row-wise arithmetic: the same floats as
+            # per chunk), then one mj_collision per chunk
+            ca, cb = a[long_], b[long_]
+            half, mid, quat = length[long_] / 2, (ca + cb) / 2, _quat_z_to(cb - ca)
             for start in range(0, len(long_), self.count):
-                rows = long_[start : start + self.count]
-                ca, cb = a[rows], b[rows]
-                self._set_half_lengths(length[rows] / 2)
-                self._qpos[: len(rows), :3] = (ca + cb) / 2
-                self._qpos[: len(rows), 3:] = _quat_z_to(cb - ca)
-                out[rows] = self._collide(len(rows))
+                chunk = slice(start, start + self.count)
+                n = len(half[chunk])
+                self._set_half_lengths(half[chunk])
+                self._qpos[:n, :3] = mid[chunk]
+                self._qpos[:n, 3:] = quat[chunk]
+                out[long_[chunk]] = self._collide(n)
             self.use("point")
         return out
 
