@@ -196,3 +196,13 @@ def test_same_seed_same_episode():
     np.testing.assert_array_equal(oa, ob)
     for act in [0, 1, 2, 3, 3, 1]:
         np.testing.assert_array_equal(a.step(act)[0], b.step(act)[0])
+
+
+def test_registered_id_makes_this_env():
+    import gymnasium as gym
+
+    import sim.envs  # noqa: F401 -- registers the mjpath ids
+
+    env = gym.make("mjpath/GridNav-v0", history=3)
+    obs, _ = env.reset(seed=0)
+    assert isinstance(env.unwrapped, GridNavEnv) and obs.shape == (23,)
