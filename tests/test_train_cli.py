@@ -1,0 +1,116 @@
+"""scripts/train.py and scripts/evaluate.py: run folders, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(
+        f"_script_{name}", REPO / "scripts" / f"{name}.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+train_cli = _script("train")
+evaluate_cli = _script("evaluate")
+
+SMALL = ["--env", "CartPole-v1", "--preset", "thesis-a", "--steps", "600", "--no-progress",
+         "--set", "learning_starts=100", "--set", "hidden=[16,16]", "--set", "checkpoint_interval=200",
+         "--eval-trials", "4"]  # fmt: skip
+
+
+def test_train_writes_a_complete_run_folder(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert train_cli.main([*SMALL, "--out", str(out), "--seed", "3"]) == 0
+    for name in ("config.json", "metrics.csv", "checkpoint.pt", "reward.png", "eval.json"):
+        assert (out / name).is_file(), name
+    config = json.loads((out / "config.json").read_text())
+    assert config["seed"] == 3 and config["hidden"] == [16, 16] and config["total_steps"] == 600
+    report = json.loads((out / "eval.json").read_text())  # strict JSON: NaN became null
+    assert report["trials"] == 4 and report["env_id"] == "CartPole-v1"
+    header = (out / "metrics.csv").read_text().splitlines()[0]
+    assert header == "episode,step,return,length,epsilon,loss,success,collisions"
+    assert "steps/s" in capsys.readouterr().err
+
+
+def test_resume_of_a_finished_run_keeps_its_metrics(tmp_path):
+    out = tmp_path / "run"
+    assert train_cli.main([*SMALL, "--out", str(out), "--eval-trials", "0"]) == 0
+    before = (out / "metrics.csv").read_text()
+    assert (
+        train_cli.main(["--out", str(out), "--resume", "--no-progress", "--eval-trials", "0"]) == 0
+    )
+    assert (out / "metrics.csv").read_text() == before
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--set", "learning_starts=100000"], "learning_starts"),
+        (["--set", "no_such_key=1"], "unknown config key"),
+        (["--env", "mjpath/NoSuchEnv-v0"], "NoSuchEnv"),
+    ],
+)
+def test_user_errors_exit_1_with_one_line(tmp_path, capsys, argv, message):
+    assert train_cli.main([*SMALL, "--out", str(tmp_path / "r"), *argv]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and err[0].startswith("train.py: error:")
+    assert not (tmp_path / "r" / "checkpoint.pt").exists()
+
+
+def test_resume_without_a_run_folder_is_refused(tmp_path, capsys):
+    assert train_cli.main(["--resume", "--out", str(tmp_path / "none")]) == 1
+    assert "--resume needs" in capsys.readouterr().err
+
+
+def test_bad_arguments_exit_2():
+    with pytest.raises(SystemExit) as exc:
+        train_cli.main(["--steps", "10", "--episodes", "10"])
+    assert exc.value.code == 2
+
+
+def test_evaluate_cli_corrupt_and_mismatched_checkpoints(tmp_path, capsys):
+    bad = tmp_path / "checkpoint.pt"
+    bad.write_bytes(b"\x00garbage")
+    assert evaluate_cli.main(["--checkpoint", str(bad), "--trials", "2"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot read checkpoint" in err[0]
+    out = tmp_path / "run"
+    assert train_cli.main([*SMALL, "--out", str(out), "--eval-trials", "0"]) == 0
+    capsys.readouterr()
+    assert (
+        evaluate_cli.main(
+            ["--checkpoint", str(out / "checkpoint.pt"), "--env", "mjpath/UavGrid-D1-v0"]
+        )
+        == 1
+    )
+    assert "obs_dim=4" in capsys.readouterr().err
+
+
+def test_evaluate_cli_writes_the_report(tmp_path):
+    target = tmp_path / "astar.json"
+    argv = ["--planner", "astar", "--env", "mjpath/UavGrid-D1-v0", "--trials", "20", "--repeats", "2",
+            "--json", str(target)]  # fmt: skip
+    assert evaluate_cli.main(argv) == 0
+    report = json.loads(target.read_text())
+    for key in ("env_id", "trials", "repeats", "found_path_rate", "collision_rate", "mean_return",
+                "mean_path_ratio", "mean_steps", "seconds"):  # fmt: skip
+        assert key in report, key
+    assert report["found_path_rate"] == 1.0 and len(report["repeats"]) == 2
+    assert all({"found_path_rate", "collision_rate"} <= set(r) for r in report["repeats"])
+
+
+def test_scripts_have_help():
+    for module in (train_cli, evaluate_cli):
+        with pytest.raises(SystemExit) as exc:
+            module.main(["--help"])
+        assert exc.value.code == 0
