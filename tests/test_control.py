@@ -1,0 +1,115 @@
+"""Trajectory time parametrisation, the UAV position PD and the arm joint tracker."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim.control import (
+    ArmTracker,
+    ArmTrackerConfig,
+    Trajectory,
+    UavControlConfig,
+    UavController,
+    simplify_polyline,
+)
+from sim.paths import model_path
+
+
+def test_simplify_polyline_merges_collinear_and_repeated_points():
+    pts = np.array([[0, 0, 0], [0.1, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0], [0, 0, 0]])
+    out = simplify_polyline(pts)
+    np.testing.assert_array_equal(out, [[0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0], [0, 0, 0]])
+
+
+def test_trapezoid_duration_matches_the_formula():
+    # 2 m at v=1, a=2: accelerate 0.5 s over 0.25 m, cruise 1.5 m in 1.5 s, decelerate 0.5 s
+    traj = Trajectory.through(np.array([[0, 0, 0], [2.0, 0, 0]]), 1.0, 2.0)
+    assert traj.duration == pytest.approx(2.5)
+    # triangle: 0.1 m at a=2 peaks at sqrt(0.2) m/s after sqrt(0.05) s
+    short = Trajectory.through(np.array([[0, 0, 0], [0, 0.1, 0]]), 1.0, 2.0)
+    assert short.duration == pytest.approx(2 * math.sqrt(0.05))
+
+
+def test_reference_respects_limits_and_stops_at_every_corner():
+    pts = np.array([[0, 0, 0], [1.0, 0, 0], [1.0, 0.05, 0], [1.0, 0.05, 1.0]])
+    traj = Trajectory.through(pts, 0.8, 3.0)
+    t = np.linspace(-0.1, traj.duration + 0.1, 4001)
+    p, v, a = traj.sample_many(t)
+    speed = np.linalg.norm(v, axis=1)
+    assert speed.max() <= 0.8 + 1e-12
+    assert np.linalg.norm(a, axis=1).max() <= 3.0 + 1e-12
+    np.testing.assert_allclose(p[0], pts[0])
+    np.testing.assert_allclose(p[-1], pts[-1])
+    for k, tk in enumerate(traj.t_knots):
+        pk, vk, _ = traj.sample(tk)
+        np.testing.assert_allclose(pk, pts[k], atol=1e-12)
+        assert np.linalg.norm(vk) < 1e-9
+    # the velocity integrates to the position (consistent profile)
+    dt = t[1] - t[0]
+    np.testing.assert_allclose(p[1:] - p[:-1], (v[1:] + v[:-1]) / 2 * dt, atol=1e-5)
+
+
+def _uav():
+    model = mujoco.MjModel.from_xml_path(str(model_path("uav/scene.xml")))
+    return model, mujoco.MjData(model)
+
+
+def test_hover_force_is_m_g_and_holds_position():
+    model, data = _uav()
+    ctl = UavController(
+        model, Trajectory.through(np.array([[1.0, 1.0, 1.0]]), 1, 1), UavControlConfig()
+    )
+    data.qpos[:] = (1.0, 1.0, 1.0)
+    f = ctl.force(0.0, data.qpos.copy(), data.qvel.copy())
+    np.testing.assert_allclose(f, [0, 0, 0.5 * 9.81], atol=1e-12)  # the hover keyframe's 4.905 N
+    for _ in range(1000):
+        data.ctrl[:] = ctl.force(data.time, data.qpos.copy(), data.qvel.copy())
+        mujoco.mj_step(model, data)
+    np.testing.assert_allclose(data.qpos, [1, 1, 1], atol=1e-6)
+
+
+def test_forces_are_clipped_to_the_actuator_range():
+    model, _ = _uav()
+    ctl = UavController(model, Trajectory.through(np.zeros((1, 3)), 1, 1), UavControlConfig())
+    f = ctl.force(0.0, np.array([5.0, -5.0, 5.0]), np.zeros(3))
+    assert np.all(np.abs(f) <= 10.0 + 1e-12)
+    assert f[0] < 0 and f[1] > 0
+
+
+def test_speed_limit_bounds_recovery_from_a_large_error():
+    model, data = _uav()
+    cfg = UavControlConfig(speed_limit=0.5)
+    ctl = UavController(model, Trajectory.through(np.array([[2.0, 0, 1.0]]), 1, 1), cfg)
+    data.qpos[:] = (0.0, 0.0, 1.0)
+    peak = 0.0
+    for _ in range(3000):
+        data.ctrl[:] = ctl.force(data.time, data.qpos.copy(), data.qvel.copy())
+        mujoco.mj_step(model, data)
+        peak = max(peak, float(np.linalg.norm(data.qvel)))
+    assert peak < 0.5 * 1.05
+    np.testing.assert_allclose(data.qpos, [2.0, 0, 1.0], atol=1e-3)
+
+
+def test_bad_gains_are_refused():
+    with pytest.raises(ValueError, match="kp"):
+        UavControlConfig(kp=0.0)
+    with pytest.raises(ValueError, match="max_joint_speed"):
+        ArmTrackerConfig(max_joint_speed=-1.0)
+
+
+def test_arm_tracker_reaches_joint_waypoints():
+    model = mujoco.MjModel.from_xml_path(str(model_path("arm3/scene.xml")))
+    data = mujoco.MjData(model)
+    q_goal = np.array([0.6, 0.5, -0.8])
+    tracker = ArmTracker(model, np.array([[0.0, 0.0, 0.0], [0.3, 0.2, 0.0], q_goal]))
+    joints = [model.joint(n).qposadr[0] for n in ("base_yaw", "shoulder", "elbow")]
+    steps = int((tracker.trajectory.duration + 1.5) / model.opt.timestep)
+    for _ in range(steps):
+        data.ctrl[tracker.actuator_ids] = tracker.ctrl(data.time)
+        mujoco.mj_step(model, data)
+    np.testing.assert_allclose(data.qpos[joints], q_goal, atol=0.02)
+    assert not np.isnan(data.qpos).any()
