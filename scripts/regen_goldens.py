@@ -1,0 +1,111 @@
+"""Regenerate the golden replay trajectories in tests/golden/ -- on purpose only.
+
+    python scripts/regen_goldens.py [--check]
+
+Each golden .npz holds its own inputs (the scene JSON and the waypoints) and the
+replayed trajectory (every ``STRIDE``-th step of t, qpos, qvel, ctrl), so
+tests/test_replay.py replays exactly what was recorded. Run this only after a
+deliberate change to the controller, the replay or the UAV model, and say why in
+the commit. ``--check`` compares instead of writing (exit 1 on a difference).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from sim.replay import ReplayConfig, replay
+from sim.scene import Cylinder, Scene
+
+GOLDEN_DIR = Path(__file__).resolve().parents[1] / "tests" / "golden"
+STRIDE = 10
+
+
+def d4_hand_case() -> tuple[Scene, np.ndarray]:
+    """A D4 scene (two 3 m cylinders, lambda = 3) and a hand-made path around them."""
+    scene = Scene(
+        (3.0, 3.0, 3.0),
+        0.1,
+        (0.0, 1.5, 1.5),
+        (3.0, 1.5, 1.5),
+        (Cylinder((1.0, 1.3, 1.5), 0.3, 3.0), Cylinder((2.0, 1.8, 1.5), 0.3, 3.0)),
+        0.05,
+        name="d4-hand",
+    )
+    path = np.array(
+        [
+            [0.0, 1.5, 1.5],
+            [0.5, 1.5, 1.5],
+            [0.6, 2.1, 1.7],
+            [1.4, 2.1, 1.7],
+            [1.6, 1.1, 1.4],
+            [2.4, 1.1, 1.4],
+            [2.6, 1.5, 1.5],
+            [3.0, 1.5, 1.5],
+        ]
+    )
+    return scene, path
+
+
+CASES = {"replay_d4.npz": d4_hand_case}
+
+
+def record(scene: Scene, path: np.ndarray) -> dict[str, np.ndarray]:
+    """The golden arrays of one case."""
+    report = replay(scene, path, ReplayConfig())
+    return {
+        "scene_json": np.array(json.dumps(scene.to_dict(), sort_keys=True)),
+        "path": path,
+        "stride": np.array(STRIDE),
+        "t": report.t[::STRIDE],
+        "qpos": report.qpos[::STRIDE],
+        "qvel": report.qvel[::STRIDE],
+        "ctrl": report.ctrl[::STRIDE],
+        "n_steps": np.array(len(report.t)),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="compare, do not write")
+    args = parser.parse_args(argv)
+    status = 0
+    for name, case in CASES.items():
+        arrays = record(*case())
+        target = GOLDEN_DIR / name
+        if args.check:
+            if not target.is_file():
+                print(f"{target}: missing", file=sys.stderr)
+                status = 1
+                continue
+            old = np.load(target)
+            same = all(
+                np.allclose(old[k], arrays[k], rtol=0, atol=1e-9)
+                for k in ("t", "qpos", "qvel", "ctrl")
+                if old[k].shape == arrays[k].shape
+            ) and all(old[k].shape == arrays[k].shape for k in ("t", "qpos", "qvel", "ctrl"))
+            print(f"{target}: {'same' if same else 'DIFFERENT'}")
+            status |= 0 if same else 1
+            continue
+        GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=GOLDEN_DIR, prefix=f".{name}.", suffix=".npz")
+        os.close(fd)
+        try:
+            np.savez_compressed(tmp, **arrays)
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        print(f"wrote {target} ({int(arrays['n_steps'])} steps, every {STRIDE}th kept)")
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

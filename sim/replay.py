@@ -1,0 +1,501 @@
+"""Fly a waypoint path in MuJoCo dynamics and report what really happened.
+
+:func:`replay` puts the UAV at rest on the first waypoint, lets the
+:class:`~sim.control.UavController` track the time-parametrised path with
+``mj_step`` on :attr:`World.model <sim.world.World>` (the physics model holding
+the same obstacle geoms every planner was checked against), and returns a
+:class:`ReplayReport`: the trajectory, whether and when the goal was reached, the
+deviation from the planned polyline, the minimum clearance
+(:meth:`World.clearance`, i.e. ``mj_geomDistance``) and every contact of the UAV
+with an obstacle. Contacts here are real: the UAV bounces off, it is not refused.
+
+:func:`evaluate_paths` flies a batch and gives the physics-validated reliability
+figures (``physics_found_path_rate``, ``physics_collision_rate``) reported
+beside the lattice figures by ``scripts/evaluate.py --mode dynamic``.
+
+Everything is deterministic: same scene, path and config, same bytes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from sim.control import Trajectory, UavControlConfig, UavController
+from sim.mjutil import MujocoWarning, raise_on_warnings, warnings_of
+from sim.scene import Scene
+from sim.world import CONTACT_TOLERANCE, World
+
+
+class ReplayError(ValueError):
+    """A path cannot be flown as given (malformed, or not starting at the start)."""
+
+
+class OnWarning(StrEnum):
+    """What a MuJoCo warning counter does to a replay."""
+
+    RAISE = "raise"  # stop with sim.mjutil.MujocoWarning
+    RECORD = "record"  # finish (or stop at the first NaN) and list it in the report
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    """Settings of one replay.
+
+    Attributes:
+        control: controller gains and speed/acceleration/force limits.
+        goal_tolerance: the goal is reached when the UAV centre is within this (m).
+        settle_speed: the flight ends early once the reference has arrived and the
+            UAV is within ``goal_tolerance`` and slower than this (m/s).
+        extra_time: time (s) allowed after the reference arrives before giving up.
+        start_tolerance: the path's first waypoint must be this close to the
+            scene's start (m).
+        clearance_every: compute the clearance every this many physics steps
+            (and at the last one); 1 = every 2 ms step.
+        on_warning: raise on a MuJoCo warning, or record it.
+    """
+
+    control: UavControlConfig = field(default_factory=UavControlConfig)
+    goal_tolerance: float = 0.05
+    settle_speed: float = 0.05
+    extra_time: float = 3.0
+    start_tolerance: float = 1e-6
+    clearance_every: int = 5
+    on_warning: OnWarning = OnWarning.RAISE
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact of the UAV with an obstacle at one physics step.
+
+    Attributes:
+        t: simulation time (s).
+        geom1, geom2: MuJoCo geom names (the UAV's and the obstacle's).
+        depth: penetration depth (m, > 0).
+        pos: contact point (m).
+    """
+
+    t: float
+    geom1: str
+    geom2: str
+    depth: float
+    pos: tuple[float, float, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "t": self.t,
+            "geom1": self.geom1,
+            "geom2": self.geom2,
+            "depth": self.depth,
+            "pos": list(self.pos),
+        }
+
+
+@dataclass(frozen=True)
+class ReplayReport:
+    """What happened when a path was flown.
+
+    Attributes:
+        t: ``(T,)`` time (s) of each recorded step (0 first, every physics step).
+        qpos, qvel: ``(T, 3)`` UAV position (m) and velocity (m/s).
+        ctrl: ``(T, 3)`` actuator forces (N) applied from that time on.
+        reference: ``(T, 3)`` reference position (m) of the controller.
+        planned: ``(K, 3)`` the planned waypoints flown (as given).
+        reached_goal: ended within ``goal_tolerance`` of the scene's goal.
+        time_to_goal: first time (s) within ``goal_tolerance`` of the goal
+            (``nan`` if never).
+        rms_deviation, max_deviation: distance (m) of the flown positions from the
+            planned polyline.
+        min_clearance: smallest signed surface distance (m) to any obstacle seen
+            along the flight (negative: penetration; 10 m cap when no obstacles).
+        contacts: every UAV-obstacle contact deeper than ``CONTACT_TOLERANCE``.
+        warnings: MuJoCo warning counters that fired (empty when clean).
+        duration: planned duration (s) of the reference trajectory.
+        wall_s: wall-clock time (s) of the simulation loop.
+    """
+
+    t: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    reference: np.ndarray
+    planned: np.ndarray
+    reached_goal: bool
+    time_to_goal: float
+    rms_deviation: float
+    max_deviation: float
+    min_clearance: float
+    contacts: tuple[Contact, ...]
+    warnings: dict[str, int]
+    duration: float
+    wall_s: float
+
+    @property
+    def collided(self) -> bool:
+        """True when the flight touched an obstacle."""
+        return len(self.contacts) > 0
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time (s)."""
+        return float(self.t[-1])
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.sim_time / self.wall_s if self.wall_s > 0 else math.inf
+
+    def summary(self) -> dict[str, Any]:
+        """The scalar figures, JSON-ready (no trajectory arrays)."""
+        ttg = self.time_to_goal
+        return {
+            "reached_goal": self.reached_goal,
+            "collided": self.collided,
+            "time_to_goal": None if math.isnan(ttg) else ttg,
+            "rms_deviation": self.rms_deviation,
+            "max_deviation": self.max_deviation,
+            "min_clearance": self.min_clearance,
+            "n_contacts": len(self.contacts),
+            "max_contact_depth": max((c.depth for c in self.contacts), default=0.0),
+            "warnings": dict(self.warnings),
+            "planned_duration": self.duration,
+            "sim_time": self.sim_time,
+            "wall_s": self.wall_s,
+            "realtime_factor": self.realtime_factor,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """Summary plus every contact, the planned path and the trajectory."""
+        return {
+            **self.summary(),
+            "contacts": [c.to_dict() for c in self.contacts],
+            "planned": self.planned.tolist(),
+            "trajectory": {
+                "t": self.t.tolist(),
+                "qpos": self.qpos.tolist(),
+                "qvel": self.qvel.tolist(),
+                "ctrl": self.ctrl.tolist(),
+            },
+        }
+
+
+def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance (m) of each of ``points`` (T, 3) to the polyline ``(K, 3)`` -> ``(T,)``."""
+    points = np.asarray(points, dtype=np.float64)
+    polyline = np.asarray(polyline, dtype=np.float64)
+    if len(polyline) == 1:
+        return np.linalg.norm(points - polyline[0], axis=1)
+    best = np.full(len(points), np.inf)
+    for a, b in itertools.pairwise(polyline):
+        ab = b - a
+        denom = float(ab @ ab)
+        s = np.zeros(len(points)) if denom == 0 else np.clip((points - a) @ ab / denom, 0, 1)
+        best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * ab), axis=1))
+    return best
+
+
+def _as_path(path: Any) -> np.ndarray:
+    try:
+        arr = np.asarray(path, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ReplayError("path: expected an (N, 3) array of waypoints in metres") from None
+    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
+        raise ReplayError(f"path: expected an (N, 3) array of waypoints, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ReplayError("path: waypoints must be finite numbers")
+    return arr
+
+
+def replay(
+    scene: Scene,
+    path: np.ndarray,
+    cfg: ReplayConfig = ReplayConfig(),
+    *,
+    world: World | None = None,
+) -> ReplayReport:
+    """Fly ``path`` ``(N, 3)`` (m) in ``scene`` with MuJoCo dynamics.
+
+    Args:
+        scene: obstacles, start and goal.
+        path: waypoints, first one at ``scene.start``.
+        cfg: controller and replay settings.
+        world: a World to reuse (it is moved to ``scene``); saves a compile per call.
+
+    Raises:
+        ReplayError: malformed path, or its first waypoint is not the start.
+        MujocoWarning: a MuJoCo warning fired and ``cfg.on_warning`` is RAISE.
+    """
+    waypoints = _as_path(path)
+    gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
+    if gap > cfg.start_tolerance:
+        raise ReplayError(
+            f"path: first waypoint {waypoints[0].tolist()} is {gap:.3g} m from the "
+            f"scene's start {list(scene.start)}"
+        )
+    if world is None:
+        world = World(scene)
+    elif world.scene is not scene:
+        world.set_obstacles(scene)
+    model, data = world.model, world.data
+    ctl = cfg.control
+    trajectory = Trajectory.through(waypoints, ctl.max_speed, ctl.max_accel)
+    controller = UavController(model, trajectory, ctl)
+    act = controller.actuator_ids
+    uav_geom = model.geom("uav_collision").id
+    obstacle_ids = {int(g) for g in world.obstacle_geoms}
+    geom_name = {g: model.geom(g).name for g in (*obstacle_ids, uav_geom)}
+    goal = np.asarray(scene.goal, dtype=np.float64)
+    qpos_adr = [int(model.jnt_qposadr[model.joint(n).id]) for n in ("x", "y", "z")]
+    qvel_adr = [int(model.jnt_dofadr[model.joint(n).id]) for n in ("x", "y", "z")]
+    if qpos_adr != list(range(qpos_adr[0], qpos_adr[0] + 3)) or qvel_adr != list(
+        range(qvel_adr[0], qvel_adr[0] + 3)
+    ):
+        raise ReplayError("the UAV's x, y, z joints must be consecutive in qpos/qvel")
+    qpos_of = slice(qpos_adr[0], qpos_adr[0] + 3)  # slices: cheaper than fancy indexing
+    qvel_of = slice(qvel_adr[0], qvel_adr[0] + 3)
+
+    dt = float(model.opt.timestep)
+    max_steps = math.ceil((trajectory.duration + cfg.extra_time) / dt)
+    t_rec = np.empty(max_steps + 1)
+    q_rec = np.empty((max_steps + 1, 3))
+    v_rec = np.empty((max_steps + 1, 3))
+    u_rec = np.empty((max_steps + 1, 3))
+    contacts: list[Contact] = []
+    min_clearance = math.inf
+    tol2 = cfg.goal_tolerance**2
+    settle2 = cfg.settle_speed**2
+    time_to_goal = math.nan
+
+    world.reset_physics(waypoints[0])
+    wall0 = time.perf_counter()
+    n = 0
+    # the reference depends on time only: sample it for every step at once
+    ref_p, ref_v, ref_a = trajectory.sample_many(np.arange(max_steps + 1) * dt)
+    for step in range(max_steps + 1):
+        pos = data.qpos[qpos_of].copy()
+        vel = data.qvel[qvel_of].copy()
+        t = data.time
+        force = controller.force_from_reference(ref_p[step], ref_v[step], ref_a[step], pos, vel)
+        t_rec[n], q_rec[n], v_rec[n], u_rec[n] = t, pos, vel, force
+        n += 1
+        to_goal = pos - goal
+        d2 = float(to_goal @ to_goal)
+        if d2 <= tol2 and math.isnan(time_to_goal):
+            time_to_goal = float(t)
+        if step % cfg.clearance_every == 0 and obstacle_ids:
+            min_clearance = min(min_clearance, world.clearance(pos))
+        if t >= trajectory.duration and d2 <= tol2 and float(vel @ vel) <= settle2:
+            break
+        if step == max_steps:
+            break
+        data.ctrl[act] = force
+        mujoco.mj_step(model, data)
+        for i in range(data.ncon):  # usually 0: free flight has no contacts
+            c = data.contact[i]
+            if c.dist >= -CONTACT_TOLERANCE:
+                continue
+            g1, g2 = int(c.geom[0]), int(c.geom[1])
+            if uav_geom not in (g1, g2) or not ({g1, g2} & obstacle_ids):
+                continue
+            contacts.append(
+                Contact(
+                    float(data.time),
+                    geom_name[g1],
+                    geom_name[g2],
+                    float(-c.dist),
+                    (float(c.pos[0]), float(c.pos[1]), float(c.pos[2])),
+                )
+            )
+        if step % 50 == 0 and data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            if cfg.on_warning is OnWarning.RAISE:
+                raise_on_warnings(data, "replay")
+            break  # NaN accelerations: MuJoCo reset the state; nothing after is real
+    wall = time.perf_counter() - wall0
+    found = warnings_of(data)
+    if found and cfg.on_warning is OnWarning.RAISE:
+        raise MujocoWarning(f"MuJoCo warnings (replay): {found} at t={data.time:.4f} s")
+    if obstacle_ids:
+        min_clearance = min(min_clearance, world.clearance(q_rec[n - 1]))
+    else:
+        min_clearance = 10.0
+    if contacts:
+        # the clearance is sampled; a contact is a measured penetration, so use it
+        min_clearance = min(min_clearance, -max(c.depth for c in contacts))
+    qpos = q_rec[:n].copy()
+    dev = polyline_distance(qpos, waypoints)
+    final = qpos[-1] - goal
+    return ReplayReport(
+        t=t_rec[:n].copy(),
+        qpos=qpos,
+        qvel=v_rec[:n].copy(),
+        ctrl=u_rec[:n].copy(),
+        reference=ref_p[:n].copy(),
+        planned=waypoints,
+        reached_goal=bool(float(final @ final) <= tol2),
+        time_to_goal=time_to_goal,
+        rms_deviation=float(np.sqrt(np.mean(dev**2))),
+        max_deviation=float(dev.max()),
+        min_clearance=float(min_clearance),
+        contacts=tuple(contacts),
+        warnings=found,
+        duration=trajectory.duration,
+        wall_s=wall,
+    )
+
+
+# -- batches: physics-validated reliability ----------------------------------------
+
+
+@dataclass(frozen=True)
+class PhysicsReliability:
+    """Physics figures of a batch of paths (one per trial).
+
+    A trial *finds a path* in physics when a path was given and flying it reaches
+    the goal without a single obstacle contact; it *collides* when the flight
+    touches an obstacle. Trials without a path (the planner or policy failed)
+    count as neither found nor collided, like the lattice figures.
+
+    Attributes:
+        n_trials: trials evaluated.
+        physics_found_path_rate: found / n_trials.
+        physics_collision_rate: collided / n_trials.
+        reached_goal_rate: reached the goal, contacts or not / n_trials.
+        mean_rms_deviation, mean_min_clearance: over trials that had a path (m).
+        summaries: per trial, :meth:`ReplayReport.summary` (None without a path).
+    """
+
+    n_trials: int
+    physics_found_path_rate: float
+    physics_collision_rate: float
+    reached_goal_rate: float
+    mean_rms_deviation: float
+    mean_min_clearance: float
+    summaries: tuple[dict[str, Any] | None, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "summaries"}
+        out["summaries"] = list(self.summaries)
+        return out
+
+
+def evaluate_paths(
+    trials: Iterable[tuple[Scene, np.ndarray | None]],
+    cfg: ReplayConfig = ReplayConfig(),
+    *,
+    world: World | None = None,
+) -> PhysicsReliability:
+    """Fly each ``(scene, path)``; ``path`` None or empty means no path was found.
+
+    One World is reused for the whole batch (:meth:`World.set_obstacles`).
+    MuJoCo warnings are recorded per trial, never raised, so one bad trial does
+    not end an evaluation.
+    """
+    cfg = ReplayConfig(**{**cfg.__dict__, "on_warning": OnWarning.RECORD})
+    summaries: list[dict[str, Any] | None] = []
+    found = collided = reached = 0
+    devs, clears = [], []
+    for scene, path in trials:
+        if path is None or len(path) == 0:
+            summaries.append(None)
+            continue
+        if world is None:
+            world = World(scene)
+        report = replay(scene, path, cfg, world=world)
+        s = report.summary()
+        summaries.append(s)
+        reached += report.reached_goal
+        collided += report.collided
+        found += report.reached_goal and not report.collided and not report.warnings
+        devs.append(report.rms_deviation)
+        clears.append(report.min_clearance)
+    n = len(summaries)
+    if n == 0:
+        raise ValueError("evaluate_paths: no trials given")
+    return PhysicsReliability(
+        n_trials=n,
+        physics_found_path_rate=found / n,
+        physics_collision_rate=collided / n,
+        reached_goal_rate=reached / n,
+        mean_rms_deviation=float(np.mean(devs)) if devs else math.nan,
+        mean_min_clearance=float(np.mean(clears)) if clears else math.nan,
+        summaries=tuple(summaries),
+    )
+
+
+# -- path files (written by scripts/plan.py) ---------------------------------------
+
+
+@dataclass(frozen=True)
+class PathFile:
+    """A planned path as stored in ``path.json``.
+
+    ``{"waypoints": [[x, y, z], ...], "planner": str, "success": bool, "cost": float,
+    "time_s": float, "settings": {...}, "scene_sha256": str}`` -- waypoints in metres.
+    """
+
+    waypoints: np.ndarray
+    planner: str = ""
+    success: bool = True
+    cost: float | None = None
+    time_s: float | None = None
+    settings: dict[str, Any] = field(default_factory=dict)
+    scene_sha256: str | None = None
+
+
+def load_path_file(path: str | os.PathLike[str], scene: Scene | None = None) -> PathFile:
+    """Read and check a path JSON file; raises :class:`ReplayError` naming the problem.
+
+    With ``scene``, also checks that the file was planned on that exact scene
+    (``scene_sha256``, when present) and that it starts at the scene's start.
+    """
+    path = Path(path)
+    try:
+        raw = json.loads(path.read_text())
+    except OSError as exc:
+        raise ReplayError(f"{path}: cannot read ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise ReplayError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    if not isinstance(raw, dict) or "waypoints" not in raw:
+        raise ReplayError(f"{path}: expected an object with a 'waypoints' list")
+    if raw.get("success", True) is not True:
+        raise ReplayError(f"{path}: success is {raw.get('success')!r}: no path to fly")
+    try:
+        waypoints = _as_path(raw["waypoints"])
+    except ReplayError as exc:
+        raise ReplayError(f"{path}: {exc}") from None
+    settings = raw.get("settings") or {}
+    if not isinstance(settings, dict):
+        raise ReplayError(f"{path}: settings must be an object")
+    sha = raw.get("scene_sha256")
+    if scene is not None:
+        if sha is not None and sha != scene.digest():
+            raise ReplayError(
+                f"{path}: scene_sha256 {str(sha)[:12]}... does not match the scene "
+                f"({scene.digest()[:12]}...): this path was planned on another scene"
+            )
+        gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
+        if gap > 1e-6:
+            raise ReplayError(
+                f"{path}: first waypoint {waypoints[0].tolist()} is not the scene's start "
+                f"{list(scene.start)}"
+            )
+    return PathFile(
+        waypoints=waypoints,
+        planner=str(raw.get("planner", "")),
+        success=True,
+        cost=raw.get("cost"),
+        time_s=raw.get("time_s"),
+        settings=settings,
+        scene_sha256=sha,
+    )
