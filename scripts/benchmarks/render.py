@@ -1,0 +1,139 @@
+"""Replay and rendering speed, in one run: replay real-time factor, frames per
+second at 640x480 (fast and high quality, overlays and caption included),
+H.264 encoding speed against real time.
+
+Targets (issue 6): default-quality rendering >= 100 fps at 640x480; encoding
+faster than real time; replay >= 50x real time. The machine is shared and its GL
+is software (llvmpipe): the load average is printed beside the numbers.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sim.layouts import Layout, LayoutConfig, random_scene
+from sim.render import (
+    FrameRenderer,
+    Overlay,
+    Quality,
+    RenderConfig,
+    VideoWriter,
+    gl_available,
+    replay_frames,
+    three_quarter_camera,
+)
+from sim.replay import replay
+from sim.world import World
+
+
+def _d4_case():
+    """A seeded D4 scene and an A*-like lattice path: start -> up/over -> goal, free."""
+    scene = random_scene(Layout.D4, np.random.default_rng(0), LayoutConfig(delta=0.1))
+    world = World(scene)
+    # detour over the cylinders' height is impossible (height = lambda): go round on
+    # the lattice with a breadth-first search over the six thesis moves
+    from collections import deque
+
+    from sim.lattice import THESIS_MOVES
+
+    legal = world.edges_free(THESIS_MOVES)
+    lat = world.lattice
+    start, goal = tuple(lat.index(scene.start)), tuple(lat.index(scene.goal))
+    parent = {start: None}
+    queue = deque([start])
+    while queue:
+        cell = queue.popleft()
+        if cell == goal:
+            break
+        for k, move in enumerate(THESIS_MOVES):
+            if legal[cell][k]:
+                nxt = tuple(int(v) for v in np.add(cell, move))
+                if nxt not in parent:
+                    parent[nxt] = cell
+                    queue.append(nxt)
+    cells = [goal]
+    while parent[cells[-1]] is not None:
+        cells.append(parent[cells[-1]])
+    return scene, world, lat.position(np.array(cells[::-1]))
+
+
+def run(frames: int = 120) -> dict:
+    scene, world, path = _d4_case()
+    out: dict = {"load_average_1min": os.getloadavg()[0], "path_waypoints": len(path)}
+    reports = [replay(scene, path, world=world) for _ in range(3)]
+    report = min(reports, key=lambda r: r.wall_s)
+    out["replay_sim_s"] = report.sim_time
+    out["replay_wall_s"] = report.wall_s
+    out["replay_realtime_factor"] = report.realtime_factor
+    out["replay_contacts"] = len(report.contacts)
+    ok, why = gl_available()
+    out["gl"] = why
+    if not ok:
+        return out
+    cam = three_quarter_camera(scene.workspace)
+    trail = report.qpos[:: max(1, len(report.qpos) // 200)]
+    overlay = Overlay(report.planned, trail, scene.start, scene.goal, scene.workspace)
+    world.reset_physics()
+    for quality in (Quality.FAST, Quality.HIGH):
+        with FrameRenderer(world.model, 640, 480, quality) as rd:
+            rd.frame(world.data, cam, overlay, "warm-up")
+            times = []
+            for k in range(frames if quality is Quality.FAST else frames // 4):
+                t0 = time.perf_counter()
+                rd.frame(world.data, cam, overlay, f"bench | t = {k / 30:5.2f} s")
+                times.append(time.perf_counter() - t0)
+        out[f"render_{quality.value}_fps_median"] = 1.0 / statistics.median(times)
+        out[f"render_{quality.value}_fps_mean"] = len(times) / sum(times)
+    # a whole replay video: frames (render) and H.264 (encode) timed apart
+    cfg = RenderConfig()
+    with tempfile.TemporaryDirectory() as tmp:
+        writer = VideoWriter(Path(tmp) / "bench.mp4", cfg.fps)
+        t0 = time.perf_counter()
+        for frame in replay_frames(world.model, scene, report, cfg, label="bench"):
+            writer.append(frame)
+        writer.close()
+        total = time.perf_counter() - t0
+    video_s = writer.frames / cfg.fps
+    out["video_frames"] = writer.frames
+    out["video_seconds"] = video_s
+    out["video_render_fps"] = writer.frames / (total - writer.encode_s)
+    out["video_encode_s"] = writer.encode_s
+    out["encode_x_realtime"] = video_s / writer.encode_s
+    out["video_total_x_realtime"] = video_s / total
+    return out
+
+
+def main() -> dict:
+    r = run()
+    print(
+        f"Replay and render (one run; load average {r['load_average_1min']:.2f}, GL: {r['gl'][:60]})"
+    )
+    print(
+        f"  replay            {r['replay_realtime_factor']:8.0f}x real time "
+        f"({r['replay_sim_s']:.1f} s flown in {r['replay_wall_s'] * 1e3:.0f} ms, "
+        f"{r['path_waypoints']} waypoints; target >= 50x)"
+    )
+    if "render_fast_fps_median" not in r:
+        print("  rendering skipped: no GL context")
+        return r
+    print(
+        f"  render fast       {r['render_fast_fps_median']:8.0f} fps median "
+        f"({r['render_fast_fps_mean']:.0f} mean) at 640x480 with overlays + caption; target >= 100"
+    )
+    print(f"  render high       {r['render_high_fps_median']:8.0f} fps median")
+    print(
+        f"  video             {r['video_frames']} frames ({r['video_seconds']:.1f} s): render "
+        f"{r['video_render_fps']:.0f} fps, encode {r['encode_x_realtime']:.1f}x real time, "
+        f"whole video {r['video_total_x_realtime']:.1f}x real time"
+    )
+    return r
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,131 @@
+"""Render a flown path to an mp4/gif video (headless), or several side by side.
+
+    python scripts/render.py --scene s.json --path p.json --out v.mp4
+        [--fps 30 --width 640 --height 480 --camera three_quarter|chase
+         --quality fast|high --speed 1.0 --label NAME]
+    python scripts/render.py --scene s.json --compare astar,rrt_connect --out cmp.mp4
+    python scripts/render.py --checkpoint C --env ID --episodes N --out v.mp4   (not yet)
+
+The path is flown in MuJoCo dynamics first (sim.replay) and the video shows the
+planned path, the flown trail, start/goal and a caption. ``--compare`` plans the
+scene with each named planner (A* on the scene's lattice, 26-connected; OMPL's
+sampling planners in the workspace box, seed 0), flies each and puts the videos
+side by side. Exit status 0 on success; 1 with one line on stderr for a bad
+input, a failed plan or no GL (no video written); 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from sim.mjutil import MujocoWarning
+from sim.render import CameraMode, Quality, RenderConfig, RenderError
+from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
+from sim.scene import Scene, SceneError, load_scene
+from sim.world import World, check_scene
+
+
+def plan_for_compare(name: str, scene: Scene, world: World, seed: int = 0) -> np.ndarray:
+    """Waypoints (m) from planner ``name`` on ``scene``; raises ReplayError on failure."""
+    if name == "astar":
+        from planners.astar import astar
+
+        lattice = world.lattice
+        result = astar(
+            world.occupancy(),
+            lattice.index(scene.start),
+            lattice.index(scene.goal),
+            connectivity=26,
+        )
+        path = lattice.position(result.path) if result.success else None
+    else:
+        try:
+            from planners.sampling import SamplingPlanner, plan
+        except ImportError as exc:
+            raise ReplayError(f"--compare {name}: sampling planners unavailable ({exc})") from None
+        if name not in {p.value for p in SamplingPlanner}:
+            known = ", ".join(["astar", *(p.value for p in SamplingPlanner)])
+            raise ReplayError(f"--compare: unknown planner {name!r} (known: {known})")
+        bounds = [[0.0, side] for side in scene.workspace]
+        result = plan(
+            name, bounds, lambda x: not world.collides(x), scene.start, scene.goal, seed=seed
+        )
+        path = result.path if result.success else None
+    if path is None:
+        raise ReplayError(f"--compare: {name} found no path on this scene")
+    return np.asarray(path, dtype=np.float64)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", help="scene JSON")
+    parser.add_argument("--path", help="path JSON (scripts/plan.py)")
+    parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
+    parser.add_argument("--checkpoint", help="policy checkpoint (not available yet)")
+    parser.add_argument("--env", help="env id for --checkpoint")
+    parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--out", required=True, help=".mp4 or .gif")
+    parser.add_argument("--fps", type=int, default=30)
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--camera", choices=[c.value for c in CameraMode], default="three_quarter")
+    parser.add_argument("--quality", choices=[q.value for q in Quality], default="fast")
+    parser.add_argument("--speed", type=float, default=1.0, help="sim seconds per video second")
+    parser.add_argument("--label", help="caption label (default: the path's planner)")
+    args = parser.parse_args(argv)
+    if args.checkpoint:
+        print(
+            "error: --checkpoint recording is not available yet (needs the DQN policy API); "
+            "record planner paths with --path or --compare",
+            file=sys.stderr,
+        )
+        return 1
+    if not args.scene or bool(args.path) == bool(args.compare):
+        parser.error("give --scene and exactly one of --path or --compare")
+    from sim.render import render_compare_video, render_path_video
+
+    t0 = time.perf_counter()
+    try:
+        cfg = RenderConfig(
+            width=args.width,
+            height=args.height,
+            fps=args.fps,
+            speed=args.speed,
+            camera=CameraMode(args.camera),
+            quality=Quality(args.quality),
+        )
+        scene = load_scene(args.scene)
+        world = check_scene(scene)
+        if args.path:
+            plan = load_path_file(args.path, scene)
+            info = render_path_video(
+                scene,
+                plan.waypoints,
+                args.out,
+                cfg,
+                label=args.label or plan.planner,
+                world=world,
+            )
+        else:
+            runs = []
+            for name in [n.strip() for n in args.compare.split(",") if n.strip()]:
+                path = plan_for_compare(name, scene, world)
+                runs.append((name, replay(scene, path, ReplayConfig(), world=world)))
+            info = render_compare_video(scene, runs, args.out, cfg, world=world)
+    except (SceneError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(
+        f"wrote {info.path}: {info.frames} frames {info.width}x{info.height} @ {info.fps} fps "
+        f"({info.seconds:.1f} s video; render {info.render_s:.2f} s, encode {info.encode_s:.2f} s, "
+        f"total {time.perf_counter() - t0:.2f} s)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
