@@ -23,9 +23,10 @@ import time
 import numpy as np
 
 from sim.mjutil import MujocoWarning
-from sim.render import CameraMode, Quality, RenderConfig, RenderError
+from sim.render import CameraMode, Quality, RenderError
 from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
 from sim.scene import Scene, SceneError, load_scene
+from sim.video import RenderConfig
 from sim.world import World, check_scene
 
 
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if not args.scene or bool(args.path) == bool(args.compare):
         parser.error("give --scene and exactly one of --path or --compare")
-    from sim.render import render_compare_video, render_path_video
+    from sim.video import render_compare_video, render_path_video
 
     t0 = time.perf_counter()
     try:

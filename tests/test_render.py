@@ -10,19 +10,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim import render
+from sim import render, video
 from sim.plots import plot_path_3d
 from sim.render import (
     FrameRenderer,
     Overlay,
-    RenderConfig,
     RenderError,
     gl_available,
-    render_path_video,
     three_quarter_camera,
 )
 from sim.replay import replay
 from sim.scene import save_scene
+from sim.video import RenderConfig, render_path_video
 from sim.world import World
 
 REPO = Path(__file__).resolve().parents[1]
@@ -176,7 +175,7 @@ def test_bad_video_settings_are_refused():
     with pytest.raises(RenderError, match="even"):
         RenderConfig(width=641)
     with pytest.raises(RenderError, match=r"\.mp4 or \.gif"):
-        render.VideoWriter("x.avi", 30)
+        video.VideoWriter("x.avi", 30)
 
 
 @needs_gl

@@ -22,13 +22,11 @@ from sim.render import (
     FrameRenderer,
     Overlay,
     Quality,
-    RenderConfig,
-    VideoWriter,
     gl_available,
-    replay_frames,
     three_quarter_camera,
 )
 from sim.replay import replay
+from sim.video import RenderConfig, VideoWriter, replay_frames
 from sim.world import World
 
 
