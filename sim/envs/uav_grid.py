@@ -315,11 +315,19 @@ class UavGridTask:
                 f"robot radius {scene.robot_radius} do not match this env's lambda {cfg.side}, "
                 f"delta {cfg.delta}, robot_radius {cfg.robot_radius}"
             )
+        need = {Layout.EMPTY: (0, 0), Layout.D3: (1, 0), Layout.D4: (0, cfg.n_cylinders)}
+        counts = (len(scene.boxes), len(scene.cylinders))
+        if cfg.obs_mode is not ObsMode.SENSOR and counts != need[cfg.layout]:
+            raise ValueError(
+                f"options['scene']: {counts[0]} boxes and {counts[1]} cylinders do not fit "
+                f"the {cfg.layout.value} layout's observation (needs {need[cfg.layout]})"
+            )
         for name in ("start", "goal"):
             point = np.asarray(getattr(scene, name))
             if not np.allclose(self.world.lattice.position(self.world.lattice.index(point)), point):
                 raise ValueError(f"options['scene'].{name}: {point.tolist()} is not a waypoint")
-        check_scene(scene, self.world)  # places it; start/goal must be free
+        self.world.set_obstacles(scene)
+        check_scene(scene, self.world)  # start and goal must be free
         return scene
 
     @property

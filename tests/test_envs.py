@@ -1,0 +1,255 @@
+"""Every registered mjpath env: gymnasium's checker, vector envs, determinism, and
+the thesis semantics of CartPole, Cubli and ArmReach (the UAV task: test_uav_grid.py)."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env, data_equivalence
+
+import sim  # noqa: F401  (registers the ids)
+from sim.envs import env_ids
+from sim.envs.cartpole import CartPoleEnv
+from sim.scene import Box
+
+IDS = env_ids()
+EXPECTED = {
+    "mjpath/CartPole-v0",
+    "mjpath/Cubli-v0",
+    "mjpath/ArmReach-v0",
+    "mjpath/ArmReachObstacles-v0",
+    "mjpath/UavGrid-D1-v0",
+    "mjpath/UavGrid-D2-v0",
+    "mjpath/UavGrid-D3-v0",
+    "mjpath/UavGrid-D4-v0",
+    "mjpath/UavGrid-D4T1-v0",
+    "mjpath/UavSensor-v0",
+}
+
+
+def test_every_issue_id_is_registered():
+    assert EXPECTED <= set(IDS)
+    assert all(i in gym.registry for i in IDS)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_check_env_passes_without_warnings(env_id):
+    env = gym.make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert env.observation_space.dtype == np.float32
+    env.close()
+
+
+def test_make_works_through_the_module_prefix_without_importing_sim():
+    code = (
+        "import gymnasium as gym; "
+        "env = gym.make('sim.envs:mjpath/UavGrid-D4-v0'); "
+        "obs, _ = env.reset(seed=0); assert obs.shape == (12,)"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def _rollout(env: gym.Env, seed: int, steps: int) -> list:
+    env.action_space.seed(seed)
+    trace = [env.reset(seed=seed)]
+    for _ in range(steps):
+        out = env.step(env.action_space.sample())
+        trace.append(out)
+        if out[2] or out[3]:
+            trace.append(env.reset())
+    return trace
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_gives_identical_rollouts(env_id):
+    steps = 200 if env_id == "mjpath/Cubli-v0" else 500  # Cubli: 50 physics steps each
+    a, b = gym.make(env_id), gym.make(env_id)
+    ta, tb = _rollout(a, 7, steps), _rollout(b, 7, steps)
+    assert len(ta) == len(tb)
+    for x, y in zip(ta, tb, strict=True):
+        assert data_equivalence(x, y), (x, y)
+    tc = _rollout(gym.make(env_id), 8, 50)
+    assert not all(data_equivalence(x, y) for x, y in zip(ta, tc, strict=False))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sync_vector_env_steps(env_id):
+    envs = gym.vector.SyncVectorEnv([lambda: gym.make(env_id)] * 2)
+    obs, _ = envs.reset(seed=3)
+    assert obs.shape == (2, *envs.single_observation_space.shape)
+    for _ in range(30):
+        obs, reward, _terminated, _truncated, _ = envs.step(envs.action_space.sample())
+        assert obs in envs.observation_space and reward.shape == (2,)
+    envs.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_async_vector_env_steps(env_id):
+    envs = gym.vector.AsyncVectorEnv([lambda: gym.make(env_id)] * 2)
+    try:
+        obs, _ = envs.reset(seed=3)
+        for _ in range(20):
+            obs, reward, _, _, _ = envs.step(envs.action_space.sample())
+        assert obs in envs.observation_space and reward.shape == (2,)
+    finally:
+        envs.close()
+
+
+@pytest.mark.parametrize("env_id", [i for i in IDS if "GridNav" not in i])
+def test_rgb_array_render_gives_a_frame(env_id):
+    render = pytest.importorskip("sim.render")
+    ok, why = render.gl_available()
+    if not ok:
+        pytest.skip(why)
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    env.close()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 1.0  # not a blank image
+
+
+def test_render_without_a_mode_returns_none_and_bad_modes_are_refused():
+    env = gym.make("mjpath/UavGrid-D4-v0")
+    env.reset(seed=0)
+    assert env.unwrapped.render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        CartPoleEnv(render_mode="ansi")
+
+
+# -- CartPole -------------------------------------------------------------------------
+def test_cartpole_reward_is_one_until_the_pole_falls():
+    env = gym.make("mjpath/CartPole-v0").unwrapped
+    env.reset(seed=0)
+    rewards, terminated = [], False
+    while not terminated:
+        obs, reward, terminated, truncated, _ = env.step(1)  # push right: the pole falls left
+        rewards.append(reward)
+        assert not truncated
+    assert abs(obs[2]) >= math.radians(24) or abs(obs[0]) >= 4.8
+    assert rewards[-1] == 0.0 and set(rewards[:-1]) == {1.0}
+    assert 5 < len(rewards) < env.max_steps
+
+
+def test_cartpole_truncates_at_max_steps():
+    env = gym.make("mjpath/CartPole-v0", max_steps=3)
+    env.reset(seed=0)
+    flags = [env.step(i % 2)[3] for i in range(3)]
+    assert flags == [False, False, True]
+
+
+# -- Cubli ----------------------------------------------------------------------------
+def test_cubli_braking_from_top_speed_tips_the_cube_onto_its_next_face():
+    env = gym.make("mjpath/Cubli-v0").unwrapped
+    env.reset(seed=0)
+    for a in [0] + [3] * 7:  # cw, then the set point up to 350 rad/s
+        env.step(a)
+    for _ in range(30):  # 1.5 s: the servo needs ~1 s
+        obs, *_ = env.step(0)
+    assert obs[0] == pytest.approx(-env.max_speed, rel=0.02)
+    assert abs(obs[1]) < 1e-3  # spinning up does not move the cube
+    total, terms = 0.0, 0.0
+    for _ in range(30):
+        obs, reward, terminated, _, info = env.step(2)
+        total += reward
+        terms += info["reward_dy"] + info["reward_vy"] + info["reward_psi"]
+        assert not terminated
+    assert obs[1] == pytest.approx(0.15, abs=0.01)  # one edge along +y
+    assert obs[3] == pytest.approx(1.5 * math.pi, abs=math.radians(3))  # phi turned -pi/2
+    assert abs(obs[0]) < 1.0  # the wheel is locked
+    assert total == pytest.approx(terms) and total > 0.2
+
+
+def test_cubli_slow_wheel_does_not_tip():
+    env = gym.make("mjpath/Cubli-v0").unwrapped
+    env.reset(seed=0)
+    for a in [0, 3, 3, 3]:  # 150 rad/s: below the 227 rad/s the tip needs
+        env.step(a)
+    for _ in range(25):
+        env.step(0)
+    for _ in range(30):
+        obs, *_ = env.step(2)
+    assert abs(obs[1]) < 5e-3
+
+
+# -- ArmReach -------------------------------------------------------------------------
+def _lattice_config(env, goal_q):
+    """The start's delta-lattice configuration nearest to goal_q, inside the limits."""
+    limits = env.arm.joint_limits
+    k = np.round((goal_q - env.home) / env.delta)
+    q = env.home + env.delta * k
+    q = np.where(q < limits[:, 0], q + env.delta, q)
+    return np.where(q > limits[:, 1], q - env.delta, q)
+
+
+def test_arm_goals_are_reachable_within_sigma():
+    env = gym.make("mjpath/ArmReach-v0").unwrapped
+    for seed in range(25):
+        obs, info = env.reset(seed=seed)
+        goal = obs[:3].astype(np.float64)
+        q = _lattice_config(env, info["goal_q"])
+        assert np.linalg.norm(env.arm.ee_position(q) - goal) < env.sigma
+        _, solved = env.arm.solve_ik(goal, tol=1e-3)
+        assert solved
+
+
+def test_arm_success_fires_within_sigma():
+    env = gym.make("mjpath/ArmReach-v0").unwrapped
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        q = _lattice_config(env, info["goal_q"])
+        q[2] -= env.delta  # one "increase joint 3" away
+        if env.arm.is_valid(q) and env.arm.is_valid(q + [0, 0, env.delta]):
+            break
+    else:
+        pytest.fail("no usable goal in 20 seeds")
+    env.q, env.ee = q, env.arm.ee_position(q)
+    env.distance = float(np.linalg.norm(env.ee - env.goal))
+    _obs, reward, terminated, truncated, info = env.step(4)
+    assert info["distance"] < env.sigma
+    assert reward == 1.0 and terminated and info["is_success"] and not truncated
+
+
+def test_arm_reward_follows_eq_3_3():
+    env = gym.make("mjpath/ArmReach-v0").unwrapped
+    env.reset(seed=1)
+    for a in np.random.default_rng(0).integers(0, 8, size=100):
+        before = env.distance
+        _, reward, terminated, _, info = env.step(a)
+        if terminated:
+            break
+        assert reward == (-1.0 if info["distance"] >= before else 0.0)
+
+
+def test_arm_refuses_a_move_into_a_box_and_counts_it():
+    env = gym.make("mjpath/ArmReachObstacles-v0").unwrapped
+    env.reset(seed=0)
+    arm, q = env.arm, env.q.copy()
+    q_next = q + [env.delta, 0, 0]  # action 0 turns the base
+    tip, tip_next = arm.ee_position(q), arm.ee_position(q_next)
+    u = (tip_next - tip) / np.linalg.norm(tip_next - tip)
+    box = Box(tuple(tip + u * (0.025 + 0.01 + 0.012)), (0.02, 0.02, 0.02))
+    arm.set_boxes([box])
+    assert not arm.collides_arm(q) and arm.collides_arm(q_next)
+    _, reward, _, _, info = env.step(0)
+    assert info["collision"] and info["collisions"] == 1 and reward == -1.0
+    np.testing.assert_array_equal(env.q, q)
+
+
+def test_arm_refuses_moves_past_the_joint_limits():
+    env = gym.make("mjpath/ArmReach-v0").unwrapped
+    env.reset(seed=0)
+    limit = env.arm.joint_limits[1, 1]  # shoulder
+    env.q = np.array([0.0, limit - 0.01, 0.3])
+    env.ee = env.arm.ee_position(env.q)
+    _, _, _, _, info = env.step(2)
+    assert info["out_of_limits"] and not info["collision"]
+    assert env.q[1] == pytest.approx(limit - 0.01)
