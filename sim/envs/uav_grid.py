@@ -280,7 +280,11 @@ class UavGridTask:
         self._hover = mass * -float(self.world.model.opt.gravity[2])
         self._kd = 2.0 * math.sqrt(config.kp * mass)
         self._n_substeps = max(1, round(config.flight_time / self.world.model.opt.timestep))
-        self._uav_geom = self.world.model.geom("uav_collision").id
+        model = self.world.model
+        self._uav_geom = model.geom("uav_collision").id
+        self._qadr = tuple(int(model.joint(n).qposadr[0]) for n in ("x", "y", "z"))
+        self._dadr = tuple(int(model.joint(n).dofadr[0]) for n in ("x", "y", "z"))
+        self._act = tuple(model.actuator(n).id for n in ("fx", "fy", "fz"))
 
     def reset(self, rng: np.random.Generator, scene: Scene | None = None) -> None:
         """Draw a new solvable layout, start and goal (or take ``scene``); UAV to the start."""
@@ -301,7 +305,8 @@ class UavGridTask:
         self._optimal: int | None = None
         if self.config.mode is StepMode.DYNAMIC:
             self.world.reset_physics(self.scene.start)
-            self.world.data.ctrl[:] = (0.0, 0.0, self._hover)
+            self.world.data.ctrl[:] = 0.0
+            self.world.data.ctrl[self._act[2]] = self._hover
 
     def _check_scene(self, scene: Scene) -> Scene:
         cfg = self.config
@@ -365,22 +370,24 @@ class UavGridTask:
         """Fly to a waypoint with the PD; False (and back at rest) on any UAV contact."""
         world, cfg = self.world, self.config
         model, data = world.model, world.data
-        target = np.asarray(target_index, dtype=np.float64) * cfg.delta
+        qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+        tx, ty, tz = (cfg.delta * i for i in target_index)
+        kp, kd, hover, uav = cfg.kp, self._kd, self._hover, self._uav_geom
+        (ix, iy, iz), (vx, vy, vz), (ux, uy, uz) = self._qadr, self._dadr, self._act
         for _ in range(self._n_substeps):
-            force = cfg.kp * (target - data.qpos[:3]) - self._kd * data.qvel[:3]
-            force[2] += self._hover
-            data.ctrl[:] = force
+            # plain floats: at 500 Hz the PD's numpy overhead would dominate mj_step
+            ctrl[ux] = kp * (tx - qpos[ix]) - kd * qvel[vx]
+            ctrl[uy] = kp * (ty - qpos[iy]) - kd * qvel[vy]
+            ctrl[uz] = kp * (tz - qpos[iz]) - kd * qvel[vz] + hover
             mujoco.mj_step(model, data)
             ncon = data.ncon
             if (
                 ncon
-                and (
-                    (data.contact.geom1[:ncon] == self._uav_geom)
-                    | (data.contact.geom2[:ncon] == self._uav_geom)
-                ).any()
+                and ((data.contact.geom1[:ncon] == uav) | (data.contact.geom2[:ncon] == uav)).any()
             ):
                 world.reset_physics(np.asarray(self.position))
-                data.ctrl[:] = (0.0, 0.0, self._hover)
+                ctrl[:] = 0.0
+                ctrl[uz] = hover
                 return False
         raise_on_warnings(data, "UavGrid dynamic step")
         return True
@@ -533,7 +540,7 @@ class UavGridEnv(gym.Env):
             "reward_goal": goal,
         }
         if cfg.mode is StepMode.DYNAMIC:
-            info["position"] = task.world.data.qpos[:3].copy()
+            info["position"] = task.world.data.qpos[list(task._qadr)].copy()
         if success or truncated:
             info["optimal_steps"] = task.optimal_steps()
             info["optimal_length"] = info["optimal_steps"] * cfg.delta
