@@ -30,7 +30,8 @@ import numpy as np
 import torch
 
 from learning.imitation import Expert, NavDataset, PolicyMLP, policy_actions
-from sim.gridmaps import GridMap, GridNavSim, ObsSpec
+from planners.astar import distance_field
+from sim.gridmaps import GridMap, GridNavSim, ObsSpec, optimal_moves
 
 #: ``navigator(sim, rows) -> moves (len(rows),)`` for the episodes ``rows`` not done.
 Navigator = Callable[[GridNavSim, np.ndarray], np.ndarray]
@@ -50,6 +51,31 @@ def learner_navigator(net: PolicyMLP, mask_blocked: bool = True) -> Navigator:
 def expert_navigator(expert: Expert) -> Navigator:
     """A*'s next move from the current cell (re-planned every step)."""
     return lambda sim, rows: expert.act(rows, sim.pos[rows])
+
+
+def optimistic_navigator() -> Navigator:
+    """Classical reference under the same partial view: replan every step on the
+    map *seen so far*, unseen cells assumed free (the free-space assumption of
+    D* Lite, Koenig & Likhachev 2002), via ``planners.astar.distance_field``.
+
+    Among the moves optimal on that map it takes the one along the axis with the
+    larger remaining goal offset (a staircase keeps both ways open). It has perfect
+    memory of every cell it has seen, which no fixed-size learner input has.
+    """
+
+    def act(sim: GridNavSim, rows: np.ndarray) -> np.ndarray:
+        p, (h, w) = sim.spec.pad, sim.shape
+        out = np.empty(len(rows), np.int64)
+        for k, i in enumerate(rows):
+            known = (sim.occ[i] & sim.seen[i])[p : p + h, p : p + w]
+            dist = distance_field(known, tuple(sim.goal[i]), 4, "unit")
+            opt = optimal_moves(dist[None], sim.pos[i : i + 1])[0]
+            delta = np.abs(sim.goal[i] - sim.pos[i])
+            axis_pref = np.array([delta[0], delta[0], delta[1], delta[1]])
+            out[k] = int(np.argmax(np.where(opt, axis_pref + 1, 0)))
+        return out
+
+    return act
 
 
 def random_navigator(rng: np.random.Generator) -> Navigator:
@@ -204,7 +230,8 @@ def evaluate_navigator(
 ) -> dict:
     """The full evaluation JSON of one navigator on held-out ``maps``.
 
-    ``algo`` is ``"astar"`` (the expert), ``"random"`` or a learner name (then
+    ``algo`` is ``"astar"`` (the expert), ``"optimistic"`` (see
+    :func:`optimistic_navigator`), ``"random"`` or a learner name (then
     ``net`` is required). Learners are rolled out with blocked moves masked
     (``rollout``) and without (``rollout_unmasked``); ``test`` adds step and
     optimal-move accuracy on an expert dataset, ``external`` the step accuracy on
@@ -221,6 +248,9 @@ def evaluate_navigator(
     }
     if algo == "astar":
         out["rollout"] = rollout(expert_navigator(expert), maps, spec, max_steps, expert).summary()
+    elif algo == "optimistic":
+        nav = optimistic_navigator()
+        out["rollout"] = rollout(nav, maps, spec, max_steps, expert).summary()
     elif algo == "random":
         nav = random_navigator(np.random.default_rng(seed))
         out["rollout"] = rollout(nav, maps, spec, max_steps, expert).summary()

@@ -37,7 +37,9 @@ EXTERNAL = (
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--algo", choices=["bc", "dagger", "astar", "random"], default="bc")
+    p.add_argument(
+        "--algo", choices=["bc", "dagger", "astar", "optimistic", "random"], default="bc"
+    )
     p.add_argument("--seed", type=int, default=0, help="torch/init seed and split seed")
     p.add_argument("--train-maps", type=int, default=2000)
     p.add_argument("--map-root", type=int, default=0, help="seed root of training maps")

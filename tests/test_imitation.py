@@ -23,6 +23,7 @@ from learning.imitation_eval import (
     decision_timing,
     expert_navigator,
     learner_navigator,
+    optimistic_navigator,
     random_navigator,
     rollout,
 )
@@ -126,6 +127,9 @@ def test_success_metric_known_answers(maps):
     ).summary()
     assert rnd["success_rate"] < 0.4 and rnd["collisions_per_episode"] > 1
     assert rnd["loop_rate"] > 0.5
+    # free-space replanning on a finite solvable grid always arrives, rarely optimally
+    opt = rollout(optimistic_navigator(), maps, spec, expert=expert).summary()
+    assert opt["success_rate"] == 1.0 and 0.8 < opt["path_efficiency"] < 1.0
 
 
 def test_masked_learner_never_collides(maps):
