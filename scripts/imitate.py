@@ -63,7 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fresh-root", type=int, default=1, help="DAgger: seed root of those")
     p.add_argument("--checkpoint", type=Path, help="evaluate this checkpoint instead of training")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
-    p.add_argument("--run-dir", type=Path, help="default runs/GridNav-v0__<algo>__<seed>__<time>")
+    p.add_argument(
+        "--out",
+        "--run-dir",
+        dest="out",
+        type=Path,
+        help="run folder (default runs/<env>__<algo>__<seed>__<time>)",
+    )
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     seed_everything(args.seed)
@@ -71,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.eval_root in (args.map_root, args.fresh_root if args.fresh_maps else None):
             raise ValueError("--eval-root must differ from --map-root and --fresh-root")
         eval_maps = maps_from_seeds(map_seeds(args.eval_root, args.eval_maps))
-        run_dir = args.run_dir or runs.default_run_dir("mjpath/GridNav-v0", args.algo, args.seed)
+        run_dir = args.out or runs.default_run_dir("mjpath/GridNav-v0", args.algo, args.seed)
         config, test, net = vars(args).copy(), None, None
         if args.checkpoint is not None:
             net = PolicyMLP.from_checkpoint(torch.load(args.checkpoint, weights_only=False))

@@ -159,13 +159,13 @@ def test_cli_imitate_trains_evaluates_and_reloads(tmp_path):
     import scripts.imitate as cli
 
     run = tmp_path / "run"
-    args = ["--train-maps", "40", "--eval-maps", "10", "--epochs", "2", "--run-dir", str(run)]
+    args = ["--train-maps", "40", "--eval-maps", "10", "--epochs", "2", "--out", str(run)]
     assert cli.main(["--algo", "dagger", "--dagger-iters", "1", *args]) == 0
     report = json.loads((run / "eval.json").read_text())
     assert {"rollout", "rollout_unmasked", "test_split", "timing"} <= report.keys()
     again = tmp_path / "again"
     ckpt = ["--checkpoint", str(run / "checkpoint.pt"), "--eval-maps", "10"]
-    assert cli.main([*ckpt, "--run-dir", str(again)]) == 0
+    assert cli.main([*ckpt, "--out", str(again)]) == 0
     again_report = json.loads((again / "eval.json").read_text())
     assert again_report["rollout"] == report["rollout"]  # same maps, same greedy policy
     assert cli.main(["--map-root", "4", "--eval-root", "4", *args]) == 1
