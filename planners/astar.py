@@ -106,7 +106,7 @@ def grid_moves(
     return offsets, costs.astype(np.float64)
 
 
-def _intermediate_cells(move: np.ndarray) -> list[np.ndarray]:
+def intermediate_cells(move: np.ndarray) -> list[np.ndarray]:
     """Cells obtained by zeroing a non-empty proper subset of the move's non-zeros."""
     nz = np.flatnonzero(move)
     cells = []
@@ -390,7 +390,7 @@ class GridSearch:
         self._strides = strides
         self._offsets = offsets @ strides
         self._moves = offsets
-        inter = [[] if corner_cutting else _intermediate_cells(m) for m in offsets]
+        inter = [[] if corner_cutting else intermediate_cells(m) for m in offsets]
         width = max(1, max(len(c) for c in inter))
         self._checks = np.zeros((len(offsets), width), np.int64)
         self._nchecks = np.array([len(c) for c in inter], np.int64)

@@ -8,8 +8,8 @@
 
 The path is flown in MuJoCo dynamics first (sim.replay) and the video shows the
 planned path, the flown trail, start/goal and a caption. ``--compare`` plans the
-scene with each named planner (A* on the scene's lattice, 26-connected; OMPL's
-sampling planners in the workspace box, seed 0), flies each and puts the videos
+scene with each named planner (any of scripts/plan.py's: astar = the thesis'
+lattice moves, astar26, the OMPL planners; seed 0), flies each and puts the videos
 side by side. Exit status 0 on success; 1 with one line on stderr for a bad
 input, a failed plan or no GL (no video written); 2 for bad arguments.
 """
@@ -32,33 +32,15 @@ from sim.world import World, check_scene
 
 def plan_for_compare(name: str, scene: Scene, world: World, seed: int = 0) -> np.ndarray:
     """Waypoints (m) from planner ``name`` on ``scene``; raises ReplayError on failure."""
-    if name == "astar":
-        from planners.astar import astar
+    from sim.planning import PlanningError, plan_uav
 
-        lattice = world.lattice
-        result = astar(
-            world.occupancy(),
-            lattice.index(scene.start),
-            lattice.index(scene.goal),
-            connectivity=26,
-        )
-        path = lattice.position(result.path) if result.success else None
-    else:
-        try:
-            from planners.sampling import SamplingPlanner, plan
-        except ImportError as exc:
-            raise ReplayError(f"--compare {name}: sampling planners unavailable ({exc})") from None
-        if name not in {p.value for p in SamplingPlanner}:
-            known = ", ".join(["astar", *(p.value for p in SamplingPlanner)])
-            raise ReplayError(f"--compare: unknown planner {name!r} (known: {known})")
-        bounds = [[0.0, side] for side in scene.workspace]
-        result = plan(
-            name, bounds, lambda x: not world.collides(x), scene.start, scene.goal, seed=seed
-        )
-        path = result.path if result.success else None
-    if path is None:
+    try:
+        result = plan_uav(world, name, seed=seed)
+    except PlanningError as exc:
+        raise ReplayError(f"--compare: {exc}") from None
+    if not result.success:
         raise ReplayError(f"--compare: {name} found no path on this scene")
-    return np.asarray(path, dtype=np.float64)
+    return result.path
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -29,7 +29,7 @@ touching is free. Collision bits: the UAV has contype 1, probes contype 2, obsta
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -298,6 +298,7 @@ class World:
     ) -> None:
         self._batch_size = batch
         self._quat = np.zeros(4)
+        self._inflated: dict[float, World] = {}
         self.compiles = 0
         self._clear_caches()
         self._compile(scene, capacity or (len(scene.boxes), len(scene.cylinders)))
@@ -610,11 +611,28 @@ class World:
             legal.reshape(-1)[np.concatenate(where)] = ~self._batch.segments(pos[src], pos[dst])
         return np.moveaxis(legal, 0, -1).copy()
 
+    def inflated(self, margin: float) -> World:
+        """The same obstacles for a robot ``margin`` (m) larger; cached and kept in step.
+
+        Sampling planners check states with an inflated robot so that a motion
+        sampled at resolution ``2 * margin`` is free for the real one.
+        """
+        scene = replace(self.scene, robot_radius=self.scene.robot_radius + margin)
+        sibling = self._inflated.get(margin)
+        if sibling is None:
+            sibling = World(scene, batch=self._batch_size, capacity=self.capacity)
+            self._inflated[margin] = sibling
+        elif sibling.scene != scene:
+            sibling.set_obstacles(scene)
+        return sibling
+
     # -- physics model helpers --------------------------------------------------
     def reset_physics(self, position: np.ndarray | None = None) -> None:
         """Reset the physics data with the UAV at rest at ``position`` (default: start)."""
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:3] = self.scene.start if position is None else position
+        target = self.scene.start if position is None else position
+        for axis, value in zip("xyz", target, strict=True):
+            self.data.joint(axis).qpos[0] = value
         mujoco.mj_forward(self.model, self.data)
 
     def contacts(self) -> list[tuple[str, str, float]]:
@@ -633,8 +651,14 @@ class World:
 
 
 def check_scene(scene: Scene, world: World | None = None) -> World:
-    """Raise :class:`SceneError` when start or goal is in collision; return the World."""
-    world = world or World(scene)
+    """Raise :class:`SceneError` when start or goal is in collision; return the World.
+
+    A given ``world`` is first made to hold ``scene``.
+    """
+    if world is None:
+        world = World(scene)
+    elif world.scene != scene:
+        world.set_obstacles(scene)
     for name in ("start", "goal"):
         point = getattr(scene, name)
         if world.collides(point):

@@ -1,0 +1,58 @@
+"""Plan a path on a scene file and write path.json.
+
+    python scripts/plan.py --scene s.json --planner astar|astar26|rrt|rrt_connect|rrt_star|
+                           informed_rrt_star|bit_star|prm|prm_star [--seed N] [--smooth]
+                           [--resolution R] [--max-iterations N] --out path.json
+
+path.json: waypoints (m), planner, success, cost (m), time_s, expanded, settings,
+scene_sha256 -- what scripts/replay.py and scripts/render.py read. Exit 0 on a
+path; 1 with one line on stderr for a bad scene, an unknown planner or no path
+found (and no output file is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from sim.planning import PlanningError, UavPlanner, path_file, plan_uav
+from sim.scene import SceneError, load_scene, write_json_atomic
+from sim.world import check_scene
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", required=True)
+    parser.add_argument("--planner", required=True, help=", ".join(p.value for p in UavPlanner))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--smooth", action="store_true", help="greedy shortcuts (exact checks)")
+    parser.add_argument("--resolution", type=float, help="sampling motion checks (m)")
+    parser.add_argument("--max-iterations", type=int, help="sampling iteration budget")
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    try:
+        scene = load_scene(args.scene)
+        world = check_scene(scene)
+        extra = {}
+        if args.resolution is not None:
+            extra["resolution"] = args.resolution
+        if args.max_iterations is not None:
+            extra["max_iterations"] = args.max_iterations
+        if extra and args.planner in (UavPlanner.ASTAR, UavPlanner.ASTAR26):
+            raise PlanningError("--resolution/--max-iterations apply to sampling planners only")
+        result = plan_uav(world, args.planner, seed=args.seed, smoothed=args.smooth, **extra)
+        if not result.success:
+            raise PlanningError(f"{args.planner} found no path from start to goal")
+    except (SceneError, PlanningError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    write_json_atomic(args.out, path_file(scene, result))
+    print(
+        f"{result.planner}: {len(result.path)} waypoints, length {result.cost:.3f} m, "
+        f"{1e3 * result.time_s:.1f} ms -> {args.out}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
