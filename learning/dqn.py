@@ -277,6 +277,7 @@ def train(
     # --- counters; restored on resume --------------------------------------------------
     step = vstep = updates = episode = 0
     metrics: list[dict[str, float]] = []
+    pending_losses: list[float] = []  # losses since the last logged episode
     reset_seeds: np.ndarray | None = None
     run_dir = Path(run_dir) if run_dir is not None else None
     if run_dir is not None:
@@ -296,6 +297,7 @@ def train(
                 state["episode"],
             )
             metrics, reset_seeds = state["metrics"], state["reset_seeds"]
+            pending_losses = state["losses"]
         runs.write_json_atomic(run_dir / "config.json", config_to_dict(cfg))
     elif resume:
         raise ValueError("resume needs a run_dir")
@@ -312,7 +314,7 @@ def train(
             "optimizer": optimizer.state_dict(), "buffer": buffer.state_dict(),
             "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
             "step": step, "vstep": vstep, "updates": updates, "episode": episode,
-            "metrics": metrics, "reset_seeds": seeds,
+            "metrics": metrics, "reset_seeds": seeds, "losses": list(losses),
         })  # fmt: skip
         runs.write_metrics_csv(run_dir / "metrics.csv", metrics)
 
@@ -330,7 +332,7 @@ def train(
     ep_length = np.zeros(cfg.num_envs, np.int64)
     ep_success = np.zeros(cfg.num_envs, bool)
     ep_collisions = np.zeros(cfg.num_envs, np.int64)
-    losses: list[float] = []
+    losses = pending_losses
     steps_at_start, t_loop = step, time.perf_counter()
 
     while not finished():

@@ -30,7 +30,7 @@ class ObsNormaliser:
     """Fixed affine map ``(obs - offset) / scale`` applied to observations before the network.
 
     Built from an observation space's finite bounds (onto [-1, 1]); dimensions with an
-    infinite or degenerate bound are passed through (offset 0, scale 1). Applied in
+    infinite bound are passed through (offset 0, scale 1), constant ones become 0. Applied in
     NumPy as observations leave the env, so the replay buffer holds normalised
     observations and the training graph has no normalisation ops.
 
@@ -47,9 +47,11 @@ class ObsNormaliser:
         high = np.asarray(space.high, dtype=np.float64).reshape(-1)
         with np.errstate(invalid="ignore", over="ignore"):  # inf bounds are masked out below
             width = high - low
-            finite = enabled & np.isfinite(low) & np.isfinite(high) & (width > 1e-12)
-            offset = np.where(finite, (high + low) / 2.0, 0.0)
-            scale = np.where(finite, width / 2.0, 1.0)
+            bounded = enabled & np.isfinite(low) & np.isfinite(high)
+            spread = bounded & (width > 1e-12)
+            # a constant feature (low == high, e.g. the goal's x = lambda) maps to 0
+            offset = np.where(spread, (high + low) / 2.0, np.where(bounded, low, 0.0))
+            scale = np.where(spread, width / 2.0, 1.0)
         return cls(offset.astype(np.float32), scale.astype(np.float32))
 
     @classmethod

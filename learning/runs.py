@@ -64,8 +64,23 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
         raise
 
 
+def _json_ready(value: Any) -> Any:
+    """NaN/inf become null (strict JSON has no NaN); NumPy scalars become Python ones."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
 def write_json_atomic(path: str | os.PathLike[str], payload: Any) -> None:
-    write_bytes_atomic(path, (json.dumps(payload, indent=2, sort_keys=True) + "\n").encode())
+    """Strict JSON (NaN written as null), sorted keys, atomically."""
+    text = json.dumps(_json_ready(payload), indent=2, sort_keys=True, allow_nan=False)
+    write_bytes_atomic(path, (text + "\n").encode())
 
 
 def torch_save_atomic(path: str | os.PathLike[str], payload: Any) -> None:

@@ -1,0 +1,114 @@
+"""Train a DQN on an env with a named preset.
+
+    python scripts/train.py --env mjpath/UavGrid-D4-v0 --preset best-d4 --seed 0
+    python scripts/train.py --preset thesis-d1 --episodes 500 --set learning_rate=5e-4
+    python scripts/train.py --out runs/x --resume        # continue a killed run
+
+The run folder (``runs/<env>__dqn__<seed>__<time>/`` or ``--out``) gets
+config.json, metrics.csv, checkpoint.pt, resume.pt, reward.png and, at the end,
+eval.json (the reliability test on ``--eval-trials`` random trials). A progress bar
+goes to stderr. Exit 0 on success, 1 with one line on stderr for a user error
+(bad setting, unknown env, unusable checkpoint), 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+
+from learning import runs
+from learning.dqn import DQNConfig, config_from_dict, train
+from learning.evaluate import QPolicy, evaluate
+from learning.presets import PRESETS, apply_overrides, get_preset
+
+
+def build_config(args: argparse.Namespace) -> DQNConfig:
+    """The config a command line asks for (preset, then --env/--seed/budget, then --set)."""
+    cfg = get_preset(args.preset).config
+    if args.env and args.env != cfg.env_id:
+        # a preset's env kwargs belong to its env; another env starts from its defaults
+        if cfg.env_kwargs:
+            print(
+                f"note: dropping {args.preset}'s env_kwargs {dict(cfg.env_kwargs)} for {args.env}",
+                file=sys.stderr,
+            )
+        cfg = dataclasses.replace(cfg, env_id=args.env, env_kwargs={})
+    if args.episodes is not None:
+        cfg = dataclasses.replace(cfg, total_episodes=args.episodes, total_steps=None)
+    if args.steps is not None:
+        cfg = dataclasses.replace(cfg, total_steps=args.steps, total_episodes=None)
+    cfg = dataclasses.replace(cfg, seed=args.seed)
+    return apply_overrides(cfg, args.set)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", help="gymnasium id (default: the preset's)")
+    parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--out", type=Path, help="run folder (default runs/<env>__dqn__<seed>__<time>)"
+    )
+    budget = parser.add_mutually_exclusive_group()
+    budget.add_argument("--episodes", type=int, help="budget in episodes")
+    budget.add_argument("--steps", type=int, help="budget in env steps")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a DQNConfig field (JSON value); env_kwargs.NAME=VALUE for the env",
+    )
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out")
+    parser.add_argument("--eval-trials", type=int, default=1000, help="0 skips eval.json")
+    parser.add_argument("--eval-repeats", type=int, default=1)
+    parser.add_argument("--eval-seed", type=int, default=12345)
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)  # fmt: skip
+    try:
+        if args.resume:
+            if args.out is None or not (args.out / "config.json").is_file():
+                raise ValueError("--resume needs --out pointing at a run folder with config.json")
+            cfg = config_from_dict(json.loads((args.out / "config.json").read_text()))
+            run_dir = args.out
+        else:
+            cfg = build_config(args)
+            run_dir = args.out or runs.default_run_dir(cfg.env_id, "dqn", cfg.seed)
+        result = train(cfg, run_dir, resume=args.resume, progress=not args.no_progress)
+        print(
+            f"{cfg.env_id}: {result.steps} steps, {result.episodes} episodes, "
+            f"{result.wall_time:.1f} s ({result.steps / max(result.wall_time, 1e-9):.0f} steps/s) -> {run_dir}",
+            file=sys.stderr,
+        )
+        if args.eval_trials > 0:
+            report = evaluate(
+                cfg.env_id, QPolicy(result.q_network, result.normaliser), trials=args.eval_trials,
+                repeats=args.eval_repeats, seed=args.eval_seed, env_kwargs=cfg.env_kwargs,
+            )  # fmt: skip
+            payload = {
+                **report.to_dict(),
+                "train_wall_time_s": result.wall_time,
+                "train_steps": result.steps,
+            }
+            runs.write_json_atomic(run_dir / "eval.json", payload)
+            print(
+                f"eval: found {report.found_path_rate:.1%}, collisions {report.collision_rate:.1%}, "
+                f"mean return {report.mean_return:.2f} ({report.trials} x {len(report.repeats)})",
+                file=sys.stderr,
+            )
+    except (ValueError, runs.CheckpointError, gym.error.Error) as exc:
+        print(f"train.py: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("train.py: interrupted; resume with --resume --out <run folder>", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
