@@ -29,9 +29,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
-from planners.astar import GridSearch, intermediate_cells
 from planners.base import PlanResult
-from planners.smoothing import shortcut_greedy
 from sim.lattice import MOVES_26, THESIS_MOVES
 from sim.scene import Scene
 from sim.world import World
@@ -169,6 +167,8 @@ def _lattice_bfs_path(world: World, start: tuple, goal: tuple) -> tuple[np.ndarr
 
 def _legal_26(world: World, occupancy: np.ndarray) -> np.ndarray:
     """Legal 26-moves ``(*shape, 26)``: free swept segment and no corner cut."""
+    from planners.astar import intermediate_cells
+
     legal = world.edges_free(MOVES_26)
     free = np.pad(~occupancy, 1, constant_values=False)
     shape = occupancy.shape
@@ -180,6 +180,8 @@ def _legal_26(world: World, occupancy: np.ndarray) -> np.ndarray:
 
 
 def _lattice_26_path(world: World, start: tuple, goal: tuple) -> tuple[np.ndarray | None, int]:
+    from planners.astar import GridSearch  # numba: compiled on first use, not on import
+
     occupancy = world.occupancy()
     result = GridSearch(occupancy, connectivity=26).plan(start, goal)
     if not result.success:
@@ -302,6 +304,8 @@ def smooth(world: World, result: PlanResult) -> PlanResult:
     """Greedy shortcuts of a successful path, each checked with ``World.segment_free``."""
     if not result.success:
         return result
+    from planners.smoothing import shortcut_greedy
+
     t0 = time.perf_counter()
     path = shortcut_greedy(result.path, segment_valid=world.segment_free)
     cost = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())

@@ -113,10 +113,11 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from sim.envs._common import RenderHook, lattice_steps
+from sim.envs._common import RenderHook
 from sim.lattice import THESIS_MOVES
 from sim.layouts import Layout, LayoutConfig, random_scene
 from sim.mjutil import raise_on_warnings
+from sim.planning import forward_edges, lattice_steps
 from sim.scene import Scene
 from sim.world import World, check_scene
 
@@ -293,7 +294,7 @@ class UavGridTask:
         else:
             self.scene = self._check_scene(scene)
         # the edge table random_scene just computed (World caches it)
-        plus = self.world.edges_free(THESIS_MOVES[[0, 2, 4]])
+        plus = forward_edges(self.world)
         self.plus = plus
         self._edges = plus.reshape(-1).tobytes()
         d = self.config.delta
