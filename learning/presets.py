@@ -109,7 +109,9 @@ _BEST_NAV = dict(
     exploration_fraction=0.4,
     checkpoint_interval=100_000,
 )
-_NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress")
+# collision_penalty 1.0 (env default 0.1): on D4 T2, seed 0, 1000 trials, collisions were 3.9 %
+# (penalty 0.1, 150k steps) and 0.6 % (penalty 1.0, 300k steps) at ~92 % found (RESULTS.md notes)
+_NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress", collision_penalty=1.0)
 
 PRESETS: dict[str, Preset] = {
     p.name: p
