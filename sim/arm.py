@@ -1,7 +1,7 @@
 """The 3-DOF arm among box obstacles: kinematics, collision, clearance and IK.
 
 :class:`ArmWorld` compiles ``models/arm3/scene.xml`` once, adds the boxes as static
-world geoms (``obstacle_<i>``) and answers every geometry question with MuJoCo on
+world geoms (the ``box_<i>`` slots of :mod:`sim.obstacles`) and answers every geometry question with MuJoCo on
 that model, using a private :class:`mujoco.MjData` (no dynamics are stepped here):
 
 - :meth:`ArmWorld.ee_position` -- forward kinematics of the ``ee`` site,
@@ -22,10 +22,9 @@ limits, and does not pull in dm_control's rendering stack (which probes for a GL
 display on import).
 
 Moving obstacles between episodes (:meth:`ArmWorld.set_boxes`) edits the compiled
-model in place: the geom poses and sizes, their bounding radius and box, and the
-world body's bounding-volume hierarchy, which MuJoCo's midphase reads and which
-the compiler builds only once. Unused obstacle slots are switched off
-(contype = conaffinity = 0, hidden in geom group 5).
+model in place through :func:`sim.obstacles.place_obstacles`, as the UAV's World
+does; the midphase is off because the world body's compiled bounding-volume tree
+would go stale. Unused slots are parked far away, inert and transparent.
 """
 
 from __future__ import annotations
@@ -36,6 +35,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from sim.obstacles import Slots, add_obstacle_slots, disable_midphase, place_obstacles
 from sim.paths import model_path
 from sim.scene import Box
 
@@ -43,9 +43,6 @@ ARM_JOINTS: tuple[str, str, str] = ("base_yaw", "shoulder", "elbow")
 """Joint names of the arm, in the order of every ``q`` array here."""
 
 EE_SITE = "ee"
-OBSTACLE_CONTYPE = 0
-OBSTACLE_CONAFFINITY = 3
-_HIDDEN_GROUP = 5
 
 
 @dataclass(frozen=True)
@@ -104,25 +101,16 @@ class ArmWorld:
         boxes = tuple(boxes)
         spec = mujoco.MjSpec.from_file(str(model_path(self.config.model)))
         slots = max(len(boxes), self.config.obstacle_slots)
-        for i in range(slots):
-            spec.worldbody.add_geom(
-                name=f"obstacle_{i}",
-                type=mujoco.mjtGeom.mjGEOM_BOX,
-                size=[0.05, 0.05, 0.05],
-                pos=[0.0, 0.0, -1.0 - i],
-                material="obstacle",
-                contype=OBSTACLE_CONTYPE,
-                conaffinity=OBSTACLE_CONAFFINITY,
-                group=0,
-            )
+        add_obstacle_slots(spec, slots, 0)
         self._model = spec.compile()
+        disable_midphase(self._model)
         self._data = mujoco.MjData(self._model)
         m = self._model
         self._qadr = np.array([m.joint(n).qposadr[0] for n in ARM_JOINTS])
         self._dofadr = np.array([m.joint(n).dofadr[0] for n in ARM_JOINTS])
         self._limits = np.array([m.joint(n).range for n in ARM_JOINTS], dtype=float)
         self._site = m.site(EE_SITE).id
-        self._slots = np.array([m.geom(f"obstacle_{i}").id for i in range(slots)])
+        self._slots = Slots.of(m, slots, 0)
         arm_bodies = {m.body(n).id for n in ("base_link", "upper_arm", "forearm")}
         self._arm_geoms = np.array(
             [
@@ -152,7 +140,7 @@ class ArmWorld:
     @property
     def capacity(self) -> int:
         """How many boxes :meth:`set_boxes` accepts without a new ArmWorld."""
-        return len(self._slots)
+        return len(self._slots.boxes)
 
     @property
     def joint_limits(self) -> np.ndarray:
@@ -177,57 +165,12 @@ class ArmWorld:
                 f"set_boxes: {len(boxes)} boxes but this ArmWorld has {self.capacity} obstacle "
                 f"slots; build it with ArmConfig(obstacle_slots={len(boxes)}) or more"
             )
-        m = self._model
-        for i, g in enumerate(self._slots):
-            if i < len(boxes):
-                half = np.asarray(boxes[i].half_extents, dtype=float)
-                if not np.all(half > 0):
-                    raise ValueError(f"set_boxes: boxes[{i}] has a non-positive edge {boxes[i]}")
-                m.geom_pos[g] = boxes[i].center
-                m.geom_size[g] = half
-                m.geom_contype[g] = OBSTACLE_CONTYPE
-                m.geom_conaffinity[g] = OBSTACLE_CONAFFINITY
-                m.geom_group[g] = 0
-            else:
-                # Parked below the floor, tiny and with no collision bits.
-                half = np.full(3, 1e-3)
-                m.geom_pos[g] = (0.0, 0.0, -1.0 - i)
-                m.geom_size[g] = half
-                m.geom_contype[g] = 0
-                m.geom_conaffinity[g] = 0
-                m.geom_group[g] = _HIDDEN_GROUP
-            m.geom_quat[g] = (1.0, 0.0, 0.0, 0.0)
-            m.geom_rbound[g] = float(np.linalg.norm(half))
-            m.geom_aabb[g] = (0.0, 0.0, 0.0, *half)
-        self._refit_world_bvh()
+        for i, box in enumerate(boxes):
+            if not np.all(np.asarray(box.half_extents, dtype=float) > 0):
+                raise ValueError(f"set_boxes: boxes[{i}] has a non-positive edge {box}")
+        place_obstacles(self._model, self._slots, boxes)
         self._boxes = boxes
         self._pairs = self._collision_pairs()
-
-    def _refit_world_bvh(self) -> None:
-        """Recompute the world body's bounding boxes (midphase) from its geoms.
-
-        The tree's shape stays what the compiler built; only the boxes change, which
-        keeps it a valid hierarchy wherever the geoms have moved.
-        """
-        m = self._model
-        start, count = int(m.body_bvhadr[0]), int(m.body_bvhnum[0])
-        for node in range(start + count - 1, start - 1, -1):
-            geom = int(m.bvh_nodeid[node])
-            if geom >= 0:
-                if geom in self._slots:
-                    m.bvh_aabb[node] = (*m.geom_pos[geom], *m.geom_size[geom])
-                continue
-            # Children are numbered from the body's first node.
-            left, right = (start + int(c) for c in m.bvh_child[node])
-            lo = np.minimum(
-                m.bvh_aabb[left, :3] - m.bvh_aabb[left, 3:],
-                m.bvh_aabb[right, :3] - m.bvh_aabb[right, 3:],
-            )
-            hi = np.maximum(
-                m.bvh_aabb[left, :3] + m.bvh_aabb[left, 3:],
-                m.bvh_aabb[right, :3] + m.bvh_aabb[right, 3:],
-            )
-            m.bvh_aabb[node] = (*((lo + hi) / 2), *((hi - lo) / 2))
 
     # ------------------------------------------------------------------ queries
     def _set_q(self, q: np.ndarray) -> None:

@@ -29,113 +29,32 @@ touching is free. Collision bits: the UAV has contype 1, probes contype 2, obsta
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 
 from sim.lattice import Lattice
+from sim.obstacles import (
+    OBSTACLE_GROUP,
+    PARK,
+    Slots,
+    add_obstacle_slots,
+    disable_midphase,
+    place_obstacles,
+)
 from sim.paths import model_path
-from sim.scene import Box, Scene, SceneError
+from sim.scene import Scene, SceneError
 
 ROBOT_CONTYPE = 1
 PROBE_CONTYPE = 2
-OBSTACLE_CONAFFINITY = ROBOT_CONTYPE | PROBE_CONTYPE
-OBSTACLE_GROUP = 0
 PROBE_GROUP = 5
-_PARK = 1.0e3  # parked probes sit this far outside any workspace (m)
 _MIN_SEGMENT = 1e-4  # m: shorter swept segments are checked as two spheres
 #: Penetration (m) below which a contact is "touching", not a collision. Lattice
 #: points often sit exactly one robot radius from a face; without a tolerance,
 #: rounding decides whether they collide.
 CONTACT_TOLERANCE = 1e-6
 _Z_AXIS_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
-
-
-@dataclass(frozen=True)
-class _Slots:
-    """Geom ids of the obstacle slots of one model, by type."""
-
-    boxes: np.ndarray
-    cylinders: np.ndarray
-
-
-def _add_obstacle_slots(spec: mujoco.MjSpec, n_boxes: int, n_cylinders: int) -> None:
-    """Add named, disabled obstacle geoms; :func:`_place_obstacles` fills them."""
-    for kind, count, gtype in (
-        ("box", n_boxes, mujoco.mjtGeom.mjGEOM_BOX),
-        ("cylinder", n_cylinders, mujoco.mjtGeom.mjGEOM_CYLINDER),
-    ):
-        for i in range(count):
-            geom = spec.worldbody.add_geom(
-                name=f"{kind}_{i}",
-                type=gtype,
-                size=[0.1, 0.1, 0.1],
-                pos=[_PARK, _PARK, _PARK],
-                contype=0,
-                conaffinity=OBSTACLE_CONAFFINITY,
-                group=OBSTACLE_GROUP,
-            )
-            if "obstacle" in [m.name for m in spec.materials]:
-                geom.material = "obstacle"
-            else:
-                geom.rgba = [0.15, 0.15, 0.18, 1.0]
-
-
-def _disable_midphase(model: mujoco.MjModel) -> None:
-    """Obstacles are moved at run time, which leaves the compiled bounding-volume
-    tree of the world body stale; MuJoCo's midphase would then miss contacts. The
-    broadphase reads the (updated) per-geom bounds, and with a handful of geoms
-    per body the midphase saves nothing, so it is switched off."""
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MIDPHASE)
-
-
-def _slots_of(model: mujoco.MjModel, n_boxes: int, n_cylinders: int) -> _Slots:
-    return _Slots(
-        np.array([model.geom(f"box_{i}").id for i in range(n_boxes)], dtype=np.int64),
-        np.array([model.geom(f"cylinder_{i}").id for i in range(n_cylinders)], dtype=np.int64),
-    )
-
-
-def _place_obstacles(model: mujoco.MjModel, slots: _Slots, scene: Scene) -> None:
-    """Move and resize the obstacle slots of ``model`` to ``scene``'s obstacles.
-
-    Besides ``geom_pos``/``geom_size`` the broadphase reads ``geom_rbound`` and
-    ``geom_aabb``, so those are rewritten too; unused slots are parked, made
-    non-colliding and transparent. This is what lets an env re-draw a layout
-    without recompiling.
-    """
-    for ids, obstacles in ((slots.boxes, scene.boxes), (slots.cylinders, scene.cylinders)):
-        if len(obstacles) > len(ids):
-            raise ValueError("scene has more obstacles of a type than the model has slots")
-        for gid, obstacle in zip(ids, obstacles, strict=False):
-            if isinstance(obstacle, Box):
-                size = obstacle.half_extents
-                rbound = float(np.linalg.norm(size))
-            else:
-                size = (obstacle.radius, obstacle.height / 2, 0.0)
-                rbound = float(np.hypot(obstacle.radius, obstacle.height / 2))
-            model.geom_pos[gid] = obstacle.center
-            model.geom_size[gid] = size
-            model.geom_rbound[gid] = rbound
-            model.geom_aabb[gid] = (0.0, 0.0, 0.0, *obstacle.half_extents)
-            model.geom_conaffinity[gid] = OBSTACLE_CONAFFINITY
-            model.geom_rgba[gid, 3] = 1.0
-        for gid in ids[len(obstacles) :]:
-            model.geom_pos[gid] = (_PARK, _PARK, _PARK)
-            model.geom_conaffinity[gid] = 0
-            model.geom_rgba[gid, 3] = 0.0
-
-
-def _obstacle_ids(slots: _Slots, scene: Scene) -> np.ndarray:
-    """Geom ids of ``scene.obstacles`` in scene order."""
-    ids, counters = [], {"box": 0, "cylinder": 0}
-    for obstacle in scene.obstacles:
-        kind = "box" if isinstance(obstacle, Box) else "cylinder"
-        pool = slots.boxes if kind == "box" else slots.cylinders
-        ids.append(pool[counters[kind]])
-        counters[kind] += 1
-    return np.array(ids, dtype=np.int64)
 
 
 def _quat_z_to(directions: np.ndarray) -> np.ndarray:
@@ -162,9 +81,9 @@ class _ProbeModel:
         spec = mujoco.MjSpec()
         spec.modelname = "mjpath_probes"
         spec.option.gravity = [0.0, 0.0, 0.0]
-        _add_obstacle_slots(spec, n_boxes, n_cylinders)
+        add_obstacle_slots(spec, n_boxes, n_cylinders)
         for k in range(count):
-            body = spec.worldbody.add_body(name=f"probe_{k}", pos=[_PARK, _PARK, _PARK])
+            body = spec.worldbody.add_body(name=f"probe_{k}", pos=[PARK, PARK, PARK])
             body.add_freejoint(name=f"probe_{k}")
             for kind, gtype in (
                 ("sphere", mujoco.mjtGeom.mjGEOM_SPHERE),
@@ -180,10 +99,10 @@ class _ProbeModel:
                     mass=1.0,
                 )
         self.model = spec.compile()
-        _disable_midphase(self.model)
+        disable_midphase(self.model)
         self.data = mujoco.MjData(self.model)
         self.count = count
-        self.slots = _slots_of(self.model, n_boxes, n_cylinders)
+        self.slots = Slots.of(self.model, n_boxes, n_cylinders)
         self.sphere_ids = np.array([self.model.geom(f"probe_sphere_{k}").id for k in range(count)])
         self.capsule_ids = np.array(
             [self.model.geom(f"probe_capsule_{k}").id for k in range(count)]
@@ -193,7 +112,7 @@ class _ProbeModel:
         self._probe_of_geom[self.capsule_ids] = np.arange(count)
         self._qpos = self.data.qpos.reshape(count, 7)
         self._park = np.zeros((count, 7))
-        self._park[:, :3] = _PARK + 3.0 * np.arange(count)[:, None]
+        self._park[:, :3] = PARK + 3.0 * np.arange(count)[:, None]
         self._park[:, 3] = 1.0
         self._qpos[:] = self._park
         self.mode = ""
@@ -308,11 +227,11 @@ class World:
     def _compile(self, scene: Scene, capacity: tuple[int, int]) -> None:
         n_boxes, n_cylinders = capacity
         spec = mujoco.MjSpec.from_file(str(model_path("uav/scene.xml")))
-        _add_obstacle_slots(spec, n_boxes, n_cylinders)
+        add_obstacle_slots(spec, n_boxes, n_cylinders)
         self.model = spec.compile()
-        _disable_midphase(self.model)
+        disable_midphase(self.model)
         self.data = mujoco.MjData(self.model)
-        self._slots = _slots_of(self.model, n_boxes, n_cylinders)
+        self._slots = Slots.of(self.model, n_boxes, n_cylinders)
         self._robot_geoms = np.array(
             [self.model.geom("uav_collision").id, self.model.geom("uav_visual").id]
         )
@@ -348,7 +267,7 @@ class World:
             (self._single.model, self._single.slots),
             (self._batch.model, self._batch.slots),
         ):
-            _place_obstacles(model, slots, scene)
+            place_obstacles(model, slots, scene.obstacles)
         if scene.robot_radius != self._single.radius:
             self._single.set_radius(scene.robot_radius)
             self._batch.set_radius(scene.robot_radius)
@@ -357,8 +276,8 @@ class World:
         self.model.geom_aabb[self._robot_geoms, 3:] = scene.robot_radius
         self.scene = scene
         self.lattice = Lattice.over(scene.workspace, scene.delta)
-        self.obstacle_geoms = _obstacle_ids(self._slots, scene)
-        self._query_obstacles = _obstacle_ids(self._single.slots, scene)
+        self.obstacle_geoms = self._slots.ids(scene.obstacles)
+        self._query_obstacles = self._single.slots.ids(scene.obstacles)
         mujoco.mj_kinematics(self._single.model, self._single.data)
         mujoco.mj_kinematics(self._batch.model, self._batch.data)
         self._aabb_low, self._aabb_high = self._obstacle_aabbs()
@@ -366,7 +285,7 @@ class World:
     def _obstacle_aabbs(self) -> tuple[np.ndarray, np.ndarray]:
         """World-frame AABBs ``(K, 3)`` of the obstacles, read from MuJoCo's model."""
         model, data = self._batch.model, self._batch.data
-        ids = _obstacle_ids(self._batch.slots, self.scene)
+        ids = self._batch.slots.ids(self.scene.obstacles)
         if len(ids) == 0:
             return np.empty((0, 3)), np.empty((0, 3))
         rot = data.geom_xmat[ids].reshape(-1, 3, 3)
