@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from learning.imitation import Expert, NavDataset, PolicyMLP, policy_actions
+from learning.imitation import Expert, NavDataset, PolicyMLP, expert_dataset, policy_actions
 from planners.astar import distance_field
 from sim.gridmaps import GridMap, GridNavSim, ObsSpec, optimal_moves
 
@@ -233,9 +233,10 @@ def evaluate_navigator(
     ``algo`` is ``"astar"`` (the expert), ``"optimistic"`` (see
     :func:`optimistic_navigator`), ``"random"`` or a learner name (then
     ``net`` is required). Learners are rolled out with blocked moves masked
-    (``rollout``) and without (``rollout_unmasked``); ``test`` adds step and
-    optimal-move accuracy on an expert dataset, ``external`` the step accuracy on
-    the external file (only for the 11-feature layout).
+    (``rollout``) and without (``rollout_unmasked``); ``heldout_expert_states``
+    is step and optimal-move accuracy on the A* paths of ``maps`` themselves,
+    ``test_split`` the same on the training pool's map-disjoint test split,
+    ``external`` the step accuracy on the external file (11-feature layout only).
     """
     expert = Expert(maps)
     spec = net.spec if net is not None else ObsSpec()
@@ -261,6 +262,7 @@ def evaluate_navigator(
             out[key] = rollout(
                 learner_navigator(net, mask), maps, spec, max_steps, expert
             ).summary()
+        out["heldout_expert_states"] = dataset_metrics(net, expert_dataset(maps, net.spec))
         if test is not None:
             out["test_split"] = dataset_metrics(net, test)
         if external is not None and net.spec == ObsSpec():

@@ -162,7 +162,13 @@ def test_cli_imitate_trains_evaluates_and_reloads(tmp_path):
     args = ["--train-maps", "40", "--eval-maps", "10", "--epochs", "2", "--out", str(run)]
     assert cli.main(["--algo", "dagger", "--dagger-iters", "1", *args]) == 0
     report = json.loads((run / "eval.json").read_text())
-    assert {"rollout", "rollout_unmasked", "test_split", "timing"} <= report.keys()
+    assert {
+        "rollout",
+        "rollout_unmasked",
+        "test_split",
+        "heldout_expert_states",
+        "timing",
+    } <= report.keys()
     again = tmp_path / "again"
     ckpt = ["--checkpoint", str(run / "checkpoint.pt"), "--eval-maps", "10"]
     assert cli.main([*ckpt, "--out", str(again)]) == 0
