@@ -10,6 +10,10 @@ Per map (held-out maps, each from its start, at most ``max_steps`` steps):
 * ``success`` -- the goal was reached;
 * ``efficiency`` -- A* length / moves made, on successes only (1 = optimal; refused
   moves are not moves, they are counted in ``collisions``);
+* ``spl`` -- success weighted by path length (Anderson et al. 2018, "On Evaluation
+  of Embodied Navigation Agents"): mean over *all* maps of ``success * A* length /
+  max(moves, A* length)``; unlike ``efficiency`` it does not flatter a policy that
+  only succeeds on easy maps;
 * ``collisions`` -- refused moves (into an obstacle or off the grid);
 * ``loop`` -- some cell was entered at least 3 times (the episode still runs on);
 * ``on_policy_optimal`` -- fraction of the navigator's own decisions that were an
@@ -103,6 +107,11 @@ class RolloutStats:
             "maps": len(ok),
             "success_rate": float(ok.mean()),
             "path_efficiency": float(eff.mean()) if ok.any() else None,
+            "spl": float(
+                np.where(
+                    ok, self.optimal_length / np.maximum(self.moves, self.optimal_length), 0
+                ).mean()
+            ),
             "collisions_per_episode": float(self.collisions.mean()),
             "collision_episode_rate": float((self.collisions > 0).mean()),
             "loop_rate": float(self.loop.mean()),

@@ -120,7 +120,7 @@ def test_success_metric_known_answers(maps):
     expert = Expert(maps)
     spec = ObsSpec()
     ex = rollout(expert_navigator(expert), maps, spec, expert=expert).summary()
-    assert ex["success_rate"] == 1.0 and ex["path_efficiency"] == 1.0
+    assert ex["success_rate"] == 1.0 and ex["path_efficiency"] == 1.0 and ex["spl"] == 1.0
     assert ex["collisions_per_episode"] == 0 and ex["on_policy_optimal_acc"] == 1.0
     rnd = rollout(
         random_navigator(np.random.default_rng(0)), maps, spec, max_steps=50, expert=expert
