@@ -1,35 +1,182 @@
-"""`make demo`: the main job as it stands -- a seeded random D4 scene, described.
+"""`make demo`: the whole story on defaults -- train, evaluate, plan, fly, film.
 
-It draws the thesis' D4 layout (two cylinders, lambda = 3 m, delta = 0.5 m),
-compiles it into MuJoCo, and prints the obstacles, the occupancy lattice MuJoCo
-computed, and whether the start reaches the goal. Later stages (train, evaluate,
-replay, video) extend this script.
+1. Train the DQN on the thesis' D4 task (two cylinders, lambda = 3 m, delta =
+   0.5 m) with our tuned preset ``best-d4``.
+2. Reliability table on the same random trials: DQN vs A* (lattice-optimal)
+   vs RRT-Connect (OMPL) -- lattice figures on ``--trials`` trials, physics
+   figures (every found path flown in MuJoCo dynamics) on ``--physics-trials``.
+3. One random D4 scene planned by each, flown, and filmed side by side; a 3-D
+   plot of the paths; one replay report per path.
+
+Everything goes to ``--out`` (default runs/demo/); the script prints where.
+Exit 0 on success, 1 with one line on stderr when a step cannot run (e.g. no GL
+for the videos: the table and reports are still written).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from sim.layouts import LayoutConfig, describe, random_scene
+from learning.dqn import make_env, train
+from learning.evaluate import (
+    ContinuousPlanner,
+    LatticePlannerPolicy,
+    QPolicy,
+    evaluate,
+    run_trials,
+    trial_seeds,
+)
+from learning.presets import get_preset
+from learning.runs import write_json_atomic
+from sim.plots import plot_path_3d
+from sim.render import RenderError
+from sim.replay import ReplayConfig, replay
+from sim.video import RenderConfig, render_compare_video, render_path_video
 from sim.world import World
+
+
+def _pct(x: float | None) -> str:
+    return "  n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:5.1f}"
+
+
+def reliability(env_id, env_kwargs, policies, trials, physics_trials, seed) -> list[dict]:
+    """One row per policy: lattice figures, then physics figures on a subset."""
+    rows = []
+    for name, policy in policies.items():
+        lattice = evaluate(
+            env_id, policy, trials=trials, repeats=1, seed=seed, env_kwargs=env_kwargs
+        )
+        physics = evaluate(
+            env_id, policy, trials=physics_trials, repeats=1, seed=seed, env_kwargs=env_kwargs,
+            mode="dynamic",
+        )  # fmt: skip
+        rows.append(
+            {
+                "policy": name,
+                "trials": trials,
+                "found_path_rate": lattice.found_path_rate,
+                "collision_rate": lattice.collision_rate,
+                "mean_path_ratio": lattice.mean_path_ratio,
+                "physics_trials": physics_trials,
+                "physics_found_path_rate": physics.physics["physics_found_path_rate"],
+                "physics_collision_rate": physics.physics["physics_collision_rate"],
+                "seconds": lattice.seconds + physics.seconds,
+            }
+        )
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    lines = [
+        "| policy | found % | collisions % | path / A* | physics found % | physics collisions % |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ratio = "n/a" if math.isnan(r["mean_path_ratio"]) else f"{r['mean_path_ratio']:.3f}"
+        lines.append(
+            f"| {r['policy']} | {_pct(r['found_path_rate'])} | {_pct(r['collision_rate'])} | "
+            f"{ratio} | {_pct(r['physics_found_path_rate'])} | {_pct(r['physics_collision_rate'])} |"
+        )
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("runs/demo"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--delta", type=float, default=0.5)
+    parser.add_argument("--preset", default="best-d4")
+    parser.add_argument("--steps", type=int, help="training env steps (default: the preset's)")
+    parser.add_argument("--trials", type=int, default=1000)
+    parser.add_argument("--physics-trials", type=int, default=50)
     args = parser.parse_args(argv)
-    t0 = time.perf_counter()
-    scene = random_scene("d4", np.random.default_rng(args.seed), LayoutConfig(delta=args.delta))
+    t_start = time.perf_counter()
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+
+    cfg = dataclasses.replace(get_preset(args.preset).config, seed=args.seed)
+    if args.steps:
+        cfg = dataclasses.replace(cfg, total_steps=args.steps)
+    print(f"== 1. training DQN ({args.preset}, {cfg.total_steps} steps) on {cfg.env_id} ==")
+    try:
+        trained = train(cfg, out / "train", progress=True)
+    except ValueError as exc:  # an impossible budget, e.g. --steps below learning_starts
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(f"   {trained.steps} steps, {trained.episodes} episodes in {trained.wall_time:.0f} s")
+
+    env_id, env_kwargs = cfg.env_id, dict(cfg.env_kwargs)
+    policies = {
+        "dqn": QPolicy(trained.q_network, trained.normaliser),
+        "astar": LatticePlannerPolicy("astar"),
+        "rrt_connect": ContinuousPlanner("rrt_connect"),
+    }
+    print(
+        f"== 2. reliability: {args.trials} random trials (physics: first {args.physics_trials}) =="
+    )
+    rows = reliability(env_id, env_kwargs, policies, args.trials, args.physics_trials, args.seed)
+    text = table(rows)
+    print(text)
+    write_json_atomic(
+        out / "reliability.json", {"env_id": env_id, "env_kwargs": env_kwargs, "rows": rows}
+    )
+    (out / "reliability.md").write_text(text + "\n")
+
+    print("== 3. one random D4 scene: plan, fly, film ==")
+    seed = int(trial_seeds(args.seed + 1, 0, 1)[0])
+    env = make_env(env_id, env_kwargs)
+    env.reset(seed=seed)
+    scene = env.unwrapped.task.scene
+    env.close()
     world = World(scene)
-    print(f"== mjpath demo: random D4 scene (seed {args.seed}) ==")
-    print("\n".join(describe(scene, world)))
-    print(f"done in {time.perf_counter() - t0:.2f} s")
-    return 0
+    paths, reports = {}, {}
+    for name, policy in policies.items():
+        (trial,) = run_trials(
+            env_id, policy, np.array([seed]), env_kwargs=env_kwargs, record_waypoints=True
+        )
+        if not trial.found:
+            print(f"   {name}: no path on this scene ({trial.steps} steps)")
+            continue
+        paths[name] = np.asarray(trial.waypoints, dtype=float)
+        reports[name] = replay(scene, paths[name], ReplayConfig(), world=world)
+        write_json_atomic(out / f"replay_{name}.json", reports[name].to_dict())
+        r = reports[name]
+        print(
+            f"   {name}: {len(paths[name])} waypoints, reached goal {r.reached_goal}, "
+            f"{len(r.contacts)} contacts, max deviation {1e3 * r.max_deviation:.1f} mm, "
+            f"min clearance {r.min_clearance:.3f} m"
+        )
+    plot = plot_path_3d(
+        scene, paths, out / "paths.png", title=f"D4 scene (seed {seed})",
+        flown={k: r.qpos[:, :3] for k, r in reports.items()},
+    )  # fmt: skip
+    print(f"   3-D plot: {plot}")
+    status = 0
+    try:
+        video = render_compare_video(
+            scene,
+            list(reports.items()),
+            out / "compare.mp4",
+            RenderConfig(width=480, height=360),
+            world=world,
+        )
+        print(f"   side-by-side video: {video.path} ({video.frames} frames)")
+        for name, report in reports.items():
+            info = render_path_video(
+                scene, paths[name], out / f"{name}.mp4", label=name, report=report, world=world
+            )
+            print(f"   {name} video: {info.path}")
+    except RenderError as exc:
+        print(f"error: videos not written: {exc}", file=sys.stderr)
+        status = 1
+    print(f"== done in {time.perf_counter() - t_start:.0f} s; everything is in {out}/ ==")
+    return status
 
 
 if __name__ == "__main__":

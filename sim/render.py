@@ -111,8 +111,9 @@ def three_quarter_camera(
     size = np.asarray(workspace, dtype=np.float64)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = (size[0] / 2, size[1] / 2, size[2] * 0.4)
-    cam.distance = 1.15 * float(np.linalg.norm(size))
+    # the box's centre, from far enough that its nearest bottom corner stays in frame
+    cam.lookat[:] = size / 2
+    cam.distance = 1.35 * float(np.linalg.norm(size))
     cam.azimuth, cam.elevation = azimuth, elevation
     return cam
 

@@ -1,0 +1,32 @@
+"""`make demo` end to end on a tiny budget: every artifact it promises is written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from sim.render import gl_available
+from tests.conftest import REPO
+
+
+def test_demo_writes_table_reports_plot_and_videos(tmp_path):
+    out = tmp_path / "demo"
+    done = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "demo.py"), "--out", str(out), "--steps", "6000",
+         "--trials", "6", "--physics-trials", "2"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    gl, _ = gl_available()
+    assert done.returncode == (0 if gl else 1), done.stderr[-2000:]
+    table = json.loads((out / "reliability.json").read_text())
+    rows = {r["policy"]: r for r in table["rows"]}
+    assert set(rows) == {"dqn", "astar", "rrt_connect"}
+    assert rows["astar"]["found_path_rate"] == 1.0 and rows["astar"]["collision_rate"] == 0.0
+    assert rows["astar"]["physics_found_path_rate"] == 1.0
+    assert (out / "paths.png").stat().st_size > 10_000
+    assert (out / "replay_astar.json").exists() and (out / "train" / "checkpoint.pt").exists()
+    if gl:
+        assert (out / "compare.mp4").stat().st_size > 10_000
+        assert (out / "astar.mp4").exists()
+    assert "everything is in" in done.stdout
