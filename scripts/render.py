@@ -4,7 +4,7 @@
         [--fps 30 --width 640 --height 480 --camera three_quarter|chase
          --quality fast|high --speed 1.0 --label NAME]
     python scripts/render.py --scene s.json --compare astar,rrt_connect --out cmp.mp4
-    python scripts/render.py --checkpoint C --env ID --episodes N --out v.mp4   (not yet)
+    python scripts/render.py --checkpoint C [--env ID] [--episodes N] [--seed S] --out v.mp4
 
 The path is flown in MuJoCo dynamics first (sim.replay) and the video shows the
 planned path, the flown trail, start/goal and a caption. ``--compare`` plans the
@@ -43,14 +43,57 @@ def plan_for_compare(name: str, scene: Scene, world: World, seed: int = 0) -> np
     return result.path
 
 
+def record_policy(args: argparse.Namespace) -> int:
+    """``--checkpoint``: fly ``--episodes`` greedy episodes of a trained policy into one video."""
+    from learning.dqn import make_env
+    from learning.evaluate import QPolicy, run_trials, trial_seeds
+    from learning.runs import CheckpointError
+    from sim.video import render_episodes_video
+
+    try:
+        policy, payload = QPolicy.from_checkpoint(str(args.checkpoint))
+        env_id = args.env or payload["env_id"]
+        env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
+        seeds = trial_seeds(args.seed, 0, args.episodes)
+        trials = run_trials(env_id, policy, seeds, env_kwargs=env_kwargs, record_waypoints=True)
+        env = make_env(env_id, env_kwargs)
+        if not hasattr(getattr(env.unwrapped, "task", None), "scene"):
+            raise ValueError(f"--checkpoint recording needs a UAV env, not {env_id}")
+        episodes, world = [], None
+        for k, trial in enumerate(trials):
+            env.reset(seed=int(trial.seed))
+            scene = env.unwrapped.task.scene
+            world = world or World(scene)
+            world.set_obstacles(scene)
+            path = np.asarray(trial.waypoints, dtype=float)
+            if len(path) < 2:
+                path = np.vstack([path, path])  # never moved: hover at the start
+            report = replay(scene, path, ReplayConfig(), world=world)
+            verdict = "reached goal" if trial.found else "no goal"
+            episodes.append((f"{policy.name} ep {k} ({verdict})", scene, report))
+        env.close()
+        cfg = RenderConfig(width=args.width, height=args.height, fps=args.fps, speed=args.speed,
+                           camera=CameraMode(args.camera), quality=Quality(args.quality))  # fmt: skip
+        info = render_episodes_video(episodes, args.out, cfg, world=world)
+    except (CheckpointError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    found = sum(t.found for t in trials)
+    print(
+        f"wrote {info.path}: {len(trials)} episodes ({found} reached the goal), {info.frames} frames"
+    )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", help="scene JSON")
     parser.add_argument("--path", help="path JSON (scripts/plan.py)")
     parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
-    parser.add_argument("--checkpoint", help="policy checkpoint (not available yet)")
-    parser.add_argument("--env", help="env id for --checkpoint")
-    parser.add_argument("--episodes", type=int, default=1)
+    parser.add_argument("--checkpoint", help="record a trained policy (checkpoint.pt)")
+    parser.add_argument("--env", help="env id for --checkpoint (default: the checkpoint's)")
+    parser.add_argument("--episodes", type=int, default=1, help="episodes for --checkpoint")
+    parser.add_argument("--seed", type=int, default=0, help="episode seeds for --checkpoint")
     parser.add_argument("--out", required=True, help=".mp4 or .gif")
     parser.add_argument("--fps", type=int, default=30)
     parser.add_argument("--width", type=int, default=640)
@@ -61,12 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--label", help="caption label (default: the path's planner)")
     args = parser.parse_args(argv)
     if args.checkpoint:
-        print(
-            "error: --checkpoint recording is not available yet (needs the DQN policy API); "
-            "record planner paths with --path or --compare",
-            file=sys.stderr,
-        )
-        return 1
+        return record_policy(args)
     if not args.scene or bool(args.path) == bool(args.compare):
         parser.error("give --scene and exactly one of --path or --compare")
     from sim.video import render_compare_video, render_path_video

@@ -296,3 +296,38 @@ def render_compare_video(
         total - writer.encode_s,
         writer.encode_s,
     )
+
+
+def render_episodes_video(
+    episodes: Sequence[tuple[str, object, object]],
+    out: str | os.PathLike[str],
+    cfg: RenderConfig = RenderConfig(),
+    *,
+    world=None,
+) -> VideoInfo:
+    """Several flights one after another in one video: ``[(label, scene, ReplayReport)]``.
+
+    Each episode gets its own :class:`FrameRenderer` (a fresh GL state), and the
+    world is re-placed for its scene.
+    """
+    from sim.world import World
+
+    if not episodes:
+        raise RenderError("no episodes to record")
+    world = world or World(episodes[0][1])
+    t0 = time.perf_counter()
+    with VideoWriter(out, cfg.fps) as writer:
+        for label, scene, report in episodes:
+            world.set_obstacles(scene)
+            for frame in replay_frames(world.model, scene, report, cfg, label=label):
+                writer.append(frame)
+    total = time.perf_counter() - t0
+    return VideoInfo(
+        Path(out),
+        writer.frames,
+        cfg.fps,
+        cfg.width,
+        cfg.height,
+        total - writer.encode_s,
+        writer.encode_s,
+    )

@@ -30,3 +30,35 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
         assert (out / "compare.mp4").stat().st_size > 10_000
         assert (out / "astar.mp4").exists()
     assert "everything is in" in done.stdout
+
+
+def test_render_records_two_policy_episodes_from_a_checkpoint(tmp_path):
+    if not gl_available()[0]:
+        import pytest
+
+        pytest.skip(f"no OpenGL context: {gl_available()[1]}")
+    import dataclasses
+
+    from learning.dqn import train
+    from learning.presets import get_preset
+
+    cfg = dataclasses.replace(get_preset("best-d1").config, total_steps=3000, learning_starts=500)
+    train(cfg, tmp_path / "run")
+    out = tmp_path / "policy.mp4"
+    done = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "render.py"), "--checkpoint",
+         str(tmp_path / "run" / "checkpoint.pt"), "--episodes", "2", "--out", str(out),
+         "--width", "160", "--height", "120", "--speed", "4"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "2 episodes" in done.stdout and out.stat().st_size > 1000
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    failed = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "render.py"), "--checkpoint", str(bad),
+         "--out", str(tmp_path / "x.mp4")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert failed.returncode == 1 and "checkpoint" in failed.stderr
+    assert not (tmp_path / "x.mp4").exists()
