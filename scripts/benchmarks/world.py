@@ -64,9 +64,15 @@ def run(n_points: int = 100_000, repeats: int = 5) -> dict:
 
     occupancy = {}
     for layout in (Layout.D3, Layout.D4, Layout.CLUTTER):
-        layout_scene = random_scene(layout, rng, cfg)
-        layout_world = World(layout_scene)
-        occupancy[layout.value] = 1e3 * _median_time(layout_world.occupancy, repeats)
+        layout_scenes = [random_scene(layout, rng, cfg) for _ in range(repeats)]
+        layout_world = World(layout_scenes[0], capacity=(16, 16))
+        times = []
+        for layout_scene in layout_scenes:  # a new layout each time: nothing cached
+            layout_world.set_obstacles(layout_scene)
+            t0 = time.perf_counter()
+            layout_world.occupancy()
+            times.append(time.perf_counter() - t0)
+        occupancy[layout.value] = 1e3 * statistics.median(times)
 
     scenes = [random_scene(Layout.D4, rng, cfg) for _ in range(20)]
     set_s = _median_time(lambda: [world.set_obstacles(s) for s in scenes], repeats) / len(scenes)
