@@ -35,6 +35,7 @@ from learning.evaluate import (
 )
 from learning.presets import get_preset
 from learning.runs import write_json_atomic
+from sim.layouts import describe
 from sim.plots import plot_path_3d
 from sim.render import RenderError
 from sim.replay import ReplayConfig, replay
@@ -135,6 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     scene = env.unwrapped.task.scene
     env.close()
     world = World(scene)
+    print("\n".join(f"   {line}" for line in describe(scene, world)))
     paths, reports = {}, {}
     for name, policy in policies.items():
         (trial,) = run_trials(
