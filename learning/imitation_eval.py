@@ -119,6 +119,10 @@ class RolloutStats:
                 np.sum(self.on_policy_optimal * self.steps) / max(self.steps.sum(), 1)
             ),
             "mean_steps": float(self.steps.mean()),
+            # the keys of learning.evaluate's report, for one table with the DQN
+            "found_path_rate": float(ok.mean()),
+            "collision_rate": float((self.collisions > 0).mean()),
+            "mean_path_ratio": float(np.mean(1.0 / eff)) if ok.any() else None,
         }
 
 
