@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,15 +23,12 @@ import numpy as np
 import torch
 
 from learning.networks import ObsNormaliser, QNetwork
+from sim.atomic import write_bytes_atomic, write_json_atomic  # noqa: F401 (run-folder API)
 
 CHECKPOINT_FORMAT = "mjpath-dqn-v1"
 
 #: metrics.csv columns, in order.
 METRIC_FIELDS = ("episode", "step", "return", "length", "epsilon", "loss", "success", "collisions")
-
-
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 
 
 class CheckpointError(ValueError):
@@ -45,42 +40,6 @@ def default_run_dir(
 ) -> Path:
     """``<root>/<env>__<algo>__<seed>__<unix time>`` with ``/`` in the env id made ``-``."""
     return Path(root) / f"{env_id.replace('/', '-')}__{algo}__{seed}__{int(time.time())}"
-
-
-def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder + rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _json_ready(value: Any) -> Any:
-    """NaN/inf become null (strict JSON has no NaN); NumPy scalars become Python ones."""
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
-def write_json_atomic(path: str | os.PathLike[str], payload: Any) -> None:
-    """Strict JSON (NaN written as null), sorted keys, atomically."""
-    text = json.dumps(_json_ready(payload), indent=2, sort_keys=True, allow_nan=False)
-    write_bytes_atomic(path, (text + "\n").encode())
 
 
 def torch_save_atomic(path: str | os.PathLike[str], payload: Any) -> None:

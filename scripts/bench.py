@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import benchmarks
 
-from sim.scene import write_json_atomic
+from sim.atomic import write_json_atomic
 
 
 def available() -> list[str]:

@@ -34,7 +34,7 @@ from learning.evaluate import (
     trial_seeds,
 )
 from learning.presets import get_preset
-from learning.runs import write_json_atomic
+from sim.atomic import write_json_atomic
 from sim.layouts import describe
 from sim.plots import plot_path_3d
 from sim.render import RenderError

@@ -11,17 +11,11 @@ start != goal = unreachable). Exit status: 0 all match, 1 any mismatch, 2 bad in
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
-try:
-    from planners import astar, movingai
-except ImportError:  # not installed: run from a source checkout
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from planners import astar, movingai
+from planners import astar, movingai
+from sim.atomic import write_json_atomic
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -36,20 +30,6 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="ALT landmarks (0 = plain A*; default %(default)s)",
     )
     return p.parse_args(argv)
-
-
-def write_json_atomic(path: Path, payload: dict) -> None:
-    """Write JSON to ``path`` via a temp file in the same folder + ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def main(argv: list[str] | None = None) -> int:

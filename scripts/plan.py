@@ -15,8 +15,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from sim.atomic import write_json_atomic
 from sim.planning import PlanningError, UavPlanner, path_file, plan_uav
-from sim.scene import SceneError, load_scene, write_json_atomic
+from sim.scene import SceneError, load_scene
 from sim.world import check_scene
 
 

@@ -14,10 +14,11 @@ from __future__ import annotations
 import argparse
 import sys
 
+from sim.atomic import write_json_atomic
 from sim.control import UavControlConfig
 from sim.mjutil import MujocoWarning
 from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
-from sim.scene import SceneError, load_scene, write_json_atomic
+from sim.scene import SceneError, load_scene
 from sim.world import check_scene
 
 

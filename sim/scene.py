@@ -32,10 +32,11 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
+
+from sim.atomic import write_json_atomic
 
 SCHEMA_VERSION = 1
 _TOL = 1e-9
@@ -288,21 +289,6 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
     return scene_from_dict(raw)
 
 
-def write_json_atomic(path: str | os.PathLike[str], payload: Any) -> None:
-    """Write JSON through a temporary file and a rename: never a half-written file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(payload, handle, indent=2)
-            handle.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_scene(scene: Scene, path: str | os.PathLike[str]) -> None:
     """Write a scene as JSON, atomically."""
-    write_json_atomic(path, scene.to_dict())
+    write_json_atomic(path, scene.to_dict(), sort_keys=False)

@@ -232,20 +232,7 @@ def render_path_video(
         world.set_obstacles(scene)
     if report is None:
         report = replay(scene, path, replay_cfg or ReplayConfig(), world=world)
-    t0 = time.perf_counter()
-    with VideoWriter(out, cfg.fps) as writer:
-        for frame in replay_frames(world.model, scene, report, cfg, label=label):
-            writer.append(frame)
-    total = time.perf_counter() - t0
-    return VideoInfo(
-        Path(out),
-        writer.frames,
-        cfg.fps,
-        cfg.width,
-        cfg.height,
-        total - writer.encode_s,
-        writer.encode_s,
-    )
+    return _write_video(out, cfg, replay_frames(world.model, scene, report, cfg, label=label))
 
 
 def render_compare_video(
@@ -315,12 +302,23 @@ def render_episodes_video(
     if not episodes:
         raise RenderError("no episodes to record")
     world = world or World(episodes[0][1])
-    t0 = time.perf_counter()
-    with VideoWriter(out, cfg.fps) as writer:
+
+    def frames() -> Iterable[np.ndarray]:
         for label, scene, report in episodes:
             world.set_obstacles(scene)
-            for frame in replay_frames(world.model, scene, report, cfg, label=label):
-                writer.append(frame)
+            yield from replay_frames(world.model, scene, report, cfg, label=label)
+
+    return _write_video(out, cfg, frames())
+
+
+def _write_video(
+    out: str | os.PathLike[str], cfg: RenderConfig, frames: Iterable[np.ndarray]
+) -> VideoInfo:
+    """Encode ``frames`` to ``out`` (atomically) and say where the time went."""
+    t0 = time.perf_counter()
+    with VideoWriter(out, cfg.fps) as writer:
+        for frame in frames:
+            writer.append(frame)
     total = time.perf_counter() - t0
     return VideoInfo(
         Path(out),
