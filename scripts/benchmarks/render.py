@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.layouts import Layout, LayoutConfig, random_scene
+from sim.planning import plan_lattice
 from sim.render import (
     FrameRenderer,
     Overlay,
@@ -31,34 +32,10 @@ from sim.world import World
 
 
 def _d4_case():
-    """A seeded D4 scene and an A*-like lattice path: start -> up/over -> goal, free."""
+    """A seeded D4 scene and its lattice-optimal path (the thesis' six moves)."""
     scene = random_scene(Layout.D4, np.random.default_rng(0), LayoutConfig(delta=0.1))
     world = World(scene)
-    # detour over the cylinders' height is impossible (height = lambda): go round on
-    # the lattice with a breadth-first search over the six thesis moves
-    from collections import deque
-
-    from sim.lattice import THESIS_MOVES
-
-    legal = world.edges_free(THESIS_MOVES)
-    lat = world.lattice
-    start, goal = tuple(lat.index(scene.start)), tuple(lat.index(scene.goal))
-    parent = {start: None}
-    queue = deque([start])
-    while queue:
-        cell = queue.popleft()
-        if cell == goal:
-            break
-        for k, move in enumerate(THESIS_MOVES):
-            if legal[cell][k]:
-                nxt = tuple(int(v) for v in np.add(cell, move))
-                if nxt not in parent:
-                    parent[nxt] = cell
-                    queue.append(nxt)
-    cells = [goal]
-    while parent[cells[-1]] is not None:
-        cells.append(parent[cells[-1]])
-    return scene, world, lat.position(np.array(cells[::-1]))
+    return scene, world, plan_lattice(world, 6).path
 
 
 def run(frames: int = 120) -> dict:
