@@ -25,6 +25,7 @@ from learning import runs
 from learning.imitation import BCConfig, DAggerConfig, ImitateConfig, PolicyMLP, imitate
 from learning.imitation_eval import evaluate_navigator
 from learning.seeding import seed_everything
+from sim.atomic import write_json_atomic
 from sim.gridmaps import map_seeds, maps_from_seeds
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -131,11 +132,11 @@ def main(argv: list[str] | None = None) -> int:
             external=EXTERNAL if EXTERNAL.is_file() else None,
             seed=args.seed,
         )
-        runs.write_json_atomic(
+        write_json_atomic(
             run_dir / "config.json",
             {k: str(v) if isinstance(v, Path) else v for k, v in config.items()},
         )
-        runs.write_json_atomic(run_dir / "eval.json", report)
+        write_json_atomic(run_dir / "eval.json", report)
     except (ValueError, OSError, KeyError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
