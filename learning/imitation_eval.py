@@ -33,7 +33,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from learning.imitation import Expert, NavDataset, PolicyMLP, expert_dataset, policy_actions
+from learning.imitation import PolicyMLP, policy_actions
+from learning.imitation_data import Expert, NavDataset, expert_dataset
 from planners.astar import distance_field
 from sim.gridmaps import GridMap, GridNavSim, ObsSpec, optimal_moves
 

@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from learning.imitation import expert_dataset
+from learning.imitation_data import expert_dataset
 from sim.gridmaps import MapConfig, ObsSpec, map_seeds, maps_from_seeds
 
 
