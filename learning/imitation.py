@@ -156,17 +156,42 @@ def train_bc(
     if train.spec != val.spec:
         raise ValueError("train and validation sets have different feature layouts")
     t0 = time.perf_counter()
-    gen = torch.Generator().manual_seed(cfg.seed)
     torch.manual_seed(cfg.seed)
     net = (
         copy.deepcopy(init) if init is not None else PolicyMLP(train.spec, cfg.hidden, cfg.dropout)
     )
+    res = fit_policy(
+        net, (train.X, train.y, train.optimal), (val.X, val.y, val.optimal), cfg, seeded=True
+    )
+    res.seconds = time.perf_counter() - t0
+    return res
+
+
+def fit_policy(
+    net: nn.Module,
+    train: tuple[np.ndarray, np.ndarray, np.ndarray],
+    val: tuple[np.ndarray, np.ndarray, np.ndarray],
+    cfg: BCConfig,
+    seeded: bool = False,
+) -> BCResult:
+    """Adam on ``net`` (``features -> logits``) with early stopping on the validation loss.
+
+    ``train`` and ``val`` are ``(X (N, F) float32, y (N,) labels, optimal (N, A) bool)``;
+    the weights of the best validation epoch are kept and ``net`` is left in eval
+    mode. Any policy with a logits head (GridNav's 4 moves, the UAV's 6) trains here.
+    ``seeded``: the caller already called ``torch.manual_seed(cfg.seed)`` (before
+    building ``net``); else it is called here.
+    """
+    t0 = time.perf_counter()
+    gen = torch.Generator().manual_seed(cfg.seed)
+    if not seeded:
+        torch.manual_seed(cfg.seed)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=cfg.lr_decay)
-    tx, ty = torch.from_numpy(train.X), torch.from_numpy(train.y.astype(np.int64))
-    to = torch.from_numpy(train.optimal)
-    vx, vy = torch.from_numpy(val.X), torch.from_numpy(val.y.astype(np.int64))
-    vo = torch.from_numpy(val.optimal)
+    tx, ty = torch.from_numpy(train[0]), torch.from_numpy(train[1].astype(np.int64))
+    to = torch.from_numpy(train[2])
+    vx, vy = torch.from_numpy(val[0]), torch.from_numpy(val[1].astype(np.int64))
+    vo = torch.from_numpy(val[2])
     best, best_state, best_epoch, since = np.inf, copy.deepcopy(net.state_dict()), 0, 0
     tl, vl, va = [], [], []
     for epoch in range(cfg.max_epochs):
