@@ -4,6 +4,12 @@
     python scripts/imitate.py --algo dagger --history 3 --visits --hidden 256 256 --loss optimal
     python scripts/imitate.py --algo astar            # evaluate the expert itself
     python scripts/imitate.py --checkpoint runs/.../checkpoint.pt   # evaluate only
+    python scripts/imitate.py --algo dqn --history 3 --visits --dqn-steps 300000
+    python scripts/imitate.py --dqn-checkpoint runs/GridNav.../checkpoint.pt  # a DQN
+
+``--algo dqn`` trains learning.dqn on mjpath/GridNav-v0 with the same feature layout
+(learning/imitation_dqn.py; its run folder is <out>/dqn) and scores the greedy
+Q-network with the same metrics, on the same held-out maps.
 
 Issue 7 names this ``scripts/train.py --algo bc|dagger``; train.py is the DQN
 entry point, so the imitation learners live here with the same flag style until
@@ -23,6 +29,7 @@ import torch
 
 from learning import runs
 from learning.imitation import BCConfig, DAggerConfig, ImitateConfig, PolicyMLP, imitate
+from learning.imitation_dqn import QNavNet, train_gridnav_dqn
 from learning.imitation_eval import evaluate_navigator
 from learning.seeding import seed_everything
 from sim.atomic import write_json_atomic
@@ -39,8 +46,10 @@ EXTERNAL = (
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument(
-        "--algo", choices=["bc", "dagger", "astar", "optimistic", "random"], default="bc"
+        "--algo", choices=["bc", "dagger", "dqn", "astar", "optimistic", "random"], default="bc"
     )
+    p.add_argument("--dqn-steps", type=int, default=300_000, help="DQN: env steps")
+    p.add_argument("--dqn-checkpoint", type=Path, help="evaluate a GridNav DQN checkpoint.pt")
     p.add_argument("--seed", type=int, default=0, help="torch/init seed and split seed")
     p.add_argument("--train-maps", type=int, default=2000)
     p.add_argument("--map-root", type=int, default=0, help="seed root of training maps")
@@ -83,6 +92,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.checkpoint is not None:
             net = PolicyMLP.from_checkpoint(torch.load(args.checkpoint, weights_only=False))
             config["algo"] = args.algo = "checkpoint"
+        elif args.dqn_checkpoint is not None:
+            net = QNavNet.from_checkpoint(args.dqn_checkpoint)
+            config["algo"] = args.algo = "dqn_checkpoint"
+        elif args.algo == "dqn":
+            net, summary = train_gridnav_dqn(
+                spec_from_args(args), total_steps=args.dqn_steps, seed=args.seed,
+                run_dir=run_dir / "dqn",
+            )  # fmt: skip
+            config["dqn"] = summary
         elif args.algo in ("bc", "dagger"):
             cfg = ImitateConfig(
                 algo=args.algo,
@@ -137,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
             {k: str(v) if isinstance(v, Path) else v for k, v in config.items()},
         )
         write_json_atomic(run_dir / "eval.json", report)
-    except (ValueError, OSError, KeyError) as exc:
+    except (ValueError, OSError, KeyError, runs.CheckpointError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     r = report["rollout"]
