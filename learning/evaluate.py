@@ -26,7 +26,6 @@ means. Policies act on batches: :class:`QPolicy` (greedy on a checkpoint),
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -40,6 +39,7 @@ import torch
 from learning import runs
 from learning.dqn import make_env
 from learning.networks import ObsNormaliser, QNetwork
+from sim.planning import PlanningError, lattice_distance_field, plan_uav, thesis_action_towards
 
 
 class Policy(Protocol):
@@ -119,78 +119,24 @@ class LatticePlannerPolicy:
         out = np.zeros(len(slots), np.int64)
         for n, s in enumerate(slots):
             task, dist = self.tasks[s], self.fields[s]
-            here = tuple(task.index)
-            for action, target in _neighbours(task.plus, here):
-                if dist[target] == dist[here] - 1:
-                    out[n] = action
-                    break
+            action = thesis_action_towards(task.plus, dist, tuple(task.index))
+            out[n] = 0 if action is None else action
         return out
 
 
-# thesis action -> (axis, sign) on (x, y, z); the edge table's columns are +z, +y, +x
-_MOVES = ((2, 1), (2, -1), (1, 1), (1, -1), (0, 1), (0, -1))
-_COLUMN = {2: 0, 1: 1, 0: 2}
-
-
-def _neighbours(plus: np.ndarray, here: tuple[int, int, int]):
-    """``(action, index)`` of every move from ``here`` whose segment is free."""
-    for action, (axis, sign) in enumerate(_MOVES):
-        target = list(here)
-        target[axis] += sign
-        if not 0 <= target[axis] < plus.shape[axis]:
-            continue
-        low = here if sign > 0 else tuple(target)
-        if plus[low + (_COLUMN[axis],)]:
-            yield action, tuple(target)
-
-
-def lattice_distance_field(plus: np.ndarray, goal: tuple[int, int, int]) -> np.ndarray:
-    """Fewest moves from every waypoint to ``goal`` (-1 where unreachable), int32.
-
-    ``plus`` (nx, ny, nz, 3): free +z, +y, +x moves (``World.edges_free`` of
-    ``THESIS_MOVES[[0, 2, 4]]``); wavefront BFS over the undirected edge graph.
-    """
-    shape = plus.shape[:3]
-    dist = np.full(shape, -1, np.int32)
-    front = np.zeros(shape, bool)
-    front[goal] = True
-    dist[goal] = 0
-    d = 0
-    while front.any():
-        d += 1
-        nxt = np.zeros(shape, bool)
-        # the edge table stores moves from their low end: +axis from i, -axis into i
-        for axis, column in ((0, 2), (1, 1), (2, 0)):
-            edge = plus[..., column]
-            lo = [slice(None)] * 3
-            hi = [slice(None)] * 3
-            lo[axis], hi[axis] = slice(0, -1), slice(1, None)
-            lo, hi = tuple(lo), tuple(hi)
-            nxt[hi] |= front[lo] & edge[lo]  # low end in the front -> high end
-            nxt[lo] |= front[hi] & edge[lo]  # high end in the front -> low end
-        nxt &= dist < 0
-        dist[nxt] = d
-        front = nxt
-    return dist
-
-
 class ContinuousPlanner:
-    """A sampling planner (``planners.sampling``, e.g. RRT-Connect) on each trial's scene.
+    """A sampling planner (OMPL through :func:`sim.planning.plan_uav`) on each trial's scene.
 
     Not a step-by-step policy: for each trial the env is reset with the trial's seed
     (same layout, start and goal as every other policy) and the planner searches the
-    continuous workspace with the env's MuJoCo point test (``World.collides`` of the
-    robot sphere) at a motion-check resolution of ``delta / 10``. *found* = the
-    planner returned a path; *collided* is always False (its motions are checked);
-    the path ratio is its **continuous** Euclidean length over the lattice-optimal
-    length, so it can be below 1 (no snapping to lattice moves).
+    continuous workspace with MuJoCo checks (robot inflated by half the motion
+    resolution ``delta / 10``, path re-checked with exact swept segments). *found* =
+    the planner returned a path; *collided* is always False (its motions are
+    checked); the path ratio is its **continuous** Euclidean length over the
+    lattice-optimal length, so it can be below 1 (no snapping to lattice moves).
     """
 
     def __init__(self, planner: str = "rrt_connect", max_iterations: int = 20_000) -> None:
-        try:
-            self.sampling = importlib.import_module("planners.sampling")
-        except ImportError as exc:
-            raise ValueError(f"planner {planner!r} needs planners.sampling ({exc})") from None
         self.planner, self.name, self.max_iterations = planner, planner, max_iterations
 
     def trial(self, env: gym.Env, seed: int) -> TrialResult:
@@ -199,13 +145,12 @@ class ContinuousPlanner:
         task = getattr(base, "task", None)
         if task is None or not hasattr(task, "world"):
             raise ValueError("sampling-planner baselines need a UavGrid env")
-        scene, world, delta = task.scene, task.world, float(base.config.delta)
-        bounds = np.array([[0.0, side] for side in scene.workspace])
-        result = self.sampling.plan(
-            self.planner, bounds, lambda x: not world.collides(x), scene.start, scene.goal,
-            seed=seed, resolution=delta / 10, max_iterations=self.max_iterations,
-        )  # fmt: skip
+        world, delta = task.world, float(base.config.delta)
         optimal = float(base.optimal_steps())
+        try:
+            result = plan_uav(world, self.planner, seed=seed, max_iterations=self.max_iterations)
+        except PlanningError:  # start or goal grazes an obstacle: no room to sample
+            return TrialResult(seed, False, False, math.nan, 0, 0.0, optimal, [])
         moves = result.cost / delta if result.success else 0.0
         path = [list(map(float, p)) for p in result.path]
         return TrialResult(seed, bool(result.success), False, math.nan, max(0, len(path) - 1),
