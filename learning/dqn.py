@@ -40,6 +40,13 @@ from learning import runs
 from learning.buffers import NStepAccumulator, ReplayBuffer
 from learning.networks import ObsNormaliser, QNetwork
 from learning.seeding import seed_everything
+from learning.shaping import GeodesicProgress, exploring_start
+from learning.symmetry import BatchAugmenter, uav_symmetries
+
+
+class ProgressPotential(StrEnum):
+    EUCLIDEAN = "euclidean"  #: the env's own reward (progress mode: Euclidean distance)
+    GEODESIC = "geodesic"  #: progress term replaced by lattice geodesic progress (learning.shaping)
 
 
 class EpsilonSchedule(StrEnum):
@@ -73,6 +80,8 @@ class DQNConfig:
     """discount factor."""
     learning_rate: float = 1e-3
     """Adam step size (the thesis' alpha)."""
+    learning_rate_end: float | None = None
+    """step-budget runs: Adam step size falls linearly to this at the end (None = constant)."""
     batch_size: int = 64
     """transitions per gradient step."""
     buffer_size: int = 100_000
@@ -105,6 +114,15 @@ class DQNConfig:
     """env steps between sync points (checkpoints; see the module docstring)."""
     torch_threads: int = 1
     """intra-op threads (1 is fastest for these small nets and keeps runs comparable)."""
+    progress_potential: ProgressPotential = ProgressPotential.EUCLIDEAN
+    """UavGrid progress reward's potential during training (see :mod:`learning.shaping`)."""
+    random_start_fraction: float = 0.0
+    """UavGrid: share of training episodes started from a random waypoint (exploring starts)."""
+    policy_ema: float = 0.0
+    """> 0: the saved policy is an exponential moving average of the online weights, updated
+    by this fraction after every gradient step (Polyak averaging; 0 = the online net itself)."""
+    symmetry_augmentation: bool = False
+    """map each replayed transition by a random task symmetry (UavGrid; :mod:`learning.symmetry`)."""
 
 
 @dataclass
@@ -127,6 +145,7 @@ def config_to_dict(cfg: DQNConfig) -> dict[str, Any]:
     out["env_kwargs"] = dict(cfg.env_kwargs)
     out["hidden"] = list(cfg.hidden)
     out["epsilon_schedule"] = str(cfg.epsilon_schedule)
+    out["progress_potential"] = str(cfg.progress_potential)
     return out
 
 
@@ -141,6 +160,8 @@ def config_from_dict(raw: Mapping[str, Any]) -> DQNConfig:
         values["hidden"] = tuple(int(h) for h in values["hidden"])
     if "epsilon_schedule" in values:
         values["epsilon_schedule"] = EpsilonSchedule(values["epsilon_schedule"])
+    if "progress_potential" in values:
+        values["progress_potential"] = ProgressPotential(values["progress_potential"])
     if "env_kwargs" in values:
         values["env_kwargs"] = dict(values["env_kwargs"])
     return DQNConfig(**values)
@@ -216,6 +237,8 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
         (0.0 < cfg.exploration_fraction <= 1.0, "exploration_fraction must be in (0, 1]"),
         (cfg.checkpoint_interval >= cfg.num_envs, "checkpoint_interval must be >= num_envs"),
         (cfg.torch_threads >= 1, "torch_threads must be >= 1"),
+        (0.0 <= cfg.random_start_fraction <= 1.0, "random_start_fraction must be in [0, 1]"),
+        (0.0 <= cfg.policy_ema < 1.0, "policy_ema must be in [0, 1)"),
     ]
     for ok, message in checks:
         if not ok:
@@ -262,6 +285,22 @@ def train(
     obs_dim, n_actions = _spaces(envs[0])
     for env in envs:
         env.action_space.seed(int(rng.integers(2**31)))
+    shapers = None
+    if cfg.progress_potential == ProgressPotential.GEODESIC:
+        GeodesicProgress.check(envs[0])
+        shapers = [GeodesicProgress() for _ in envs]
+    augment = BatchAugmenter(uav_symmetries(envs[0])) if cfg.symmetry_augmentation else None
+    if cfg.random_start_fraction > 0:
+        GeodesicProgress.check(envs[0], need_progress=False)
+
+    def reset(e: int, seed: int | None = None) -> np.ndarray:
+        """Reset env ``e`` (exploring start, shaping state); its normalised observation."""
+        o = envs[e].reset(seed=seed)[0]
+        if cfg.random_start_fraction > 0 and rng.random() < cfg.random_start_fraction:
+            o = exploring_start(envs[e], rng)[0]
+        if shapers is not None:
+            shapers[e].reset(envs[e])
+        return normalise(o)
 
     # --- networks, optimiser, replay -------------------------------------------------
     normalise = ObsNormaliser.from_space(envs[0].observation_space, enabled=cfg.normalize_obs)
@@ -269,8 +308,18 @@ def train(
     target_network = QNetwork(obs_dim, n_actions, cfg.hidden, dueling=cfg.dueling)
     target_network.load_state_dict(q_network.state_dict())
     target_network.requires_grad_(False)
-    # foreach: one fused kernel per op over all parameters, the fastest CPU Adam here
-    optimizer = torch.optim.Adam(q_network.parameters(), lr=cfg.learning_rate, foreach=True)
+    # the policy that is saved and returned: the online net, or an average of its weights
+    policy = (
+        QNetwork(obs_dim, n_actions, cfg.hidden, dueling=cfg.dueling)
+        if cfg.policy_ema > 0
+        else q_network
+    )
+    if policy is not q_network:
+        policy.load_state_dict(q_network.state_dict())
+        policy.requires_grad_(False)
+    # fused: one kernel for the whole Adam step (2.5x faster than foreach, 4x than the
+    # per-tensor loop SB3 gets by default on CPU; scripts/benchmarks/dqn.py)
+    optimizer = torch.optim.Adam(q_network.parameters(), lr=cfg.learning_rate, fused=True)
     buffer = ReplayBuffer(cfg.buffer_size, obs_dim)
     nstep = NStepAccumulator(cfg.n_step, cfg.gamma, cfg.num_envs, obs_dim)
 
@@ -286,6 +335,8 @@ def train(
             state = _load_resume(run_dir / "resume.pt", cfg)
             q_network.load_state_dict(state["q_network"])
             target_network.load_state_dict(state["target_network"])
+            if policy is not q_network:
+                policy.load_state_dict(state["policy"])
             optimizer.load_state_dict(state["optimizer"])
             buffer.load_state_dict(state["buffer"])
             rng.bit_generator.state = state["rng"]
@@ -305,7 +356,7 @@ def train(
     def save(seeds: np.ndarray) -> None:
         extra = {"steps": step, "episodes": episode}
         runs.save_policy_checkpoint(
-            run_dir / "checkpoint.pt", q_network, normalise, hidden=cfg.hidden, config=config_to_dict(cfg),
+            run_dir / "checkpoint.pt", policy, normalise, hidden=cfg.hidden, config=config_to_dict(cfg),
             env_id=cfg.env_id, env_kwargs=dict(cfg.env_kwargs), extra=extra,
         )  # fmt: skip
         runs.torch_save_atomic(run_dir / "resume.pt", {
@@ -315,6 +366,7 @@ def train(
             "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
             "step": step, "vstep": vstep, "updates": updates, "episode": episode,
             "metrics": metrics, "reset_seeds": seeds, "losses": list(losses),
+            **({"policy": policy.state_dict()} if policy is not q_network else {}),
         })  # fmt: skip
         runs.write_metrics_csv(run_dir / "metrics.csv", metrics)
 
@@ -346,14 +398,14 @@ def train(
                     save(reset_seeds)
                     if on_sync is not None:
                         on_sync(step)
-            for e, env in enumerate(envs):
-                obs[e] = normalise(env.reset(seed=int(reset_seeds[e]))[0])
+            for e in range(cfg.num_envs):
+                obs[e] = reset(e, int(reset_seeds[e]))
             reset_seeds = None
             ep_return[:], ep_length[:], ep_success[:], ep_collisions[:] = 0, 0, False, 0
 
         # --- act: epsilon-greedy on the online network -------------------------------
         epsilon = epsilon_at(cfg, step, episode)
-        with torch.no_grad():
+        with torch.inference_mode():
             greedy = q_network(torch.from_numpy(obs)).argmax(dim=1).numpy()
         explore = rng.random(cfg.num_envs) < epsilon
         actions = np.where(explore, rng.integers(n_actions, size=cfg.num_envs), greedy)
@@ -366,6 +418,8 @@ def train(
         truncated = np.zeros(cfg.num_envs, bool)
         for e, env in enumerate(envs):
             o, r, term, trunc, info = env.step(int(actions[e]))
+            if shapers is not None:
+                r = shapers[e].reward(r, info)
             real_next[e] = next_obs[e] = normalise(o)
             rewards[e], terminated[e], truncated[e] = r, term, trunc
             ep_return[e] += r
@@ -387,7 +441,7 @@ def train(
                     bar.set_postfix(ep=episode, ret=f"{ep_return[e]:.1f}", eps=f"{epsilon:.3f}",
                                     fps=f"{(step - steps_at_start) / max(1e-9, time.perf_counter() - t_loop):.0f}",
                                     refresh=False)  # fmt: skip
-                next_obs[e] = normalise(env.reset()[0])
+                next_obs[e] = reset(e)
                 ep_return[e], ep_length[e], ep_success[e], ep_collisions[e] = 0, 0, False, 0
         buffer_add(buffer, nstep.push(obs, actions, rewards, real_next, terminated, truncated))
         obs = next_obs
@@ -398,8 +452,20 @@ def train(
 
         # --- train --------------------------------------------------------------------
         if step >= cfg.learning_starts and vstep % cfg.train_freq == 0 and len(buffer) > 0:
+            if cfg.learning_rate_end is not None and cfg.total_steps is not None:
+                frac = min(1.0, step / cfg.total_steps)
+                lr = cfg.learning_rate + frac * (cfg.learning_rate_end - cfg.learning_rate)
+                for group in optimizer.param_groups:
+                    group["lr"] = lr
             for _ in range(cfg.gradient_steps):
-                losses.append(_update(cfg, q_network, target_network, optimizer, buffer, rng))
+                losses.append(
+                    _update(cfg, q_network, target_network, optimizer, buffer, rng, augment)
+                )
+                if policy is not q_network:
+                    with torch.no_grad():
+                        torch._foreach_lerp_(
+                            list(policy.parameters()), list(q_network.parameters()), cfg.policy_ema
+                        )
                 updates += 1
 
         # --- target network ---------------------------------------------------------
@@ -423,7 +489,7 @@ def train(
         runs.plot_rewards(run_dir / "reward.png", [m["return"] for m in metrics],
                           title=f"{cfg.env_id} (seed {cfg.seed})")  # fmt: skip
     return TrainResult(
-        q_network.eval(),
+        policy.eval(),
         normalise,
         metrics,
         step,
@@ -446,9 +512,13 @@ def _update(
     optimizer: torch.optim.Optimizer,
     buffer: ReplayBuffer,
     rng: np.random.Generator,
+    augment: BatchAugmenter | None = None,
 ) -> float:
     """One gradient step on a sampled batch; returns the Huber loss."""
     batch = buffer.sample(cfg.batch_size, rng)
+    if augment is not None:
+        obs, actions, next_obs = augment(batch.obs, batch.actions, batch.next_obs, rng)
+        batch = batch._replace(obs=obs, actions=actions, next_obs=next_obs)
     with torch.no_grad():
         next_q = target_network(batch.next_obs)
         if cfg.double_dqn:
@@ -461,7 +531,7 @@ def _update(
     loss = F.smooth_l1_loss(q_taken, td_target)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
-    torch.nn.utils.clip_grad_norm_(q_network.parameters(), cfg.max_grad_norm)
+    torch.nn.utils.clip_grad_norm_(q_network.parameters(), cfg.max_grad_norm, foreach=True)
     optimizer.step()
     return float(loss.item())
 

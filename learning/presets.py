@@ -31,7 +31,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from learning.dqn import DQNConfig, EpsilonSchedule, config_from_dict, config_to_dict
+from learning.dqn import (
+    DQNConfig,
+    EpsilonSchedule,
+    ProgressPotential,
+    config_from_dict,
+    config_to_dict,
+)
 
 
 @dataclass(frozen=True)
@@ -108,6 +114,23 @@ _BEST_NAV = dict(
     epsilon_end=0.02,
     exploration_fraction=0.4,
     checkpoint_interval=100_000,
+)
+#: The UAV lattice tasks (D1-D4) on top of that: geodesic progress instead of the env's
+#: Euclidean one, a short horizon (gamma 0.8: with a geodesic potential the shaped
+#: reward alone points along a shortest path, and the action gaps are ~3x those of
+#: gamma 0.97), and mirror/relabel augmentation of replayed transitions
+#: (learning.shaping, learning.symmetry; measurements in RESULTS.md).
+#: Batch 512 at lr 1e-3 with 24 envs (one update per 24 transitions) and an averaged
+#: policy (policy_ema) lifted D4 T2 from ~96-97 % to ~98 % found at the same 300k steps.
+_BEST_UAV = dict(
+    _BEST_NAV,
+    gamma=0.8,
+    progress_potential=ProgressPotential.GEODESIC,
+    symmetry_augmentation=True,
+    batch_size=512,
+    learning_rate=1e-3,
+    num_envs=24,
+    policy_ema=0.005,
 )
 # collision_penalty 1.0 (env default 0.1): on D4 T2, seed 0, 1000 trials, collisions were 3.9 %
 # (penalty 0.1, 150k steps) and 0.6 % (penalty 1.0, 300k steps) at ~92 % found (RESULTS.md notes)
@@ -256,7 +279,7 @@ PRESETS: dict[str, Preset] = {
                 env_id="mjpath/UavGrid-D1-v0",
                 env_kwargs=dict(_NAV_KWARGS),
                 total_steps=30_000,
-                **{**_BEST_NAV, "learning_starts": 2_000, "hidden": (128, 128)},
+                **{**_BEST_UAV, "learning_starts": 2_000, "hidden": (128, 128)},
             ),
             "ours",
         ),
@@ -266,7 +289,7 @@ PRESETS: dict[str, Preset] = {
                 env_id="mjpath/UavGrid-D2-v0",
                 env_kwargs=dict(_NAV_KWARGS),
                 total_steps=200_000,
-                **_BEST_NAV,
+                **_BEST_UAV,
             ),
             "ours",
         ),
@@ -276,7 +299,7 @@ PRESETS: dict[str, Preset] = {
                 env_id="mjpath/UavGrid-D3-v0",
                 env_kwargs=dict(_NAV_KWARGS),
                 total_steps=300_000,
-                **_BEST_NAV,
+                **_BEST_UAV,
             ),
             "ours",
         ),
@@ -286,7 +309,7 @@ PRESETS: dict[str, Preset] = {
                 env_id="mjpath/UavGrid-D4-v0",
                 env_kwargs={**_NAV_KWARGS, "delta": 0.5, "max_steps": 100},
                 total_steps=300_000,
-                **_BEST_NAV,
+                **_BEST_UAV,
             ),
             "ours",
         ),
@@ -295,8 +318,8 @@ PRESETS: dict[str, Preset] = {
             DQNConfig(
                 env_id="mjpath/UavGrid-D4-v0",
                 env_kwargs={**_NAV_KWARGS, "delta": 0.1, "max_steps": 300},
-                total_steps=600_000,
-                **_BEST_NAV,
+                total_steps=400_000,
+                **_BEST_UAV,
             ),
             "ours",
         ),

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import os
 import shutil
 import sys
 import time
@@ -44,23 +46,53 @@ class Experiment:
     thesis: str  #: the thesis' reported figure
     target: str  #: issue 5's target
     navigation: bool = True  #: found/collision rates are the headline (else mean return)
+    min_found: float | None = None  #: target: mean found rate (fraction) at least this
+    max_collisions: float | None = None  #: target: mean collision rate at most this
+    min_return: float | None = None  #: target: mean greedy return at least this
+    max_train_s: float | None = None  #: target: mean training wall time at most this
+    max_path_ratio: float | None = 1.15  #: found paths at most this x A*-optimal (UAV only)
+    trials: int | None = None  #: evaluation episodes per repeat when the target names them
+
+
+def target_met(exp: Experiment, rows: list[dict[str, Any]]) -> str:
+    """``met`` / ``missed (why)`` for the mean over seeds; ``n/a`` without a target."""
+    if exp.min_found is None and exp.min_return is None:
+        return "n/a"
+    mean = lambda k: float(np.nanmean([np.nan if r[k] is None else r[k] for r in rows]))  # noqa: E731
+    misses = []
+    if exp.min_found is not None and not mean("found_path_rate") >= exp.min_found:
+        misses.append("found")
+    if exp.max_collisions is not None and not mean("collision_rate") <= exp.max_collisions:
+        misses.append("collisions")
+    if exp.min_return is not None and not mean("mean_return") >= exp.min_return:
+        misses.append("return")
+    if exp.max_train_s is not None and not mean("train_wall_time_s") <= exp.max_train_s:
+        misses.append("time")
+    ratios = [r["mean_path_ratio"] for r in rows if r.get("mean_path_ratio") is not None]
+    if exp.max_path_ratio is not None and ratios and not np.nanmean(ratios) <= exp.max_path_ratio:
+        misses.append("path ratio")
+    return "met" if not misses else f"missed ({', '.join(misses)})"
 
 
 EXPERIMENTS = (
     Experiment("A", "CartPole (thesis 3.1)", ("thesis-a", "best-a"), "avg reward 195 after ~100 episodes",
-               "greedy mean >= 195 over 100 episodes after <= 150 training episodes", navigation=False),
+               "greedy mean >= 195 over 100 episodes after <= 150 training episodes", navigation=False,
+               min_return=195.0, max_path_ratio=None, trials=100),
     Experiment("B", "Cubli (thesis 3.2)", ("thesis-b",), "reward rises; some complete turns after ~2000 ep.",
-               "(no target)", navigation=False),
+               "(no target)", navigation=False, max_path_ratio=None),
     Experiment("C", "ArmReach (thesis 3.3)", ("thesis-c-t3", "best-c"), "reaches sigma in each episode",
-               ">= 99 % success on 1000 random goals"),
-    Experiment("D1", "UAV D.1 (0.5 m, no obstacles)", ("thesis-d1", "best-d1"), "path found", ">= 99.9 % found"),
-    Experiment("D2", "UAV D.2 (2 m, no obstacles)", ("thesis-d2", "best-d2"), "path found", ">= 99 % found"),
+               ">= 99 % success on 1000 random goals", min_found=0.99, max_path_ratio=None),
+    Experiment("D1", "UAV D.1 (0.5 m, no obstacles)", ("thesis-d1", "best-d1"), "path found", ">= 99.9 % found",
+               min_found=0.999),
+    Experiment("D2", "UAV D.2 (2 m, no obstacles)", ("thesis-d2", "best-d2"), "path found", ">= 99 % found",
+               min_found=0.99),
     Experiment("D3", "UAV D.3 (3 m, one 1.5 m cube)", ("thesis-d3", "best-d3"), "path found",
-               ">= 99 % found, <= 1 % collisions"),
+               ">= 99 % found, <= 1 % collisions", min_found=0.99, max_collisions=0.01),
     Experiment("D4-T2", "UAV D.4, delta 0.5 (T2)", ("thesis-d4-t2", "best-d4"), "94.2 % found, 8.5 % collisions, 7 min 14 s",
-               ">= 99 % found, <= 1 % collisions, <= 120 s training"),
+               ">= 99 % found, <= 1 % collisions, <= 120 s training", min_found=0.99, max_collisions=0.01,
+               max_train_s=120.0),
     Experiment("D4-T1", "UAV D.4, delta 0.1 (T1)", ("thesis-d4-t1", "best-d4-t1"), "81 % found, 16.1 % collisions",
-               ">= 97 % found, <= 3 % collisions"),
+               ">= 97 % found, <= 3 % collisions", min_found=0.97, max_collisions=0.03),
 )  # fmt: skip
 
 QUICK_STEPS = 4_000  #: --quick: env steps per training run
@@ -87,10 +119,11 @@ def run_one(
     cfg: DQNConfig, run_dir: Path, trials: int, repeats: int, eval_seed: int
 ) -> dict[str, Any]:
     result = train(cfg, run_dir)
+    load = os.getloadavg()[0]  # 1-min load average at the end of training (2 cores here)
     report = evaluate(cfg.env_id, QPolicy(result.q_network, result.normaliser), trials=trials,
                       repeats=repeats, seed=eval_seed, env_kwargs=cfg.env_kwargs)  # fmt: skip
     out = {**report.to_dict(), "train_wall_time_s": result.wall_time, "train_steps": result.steps,
-           "train_episodes": result.episodes, "run_dir": str(run_dir)}  # fmt: skip
+           "train_episodes": result.episodes, "run_dir": str(run_dir), "load_average": load}  # fmt: skip
     runs.write_json_atomic(run_dir / "eval.json", out)
     return out
 
@@ -121,12 +154,23 @@ def path_figure(cfg: DQNConfig, run_dir: Path, out_png: Path, eval_seed: int) ->
     return False
 
 
-def _mean_std(values: list[float], percent: bool) -> str:
+def _mean_std(values: list[float], percent: bool, digits: int = 1) -> str:
     v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
     if len(v) == 0:
         return "n/a"
     scale, unit = (100.0, " %") if percent else (1.0, "")
-    return f"{v.mean() * scale:.1f} ± {v.std() * scale:.1f}{unit}"
+    return f"{v.mean() * scale:.{digits}f} ± {v.std() * scale:.{digits}f}{unit}"
+
+
+def _add_figure(entry: dict[str, Any], figure: Path) -> None:
+    if str(figure) not in entry["_figures"]:
+        entry["_figures"].append(str(figure))
+
+
+def _budget(rows: list[dict[str, Any]]) -> str:
+    steps = np.mean([r["train_steps"] for r in rows])
+    episodes = np.mean([r["train_episodes"] for r in rows])
+    return f"{steps / 1000:.0f}k steps, {episodes:.0f} ep., {len(rows)} seed{'s' * (len(rows) > 1)}"
 
 
 def render_section(results: dict[str, Any], header: dict[str, Any]) -> str:
@@ -135,8 +179,11 @@ def render_section(results: dict[str, Any], header: dict[str, Any]) -> str:
              f"{header['seeds']}; reliability test {header['repeats']} x {header['trials']} greedy trials "
              f"(eval seed {header['eval_seed']}), found = reached the goal within the step limit, collided = "
              "at least one move refused for collision. Mean ± std over training seeds.", ""]  # fmt: skip
-    lines += ["| exp. | preset | thesis | target | found | collisions | path / A* | mean return | train wall time |",
-              "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    if header.get("thesis_fraction", 1.0) != 1.0:
+        lines += [f"Thesis presets trained on {header['thesis_fraction']:g} x their episode budgets "
+                  "(reduced, to fit the session); ours on their own budgets.", ""]  # fmt: skip
+    lines += ["| exp. | preset | budget | thesis | target | found | collisions | path / A* | mean return "
+              "| train wall time | load | target met |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for exp in EXPERIMENTS:
         for name in exp.presets:
             rows = results.get(exp.key, {}).get(name)
@@ -144,14 +191,15 @@ def render_section(results: dict[str, Any], header: dict[str, Any]) -> str:
                 continue
             if isinstance(rows, str):
                 lines.append(
-                    f"| {exp.key} | `{name}` | {exp.thesis} | {exp.target} | {rows} | | | | |"
+                    f"| {exp.key} | `{name}` | | {exp.thesis} | {exp.target} | {rows} | | | | | | |"
                 )
                 continue
-            col = lambda k, pct, rows=rows: _mean_std([r[k] for r in rows], pct)  # noqa: E731
+            col = lambda k, pct, d=1, rows=rows: _mean_std([r[k] for r in rows], pct, d)  # noqa: E731
             lines.append(
-                f"| {exp.key} | `{name}` | {exp.thesis} | {exp.target} | {col('found_path_rate', True)} | "
-                f"{col('collision_rate', True)} | {col('mean_path_ratio', False)} | {col('mean_return', False)} | "
-                f"{col('train_wall_time_s', False)} s |"
+                f"| {exp.key} | `{name}` | {_budget(rows)} | {exp.thesis} | {exp.target} | {col('found_path_rate', True)} | "
+                f"{col('collision_rate', True)} | {col('mean_path_ratio', False, 3)} | {col('mean_return', False)} | "
+                f"{col('train_wall_time_s', False)} s | {col('load_average', False)} | "
+                f"{target_met(exp, rows) if name.startswith('best') else '(thesis preset)'} |"
             )
     lines.append("")
     for exp in EXPERIMENTS:
@@ -188,17 +236,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=REPO / "runs" / "reproduce")
     parser.add_argument("--results", type=Path, default=REPO / "RESULTS.md")
     parser.add_argument("--figures", type=Path, default=REPO / "docs" / "results" / "dqn")
+    parser.add_argument(
+        "--thesis-fraction",
+        type=float,
+        default=1.0,
+        help="scale the thesis presets' episode budgets (a reduced budget is stated)",
+    )
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the other experiments of <runs>/reproduce.json (runs in parts)")  # fmt: skip
+    parser.add_argument("--presets", nargs="+", help="run only these presets of the experiments")
     args = parser.parse_args(argv)
     seeds = args.seeds or ([0] if args.quick else [0, 1, 2])
     trials = args.trials or (100 if args.quick else 1000)
     repeats = args.repeats or (1 if args.quick else 3)
     t0 = time.perf_counter()
     results: dict[str, Any] = {}
+    previous = args.runs / "reproduce.json"
+    if args.merge and previous.is_file():
+        results = json.loads(previous.read_text())["results"]
     for exp in EXPERIMENTS:
         if args.only and exp.key not in args.only:
             continue
-        results[exp.key] = {"_figures": []}
+        results[exp.key] = {"_figures": [], **results.get(exp.key, {})}
         for name in exp.presets:
+            if args.presets and name not in args.presets:
+                continue
             cfg = get_preset(name).config
             why = available(cfg.env_id)
             if why is not None:
@@ -210,8 +272,12 @@ def main(argv: list[str] | None = None) -> int:
             rows = []
             for seed in seeds:
                 run_cfg = dataclasses.replace(quick_config(cfg) if args.quick else cfg, seed=seed)
+                if name.startswith("thesis") and args.thesis_fraction != 1.0 and not args.quick:
+                    episodes = max(1, round(cfg.total_episodes * args.thesis_fraction))
+                    run_cfg = dataclasses.replace(run_cfg, total_episodes=episodes)
                 run_dir = args.runs / f"{exp.key}__{name}__{seed}"
-                row = run_one(run_cfg, run_dir, trials, repeats, args.eval_seed)
+                exp_trials = min(trials, exp.trials) if exp.trials else trials
+                row = run_one(run_cfg, run_dir, exp_trials, repeats, args.eval_seed)
                 rows.append(row)
                 print(f"[{exp.key}] {name} seed {seed}: found {row['found_path_rate']:.1%} collisions "
                       f"{row['collision_rate']:.1%} return {row['mean_return']:.2f} "
@@ -221,17 +287,18 @@ def main(argv: list[str] | None = None) -> int:
             seed0 = args.runs / f"{exp.key}__{name}__{seeds[0]}"
             reward_png = args.figures / f"{exp.key}__{name}__reward.png"
             shutil.copyfile(seed0 / "reward.png", reward_png)
-            results[exp.key]["_figures"].append(str(reward_png.relative_to(args.results.parent)))
+            _add_figure(results[exp.key], reward_png.relative_to(args.results.parent))
             if exp.navigation and name == exp.presets[-1]:
                 path_png = args.figures / f"{exp.key}__{name}__path.png"
                 if path_figure(cfg, seed0, path_png, args.eval_seed):
-                    results[exp.key]["_figures"].append(
-                        str(path_png.relative_to(args.results.parent))
-                    )
+                    _add_figure(results[exp.key], path_png.relative_to(args.results.parent))
     seconds = time.perf_counter() - t0
     header = {"quick": args.quick, "date": time.strftime("%Y-%m-%d"), "seconds": seconds, "seeds": seeds,
               "trials": trials, "repeats": repeats, "eval_seed": args.eval_seed,
-              "note": "2 shared CPU cores, other jobs running: wall times are upper bounds"}  # fmt: skip
+              "note": "2 shared CPU cores, other jobs running: wall times are upper bounds",
+              "thesis_fraction": args.thesis_fraction}  # fmt: skip
+    if args.merge:
+        header["note"] += "; experiments run in parts (--merge), the time is the last part's"
     runs.write_json_atomic(args.runs / "reproduce.json", {"header": header, "results": results})
     write_results(render_section(results, header), args.results)
     print(f"reproduce: {seconds / 60:.1f} min -> {args.results}", file=sys.stderr)

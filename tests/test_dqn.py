@@ -123,18 +123,23 @@ class _Killed(Exception):
     pass
 
 
-def test_resume_equals_uninterrupted(tmp_path):
-    whole = train(TINY, tmp_path / "whole")
+@pytest.mark.parametrize(
+    "cfg",
+    [TINY, dataclasses.replace(TINY, policy_ema=0.05, learning_rate_end=1e-4)],
+    ids=["plain", "ema-lr-decay"],
+)
+def test_resume_equals_uninterrupted(tmp_path, cfg):
+    whole = train(cfg, tmp_path / "whole")
 
     def kill(step: int) -> None:
         if step >= 800:
             raise _Killed
 
     with pytest.raises(_Killed):
-        train(TINY, tmp_path / "killed", on_sync=kill)
+        train(cfg, tmp_path / "killed", on_sync=kill)
     partial = runs.read_metrics_csv(tmp_path / "killed" / "metrics.csv")
     assert 0 < len(partial) < whole.episodes
-    resumed = train(TINY, tmp_path / "killed", resume=True)
+    resumed = train(cfg, tmp_path / "killed", resume=True)
     assert _strip(resumed.metrics) == _strip(whole.metrics)
     assert resumed.updates == whole.updates and resumed.steps == whole.steps
     for x, y in zip(
@@ -177,6 +182,17 @@ def test_corrupt_checkpoint_gives_one_clear_error(tmp_path):
         runs.load_policy_checkpoint(bad)
     with pytest.raises(runs.CheckpointError, match="not found"):
         runs.load_policy_checkpoint(tmp_path / "missing.pt")
+
+
+def test_policy_ema_returns_an_average_of_the_online_weights():
+    plain = train(TINY)
+    ema = train(dataclasses.replace(TINY, policy_ema=0.05))
+    # same online trajectory (the average only watches), a different returned network
+    assert _strip(plain.metrics) == _strip(ema.metrics)
+    w_plain, w_ema = (next(r.q_network.parameters()).detach() for r in (plain, ema))
+    assert not torch.equal(w_plain, w_ema)
+    with pytest.raises(ValueError, match="policy_ema"):
+        validate_config(dataclasses.replace(TINY, policy_ema=1.0))
 
 
 # --- every env ---------------------------------------------------------------------------

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from learning.dqn import DQNConfig, make_env, train
+from learning.dqn import DQNConfig, ProgressPotential, make_env, train
 from learning.presets import get_preset
 
 ENV_ID = "mjpath/UavGrid-D4-v0"
@@ -37,6 +37,8 @@ def common_config(steps: int) -> DQNConfig:
         base, total_steps=steps, dueling=False, double_dqn=False, n_step=1, hidden=(256, 256),
         batch_size=256, buffer_size=200_000, num_envs=16, train_freq=1, gradient_steps=1,
         learning_starts=5_000, target_update_interval=2_000, checkpoint_interval=10**9, torch_threads=1,
+        progress_potential=ProgressPotential.EUCLIDEAN, symmetry_augmentation=False, random_start_fraction=0.0,
+        learning_rate_end=None,
     )  # fmt: skip
 
 
