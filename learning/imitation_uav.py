@@ -19,6 +19,8 @@ generator); only the observation differs.
                            zero blocks before the k-th step (optional)
   visits         27        arrivals at each patch waypoint so far (current one
                            included), ``min(n, 3) / 3``; outside = 0 (optional)
+  refused        6         1 for each thesis move already refused from this
+                           waypoint in this episode (a bump memory; optional)
   =============  ========  ======================================================
 
 * **Expert** (:class:`LatticeExpert`): the breadth-first distance field of
@@ -77,11 +79,16 @@ class UavFeatures:
         rays: include the 14 rangefinder readings.
         history: last k actions one-hot.
         visits: visit-count channel over the patch.
+        refused: the moves already refused from the current waypoint (6 flags).
+            The patch shows waypoints, not segments: a move between two free
+            waypoints whose segment clips an obstacle is refused, and only this
+            memory tells the net so.
     """
 
     rays: bool = False
     history: int = 0
     visits: bool = False
+    refused: bool = False
 
     @property
     def env_columns(self) -> np.ndarray:
@@ -90,11 +97,12 @@ class UavFeatures:
 
     @property
     def size(self) -> int:
-        return len(self.env_columns) + N_ACTIONS * self.history + 27 * self.visits
+        n = len(self.env_columns) + N_ACTIONS * self.history
+        return n + 27 * self.visits + N_ACTIONS * self.refused
 
     @property
     def memoryless(self) -> bool:
-        return self.history == 0 and not self.visits
+        return self.history == 0 and not self.visits and not self.refused
 
 
 # ----------------------------------------------------------------------------- expert
@@ -305,6 +313,12 @@ class UavImitationPolicy:
                 patch = mem.visits[i : i + 3, j : j + 3, k : k + 3].reshape(-1)
                 v[n] = np.minimum(patch, VISIT_CAP) / VISIT_CAP
             blocks.append(v)
+        if f.refused:
+            r = np.zeros((len(slots), N_ACTIONS), np.float32)
+            for n, s in enumerate(slots):
+                mem = self.memory[s]
+                r[n] = [(mem.here, a) in mem.refused for a in range(N_ACTIONS)]
+            blocks.append(r)
         return np.concatenate(blocks, axis=1)
 
     def greedy(self, X: np.ndarray, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:

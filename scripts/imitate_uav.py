@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rays", action="store_true", help="add the 14 rangefinders")
     p.add_argument("--history", type=int, default=0, help="last k actions one-hot")
     p.add_argument("--visits", action="store_true", help="visit counts over the patch")
+    p.add_argument("--refused", action="store_true", help="moves refused from here (6 flags)")
     p.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
     p.add_argument("--dropout", type=float, default=0.1)
     p.add_argument("--lr", type=float, default=2e-3)
@@ -83,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg = UavImitateConfig(
                 algo=args.algo, env_kwargs=env_kwargs, train_scenes=args.train_scenes,
                 val_scenes=args.val_scenes, bc=bc, iterations=args.dagger_iters,
-                features=UavFeatures(args.rays, args.history, args.visits),
+                features=UavFeatures(args.rays, args.history, args.visits, args.refused),
                 beta=args.beta, fresh_scenes=args.fresh_scenes, seed=args.seed,
                 eval_seed=args.eval_seed,
             )  # fmt: skip

@@ -255,3 +255,17 @@ def test_gridnav_dqn_navigator_round_trips_and_scores(tmp_path):
     report = evaluate_navigator("dqn", maps, net=again, timing_repeats=5)
     assert 0.0 <= report["rollout"]["success_rate"] <= 1.0
     assert report["rollout"]["collisions_per_episode"] == 0  # masked rollouts never collide
+
+
+def test_refused_block_flags_the_moves_refused_from_this_waypoint():
+    f = UavFeatures(refused=True)
+    assert f.size == 30 + 6 and not f.memoryless
+    env = make_env(ENV_ID, D4_KWARGS)
+    obs, info = env.reset(seed=0)
+    policy = UavImitationPolicy(_Prefers(f, 5), mask_blocked=False, mask_refused=False)
+    slots = np.array([0])
+    policy.reset(0, env, obs, info)
+    assert not policy.observe(obs[None], slots)[0, 30:].any()
+    policy.commit(slots, np.array([5]))  # backward from x = 0: out of the workspace
+    obs, *_ = env.step(5)
+    assert policy.observe(obs[None], slots)[0, 30:].tolist() == [0, 0, 0, 0, 0, 1]
