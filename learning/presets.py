@@ -256,7 +256,12 @@ PRESETS: dict[str, Preset] = {
                 learning_starts=1_000,
                 num_envs=1,
                 train_freq=1,
-                target_update_interval=500,
+                # the budget counts episodes, not seconds: 4 updates per step, 3-step
+                # returns and a faster target copy took seed 0 from a greedy mean of 73
+                # to 200 (the cap) after 150 episodes (RESULTS.md)
+                gradient_steps=4,
+                n_step=3,
+                target_update_interval=250,
                 epsilon_schedule=EpsilonSchedule.MULTIPLICATIVE,
                 epsilon_decay=0.95,
                 epsilon_end=0.01,

@@ -68,8 +68,9 @@ def target_met(exp: Experiment, rows: list[dict[str, Any]]) -> str:
         misses.append("return")
     if exp.max_train_s is not None and not mean("train_wall_time_s") <= exp.max_train_s:
         misses.append("time")
-    ratios = [r["mean_path_ratio"] for r in rows if r.get("mean_path_ratio") is not None]
-    if exp.max_path_ratio is not None and ratios and not np.nanmean(ratios) <= exp.max_path_ratio:
+    ratios = [r.get("mean_path_ratio") for r in rows]
+    ratios = [x for x in ratios if x is not None and np.isfinite(x)]  # none without a found path
+    if exp.max_path_ratio is not None and ratios and not np.mean(ratios) <= exp.max_path_ratio:
         misses.append("path ratio")
     return "met" if not misses else f"missed ({', '.join(misses)})"
 
