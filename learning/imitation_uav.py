@@ -31,7 +31,7 @@ generator); only the observation differs.
 * **Data** (:func:`collect`): episodes on env seeds, ``beta`` = probability that
   the expert's action is executed (1 = expert demonstrations, BC; below 1 = DAgger
   rollouts); every visited state is labelled by the expert from where it is.
-* **Learner** (:class:`UavPolicyNet`, trained by :func:`learning.imitation.fit_policy`),
+* **Learner** (:class:`UavPolicyNet`, trained by :func:`learning.imitation_fit.fit_policy`),
   **policy** (:class:`UavImitationPolicy`, the ``learning.evaluate.Policy``
   protocol: ``reset(slot, env, obs, info)`` / ``act(obs, slots)``, with the
   history and visit memory per slot), and :func:`to_dqn_checkpoint`: a memoryless
@@ -55,7 +55,7 @@ import torch
 
 from learning.dqn import make_env
 from learning.evaluate import trial_seeds
-from learning.imitation import BCConfig, fit_policy
+from learning.imitation_fit import BCConfig, fit_policy
 from learning.imitation_uav_data import (  # noqa: F401 (re-exported: the pipeline's API)
     EpisodeStats,
     LatticeExpert,
