@@ -17,31 +17,13 @@ from learning.evaluate import trial_seeds
 from learning.imitation_uav_policy import (
     D4_KWARGS,
     ENV_ID,
-    N_ACTIONS,
     UavFeatures,
     UavImitationPolicy,
 )
-from sim.lattice import THESIS_MOVES
 from sim.planning import lattice_distance_field, thesis_action_towards
-
-_AXIS_COLUMN = {2: 0, 1: 1, 0: 2}  # lattice axis -> column of the +z, +y, +x edge table
+from sim.planning import optimal_thesis_actions as optimal_actions  # the expert's label set
 
 # ----------------------------------------------------------------------------- expert
-
-
-def optimal_actions(plus: np.ndarray, dist: np.ndarray, here: tuple[int, int, int]) -> np.ndarray:
-    """``(6,)`` bool: legal thesis actions from ``here`` that go one move closer."""
-    out = np.zeros(N_ACTIONS, bool)
-    if dist[here] <= 0:
-        return out
-    for action, move in enumerate(THESIS_MOVES):
-        target = tuple(int(v) for v in np.add(here, move))
-        if not all(0 <= t < n for t, n in zip(target, dist.shape, strict=True)):
-            continue
-        axis = int(np.flatnonzero(move)[0])
-        low = here if move[axis] > 0 else target
-        out[action] = bool(plus[(*low, _AXIS_COLUMN[axis])]) and dist[target] == dist[here] - 1
-    return out
 
 
 class LatticeExpert:

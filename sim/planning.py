@@ -131,15 +131,16 @@ def lattice_steps(
     return -1
 
 
-def thesis_action_towards(
+def optimal_thesis_actions(
     forward: np.ndarray, dist: np.ndarray, here: tuple[int, int, int]
-) -> int | None:
-    """The first thesis action (in action order) that goes one move closer to the goal.
+) -> np.ndarray:
+    """``(6,)`` bool: the legal thesis actions from ``here`` that go one move closer.
 
-    ``dist`` is :func:`lattice_distance_field`; None at the goal or where unreachable.
+    ``dist`` is :func:`lattice_distance_field`; all False at the goal or where unreachable.
     """
+    out = np.zeros(len(THESIS_MOVES), bool)
     if dist[here] <= 0:
-        return None
+        return out
     shape = dist.shape
     for action, move in enumerate(THESIS_MOVES):
         target = tuple(int(v) for v in np.add(here, move))
@@ -148,9 +149,19 @@ def thesis_action_towards(
         axis = int(np.flatnonzero(move)[0])
         column = _FORWARD_AXES.index(axis)
         low = here if move[axis] > 0 else target
-        if forward[(*low, column)] and dist[target] == dist[here] - 1:
-            return action
-    return None
+        out[action] = bool(forward[(*low, column)]) and dist[target] == dist[here] - 1
+    return out
+
+
+def thesis_action_towards(
+    forward: np.ndarray, dist: np.ndarray, here: tuple[int, int, int]
+) -> int | None:
+    """The first thesis action (in action order) that goes one move closer to the goal.
+
+    ``dist`` is :func:`lattice_distance_field`; None at the goal or where unreachable.
+    """
+    best = np.flatnonzero(optimal_thesis_actions(forward, dist, here))
+    return int(best[0]) if len(best) else None
 
 
 def _lattice_bfs_path(world: World, start: tuple, goal: tuple) -> tuple[np.ndarray | None, int]:
