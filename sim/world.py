@@ -71,7 +71,7 @@ class World:
     ) -> None:
         self._batch_size = batch
         self._quat = np.zeros(4)
-        self._inflated: dict[float, World] = {}
+        self._inflated: World | None = None
         self.compiles = 0
         self._clear_caches()
         self._compile(scene, capacity or (len(scene.boxes), len(scene.cylinders)))
@@ -385,19 +385,19 @@ class World:
         return np.moveaxis(legal, 0, -1).copy()
 
     def inflated(self, margin: float) -> World:
-        """The same obstacles for a robot ``margin`` (m) larger; cached and kept in step.
+        """The same obstacles for a robot ``margin`` (m) larger; one sibling, kept in step.
 
         Sampling planners check states with an inflated robot so that a motion
-        sampled at resolution ``2 * margin`` is free for the real one.
+        sampled at resolution ``2 * margin`` is free for the real one. The margin
+        varies per scene (it shrinks near obstacles), so a single sibling World
+        is re-placed with :meth:`set_obstacles` rather than one compiled per margin.
         """
         scene = replace(self.scene, robot_radius=self.scene.robot_radius + margin)
-        sibling = self._inflated.get(margin)
-        if sibling is None:
-            sibling = World(scene, batch=self._batch_size, capacity=self.capacity)
-            self._inflated[margin] = sibling
-        elif sibling.scene != scene:
-            sibling.set_obstacles(scene)
-        return sibling
+        if self._inflated is None:
+            self._inflated = World(scene, batch=self._batch_size, capacity=self.capacity)
+        elif self._inflated.scene != scene:
+            self._inflated.set_obstacles(scene)
+        return self._inflated
 
     # -- physics model helpers --------------------------------------------------
     def reset_physics(self, position: np.ndarray | None = None) -> None:
