@@ -26,6 +26,7 @@ from enum import StrEnum
 import numpy as np
 
 from sim.lattice import THESIS_MOVES
+from sim.lattice_graph import component_labels
 from sim.scene import Box, Cylinder, Obstacle, Scene
 from sim.world import World
 
@@ -105,42 +106,13 @@ def components(world: World) -> np.ndarray:
 
     Returns an int array of ``world.lattice.shape``; occupied points get -1.
     Labels are numbered by each component's smallest flat index (C order),
-    counting occupied points as components of their own -- the numbering of
-    ``scipy.sparse.csgraph.connected_components``, which this replaces because
-    its per-call overhead dominated a small lattice.
+    counting occupied points as components of their own (they have no legal
+    move) -- the numbering of ``scipy.sparse.csgraph.connected_components``.
     """
-    shape = world.lattice.shape
     legal = world.edges_free(THESIS_MOVES[[0, 2, 4]])  # +z, +y, +x: edges are symmetric
-    offsets = (1, shape[2], shape[1] * shape[2])
-    u = np.concatenate([np.flatnonzero(legal[..., k]) for k in range(3)])
-    v = u + np.repeat(offsets, [int(legal[..., k].sum()) for k in range(3)])
-    labels = _label_by_min_index(world.lattice.size, u, v).reshape(shape)
+    labels = component_labels(legal)
     labels[world.occupancy()] = -1
     return labels
-
-
-def _label_by_min_index(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Component labels of the undirected graph on ``n`` nodes with edges ``u[i] - v[i]``.
-
-    Union-find by hooking every root onto the smaller of two roots, then pointer
-    jumping. Every parent is <= its child, so a component's root is its smallest
-    node; ranking the roots gives labels in order of first node.
-    """
-    nodes = np.arange(n)
-    parent = nodes.copy()
-    while True:
-        pu, pv = parent[u], parent[v]
-        differ = pu != pv
-        if not differ.any():
-            break
-        pu, pv = pu[differ], pv[differ]
-        np.minimum.at(parent, np.maximum(pu, pv), np.minimum(pu, pv))
-        while True:
-            jumped = parent[parent]
-            if np.array_equal(jumped, parent):
-                break
-            parent = jumped
-    return (np.cumsum(parent == nodes) - 1)[parent]
 
 
 def solvable(world: World, start: tuple[float, ...], goal: tuple[float, ...]) -> bool:

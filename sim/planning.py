@@ -30,6 +30,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from planners.base import PlanResult
+from sim import lattice_graph
 from sim.lattice import MOVES_26, THESIS_MOVES
 from sim.scene import Scene
 from sim.world import World
@@ -72,63 +73,18 @@ def lattice_distance_field(
 ) -> np.ndarray:
     """Fewest thesis moves from every waypoint to ``goal``; -1 where unreachable (int32).
 
-    ``forward`` is :func:`forward_edges`; a wavefront breadth-first search. With
-    ``stop_at``, the search ends with the wavefront that reaches that waypoint:
-    every waypoint closer to the goal than it is labelled, farther ones stay -1.
+    ``forward`` is :func:`forward_edges`; a breadth-first search
+    (:func:`sim.lattice_graph.distance_field`). With ``stop_at``, the search ends once
+    every waypoint as close to the goal as that one is labelled; farther ones stay -1.
     """
-    shape = forward.shape[:3]
-    dist = np.full(shape, -1, np.int32)
-    front = np.zeros(shape, bool)
-    front[tuple(goal)] = True
-    dist[tuple(goal)] = 0
-    steps = 0
-    while front.any():
-        steps += 1
-        nxt = _expand(front, forward)
-        nxt &= dist < 0
-        dist[nxt] = steps
-        front = nxt
-        if stop_at is not None and dist[tuple(stop_at)] >= 0:
-            break
-    return dist
-
-
-def _expand(front: np.ndarray, forward: np.ndarray) -> np.ndarray:
-    """Waypoints one legal move away from any waypoint of ``front``."""
-    nxt = np.zeros_like(front)
-    for column, axis in enumerate(_FORWARD_AXES):
-        edge = forward[..., column]
-        low = [slice(None)] * 3
-        high = [slice(None)] * 3
-        low[axis], high[axis] = slice(0, -1), slice(1, None)
-        low, high = tuple(low), tuple(high)
-        nxt[high] |= front[low] & edge[low]  # up the axis
-        nxt[low] |= front[high] & edge[low]  # down the axis
-    return nxt
+    return lattice_graph.distance_field(forward, goal, stop_at)
 
 
 def lattice_steps(
     forward: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int]
 ) -> int:
-    """Fewest thesis moves from ``start`` to ``goal``; -1 if unreachable.
-
-    Same search as :func:`lattice_distance_field`, stopped as soon as the
-    wavefront from ``start`` reaches ``goal``.
-    """
-    start, goal = tuple(start), tuple(goal)
-    if start == goal:
-        return 0
-    seen = np.zeros(forward.shape[:3], bool)
-    front = seen.copy()
-    seen[start] = front[start] = True
-    steps = 0
-    while front.any():
-        steps += 1
-        front = _expand(front, forward) & ~seen
-        if front[goal]:
-            return steps
-        seen |= front
-    return -1
+    """Fewest thesis moves from ``start`` to ``goal``; -1 if unreachable."""
+    return lattice_graph.steps(forward, start, goal)
 
 
 def optimal_thesis_actions(

@@ -1,0 +1,53 @@
+"""The compiled thesis-move searches against scipy's graph routines on random edge tables."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components, shortest_path
+
+from sim.lattice_graph import component_labels, distance_field, steps
+
+
+def _graph(forward: np.ndarray) -> sparse.csr_matrix:
+    shape = forward.shape[:3]
+    n = int(np.prod(shape))
+    flat = np.arange(n).reshape(shape)
+    rows, cols = [], []
+    for column, axis in enumerate((2, 1, 0)):  # +z, +y, +x
+        low = [slice(None)] * 3
+        high = [slice(None)] * 3
+        low[axis], high[axis] = slice(0, -1), slice(1, None)
+        keep = forward[tuple(low)][..., column]
+        rows.append(flat[tuple(low)][keep])
+        cols.append(flat[tuple(high)][keep])
+    u, v = np.concatenate(rows), np.concatenate(cols)
+    return sparse.coo_matrix((np.ones(len(u)), (u, v)), shape=(n, n)).tocsr()
+
+
+@pytest.mark.parametrize("shape", [(7, 7, 7), (3, 5, 4), (1, 6, 2)])
+@pytest.mark.parametrize("density", [0.3, 0.6, 0.9])
+def test_searches_equal_scipy_on_random_edge_tables(shape, density):
+    rng = np.random.default_rng(int(density * 10) + sum(shape))
+    forward = rng.random((*shape, 3)) < density
+    graph = _graph(forward)
+    n = graph.shape[0]
+    count, expected = connected_components(graph, directed=False)
+    labels = component_labels(forward).reshape(-1)
+    assert labels.max() + 1 == count
+    np.testing.assert_array_equal(labels, expected)  # same numbering: by smallest node
+    for goal in rng.integers(n, size=4):
+        ref = shortest_path(graph, directed=False, unweighted=True, indices=int(goal))
+        ref = np.where(np.isinf(ref), -1, ref).astype(int)
+        goal_index = np.unravel_index(int(goal), shape)
+        field = distance_field(forward, goal_index).reshape(-1)
+        np.testing.assert_array_equal(field, ref)
+        for start in rng.integers(n, size=5):
+            start_index = np.unravel_index(int(start), shape)
+            assert steps(forward, start_index, goal_index) == ref[start]
+            if ref[start] >= 0:
+                cut = distance_field(forward, goal_index, stop_at=start_index).reshape(-1)
+                near = ref <= ref[start]
+                np.testing.assert_array_equal(cut[near & (ref >= 0)], ref[near & (ref >= 0)])
+                assert (cut[ref > ref[start]] == -1).all()
