@@ -219,6 +219,29 @@ def test_relative_observation_is_the_thesis_one_seen_from_the_agent():
             assert r in rel.observation_space
 
 
+@pytest.mark.parametrize("env_id", ["mjpath/UavGrid-D3-v0", "mjpath/UavGrid-D4-v0"])
+def test_blocked_flags_predict_exactly_which_moves_are_refused(env_id):
+    env = _env(env_id, obs_mode="relative", observe_blocked=True)
+    plain = _env(env_id, obs_mode="relative")
+    assert env.observation_space.shape[0] == plain.observation_space.shape[0] + 6
+    refused = 0
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        plain_obs, _ = plain.reset(seed=seed)
+        for _ in range(60):
+            assert obs in env.observation_space
+            np.testing.assert_array_equal(obs[:-6], plain_obs)
+            flags = obs[-6:].copy()
+            action = int(env.np_random.integers(6))
+            obs, *_, info = env.step(action)
+            plain_obs, *_ = plain.step(action)
+            assert flags[action] == float(info["collision"] or info["out_of_bounds"])
+            refused += int(flags[action])
+    assert refused > 0
+    with pytest.raises(ValueError, match="observe_blocked"):
+        gym.make("mjpath/UavSensor-v0", observe_blocked=True)
+
+
 def test_sensor_observation_has_a_fixed_size_and_sees_walls_and_obstacles():
     env = _env("mjpath/UavSensor-v0")
     counts = set()

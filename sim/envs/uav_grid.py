@@ -59,6 +59,12 @@ lambda: ``a / lambda`` (3), ``(g - a) / lambda`` (3), then D3 ``(O_i - a) / lamb
 ``(O_f - a) / lambda``, or per cylinder ``(O_xy - a_xy) / lambda`` (2) and
 ``d_O / lambda`` (1). ``obs_mode="sensor"``: see :mod:`sim.envs.uav_sensor`.
 
+``observe_blocked=True`` (thesis and relative modes) appends a bump sensor: six
+entries in action order, 1.0 where that action's move would be refused right now
+(the swept segment hits an obstacle or leaves the workspace), else 0.0 -- the
+same edge-table lookup the step rule makes (in ``mode="dynamic"`` too, where it
+is the kinematic prediction of the flight).
+
 Reward, ``reward_mode="thesis"`` (eq. 3.4), with d the distance (m) to the goal
 after the action: ``10`` if d <= sigma, else ``-1 - d / 10``. Weights are arguments
 (``goal_reward``, ``step_penalty``, ``distance_weight``). ``reward_mode="progress"``
@@ -164,6 +170,7 @@ class UavGridConfig:
         flight_time: ``dynamic`` mode: seconds flown per action.
         kp: ``dynamic`` mode: PD stiffness (N/m); damping is critical for the UAV mass.
         ray_range: ``sensor`` mode: rangefinder range.
+        observe_blocked: append the six refused-move flags to the observation.
         max_tries: layouts drawn per reset before giving up (:class:`LayoutError`).
     """
 
@@ -188,6 +195,7 @@ class UavGridConfig:
     flight_time: float = 1.0
     kp: float = 30.0
     ray_range: float = 1.0
+    observe_blocked: bool = False
     max_tries: int = 200
 
     def __post_init__(self) -> None:
@@ -216,6 +224,8 @@ class UavGridConfig:
                 "obs_mode: the clutter layout has a varying obstacle count; "
                 "only obs_mode='sensor' describes it"
             )
+        if self.observe_blocked and self.obs_mode is ObsMode.SENSOR:
+            raise ValueError("observe_blocked: only for obs_mode 'thesis' or 'relative'")
 
     @property
     def tolerance(self) -> float:
@@ -343,19 +353,32 @@ class UavGridTask:
         i, j, k = self.index
         return (d * i, d * j, d * k)
 
-    def move(self, action: int) -> tuple[bool, bool]:
-        """Apply one thesis action; returns ``(collision, out_of_bounds)``."""
+    def _edge(self, action: int) -> int:
+        """Edge-table entry of ``action``'s segment from here; -1 if it leaves the lattice."""
         axis, sign, column = _ACTIONS[action]
         index = self.index
-        target = index[axis] + sign
-        if not 0 <= target < self.shape[axis]:
-            return False, True
+        if not 0 <= index[axis] + sign < self.shape[axis]:
+            return -1
         i, j, k = index
         flat = i * self._strides[0] + j * self._strides[1] + k
         if sign < 0:
             flat -= self._strides[axis]  # the same segment, seen from its low end
+        return self._edges[3 * flat + column]
+
+    def blocked(self) -> list[float]:
+        """1.0 for every action whose move would be refused now (kinematic rule), else 0.0."""
+        return [0.0 if self._edge(a) > 0 else 1.0 for a in range(6)]
+
+    def move(self, action: int) -> tuple[bool, bool]:
+        """Apply one thesis action; returns ``(collision, out_of_bounds)``."""
+        edge = self._edge(action)
+        if edge < 0:
+            return False, True
+        axis, sign, _ = _ACTIONS[action]
+        index = self.index
+        target = index[axis] + sign
         if self.config.mode is StepMode.KINEMATIC:
-            free = self._edges[3 * flat + column]
+            free = edge
         else:
             new = list(index)
             new[axis] = target
@@ -455,6 +478,8 @@ class UavGridEnv(gym.Env):
         low, high = np.array(lo), np.array(hi)
         if rel:
             low, high = low / lam, high / lam
+        if cfg.observe_blocked:
+            low, high = np.concatenate([low, np.zeros(6)]), np.concatenate([high, np.ones(6)])
         return low.astype(np.float32), high.astype(np.float32)
 
     def _static_obs(self) -> None:
@@ -473,6 +498,8 @@ class UavGridEnv(gym.Env):
                 out += [cx - hx, cy - hy, cz - hz, cx + hx, cy + hy, cz + hz]
             for ox, oy, r in self._cyls:
                 out += [ox, oy, math.hypot(ax - ox, ay - oy) - r]
+            if self.config.observe_blocked:
+                out += self.task.blocked()
             return np.array(out, dtype=np.float32)
         lam = self.config.side
         out = [ax, ay, az, gx - ax, gy - ay, gz - az]
@@ -483,7 +510,10 @@ class UavGridEnv(gym.Env):
         for ox, oy, r in self._cyls:
             out += [ox - ax, oy - ay, math.hypot(ax - ox, ay - oy) - r]
         # divide in float64, then round once: the bounds are rounded the same way
-        return (np.array(out) / lam).astype(np.float32)
+        obs = np.array(out) / lam
+        if self.config.observe_blocked:
+            obs = np.concatenate([obs, self.task.blocked()])
+        return obs.astype(np.float32)
 
     # -- gymnasium API ------------------------------------------------------------
     def reset(
