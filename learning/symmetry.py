@@ -13,7 +13,8 @@ the task's exact symmetries instead of image crops).
 The maps act on *normalised* observations (:class:`learning.networks.ObsNormaliser`):
 the observation spaces' bounds are symmetric under each mirror, so a mirror is a
 sign flip of the mirrored coordinates (and, for the D3 cube, an exchange of its low
-and high corner), exactly, in both ``obs_mode="thesis"`` and ``"relative"``.
+and high corner), exactly, in both ``obs_mode="thesis"`` and ``"relative"``. The
+six refused-move flags of ``observe_blocked=True`` are permuted like the actions.
 """
 
 from __future__ import annotations
@@ -73,7 +74,10 @@ def uav_symmetries(env: gym.Env) -> list[Symmetry]:
             perm[low], perm[high] = high, low
             sign[[low, high]] = -1.0
         elif layout == "d4" and axis == 1:  # per cylinder (x, y, edge distance); z plays no part
-            sign[7::3] = -1.0
+            sign[7 : 6 + 3 * cfg.n_cylinders : 3] = -1.0
+        if cfg.observe_blocked:  # flag of action a' is the old flag of its preimage
+            flags = dim - 6
+            perm[flags:] = flags + _MIRROR_ACTIONS[axis]
         out.append(Symmetry(name, perm, sign, _MIRROR_ACTIONS[axis]))
     if layout == "d4" and cfg.n_cylinders == 2:
         perm = np.arange(dim)
@@ -83,17 +87,29 @@ def uav_symmetries(env: gym.Env) -> list[Symmetry]:
 
 
 class BatchAugmenter:
-    """Applies an independent random group element to every transition of a batch."""
+    """Applies an independent random group element to every transition of a batch.
+
+    Every row draws one coin per generator; the generators it shows heads for are
+    applied in order. The ``2**k`` products are precomputed, so a batch costs one
+    gather per tensor whatever ``k`` is.
+    """
 
     def __init__(self, generators: list[Symmetry]) -> None:
-        self.generators = [
-            (
-                torch.from_numpy(g.perm.astype(np.int64)),
-                torch.from_numpy(g.sign),
-                torch.from_numpy(g.actions.astype(np.int64)),
-            )
-            for g in generators
-        ]
+        self.n_generators = len(generators)
+        dim, n_actions = len(generators[0].perm), len(generators[0].actions)
+        perms, signs, actions = [], [], []
+        for element in range(2**self.n_generators):
+            perm, sign, action = np.arange(dim), np.ones(dim, np.float32), np.arange(n_actions)
+            for bit, g in enumerate(generators):
+                if element >> bit & 1:  # then g: obs'' = g.sign * obs'[g.perm]
+                    perm, sign, action = perm[g.perm], g.sign * sign[g.perm], g.actions[action]
+            perms.append(perm)
+            signs.append(sign)
+            actions.append(action)
+        self.perms = torch.from_numpy(np.stack(perms).astype(np.int64))
+        self.signs = torch.from_numpy(np.stack(signs))
+        self.actions = torch.from_numpy(np.stack(actions).astype(np.int64))
+        self._weights = torch.from_numpy(2 ** np.arange(self.n_generators)).unsqueeze(1)
 
     def __call__(
         self,
@@ -103,10 +119,11 @@ class BatchAugmenter:
         rng: np.random.Generator,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``obs, next_obs`` (B, obs_dim) and ``actions`` (B,) mapped row by row."""
-        coins = torch.from_numpy(rng.random((len(self.generators), len(actions))) < 0.5)
-        for (perm, sign, action_map), coin in zip(self.generators, coins, strict=True):
-            mask = coin.unsqueeze(1)
-            obs = torch.where(mask, obs[:, perm] * sign, obs)
-            next_obs = torch.where(mask, next_obs[:, perm] * sign, next_obs)
-            actions = torch.where(coin, action_map[actions], actions)
-        return obs, actions, next_obs
+        coins = torch.from_numpy(rng.random((self.n_generators, len(actions))) < 0.5)
+        element = (coins.long() * self._weights).sum(dim=0)
+        perm, sign = self.perms[element], self.signs[element]
+        return (
+            obs.gather(1, perm) * sign,
+            self.actions[element, actions],
+            next_obs.gather(1, perm) * sign,
+        )

@@ -37,9 +37,11 @@ def _swap(scene):
 @pytest.mark.parametrize(
     "env_id", ["mjpath/UavGrid-D1-v0", "mjpath/UavGrid-D3-v0", "mjpath/UavGrid-D4-v0"]
 )
-@pytest.mark.parametrize("obs_mode", ["thesis", "relative"])
-def test_each_symmetry_maps_a_rollout_onto_the_mirrored_scenes_rollout(env_id, obs_mode):
-    kwargs = {"obs_mode": obs_mode, "reward_mode": "progress"}
+@pytest.mark.parametrize(
+    ("obs_mode", "blocked"), [("thesis", False), ("relative", False), ("relative", True)]
+)
+def test_each_symmetry_maps_a_rollout_onto_the_mirrored_scenes_rollout(env_id, obs_mode, blocked):
+    kwargs = {"obs_mode": obs_mode, "reward_mode": "progress", "observe_blocked": blocked}
     env, image = make_env(env_id, kwargs), make_env(env_id, kwargs)
     norm = ObsNormaliser.from_space(env.observation_space)
     lam = env.unwrapped.config.side
@@ -80,3 +82,21 @@ def test_batch_augmenter_maps_rows_independently_and_keeps_identity_rows():
 def test_sensor_envs_are_refused():
     with pytest.raises(ValueError, match="symmetry"):
         uav_symmetries(make_env("mjpath/UavSensor-v0"))
+
+
+def test_batch_augmenter_equals_the_generators_applied_one_after_another():
+    env = make_env("mjpath/UavGrid-D4-v0", {"obs_mode": "relative", "observe_blocked": True})
+    generators = uav_symmetries(env)
+    aug = BatchAugmenter(generators)
+    obs, next_obs = torch.randn(256, 18), torch.randn(256, 18)
+    actions = torch.arange(256) % 6
+    o, a, n = aug(obs, actions, next_obs, np.random.default_rng(3))
+    coins = np.random.default_rng(3).random((len(generators), 256)) < 0.5
+    for row in range(256):
+        x, y, act = obs[row].numpy(), next_obs[row].numpy(), int(actions[row])
+        for g, coin in zip(generators, coins[:, row], strict=True):
+            if coin:
+                x, y, act = g.apply_obs(x), g.apply_obs(y), int(g.actions[act])
+        np.testing.assert_allclose(o[row].numpy(), x, rtol=0, atol=0)
+        np.testing.assert_allclose(n[row].numpy(), y, rtol=0, atol=0)
+        assert int(a[row]) == act
