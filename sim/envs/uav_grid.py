@@ -262,6 +262,24 @@ _ACTIONS = tuple(
 )
 
 
+def blocked_table(plus: np.ndarray) -> np.ndarray:
+    """Refused-move flags of every waypoint, float32 ``(nx, ny, nz, 6)`` in action order.
+
+    ``plus`` is the forward edge table (:func:`sim.planning.forward_edges`); a move off
+    the lattice is refused too.
+    """
+    free = np.zeros((*plus.shape[:3], 6), bool)
+    for action, (axis, sign, column) in enumerate(_ACTIONS):
+        edge = plus[..., column]
+        low = [slice(None)] * 3
+        high = [slice(None)] * 3
+        low[axis], high[axis] = slice(0, -1), slice(1, None)
+        # a +axis move from i is edge[i]; a -axis move from i is edge[i - e_axis]
+        target = tuple(low) if sign > 0 else tuple(high)
+        free[(*target, action)] = edge[tuple(low)]
+    return (~free).astype(np.float32)
+
+
 class UavGridTask:
     """The task state on a :class:`World`: layout, waypoint index, goal, edge table.
 
@@ -314,6 +332,7 @@ class UavGridTask:
         self.collisions = 0
         self.moves = 0
         self._optimal: int | None = None
+        self._blocked: np.ndarray | None = None
         if self.config.mode is StepMode.DYNAMIC:
             self.world.reset_physics(self.scene.start)
             self.world.data.ctrl[:] = 0.0
@@ -365,9 +384,12 @@ class UavGridTask:
             flat -= self._strides[axis]  # the same segment, seen from its low end
         return self._edges[3 * flat + column]
 
-    def blocked(self) -> list[float]:
+    def blocked(self) -> np.ndarray:
         """1.0 for every action whose move would be refused now (kinematic rule), else 0.0."""
-        return [0.0 if self._edge(a) > 0 else 1.0 for a in range(6)]
+        if self._blocked is None:
+            self._blocked = blocked_table(self.plus)
+        i, j, k = self.index
+        return self._blocked[i, j, k]
 
     def move(self, action: int) -> tuple[bool, bool]:
         """Apply one thesis action; returns ``(collision, out_of_bounds)``."""
@@ -499,7 +521,7 @@ class UavGridEnv(gym.Env):
             for ox, oy, r in self._cyls:
                 out += [ox, oy, math.hypot(ax - ox, ay - oy) - r]
             if self.config.observe_blocked:
-                out += self.task.blocked()
+                out += self.task.blocked().tolist()
             return np.array(out, dtype=np.float32)
         lam = self.config.side
         out = [ax, ay, az, gx - ax, gy - ay, gz - az]
