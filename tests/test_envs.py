@@ -253,3 +253,37 @@ def test_arm_refuses_moves_past_the_joint_limits():
     _, _, _, _, info = env.step(2)
     assert info["out_of_limits"] and not info["collision"]
     assert env.q[1] == pytest.approx(limit - 0.01)
+
+
+@pytest.mark.parametrize("env_id", ["mjpath/ArmReach-v0", "mjpath/ArmReachObstacles-v0"])
+def test_arm_observe_joints_appends_the_joint_angles(env_id):
+    env = gym.make(env_id, observe_joints=True).unwrapped
+    plain = gym.make(env_id).unwrapped
+    assert env.observation_space.shape[0] == plain.observation_space.shape[0] + 3
+    obs, _ = env.reset(seed=4)
+    plain_obs, _ = plain.reset(seed=4)
+    for a in np.random.default_rng(1).integers(0, 8, size=60):
+        np.testing.assert_array_equal(obs[:-3], plain_obs)
+        np.testing.assert_allclose(obs[-3:], env.q, atol=1e-6)
+        assert obs in env.observation_space
+        obs, *_ = env.step(int(a))
+        plain_obs, *_ = plain.step(int(a))
+
+
+def test_arm_progress_reward_terms_sum_to_the_reward():
+    env = gym.make("mjpath/ArmReach-v0", reward_mode="progress").unwrapped
+    env.reset(seed=2)
+    for a in np.random.default_rng(3).integers(0, 8, size=120):
+        before = env.distance
+        _, reward, terminated, _, info = env.step(int(a))
+        parts = info["reward_progress"] + info["reward_refused"] + info["reward_goal"]
+        assert reward == pytest.approx(parts) and info["reward_reach"] == 0.0
+        refused = info["collision"] or info["out_of_limits"]
+        assert info["reward_refused"] == (-1.0 if refused else 0.0)
+        expected = (before - info["distance"]) / env._progress_scale - 0.01
+        assert info["reward_progress"] == pytest.approx(expected)
+        assert -1.5 < info["reward_progress"] < 1.5  # one step moves the ee by <= delta * R
+        if terminated:
+            break
+    with pytest.raises(ValueError, match="reward_mode"):
+        gym.make("mjpath/ArmReach-v0", reward_mode="dense")

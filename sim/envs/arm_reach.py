@@ -38,11 +38,22 @@ index  name                                range
 6      distance d = |e - g|                [0, 2 R]
 7-12   (Obstacles only) box 1 centre (3),  centre x, y in [-0.5, 0.5], z in
        half extents (3); then box 2, ...   [0, 0.6]; half extents [0.025, 0.075]
+last   (``observe_joints=True``) joint     the joint limits
+3      angles q (rad)
 =====  ==================================  ====================================
+
+The thesis' observation has no joint angles, and the end-effector position does not
+determine them (elbow up or down, yaw flipped over the top), so the effect of a
+joint increment is not a function of the thesis observation; ``observe_joints``
+appends them (what an arm's encoders read).
 
 Reward (eq. 3.3, ``info["reward_reach"]``): ``+1`` if d_t < sigma (and the episode
 terminates, ``info["is_success"]``), else ``-1`` if d_t >= d_{t-1} (a refused move
-counts as not closer), else ``0``.
+counts as not closer), else ``0``. ``reward_mode="progress"`` pays instead the
+drop in distance in units of the largest end-effector move of one step,
+``(d_{t-1} - d_t) / (delta * R)`` (``info["reward_progress"]``), minus 0.01 per step,
+minus 1 for a refused move (``info["reward_refused"]``), plus 10 at the goal
+(``info["reward_goal"]``); the terms sum to the reward (``reward_reach`` is 0).
 
 Start: the ``home`` configuration (0, 0.6, 1.2) rad every episode (the thesis'
 fixed initial configuration). Goal: the ee position of a collision-free joint
@@ -60,7 +71,8 @@ Episode end: terminated at d < sigma; truncated after ``max_steps`` (300).
 
 Arguments: ``delta`` (0.05 rad, training T3 of table 3.5; T1/T2 use 0.01),
 ``sigma`` (0.05 m; the thesis gives none), ``max_steps``, ``n_boxes`` (0 for
-ArmReach-v0), ``render_mode`` (None or ``"rgb_array"``).
+ArmReach-v0), ``observe_joints`` (False), ``reward_mode`` (``"thesis"`` or
+``"progress"``), ``render_mode`` (None or ``"rgb_array"``).
 """
 
 from __future__ import annotations
@@ -97,6 +109,8 @@ class ArmReachEnv(gym.Env):
         sigma: float = 0.05,
         max_steps: int = 300,
         n_boxes: int = 0,
+        observe_joints: bool = False,
+        reward_mode: str = "thesis",
         render_mode: str | None = None,
     ) -> None:
         if not delta > 0 or not sigma > 0:
@@ -104,6 +118,10 @@ class ArmReachEnv(gym.Env):
         if max_steps < 1 or n_boxes < 0:
             raise ValueError(f"max_steps >= 1 and n_boxes >= 0, got {max_steps}, {n_boxes}")
         self.delta, self.sigma, self.max_steps, self.n_boxes = delta, sigma, max_steps, n_boxes
+        self.observe_joints = bool(observe_joints)
+        if reward_mode not in ("thesis", "progress"):
+            raise ValueError(f"reward_mode: expected 'thesis' or 'progress', got {reward_mode!r}")
+        self.reward_mode = reward_mode
         self.arm = ArmWorld((), ArmConfig(obstacle_slots=n_boxes))
         m = self.arm.model
         self._limits = self.arm.joint_limits
@@ -112,12 +130,16 @@ class ArmReachEnv(gym.Env):
         # the shoulder sits on the yaw axis; at q = 0 the arm points straight up
         s_z = float(m.body("upper_arm").pos[2])
         reach = float(self.arm.ee_position(np.zeros(3))[2]) - s_z
+        self._progress_scale = delta * reach  # the ee moves at most about this per step
         lo = [-reach, -reach, s_z - reach] * 2 + [0.0]
         hi = [reach, reach, s_z + reach] * 2 + [2 * reach]
         r_max, half = _BOX_RADIUS[1], (_BOX_EDGE[0] / 2, _BOX_EDGE[1] / 2)
         for _ in range(n_boxes):
             lo += [-r_max, -r_max, half[0], half[0], half[0], half[0]]
             hi += [r_max, r_max, _BOX_TOP, half[1], half[1], half[1]]
+        if self.observe_joints:
+            lo += self._limits[:, 0].tolist()
+            hi += self._limits[:, 1].tolist()
         self.action_space = gym.spaces.Discrete(8)
         self.observation_space = gym.spaces.Box(
             np.array(lo, dtype=np.float32), np.array(hi, dtype=np.float32), dtype=np.float32
@@ -146,7 +168,10 @@ class ArmReachEnv(gym.Env):
         self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
 
     def _obs(self) -> np.ndarray:
-        return np.array([*self.goal, *self.ee, self.distance, *self._box_obs], dtype=np.float32)
+        joints = self.q if self.observe_joints else ()
+        return np.array(
+            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints], dtype=np.float32
+        )
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -177,7 +202,14 @@ class ArmReachEnv(gym.Env):
         previous, d = self.distance, float(np.linalg.norm(self.ee - self.goal))
         self.distance = d
         success = d < self.sigma
-        reward = 1.0 if success else (-1.0 if d >= previous else 0.0)
+        reach = progress = refused = goal = 0.0
+        if self.reward_mode == "thesis":
+            reach = 1.0 if success else (-1.0 if d >= previous else 0.0)
+        else:
+            progress = (previous - d) / self._progress_scale - 0.01
+            refused = -1.0 if (out_of_limits or collision) else 0.0
+            goal = 10.0 if success else 0.0
+        reward = reach + progress + refused + goal
         truncated = not success and self._steps >= self.max_steps
         info = {
             "distance": d,
@@ -185,7 +217,10 @@ class ArmReachEnv(gym.Env):
             "out_of_limits": out_of_limits,
             "collisions": self.collisions,
             "is_success": success,
-            "reward_reach": reward,
+            "reward_reach": reach,
+            "reward_progress": progress,
+            "reward_refused": refused,
+            "reward_goal": goal,
         }
         return self._obs(), reward, success, truncated, info
 
