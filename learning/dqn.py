@@ -113,7 +113,8 @@ class DQNConfig:
     checkpoint_interval: int = 50_000
     """env steps between sync points (checkpoints; see the module docstring)."""
     torch_threads: int = 1
-    """intra-op threads (1 is fastest for these small nets and keeps runs comparable)."""
+    """intra-op threads: 1 suits the thesis' 64-wide nets; the 256-wide ``best-*`` presets use 2
+    (an update at batch 512 takes 3.1 ms instead of 5.0 on a quiet 2-core machine)."""
     progress_potential: ProgressPotential = ProgressPotential.EUCLIDEAN
     """UavGrid progress reward's potential during training (see :mod:`learning.shaping`)."""
     random_start_fraction: float = 0.0

@@ -114,6 +114,7 @@ _BEST_NAV = dict(
     epsilon_end=0.02,
     exploration_fraction=0.4,
     checkpoint_interval=100_000,
+    torch_threads=2,
 )
 #: The UAV lattice tasks (D1-D4) on top of that: geodesic progress instead of the env's
 #: Euclidean one, a short horizon (gamma 0.8: with a geodesic potential the shaped
@@ -122,6 +123,8 @@ _BEST_NAV = dict(
 #: (learning.shaping, learning.symmetry; measurements in RESULTS.md).
 #: Batch 512 at lr 1e-3 with 24 envs (one update per 24 transitions) and an averaged
 #: policy (policy_ema) lifted D4 T2 from ~96-97 % to ~98 % found at the same 300k steps.
+#: D3 and D4 also observe the six refused-move flags (``observe_blocked``): collisions
+#: fall to ~0; 2 torch threads (best-nav) pay for D4's 400k steps in ~2 minutes.
 _BEST_UAV = dict(
     _BEST_NAV,
     gamma=0.8,
@@ -272,7 +275,8 @@ PRESETS: dict[str, Preset] = {
             "best-c",
             DQNConfig(
                 env_id="mjpath/ArmReach-v0",
-                env_kwargs={"delta": 0.05},
+                # the thesis' observation has no joint angles (see sim.envs.arm_reach)
+                env_kwargs={"delta": 0.05, "observe_joints": True},
                 total_steps=200_000,
                 **{**_BEST_NAV, "gamma": 0.95},
             ),
@@ -302,7 +306,7 @@ PRESETS: dict[str, Preset] = {
             "best-d3",
             DQNConfig(
                 env_id="mjpath/UavGrid-D3-v0",
-                env_kwargs=dict(_NAV_KWARGS),
+                env_kwargs={**_NAV_KWARGS, "observe_blocked": True},
                 total_steps=300_000,
                 **_BEST_UAV,
             ),
@@ -312,8 +316,8 @@ PRESETS: dict[str, Preset] = {
             "best-d4",
             DQNConfig(
                 env_id="mjpath/UavGrid-D4-v0",
-                env_kwargs={**_NAV_KWARGS, "delta": 0.5, "max_steps": 100},
-                total_steps=300_000,
+                env_kwargs={**_NAV_KWARGS, "delta": 0.5, "max_steps": 100, "observe_blocked": True},
+                total_steps=400_000,
                 **_BEST_UAV,
             ),
             "ours",
@@ -322,7 +326,7 @@ PRESETS: dict[str, Preset] = {
             "best-d4-t1",
             DQNConfig(
                 env_id="mjpath/UavGrid-D4-v0",
-                env_kwargs={**_NAV_KWARGS, "delta": 0.1, "max_steps": 300},
+                env_kwargs={**_NAV_KWARGS, "delta": 0.1, "max_steps": 300, "observe_blocked": True},
                 total_steps=400_000,
                 **_BEST_UAV,
             ),
