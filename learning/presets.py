@@ -275,9 +275,11 @@ PRESETS: dict[str, Preset] = {
             "best-c",
             DQNConfig(
                 env_id="mjpath/ArmReach-v0",
-                # the thesis' observation has no joint angles (see sim.envs.arm_reach)
-                env_kwargs={"delta": 0.05, "observe_joints": True},
-                total_steps=200_000,
+                # the thesis' observation has no joint angles (see sim.envs.arm_reach); seed 0,
+                # 200k steps, 1000 greedy goals: 56.4 % thesis obs, 75.4 % + joints, 91.1 %
+                # + progress reward (RESULTS.md)
+                env_kwargs={"delta": 0.05, "observe_joints": True, "reward_mode": "progress"},
+                total_steps=300_000,
                 **{**_BEST_NAV, "gamma": 0.95},
             ),
             "ours",
