@@ -320,7 +320,9 @@ PRESETS: dict[str, Preset] = {
                 env_id="mjpath/UavGrid-D4-v0",
                 env_kwargs={**_NAV_KWARGS, "delta": 0.5, "max_steps": 100, "observe_blocked": True},
                 total_steps=400_000,
-                **_BEST_UAV,
+                # gamma 0.5: 98.6 / 98.9 % found against 0.8's 98.1 / 98.7 % (seed 0, two
+                # trial sets; RESULTS.md tuning notes)
+                **{**_BEST_UAV, "gamma": 0.5},
             ),
             "ours",
         ),
