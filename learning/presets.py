@@ -331,7 +331,8 @@ PRESETS: dict[str, Preset] = {
             DQNConfig(
                 env_id="mjpath/UavGrid-D4-v0",
                 env_kwargs={**_NAV_KWARGS, "delta": 0.1, "max_steps": 300, "observe_blocked": True},
-                total_steps=400_000,
+                # 400k steps: 96.3 % found; 800k: 98.3 % (seed 0, 3 x 1000; RESULTS.md)
+                total_steps=800_000,
                 **_BEST_UAV,
             ),
             "ours",
