@@ -20,7 +20,8 @@ thesis preset alike:
 
 ``best-*`` presets are ours: Double DQN, dueling head, n-step returns, linear
 exploration, wider nets, more envs, and the envs' ``obs_mode="relative"`` /
-``reward_mode="progress"`` options where they help (numbers in RESULTS.md).
+``reward_mode="progress"`` / ``observe_blocked`` (UavGrid) / ``observe_joints`` (ArmReach)
+options where they help (numbers in RESULTS.md).
 """
 
 from __future__ import annotations
