@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -114,7 +115,8 @@ class DQNConfig:
     """env steps between sync points (checkpoints; see the module docstring)."""
     torch_threads: int = 1
     """intra-op threads: 1 suits the thesis' 64-wide nets; the 256-wide ``best-*`` presets use 2
-    (an update at batch 512 takes 3.1 ms instead of 5.0 on a quiet 2-core machine)."""
+    (an update at batch 512 takes 3.1 ms instead of 5.0 on a quiet 2-core machine). The
+    environment variable ``MJPATH_MAX_TORCH_THREADS`` caps it (parallel test workers)."""
     progress_potential: ProgressPotential = ProgressPotential.EUCLIDEAN
     """UavGrid progress reward's potential during training (see :mod:`learning.shaping`)."""
     random_start_fraction: float = 0.0
@@ -280,7 +282,9 @@ def train(
     start_time = time.perf_counter()
     # --- seeding, envs ---------------------------------------------------------------
     rng = seed_everything(cfg.seed)
-    torch.set_num_threads(cfg.torch_threads)
+    torch.set_num_threads(
+        min(cfg.torch_threads, int(os.environ.get("MJPATH_MAX_TORCH_THREADS", cfg.torch_threads)))
+    )
     envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.num_envs)]
     validate_config(cfg, max_episode_steps(envs[0]))
     obs_dim, n_actions = _spaces(envs[0])

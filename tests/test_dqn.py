@@ -119,6 +119,16 @@ def test_two_seeded_runs_give_identical_metrics_and_weights():
     assert _strip(c.metrics) != _strip(a.metrics)
 
 
+def test_torch_threads_are_set_and_capped_by_the_environment(monkeypatch):
+    cfg = dataclasses.replace(TINY, torch_threads=2, total_steps=TINY.learning_starts + 50)
+    monkeypatch.setenv("MJPATH_MAX_TORCH_THREADS", "2")
+    train(cfg)
+    assert torch.get_num_threads() == 2
+    monkeypatch.setenv("MJPATH_MAX_TORCH_THREADS", "1")
+    train(cfg)
+    assert torch.get_num_threads() == 1
+
+
 class _Killed(Exception):
     pass
 
