@@ -372,18 +372,6 @@ class UavGridTask:
         i, j, k = self.index
         return (d * i, d * j, d * k)
 
-    def _edge(self, action: int) -> int:
-        """Edge-table entry of ``action``'s segment from here; -1 if it leaves the lattice."""
-        axis, sign, column = _ACTIONS[action]
-        index = self.index
-        if not 0 <= index[axis] + sign < self.shape[axis]:
-            return -1
-        i, j, k = index
-        flat = i * self._strides[0] + j * self._strides[1] + k
-        if sign < 0:
-            flat -= self._strides[axis]  # the same segment, seen from its low end
-        return self._edges[3 * flat + column]
-
     def blocked(self) -> np.ndarray:
         """1.0 for every action whose move would be refused now (kinematic rule), else 0.0."""
         if self._blocked is None:
@@ -393,14 +381,17 @@ class UavGridTask:
 
     def move(self, action: int) -> tuple[bool, bool]:
         """Apply one thesis action; returns ``(collision, out_of_bounds)``."""
-        edge = self._edge(action)
-        if edge < 0:
-            return False, True
-        axis, sign, _ = _ACTIONS[action]
+        axis, sign, column = _ACTIONS[action]
         index = self.index
         target = index[axis] + sign
+        if not 0 <= target < self.shape[axis]:
+            return False, True
+        i, j, k = index
+        flat = i * self._strides[0] + j * self._strides[1] + k
+        if sign < 0:
+            flat -= self._strides[axis]  # the same segment, seen from its low end
         if self.config.mode is StepMode.KINEMATIC:
-            free = edge
+            free = self._edges[3 * flat + column]
         else:
             new = list(index)
             new[axis] = target
