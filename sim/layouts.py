@@ -12,7 +12,8 @@ Layouts (thesis chapter 3.4):
   obstacle volume reaches ``density`` of the workspace (overlaps allowed).
 
 Start is a free lattice point on the face x = 0, goal one on the face x = lambda
-(the thesis' figure 3.5). *Solvable* means start and goal lie in one connected
+(the thesis' figure 3.5), both drawn by :func:`draw_endpoints` -- which also draws new
+endpoints on a kept layout (the UAV env's ``layout_episodes``). *Solvable* means start and goal lie in one connected
 component of the lattice graph whose edges are the six thesis moves with a free
 swept segment (``World.edges_free``) -- the same rule the envs apply to a step.
 Everything random comes from the ``np.random.Generator`` passed in.
@@ -122,20 +123,46 @@ def solvable(world: World, start: tuple[float, ...], goal: tuple[float, ...]) ->
     return labels[tuple(si)] >= 0 and labels[tuple(si)] == labels[tuple(gi)]
 
 
-def random_scene(
+def draw_endpoints(
+    labels: np.ndarray, cfg: LayoutConfig, rng: np.random.Generator
+) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+    """A random solvable start and goal (m) on a layout's lattice, or None if it has none.
+
+    ``labels`` is :func:`components` of the layout. The start is uniform over the free
+    waypoints of the face x = 0, the goal uniform over the waypoints of x = lambda in
+    the start's component. None when the start face has no free waypoint or the
+    drawn start reaches no goal (the layout is then redrawn).
+    """
+    n = round(cfg.side / cfg.delta)
+    start_face, goal_face = labels[0], labels[n]
+    # pick a free start, then a goal in the start's component
+    free_start = np.argwhere(start_face >= 0)
+    if len(free_start) == 0:
+        return None
+    sy, sz = free_start[rng.integers(len(free_start))]
+    reachable = np.argwhere(goal_face == start_face[sy, sz])
+    if len(reachable) == 0:
+        return None
+    gy, gz = reachable[rng.integers(len(reachable))]
+    start = (0.0, round(float(sy * cfg.delta), 9), round(float(sz * cfg.delta), 9))
+    goal = (cfg.side, round(float(gy * cfg.delta), 9), round(float(gz * cfg.delta), 9))
+    return start, goal
+
+
+def random_layout(
     layout: Layout | str,
     rng: np.random.Generator,
     cfg: LayoutConfig = LayoutConfig(),
     *,
     world: World | None = None,
-) -> Scene:
-    """Draw a solvable scene; ``world``, if given, is left holding it.
+) -> tuple[Scene, np.ndarray]:
+    """:func:`random_scene` and the :func:`components` labels of its lattice.
 
-    Raises :class:`LayoutError` when ``cfg.max_tries`` layouts all fail.
+    The labels let a caller draw further endpoints on the same obstacles
+    (:func:`draw_endpoints`) without recomputing them.
     """
     layout = Layout(layout)
     lam = cfg.side
-    n = round(lam / cfg.delta)
     centre = (0.0, lam / 2, lam / 2)
     for _ in range(cfg.max_tries):
         obstacles = tuple(draw_obstacles(layout, cfg, rng))
@@ -153,22 +180,29 @@ def random_scene(
         else:
             world.set_obstacles(scene)
         labels = components(world)
-        start_face, goal_face = labels[0], labels[n]
-        # pick a free start, then a goal in the start's component
-        free_start = np.argwhere(start_face >= 0)
-        if len(free_start) == 0:
+        endpoints = draw_endpoints(labels, cfg, rng)
+        if endpoints is None:
             continue
-        sy, sz = free_start[rng.integers(len(free_start))]
-        reachable = np.argwhere(goal_face == start_face[sy, sz])
-        if len(reachable) == 0:
-            continue
-        gy, gz = reachable[rng.integers(len(reachable))]
-        start = (0.0, round(float(sy * cfg.delta), 9), round(float(sz * cfg.delta), 9))
-        goal = (lam, round(float(gy * cfg.delta), 9), round(float(gz * cfg.delta), 9))
-        scene = scene.with_endpoints(start, goal)
+        scene = scene.with_endpoints(*endpoints)
         world.set_obstacles(scene)
-        return scene
+        return scene, labels
     raise LayoutError(f"no solvable {layout.value} layout in {cfg.max_tries} tries")
+
+
+def random_scene(
+    layout: Layout | str,
+    rng: np.random.Generator,
+    cfg: LayoutConfig = LayoutConfig(),
+    *,
+    world: World | None = None,
+) -> Scene:
+    """Draw a solvable scene; ``world``, if given, is left holding it.
+
+    Obstacles from :func:`draw_obstacles`, start and goal from :func:`draw_endpoints`;
+    a layout without endpoints is redrawn. Raises :class:`LayoutError` when
+    ``cfg.max_tries`` layouts all fail.
+    """
+    return random_layout(layout, rng, cfg, world=world)[0]
 
 
 def describe(scene: Scene, world: World) -> list[str]:

@@ -61,6 +61,15 @@ def test_results_do_not_depend_on_batching():
     ]
 
 
+def test_layout_reuse_does_not_change_evaluation():
+    """Every trial resets with a seed, which draws a fresh layout whatever layout_episodes is."""
+    seeds = trial_seeds(0, 0, 8)
+    plain = run_trials("mjpath/UavGrid-D4-v0", LatticePlannerPolicy(), seeds, batch=2)
+    reuse = run_trials("mjpath/UavGrid-D4-v0", LatticePlannerPolicy(), seeds, batch=2,
+                       env_kwargs={"layout_episodes": 4})  # fmt: skip
+    assert reuse == plain
+
+
 def test_astar_policy_is_optimal_and_never_collides():
     report = evaluate("mjpath/UavGrid-D4-v0", LatticePlannerPolicy(), trials=60, repeats=2, seed=1)
     assert report.found_path_rate == 1.0 and report.collision_rate == 0.0

@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 
 from sim.lattice import THESIS_MOVES
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.scene import Box, Cylinder
+from sim.layouts import (
+    Layout,
+    LayoutConfig,
+    components,
+    draw_endpoints,
+    random_layout,
+    random_scene,
+)
+from sim.scene import Box, Cylinder, Scene
 from sim.world import World
 
 
@@ -73,3 +80,25 @@ def test_thesis_shapes():
         for o in clutter.obstacles
     )
     assert volume >= 0.15 * 27
+
+
+@pytest.mark.parametrize("layout", [Layout.D3, Layout.D4, Layout.CLUTTER])
+def test_random_layout_is_random_scene_with_its_component_labels(layout):
+    cfg = LayoutConfig(delta=0.5)
+    scene, labels = random_layout(layout, np.random.default_rng(3), cfg)
+    assert scene == random_scene(layout, np.random.default_rng(3), cfg)
+    np.testing.assert_array_equal(labels, components(World(scene)))
+
+
+def test_draw_endpoints_are_solvable_and_none_when_the_start_face_is_blocked():
+    cfg = LayoutConfig(delta=0.5)
+    rng = np.random.default_rng(2)
+    scene, labels = random_layout(Layout.D4, rng, cfg)
+    world = World(scene)
+    for _ in range(10):
+        start, goal = draw_endpoints(labels, cfg, rng)
+        assert start[0] == 0.0 and goal[0] == 3.0
+        assert _bfs_reaches(world, start, goal)
+    slab = Box((0.15, 1.5, 1.5), (0.3, 3.0, 3.0))  # covers the whole face x = 0
+    wall = Scene((3.0,) * 3, 0.5, (1.5, 1.5, 1.5), (3.0, 1.5, 1.5), (slab,), 0.05)
+    assert draw_endpoints(components(World(wall)), cfg, rng) is None

@@ -14,8 +14,9 @@ import sim  # noqa: F401  (registers the ids)
 from sim.envs.uav_grid import UavGridEnv
 from sim.envs.uav_sensor import OBS_SIZE
 from sim.lattice import THESIS_MOVES
-from sim.layouts import solvable
+from sim.layouts import random_scene, solvable
 from sim.scene import Box, Cylinder, Scene
+from sim.world import World
 
 UAV_IDS = [f"mjpath/UavGrid-D{k}-v0" for k in (1, 2, 3, 4)] + [
     "mjpath/UavGrid-D4T1-v0",
@@ -125,6 +126,97 @@ def test_layouts_differ_between_episodes_and_are_solvable(env_id):
         assert solvable(env.task.world, scene.start, scene.goal)
         assert env.optimal_steps() >= round(LAM / env.config.delta)
     assert len(layouts) == 12
+
+
+def _episodes(env: UavGridEnv, seeds: list[int | None]) -> list[Scene]:
+    scenes = []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        assert obs[:3].tolist() == pytest.approx(env.task.scene.start)
+        scenes.append(env.task.scene)
+    return scenes
+
+
+@pytest.mark.parametrize("env_id", ["mjpath/UavGrid-D3-v0", "mjpath/UavGrid-D4-v0"])
+def test_layout_episodes_keeps_the_obstacles_for_exactly_k_episodes(env_id, monkeypatch):
+    env = _env(env_id, delta=0.5, layout_episodes=3)
+    scenes = _episodes(env, [0] + [None] * 8)
+    groups = [scenes[i : i + 3] for i in range(0, 9, 3)]
+    for group in groups:
+        assert len({s.obstacles for s in group}) == 1
+        assert len({(s.start, s.goal) for s in group}) == 3
+    assert len({g[0].obstacles for g in groups}) == 3
+    for scene in scenes:
+        assert scene.start[0] == 0.0 and scene.goal[0] == LAM
+        assert solvable(World(scene), scene.start, scene.goal)  # asked afresh
+    # a kept layout asks MuJoCo nothing: the obstacles' edge tables are reused
+    (new,) = _episodes(env, [None])
+    calls = []
+    real = World._edges_free
+    monkeypatch.setattr(World, "_edges_free", lambda *a: calls.append(1) or real(*a))
+    kept = _episodes(env, [None, None])
+    assert calls == [] and kept[0].obstacles == kept[1].obstacles == new.obstacles
+
+
+def test_a_kept_layout_episode_equals_the_same_scene_given_fresh():
+    """Observations (blocked flags included), rewards and optimal steps are those of
+    a new env on that very scene: nothing per-episode is left over from the last one."""
+    env = _env(obs_mode="relative", observe_blocked=True, layout_episodes=4)
+    fresh = _env(obs_mode="relative", observe_blocked=True)
+    rng = np.random.default_rng(0)
+    env.reset(seed=5)
+    for _ in range(3):
+        obs, _ = env.reset()
+        ref, _ = fresh.reset(options={"scene": env.task.scene})
+        np.testing.assert_array_equal(obs, ref)
+        assert env.optimal_steps() == fresh.optimal_steps()
+        for a in rng.integers(0, 6, size=40):
+            out, ref = env.step(a), fresh.step(a)
+            np.testing.assert_array_equal(out[0], ref[0])
+            assert out[1:] == ref[1:]
+
+
+def test_a_seeded_reset_always_draws_a_fresh_layout():
+    env, plain = _env(layout_episodes=3), _env()
+    first = _episodes(env, [0, None])
+    seeded = _episodes(env, [1, None, None, None])
+    assert seeded[0].obstacles != first[0].obstacles
+    assert seeded[0] == _episodes(plain, [1])[0]  # seeded episodes do not depend on k
+    assert seeded[1].obstacles == seeded[2].obstacles == seeded[0].obstacles
+    assert seeded[3].obstacles != seeded[0].obstacles
+
+
+def test_default_layout_episodes_draws_the_same_scenes_as_before():
+    """k = 1 is the old reset: random_scene on the env's generator, every episode."""
+    seeds = [4, None, None, None, None, 9, None]
+    default, one = _env(), _env(layout_episodes=1)
+    digests = [s.digest() for s in _episodes(default, seeds)]
+    assert [s.digest() for s in _episodes(one, seeds)] == digests
+    expected = []
+    for seed in seeds:
+        if seed is not None:
+            rng, _ = gym.utils.seeding.np_random(seed)
+        scene = random_scene(default.config.layout, rng, default.task.layout_config)
+        expected.append(scene.digest())
+    assert digests == expected
+
+
+def test_a_given_scene_counts_as_an_episode_of_its_obstacles():
+    env = _env(layout_episodes=2)
+    env.reset(seed=0, options={"scene": _d4_scene()})
+    (kept,) = _episodes(env, [None])  # its obstacles, new endpoints
+    assert kept.obstacles == _d4_scene().obstacles
+    assert solvable(World(kept), kept.start, kept.goal)
+    (new,) = _episodes(env, [None])  # served two episodes: a new layout
+    assert new.obstacles != kept.obstacles
+    env.reset(options={"scene": new})  # the second episode on its obstacles
+    assert _episodes(env, [None])[0].obstacles != new.obstacles
+
+
+@pytest.mark.parametrize("bad", [0, -2, 1.5, True, "3"])
+def test_bad_layout_episodes_are_refused(bad):
+    with pytest.raises(ValueError, match="layout_episodes"):
+        gym.make("mjpath/UavGrid-D4-v0", layout_episodes=bad)
 
 
 def test_a_move_that_would_jump_a_thin_cylinder_is_refused():

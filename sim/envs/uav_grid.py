@@ -94,6 +94,17 @@ the observation); otherwise each ``reset`` draws a new solvable layout from
 centres in [Theta, lambda - Theta]^2), start uniform over the free waypoints of
 x = 0, goal uniform over the waypoints of x = lambda joined to the start.
 
+Layout reuse, ``layout_episodes=k`` (default 1: the above on every reset), a
+training-speed option: drawing and checking a layout is most of a reset's cost.
+With k > 1, a reset without ``seed`` (and without ``options["scene"]``) keeps the
+current obstacles while they have served fewer than k episodes in a row and draws
+only a new start and goal from ``self.np_random`` by the same rule
+(:func:`sim.layouts.draw_endpoints`; a new layout if the drawn start reaches no
+goal); the k-th such episode is followed by a new layout. A reset with ``seed``
+always draws a new layout, so seeded episodes are the same for every k; a scene
+given in ``options`` counts as an episode of its obstacles. Evaluation
+(:mod:`learning.evaluate`) seeds every trial, so k does not change it.
+
 Episode end: terminated when d <= sigma (``info["is_success"]``); truncated after
 ``max_steps`` actions. ``info`` on every step: ``distance`` (m), ``collision``,
 ``out_of_bounds``, ``collisions``, ``path_length`` (m flown so far),
@@ -103,7 +114,8 @@ under the same step rule (breadth-first search, exact), computed once per episod
 and also available as :meth:`UavGridEnv.optimal_steps`.
 
 Arguments: every field of :class:`UavGridConfig` as a keyword (overriding the
-preset), plus ``preset`` and ``render_mode`` (None or ``"rgb_array"``).
+preset; e.g. ``layout_episodes``, an integer >= 1), plus ``preset`` and
+``render_mode`` (None or ``"rgb_array"``).
 Choices where the thesis is silent: Theta = 0.3 m, robot radius 0.05 m,
 sigma = delta / 2 (the goal waypoint itself: waypoints are delta apart).
 """
@@ -121,7 +133,7 @@ import numpy as np
 
 from sim.envs._common import RenderHook
 from sim.lattice import THESIS_MOVES
-from sim.layouts import Layout, LayoutConfig, random_scene
+from sim.layouts import Layout, LayoutConfig, components, draw_endpoints, random_layout
 from sim.mjutil import raise_on_warnings
 from sim.planning import forward_edges, lattice_steps
 from sim.scene import Scene
@@ -172,6 +184,9 @@ class UavGridConfig:
         ray_range: ``sensor`` mode: rangefinder range.
         observe_blocked: append the six refused-move flags to the observation.
         max_tries: layouts drawn per reset before giving up (:class:`LayoutError`).
+        layout_episodes: episodes one drawn layout serves (a training-speed option;
+            1 = a new layout every reset). Unseeded resets keep the obstacles for up
+            to this many episodes and draw only a new start and goal.
     """
 
     side: float = 3.0
@@ -197,6 +212,7 @@ class UavGridConfig:
     ray_range: float = 1.0
     observe_blocked: bool = False
     max_tries: int = 200
+    layout_episodes: int = 1
 
     def __post_init__(self) -> None:
         for name, enum in (
@@ -217,6 +233,9 @@ class UavGridConfig:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
         if self.max_steps < 1:
             raise ValueError(f"max_steps: must be >= 1, got {self.max_steps}")
+        episodes = self.layout_episodes
+        if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
+            raise ValueError(f"layout_episodes: must be an integer >= 1, got {episodes!r}")
         if self.sigma is not None and not self.sigma >= 0:
             raise ValueError(f"sigma: must be >= 0, got {self.sigma}")
         if self.layout is Layout.CLUTTER and self.obs_mode is not ObsMode.SENSOR:
@@ -305,6 +324,8 @@ class UavGridTask:
         self.shape = self.world.lattice.shape
         self._strides = (self.shape[1] * self.shape[2], self.shape[2], 1)
         self.scene = empty
+        self.layout_uses = 0  # episodes the current obstacles have served (0: none drawn yet)
+        self._labels: np.ndarray | None = None  # their components(), once known
         mass = float(self.world.model.body("uav").subtreemass[0])
         self._hover = mass * -float(self.world.model.opt.gravity[2])
         self._kd = 2.0 * math.sqrt(config.kp * mass)
@@ -315,16 +336,44 @@ class UavGridTask:
         self._dadr = tuple(int(model.joint(n).dofadr[0]) for n in ("x", "y", "z"))
         self._act = tuple(model.actuator(n).id for n in ("fx", "fy", "fz"))
 
-    def reset(self, rng: np.random.Generator, scene: Scene | None = None) -> None:
-        """Draw a new solvable layout, start and goal (or take ``scene``); UAV to the start."""
-        if scene is None:
-            self.scene = random_scene(self.config.layout, rng, self.layout_config, world=self.world)
+    def reset(
+        self, rng: np.random.Generator, scene: Scene | None = None, *, new_layout: bool = False
+    ) -> None:
+        """Start an episode on ``scene``, or on random endpoints; UAV to the start.
+
+        Without ``scene``, the current obstacles are kept and only a new start and goal
+        drawn from ``rng`` while they have served fewer than ``config.layout_episodes``
+        episodes (never when ``new_layout``, and never when the drawn start reaches no
+        goal); otherwise a new solvable layout, start and goal are drawn.
+        """
+        endpoints = None
+        if scene is None and not new_layout and 0 < self.layout_uses < self.config.layout_episodes:
+            if self._labels is None:  # obstacles that came from options["scene"]
+                self._labels = components(self.world)
+            endpoints = draw_endpoints(self._labels, self.layout_config, rng)
+        if endpoints is not None:
+            # same obstacles: set_obstacles keeps the World's caches, and the edge and
+            # blocked tables below depend on the obstacles only
+            self.scene = self.scene.with_endpoints(*endpoints)
+            self.world.set_obstacles(self.scene)
+            self.layout_uses += 1
         else:
-            self.scene = self._check_scene(scene)
-        # the edge table random_scene just computed (World caches it)
-        plus = forward_edges(self.world)
-        self.plus = plus
-        self._edges = plus.reshape(-1).tobytes()
+            if scene is None:
+                self.scene, self._labels = random_layout(
+                    self.config.layout, rng, self.layout_config, world=self.world
+                )
+                self.layout_uses = 1
+            else:
+                same = scene.obstacles == self.scene.obstacles
+                self.scene = self._check_scene(scene)
+                self.layout_uses = self.layout_uses + 1 if same else 1
+                if not same:
+                    self._labels = None
+            # the edge table random_layout just computed (World caches it)
+            plus = forward_edges(self.world)
+            self.plus = plus
+            self._edges = plus.reshape(-1).tobytes()
+            self._blocked: np.ndarray | None = None
         d = self.config.delta
         self.index = [round(c / d) for c in self.scene.start]
         self.goal_index = tuple(round(c / d) for c in self.scene.goal)
@@ -332,7 +381,6 @@ class UavGridTask:
         self.collisions = 0
         self.moves = 0
         self._optimal: int | None = None
-        self._blocked: np.ndarray | None = None
         if self.config.mode is StepMode.DYNAMIC:
             self.world.reset_physics(self.scene.start)
             self.world.data.ctrl[:] = 0.0
@@ -534,7 +582,8 @@ class UavGridEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         scene = (options or {}).get("scene")
-        self.task.reset(self.np_random, scene)
+        # a seeded reset is a fresh layout whatever layout_episodes says
+        self.task.reset(self.np_random, scene, new_layout=seed is not None)
         self._static_obs()
         self._steps = 0
         self._distance = math.dist(self.task.position, self._goal)

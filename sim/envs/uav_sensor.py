@@ -35,7 +35,8 @@ on the lattice, computed once per layout); the rays are ``World.ray`` (``mj_ray`
 the obstacle geoms). Walls are not obstacles for the rays; the patch shows them.
 
 Start distribution and episode end: as :mod:`sim.envs.uav_grid` (start on x = 0,
-goal on x = lambda in the start's component, a fresh layout every reset).
+goal on x = lambda in the start's component, a fresh layout every reset unless
+``layout_episodes`` > 1).
 
 Arguments: every field of :class:`sim.envs.uav_grid.UavGridConfig` (``density``,
 ``ray_range``, ``delta``, ... ) and ``render_mode``. ``obs_mode`` is always
