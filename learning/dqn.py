@@ -34,20 +34,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-import torch.nn.functional as F
 from tqdm import tqdm
 
 from learning import runs
 from learning.buffers import NStepAccumulator, ReplayBuffer
 from learning.networks import ObsNormaliser, QNetwork
 from learning.seeding import seed_everything
-from learning.shaping import GeodesicProgress, exploring_start
+from learning.shaping import GeodesicProgress, exploring_start, geodesic_progress
 from learning.symmetry import BatchAugmenter, uav_symmetries
+from learning.td_step import TDStep
 
 
 class ProgressPotential(StrEnum):
     EUCLIDEAN = "euclidean"  #: the env's own reward (progress mode: Euclidean distance)
-    GEODESIC = "geodesic"  #: progress term replaced by lattice geodesic progress (learning.shaping)
+    GEODESIC = "geodesic"  #: progress term replaced by lattice geodesic progress (UavGrid, ArmReach; learning.shaping)
 
 
 class EpsilonSchedule(StrEnum):
@@ -118,7 +118,7 @@ class DQNConfig:
     (an update at batch 512 takes 3.1 ms instead of 5.0 on a quiet 2-core machine). The
     environment variable ``MJPATH_MAX_TORCH_THREADS`` caps it (parallel test workers)."""
     progress_potential: ProgressPotential = ProgressPotential.EUCLIDEAN
-    """UavGrid progress reward's potential during training (see :mod:`learning.shaping`)."""
+    """progress reward's potential during training (UavGrid, ArmReach; see :mod:`learning.shaping`)."""
     random_start_fraction: float = 0.0
     """UavGrid: share of training episodes started from a random waypoint (exploring starts)."""
     policy_ema: float = 0.0
@@ -292,8 +292,7 @@ def train(
         env.action_space.seed(int(rng.integers(2**31)))
     shapers = None
     if cfg.progress_potential == ProgressPotential.GEODESIC:
-        GeodesicProgress.check(envs[0])
-        shapers = [GeodesicProgress() for _ in envs]
+        shapers = [geodesic_progress(env) for env in envs]
     augment = BatchAugmenter(uav_symmetries(envs[0])) if cfg.symmetry_augmentation else None
     if cfg.random_start_fraction > 0:
         GeodesicProgress.check(envs[0], need_progress=False)
@@ -322,9 +321,13 @@ def train(
     if policy is not q_network:
         policy.load_state_dict(q_network.state_dict())
         policy.requires_grad_(False)
+    policy_params = list(policy.parameters())
     # fused: one kernel for the whole Adam step (2.5x faster than foreach, 4x than the
-    # per-tensor loop SB3 gets by default on CPU; scripts/benchmarks/dqn.py)
+    # per-tensor loop SB3 gets by default on CPU); TDStep: the step without autograd's
+    # bookkeeping (learning.td_step; scripts/benchmarks/dqn.py)
     optimizer = torch.optim.Adam(q_network.parameters(), lr=cfg.learning_rate, fused=True)
+    td_step = TDStep(q_network, target_network, optimizer, double_dqn=cfg.double_dqn,
+                     max_grad_norm=cfg.max_grad_norm)  # fmt: skip
     buffer = ReplayBuffer(cfg.buffer_size, obs_dim)
     nstep = NStepAccumulator(cfg.n_step, cfg.gamma, cfg.num_envs, obs_dim)
 
@@ -411,13 +414,13 @@ def train(
         # --- act: epsilon-greedy on the online network -------------------------------
         epsilon = epsilon_at(cfg, step, episode)
         with torch.inference_mode():
-            greedy = q_network(torch.from_numpy(obs)).argmax(dim=1).numpy()
+            greedy = td_step.q_values(torch.from_numpy(obs)).argmax(dim=1).numpy()
         explore = rng.random(cfg.num_envs) < epsilon
         actions = np.where(explore, rng.integers(n_actions, size=cfg.num_envs), greedy)
 
         # --- step every env; auto-reset by hand so the true final obs is stored -------
-        next_obs = np.empty_like(obs)
-        real_next = np.empty_like(obs)
+        real_next = np.empty_like(obs)  # raw until normalised below, all envs at once
+        resets: dict[int, np.ndarray] = {}
         rewards = np.empty(cfg.num_envs, np.float32)
         terminated = np.zeros(cfg.num_envs, bool)
         truncated = np.zeros(cfg.num_envs, bool)
@@ -425,7 +428,7 @@ def train(
             o, r, term, trunc, info = env.step(int(actions[e]))
             if shapers is not None:
                 r = shapers[e].reward(r, info)
-            real_next[e] = next_obs[e] = normalise(o)
+            real_next[e] = o
             rewards[e], terminated[e], truncated[e] = r, term, trunc
             ep_return[e] += r
             ep_length[e] += 1
@@ -443,11 +446,16 @@ def train(
                     })  # fmt: skip
                     if cfg.total_episodes is not None:
                         bar.update(1)
-                    bar.set_postfix(ep=episode, ret=f"{ep_return[e]:.1f}", eps=f"{epsilon:.3f}",
-                                    fps=f"{(step - steps_at_start) / max(1e-9, time.perf_counter() - t_loop):.0f}",
-                                    refresh=False)  # fmt: skip
-                next_obs[e] = reset(e)
+                    if progress:
+                        bar.set_postfix(ep=episode, ret=f"{ep_return[e]:.1f}", eps=f"{epsilon:.3f}",
+                                        fps=f"{(step - steps_at_start) / max(1e-9, time.perf_counter() - t_loop):.0f}",
+                                        refresh=False)  # fmt: skip
+                resets[e] = reset(e)
                 ep_return[e], ep_length[e], ep_success[e], ep_collisions[e] = 0, 0, False, 0
+        real_next = normalise(real_next)
+        next_obs = real_next.copy()
+        for e, o in resets.items():
+            next_obs[e] = o
         buffer_add(buffer, nstep.push(obs, actions, rewards, real_next, terminated, truncated))
         obs = next_obs
         step += cfg.num_envs
@@ -463,14 +471,10 @@ def train(
                 for group in optimizer.param_groups:
                     group["lr"] = lr
             for _ in range(cfg.gradient_steps):
-                losses.append(
-                    _update(cfg, q_network, target_network, optimizer, buffer, rng, augment)
-                )
+                losses.append(_update(cfg, td_step, buffer, rng, augment))
                 if policy is not q_network:
                     with torch.no_grad():
-                        torch._foreach_lerp_(
-                            list(policy.parameters()), list(q_network.parameters()), cfg.policy_ema
-                        )
+                        torch._foreach_lerp_(policy_params, td_step.params, cfg.policy_ema)
                 updates += 1
 
         # --- target network ---------------------------------------------------------
@@ -512,33 +516,17 @@ def buffer_add(buffer: ReplayBuffer, transitions: tuple[np.ndarray, ...]) -> Non
 
 def _update(
     cfg: DQNConfig,
-    q_network: QNetwork,
-    target_network: QNetwork,
-    optimizer: torch.optim.Optimizer,
+    td_step: TDStep,
     buffer: ReplayBuffer,
     rng: np.random.Generator,
     augment: BatchAugmenter | None = None,
 ) -> float:
-    """One gradient step on a sampled batch; returns the Huber loss."""
+    """One gradient step on a sampled (and symmetry-mapped) batch; returns the Huber loss."""
     batch = buffer.sample(cfg.batch_size, rng)
     if augment is not None:
         obs, actions, next_obs = augment(batch.obs, batch.actions, batch.next_obs, rng)
         batch = batch._replace(obs=obs, actions=actions, next_obs=next_obs)
-    with torch.no_grad():
-        next_q = target_network(batch.next_obs)
-        if cfg.double_dqn:
-            next_actions = q_network(batch.next_obs).argmax(dim=1, keepdim=True)
-            next_value = next_q.gather(1, next_actions).squeeze(1)
-        else:
-            next_value = next_q.max(dim=1).values
-        td_target = batch.rewards + batch.discounts * next_value
-    q_taken = q_network(batch.obs).gather(1, batch.actions.unsqueeze(1)).squeeze(1)
-    loss = F.smooth_l1_loss(q_taken, td_target)
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    torch.nn.utils.clip_grad_norm_(q_network.parameters(), cfg.max_grad_norm, foreach=True)
-    optimizer.step()
-    return float(loss.item())
+    return td_step(batch)
 
 
 def _load_resume(path: Path, cfg: DQNConfig) -> dict[str, Any]:

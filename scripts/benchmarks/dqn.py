@@ -4,7 +4,7 @@ Both train on ``mjpath/UavGrid-D4-v0`` (``best-d4`` env kwargs) with the same
 settings: an MLP 256x256 with a linear head (no dueling, no Double DQN, 1-step
 targets: SB3's DQN has none of them), batch 256, replay 200 000, 16 envs, one
 gradient step per vector step, learning starts at 5 000 steps, hard target copy
-every 2 000 steps, one torch thread. The figure is env steps per second over the
+every 2 000 steps, one torch thread, no policy averaging (SB3 has none). The figure is env steps per second over the
 whole budget (collection + training), and the ratio ours / SB3. A second table
 compares our plain list of envs with ``gymnasium.vector.SyncVectorEnv`` for
 collection only (random actions), which is why :mod:`learning.dqn` uses the list.
@@ -38,7 +38,7 @@ def common_config(steps: int) -> DQNConfig:
         batch_size=256, buffer_size=200_000, num_envs=16, train_freq=1, gradient_steps=1,
         learning_starts=5_000, target_update_interval=2_000, checkpoint_interval=10**9, torch_threads=1,
         progress_potential=ProgressPotential.EUCLIDEAN, symmetry_augmentation=False, random_start_fraction=0.0,
-        learning_rate_end=None,
+        learning_rate_end=None, policy_ema=0.0,
     )  # fmt: skip
 
 

@@ -1,0 +1,154 @@
+"""One DQN gradient step on a :class:`learning.networks.QNetwork`, backward pass written out.
+
+At the sizes DQN trains here (two 256-wide layers, batches of 256-512, on a CPU
+core or two) a gradient step through autograd spends about a millisecond on
+bookkeeping -- module calls, the autograd graph and engine, ``zero_grad``, the
+generic gradient clipping -- whatever the batch: 1.16 ms at batch 16, 2.53 ms at
+batch 256 (one thread). :class:`TDStep` computes the same step with about thirty
+tensor calls into preallocated buffers:
+
+* forward: ``h_i = relu(h_{i-1} W_i^T + b_i)``, head ``q = h W^T + b`` (dueling:
+  ``q = v + a - mean(a)``), the activations kept for the backward pass;
+* Huber loss (``smooth_l1``, beta 1, mean): its gradient on the taken action's Q is
+  ``clamp(q - y, -1, 1) / B``;
+* backward: the transposed products of each layer, ReLU masks from the stored
+  activations (no input gradient for the first layer);
+* the global-norm clip of ``torch.nn.utils.clip_grad_norm_`` and the optimiser's step
+  (a fused Adam's kernel called directly).
+
+``tests/test_td_step.py`` checks it against the autograd step (loss, gradients and
+weights after several steps, dueling or not, Double DQN or not).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from learning.buffers import ReplaySamples
+from learning.networks import QNetwork
+
+
+def _linears(net: QNetwork) -> tuple[list[nn.Linear], list[nn.Linear]]:
+    body = [m for m in net.body.modules() if isinstance(m, nn.Linear)]
+    head = [net.value, net.advantage] if net.dueling else [net.head]
+    return body, head
+
+
+class TDStep:
+    """Gradient steps of ``q_network`` towards (Double) DQN targets from ``target_network``.
+
+    The optimiser must hold exactly ``q_network``'s parameters. Gradients are written into
+    tensors bound to each parameter's ``.grad`` once, so do not ``zero_grad(set_to_none=True)``.
+    """
+
+    def __init__(
+        self,
+        q_network: QNetwork,
+        target_network: QNetwork,
+        optimizer: torch.optim.Optimizer,
+        *,
+        double_dqn: bool,
+        max_grad_norm: float,
+    ) -> None:
+        self.online, self.target, self.optimizer = q_network, target_network, optimizer
+        self.double_dqn, self.max_grad_norm = double_dqn, max_grad_norm
+        self.body, self.head = _linears(q_network)
+        self.target_body, self.target_head = _linears(target_network)
+        self.dueling = q_network.dueling
+        for module in (*self.body, *self.head):
+            for p in (module.weight, module.bias):
+                p.grad = torch.zeros_like(p)
+        self.params = list(q_network.parameters())
+        self.grads = [p.grad for p in self.params]
+        group = optimizer.param_groups[0]
+        # a fused Adam is stepped by its kernel directly: Optimizer.step's hooks, profiler
+        # records and tensor grouping cost ~0.2 ms, as much as the kernel at these sizes
+        self._fused_adam = (
+            type(optimizer) is torch.optim.Adam
+            and len(optimizer.param_groups) == 1
+            and bool(group["fused"])
+            and not (group["amsgrad"] or group["maximize"] or group["weight_decay"])
+        )
+
+    @staticmethod
+    def _forward(body, head, dueling: bool, x: torch.Tensor, keep: list | None = None):
+        h = x
+        for layer in body:
+            h = torch.addmm(layer.bias, h, layer.weight.t()).relu_()
+            if keep is not None:
+                keep.append(h)
+        if not dueling:
+            return torch.addmm(head[0].bias, h, head[0].weight.t())
+        value, advantage = head
+        a = torch.addmm(advantage.bias, h, advantage.weight.t())
+        return torch.addmm(value.bias, h, value.weight.t()) + a - a.mean(dim=1, keepdim=True)
+
+    @torch.no_grad()
+    def q_values(self, obs: torch.Tensor) -> torch.Tensor:
+        """The online network's Q-values (``q_network(obs)`` without the module calls)."""
+        return self._forward(self.body, self.head, self.dueling, obs)
+
+    @torch.no_grad()
+    def __call__(self, batch: ReplaySamples) -> float:
+        """One step on ``batch``; returns the Huber loss before it."""
+        next_q = self._forward(self.target_body, self.target_head, self.dueling, batch.next_obs)
+        if self.double_dqn:
+            online_next = self._forward(self.body, self.head, self.dueling, batch.next_obs)
+            next_value = next_q.gather(1, online_next.argmax(dim=1, keepdim=True)).squeeze(1)
+        else:
+            next_value = next_q.max(dim=1).values
+        td_target = batch.rewards + batch.discounts * next_value
+        hidden: list[torch.Tensor] = []
+        q = self._forward(self.body, self.head, self.dueling, batch.obs, hidden)
+        taken = batch.actions.unsqueeze(1)
+        error = q.gather(1, taken).squeeze(1) - td_target
+        loss = torch.nn.functional.smooth_l1_loss(error, torch.zeros_like(error))
+        # d loss / d q: the clipped error on the taken action, spread over the batch mean
+        dq = torch.zeros_like(q).scatter_(1, taken, error.clamp(-1.0, 1.0).unsqueeze(1))
+        dq.div_(len(error))
+        grads = iter(self.grads)
+        h = hidden[-1]
+        if self.dueling:
+            value, advantage = self.head
+            dv = dq.sum(dim=1, keepdim=True)
+            da = dq - dq.mean(dim=1, keepdim=True)
+            head_grads = [(value, dv), (advantage, da)]
+        else:
+            head_grads = [(self.head[0], dq)]
+        # parameters() order: body layers first, then the head (value, advantage) -- as built
+        body_grads = [(next(grads), next(grads)) for _ in self.body]
+        dh = None
+        for module, d in head_grads:
+            torch.mm(d.t(), h, out=next(grads))
+            torch.sum(d, dim=0, out=next(grads))
+            dh = d @ module.weight if dh is None else dh.addmm_(d, module.weight)
+        for i in range(len(self.body) - 1, -1, -1):
+            dh = torch.ops.aten.threshold_backward(dh, hidden[i], 0.0)  # ReLU's gradient
+            weight_grad, bias_grad = body_grads[i]
+            torch.mm(dh.t(), hidden[i - 1] if i > 0 else batch.obs, out=weight_grad)
+            torch.sum(dh, dim=0, out=bias_grad)
+            if i > 0:
+                dh = dh @ self.body[i].weight
+        # torch.nn.utils.clip_grad_norm_'s rule: scale by max_norm / (norm + 1e-6) when below 1
+        norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(self.grads)))
+        torch._foreach_mul_(self.grads, (self.max_grad_norm / (norm + 1e-6)).clamp_(max=1.0))
+        self._optimizer_step()
+        return float(loss)
+
+    def _optimizer_step(self) -> None:
+        state = self.optimizer.state
+        if not self._fused_adam or not state:  # the first step creates Adam's state
+            self.optimizer.step()
+            return
+        group = self.optimizer.param_groups[0]
+        states = [state[p] for p in self.params]
+        steps = [s["step"] for s in states]
+        torch._foreach_add_(steps, 1)
+        beta1, beta2 = group["betas"]
+        torch._fused_adam_(
+            self.params, self.grads, [s["exp_avg"] for s in states],
+            [s["exp_avg_sq"] for s in states], [], steps, amsgrad=False, lr=group["lr"],
+            beta1=beta1, beta2=beta2, weight_decay=0.0, eps=group["eps"], maximize=False,
+            grad_scale=None, found_inf=None,
+        )  # fmt: skip
