@@ -16,7 +16,8 @@ Per trial:
 * *path ratio* (found trials) -- accepted moves / the lattice-optimal number of moves
   (``info["optimal_steps"]`` on the episode's last step, from the env's
   breadth-first search on the same edge graph the step rule uses), i.e. path
-  length / A*-optimal length.
+  length / A*-optimal length; for ArmReach, ``optimal_steps()``, the same search
+  on its joint lattice (:mod:`sim.arm_lattice`).
 
 The report (:class:`EvalReport`, written as JSON) has per-repeat rates and their
 means. Policies act on batches: :class:`QPolicy` (greedy on a checkpoint),
@@ -261,7 +262,7 @@ def run_trials(
             obs[slot] = o
             if term or trunc:
                 t.found = bool(info.get("is_success", info.get("success", False)))
-                t.optimal_steps = _optimal(info)
+                t.optimal_steps = _optimal(info, envs[slot])
                 results[current[slot]] = t
                 start(slot)
     for env in envs:
@@ -269,8 +270,12 @@ def run_trials(
     return results  # type: ignore[return-value]
 
 
-def _optimal(info: Mapping[str, Any]) -> float:
+def _optimal(info: Mapping[str, Any], env: gym.Env) -> float:
+    """The lattice-optimal moves of the trial: the UAV envs put them in ``info``, ArmReach
+    computes them on demand (``optimal_steps()``)."""
     value = info.get("optimal_steps")
+    if value is None and hasattr(env.unwrapped, "optimal_steps"):
+        value = env.unwrapped.optimal_steps()
     return float(value) if value is not None and value >= 0 else math.nan
 
 

@@ -1,4 +1,4 @@
-"""Training-side aids for the UAV lattice tasks: geodesic progress, exploring starts.
+"""Training-side aids for the lattice tasks: geodesic progress (UAV and arm), exploring starts.
 
 The env's ``reward_mode="progress"`` pays the drop in *Euclidean* goal distance,
 ``(d_prev - d) / delta``. Behind an obstacle that potential points the wrong way: the
@@ -19,6 +19,13 @@ Only *training* sees it: the policy still acts on the env's observation alone, a
 the reliability test (found / collided) does not depend on the reward at all. The
 distance field is computed once per episode from ``task.plus`` (the very edges the
 step rule accepts), about a millisecond on the 7^3 lattice of D4 T2.
+
+:class:`ArmGeodesicProgress` does the same for ``mjpath/ArmReach-v0`` in its progress
+mode, whose Euclidean term (the drop in end-effector distance) has the same flaw: the
+arm must often swing away from the goal to fold round its floor or joint limits. Its
+potential is ``-D`` with ``D`` the fewest joint moves to a configuration within sigma of
+the goal, on the joint lattice of :mod:`sim.arm_lattice` (~14 ms per episode on 795k
+points). :func:`geodesic_progress` picks the right one for an env.
 """
 
 from __future__ import annotations
@@ -28,7 +35,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from sim.arm_lattice import ArmLattice, lattice_for
 from sim.planning import lattice_distance_field
+
+
+def geodesic_progress(env: gym.Env) -> GeodesicProgress | ArmGeodesicProgress:
+    """A fresh geodesic-progress shaper for ``env``; ValueError if it has none."""
+    if getattr(env.unwrapped, "arm", None) is not None:
+        ArmGeodesicProgress.check(env)
+        return ArmGeodesicProgress()
+    GeodesicProgress.check(env)
+    return GeodesicProgress()
 
 
 class GeodesicProgress:
@@ -52,7 +69,8 @@ class GeodesicProgress:
         mode = getattr(getattr(base, "config", None), "reward_mode", None)
         if not hasattr(task, "world"):
             raise ValueError(
-                "progress_potential='geodesic' and random_start_fraction need a UavGrid/UavSensor env"
+                "progress_potential='geodesic' needs a UavGrid/UavSensor or ArmReach env, and "
+                "random_start_fraction a UavGrid/UavSensor env"
             )
         if need_progress and str(mode) != "progress":
             raise ValueError(
@@ -78,6 +96,48 @@ class GeodesicProgress:
         progress, self._previous = self._previous - now, now
         wall = self._penalty if info["out_of_bounds"] else 0.0
         return reward - info["reward_progress"] + progress - wall
+
+
+class ArmGeodesicProgress:
+    """Per-env geodesic progress for ArmReach (see the module docstring).
+
+    ``reward - info["reward_progress"] + (D(q) - D(q'))``: +1 for a joint move one step
+    closer to the goal set, -1 for one farther, 0 for a refused move (which still pays the
+    env's refused-move penalty). An episode whose goal set cannot be reached from the start
+    (its lattice points near the goal all in contact: rare) keeps the env's own reward.
+    """
+
+    def __init__(self) -> None:
+        self._field: np.ndarray | None = None
+        self._lattice: ArmLattice | None = None
+        self._arm_env: Any = None
+        self._previous = 0
+
+    @staticmethod
+    def check(env: gym.Env) -> None:
+        """ValueError unless ``env`` is an obstacle-free ArmReach env in progress mode."""
+        base = env.unwrapped
+        if getattr(base, "reward_mode", None) != "progress" or getattr(base, "n_boxes", 1) != 0:
+            raise ValueError(
+                "progress_potential='geodesic' on the arm needs mjpath/ArmReach-v0 (no boxes) with "
+                "reward_mode='progress' (it replaces that mode's Euclidean progress term)"
+            )
+
+    def reset(self, env: gym.Env) -> None:
+        self._arm_env = base = env.unwrapped
+        self._lattice = lattice_for(base.arm, base.delta)
+        self._field = self._lattice.goal_distances(base.goal, base.sigma)
+        self._previous = int(self._field[self._lattice.index(base.q)])
+        if self._previous < 0:
+            self._field = None
+
+    def reward(self, reward: float, info: dict[str, Any]) -> float:
+        """``reward`` with its Euclidean progress term replaced by the geodesic one."""
+        if self._field is None:
+            return reward
+        now = int(self._field[self._lattice.index(self._arm_env.q)])
+        progress, self._previous = self._previous - now, now
+        return reward - info["reward_progress"] + progress
 
 
 def exploring_start(env: gym.Env, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, Any]]:

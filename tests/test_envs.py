@@ -270,6 +270,21 @@ def test_arm_observe_joints_appends_the_joint_angles(env_id):
         plain_obs, *_ = plain.step(int(a))
 
 
+def test_arm_observe_offset_appends_the_clipped_goal_offset_in_steps():
+    env = gym.make("mjpath/ArmReach-v0", observe_joints=True, observe_offset=True).unwrapped
+    plain = gym.make("mjpath/ArmReach-v0", observe_joints=True).unwrapped
+    obs, _ = env.reset(seed=5)
+    plain_obs, _ = plain.reset(seed=5)
+    step = env.delta * 0.55  # the largest end-effector move of one step (reach 0.55 m)
+    for a in np.random.default_rng(2).integers(0, 8, size=40):
+        np.testing.assert_array_equal(obs[:-3], plain_obs)
+        expected = np.clip((env.goal - env.ee) / step, -4.0, 4.0)
+        np.testing.assert_allclose(obs[-3:], expected, rtol=1e-5, atol=1e-5)
+        assert obs in env.observation_space
+        obs, *_ = env.step(int(a))
+        plain_obs, *_ = plain.step(int(a))
+
+
 def test_arm_progress_reward_terms_sum_to_the_reward():
     env = gym.make("mjpath/ArmReach-v0", reward_mode="progress").unwrapped
     env.reset(seed=2)

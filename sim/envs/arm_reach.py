@@ -38,14 +38,21 @@ index  name                                range
 6      distance d = |e - g|                [0, 2 R]
 7-12   (Obstacles only) box 1 centre (3),  centre x, y in [-0.5, 0.5], z in
        half extents (3); then box 2, ...   [0, 0.6]; half extents [0.025, 0.075]
-last   (``observe_joints=True``) joint     the joint limits
+then   (``observe_joints=True``) joint     the joint limits
 3      angles q (rad)
+last   (``observe_offset=True``) goal      [-4, 4]
+3      offset (g - e) / (delta R), each
+       axis clipped to +-4
 =====  ==================================  ====================================
 
 The thesis' observation has no joint angles, and the end-effector position does not
 determine them (elbow up or down, yaw flipped over the top), so the effect of a
 joint increment is not a function of the thesis observation; ``observe_joints``
-appends them (what an arm's encoders read).
+appends them (what an arm's encoders read). ``observe_offset`` appends the goal offset
+in units of the largest end-effector move of one step, clipped to four steps: near the
+goal, where the last one or two moves decide success, the absolute positions (scaled to
+the whole reach) resolve the offset too coarsely for a network to tell which move
+enters sigma.
 
 Reward (eq. 3.3, ``info["reward_reach"]``): ``+1`` if d_t < sigma (and the episode
 terminates, ``info["is_success"]``), else ``-1`` if d_t >= d_{t-1} (a refused move
@@ -65,13 +72,15 @@ goal (a half-step error moves the ee by at most ~0.035 m). Obstacles: each box
 has edges uniform in [0.05, 0.15] m, centre at a horizontal distance from the
 base in [0.15, 0.5] m and height in [half edge, 0.6] m, redrawn until the home
 configuration is free; the goal is free of them too, but a collision-free path is
-not guaranteed.
+not guaranteed. :meth:`ArmReachEnv.optimal_steps` is the fewest moves from the start
+to within sigma of the goal (breadth-first search on the joint lattice, on demand): the
+yardstick of path length that A* is for the UAV.
 
 Episode end: terminated at d < sigma; truncated after ``max_steps`` (300).
 
 Arguments: ``delta`` (0.05 rad, training T3 of table 3.5; T1/T2 use 0.01),
 ``sigma`` (0.05 m; the thesis gives none), ``max_steps``, ``n_boxes`` (0 for
-ArmReach-v0), ``observe_joints`` (False), ``reward_mode`` (``"thesis"`` or
+ArmReach-v0), ``observe_joints`` (False), ``observe_offset`` (False), ``reward_mode`` (``"thesis"`` or
 ``"progress"``), ``render_mode`` (None or ``"rgb_array"``).
 """
 
@@ -85,16 +94,15 @@ import mujoco
 import numpy as np
 
 from sim.arm import ArmConfig, ArmWorld
+from sim.arm_lattice import MOVES, lattice_for
 from sim.envs._common import RenderHook
 from sim.scene import Box
 
-_MOVES = np.array(
-    [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1], [1, 1, 1], [-1, -1, -1]],
-    dtype=np.float64,
-)
+_MOVES = MOVES.astype(np.float64)
 _BOX_EDGE = (0.05, 0.15)  # m
 _BOX_RADIUS = (0.15, 0.5)  # m, horizontal distance of a box centre from the base axis
 _BOX_TOP = 0.6  # m, highest box centre
+_OFFSET_CLIP = 4.0  # observe_offset: steps of the largest end-effector move
 
 
 class ArmReachEnv(gym.Env):
@@ -110,6 +118,7 @@ class ArmReachEnv(gym.Env):
         max_steps: int = 300,
         n_boxes: int = 0,
         observe_joints: bool = False,
+        observe_offset: bool = False,
         reward_mode: str = "thesis",
         render_mode: str | None = None,
     ) -> None:
@@ -118,7 +127,7 @@ class ArmReachEnv(gym.Env):
         if max_steps < 1 or n_boxes < 0:
             raise ValueError(f"max_steps >= 1 and n_boxes >= 0, got {max_steps}, {n_boxes}")
         self.delta, self.sigma, self.max_steps, self.n_boxes = delta, sigma, max_steps, n_boxes
-        self.observe_joints = bool(observe_joints)
+        self.observe_joints, self.observe_offset = bool(observe_joints), bool(observe_offset)
         if reward_mode not in ("thesis", "progress"):
             raise ValueError(f"reward_mode: expected 'thesis' or 'progress', got {reward_mode!r}")
         self.reward_mode = reward_mode
@@ -140,6 +149,9 @@ class ArmReachEnv(gym.Env):
         if self.observe_joints:
             lo += self._limits[:, 0].tolist()
             hi += self._limits[:, 1].tolist()
+        if self.observe_offset:
+            lo += [-_OFFSET_CLIP] * 3
+            hi += [_OFFSET_CLIP] * 3
         self.action_space = gym.spaces.Discrete(8)
         self.observation_space = gym.spaces.Box(
             np.array(lo, dtype=np.float32), np.array(hi, dtype=np.float32), dtype=np.float32
@@ -169,8 +181,14 @@ class ArmReachEnv(gym.Env):
 
     def _obs(self) -> np.ndarray:
         joints = self.q if self.observe_joints else ()
+        offset = ()
+        if self.observe_offset:
+            offset = np.clip(
+                (self.goal - self.ee) / self._progress_scale, -_OFFSET_CLIP, _OFFSET_CLIP
+            )
         return np.array(
-            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints], dtype=np.float32
+            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints, *offset],
+            dtype=np.float32,
         )
 
     def reset(
@@ -185,6 +203,7 @@ class ArmReachEnv(gym.Env):
         self.ee = self.arm.ee_position(self.q)
         self.distance = float(np.linalg.norm(self.ee - self.goal))
         self._steps, self.collisions = 0, 0
+        self._optimal: int | None = None
         return self._obs(), {"distance": self.distance, "goal_q": self.goal_q.copy()}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -223,6 +242,17 @@ class ArmReachEnv(gym.Env):
             "reward_goal": goal,
         }
         return self._obs(), reward, success, truncated, info
+
+    def optimal_steps(self) -> int | None:
+        """Fewest moves from this episode's start (home) to within sigma of the goal, on the
+        joint lattice (:mod:`sim.arm_lattice`; -1 if none); None with obstacles, which the
+        lattice does not model. Computed on demand (~10 ms), once per episode."""
+        if self.n_boxes:
+            return None
+        if self._optimal is None:
+            lattice = lattice_for(self.arm, self.delta)
+            self._optimal = lattice.steps_to_goal(self.home, self.goal, self.sigma)
+        return self._optimal
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
