@@ -277,11 +277,17 @@ PRESETS: dict[str, Preset] = {
             DQNConfig(
                 env_id="mjpath/ArmReach-v0",
                 # the thesis' observation has no joint angles (see sim.envs.arm_reach); seed 0,
-                # 200k steps, 1000 greedy goals: 56.4 % thesis obs, 75.4 % + joints, 91.1 %
-                # + progress reward (RESULTS.md)
-                env_kwargs={"delta": 0.05, "observe_joints": True, "reward_mode": "progress"},
+                # 1000 greedy goals: 56.4 % thesis obs, 75.4 % + joints, 91.1 % + progress
+                # reward, 96.7 % + the goal offset in steps and the UAV learner, 99.3 % + the
+                # joint-lattice geodesic progress at gamma 0.5 (0.8: 99.1 %; RESULTS.md)
+                env_kwargs={
+                    "delta": 0.05,
+                    "observe_joints": True,
+                    "observe_offset": True,
+                    "reward_mode": "progress",
+                },
                 total_steps=300_000,
-                **{**_BEST_NAV, "gamma": 0.95},
+                **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
             ),
             "ours",
         ),
@@ -319,8 +325,17 @@ PRESETS: dict[str, Preset] = {
             "best-d4",
             DQNConfig(
                 env_id="mjpath/UavGrid-D4-v0",
-                env_kwargs={**_NAV_KWARGS, "delta": 0.5, "max_steps": 100, "observe_blocked": True},
-                total_steps=400_000,
+                # layout_episodes 4: a new layout every 4th episode cuts a reset from 0.52 to
+                # 0.18 ms (400k: 98.7 % found with reuse, 98.6 % without; seed 0); with
+                # learning.td_step's cheaper update that buys 560k steps in ~110 s (RESULTS.md)
+                env_kwargs={
+                    **_NAV_KWARGS,
+                    "delta": 0.5,
+                    "max_steps": 100,
+                    "observe_blocked": True,
+                    "layout_episodes": 4,
+                },
+                total_steps=560_000,
                 # gamma 0.5: 98.6 / 98.9 % found against 0.8's 98.1 / 98.7 % (seed 0, two
                 # trial sets; RESULTS.md tuning notes)
                 **{**_BEST_UAV, "gamma": 0.5},
