@@ -78,13 +78,9 @@ class ReplayBuffer:
         if len(self) == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, len(self), size=batch_size)
-        return ReplaySamples(
-            torch.from_numpy(self.obs[idx]),
-            torch.from_numpy(self.actions[idx]),
-            torch.from_numpy(self.rewards[idx]),
-            torch.from_numpy(self.next_obs[idx]),
-            torch.from_numpy(self.discounts[idx]),
-        )
+        arrays = (self.obs, self.actions, self.rewards, self.next_obs, self.discounts)
+        # np.take: the same rows as fancy indexing, about twice as fast on 2-D arrays
+        return ReplaySamples(*(torch.from_numpy(np.take(a, idx, axis=0)) for a in arrays))
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to restore the buffer exactly (only the filled part)."""
