@@ -115,8 +115,9 @@ class DQNConfig:
     """env steps between sync points (checkpoints; see the module docstring)."""
     torch_threads: int = 1
     """intra-op threads: 1 suits the thesis' 64-wide nets; the 256-wide ``best-*`` presets use 2
-    (an update at batch 512 takes 3.1 ms instead of 5.0 on a quiet 2-core machine). The
-    environment variable ``MJPATH_MAX_TORCH_THREADS`` caps it (parallel test workers)."""
+    (a dueling Double-DQN update at batch 512 takes 2.5 ms instead of 4.1 on a quiet 2-core
+    machine). The environment variable ``MJPATH_MAX_TORCH_THREADS`` caps it (parallel test
+    workers)."""
     progress_potential: ProgressPotential = ProgressPotential.EUCLIDEAN
     """progress reward's potential during training (UavGrid, ArmReach; see :mod:`learning.shaping`)."""
     random_start_fraction: float = 0.0

@@ -125,7 +125,7 @@ _BEST_NAV = dict(
 #: Batch 512 at lr 1e-3 with 24 envs (one update per 24 transitions) and an averaged
 #: policy (policy_ema) lifted D4 T2 from ~96-97 % to ~98 % found at the same 300k steps.
 #: D3 and D4 also observe the six refused-move flags (``observe_blocked``): collisions
-#: fall to ~0; 2 torch threads (best-nav) pay for D4's 400k steps in ~2 minutes.
+#: fall to ~0; 2 torch threads (best-nav) pay for D4's 560k steps in ~2 minutes.
 _BEST_UAV = dict(
     _BEST_NAV,
     gamma=0.8,

@@ -5,7 +5,7 @@ core or two) a gradient step through autograd spends about a millisecond on
 bookkeeping -- module calls, the autograd graph and engine, ``zero_grad``, the
 generic gradient clipping -- whatever the batch: 1.16 ms at batch 16, 2.53 ms at
 batch 256 (one thread). :class:`TDStep` computes the same step with about thirty
-tensor calls into preallocated buffers:
+tensor calls, writing the gradients into tensors allocated once:
 
 * forward: ``h_i = relu(h_{i-1} W_i^T + b_i)``, head ``q = h W^T + b`` (dueling:
   ``q = v + a - mean(a)``), the activations kept for the backward pass;
@@ -51,7 +51,7 @@ class TDStep:
         double_dqn: bool,
         max_grad_norm: float,
     ) -> None:
-        self.online, self.target, self.optimizer = q_network, target_network, optimizer
+        self.optimizer = optimizer
         self.double_dqn, self.max_grad_norm = double_dqn, max_grad_norm
         self.body, self.head = _linears(q_network)
         self.target_body, self.target_head = _linears(target_network)

@@ -1,7 +1,7 @@
 """The joint-space lattice that ``mjpath/ArmReach-v0`` moves on, and its geodesic distances.
 
 ArmReach starts every episode at the ``home`` configuration and turns joints by
-``delta`` per step (eight moves, :data:`sim.envs.arm_reach.MOVES`), so every
+``delta`` per step (eight moves, :data:`MOVES`), so every
 configuration it can reach is ``home + delta * k`` for an integer offset ``k``
 inside the joint limits: a 3-D lattice (125 x 63 x 101 = 795k points at delta 0.05).
 A move is legal when its target is inside the limits and free of contact (the env

@@ -17,6 +17,17 @@ def lattice() -> ArmLattice:
     return ArmLattice(ArmWorld(), 0.05)
 
 
+def _descent_action(lattice: ArmLattice, field: np.ndarray, q: np.ndarray) -> int:
+    """The move to the lowest reachable distance of ``field`` from ``q``: an optimal action."""
+    here = np.array(lattice.index(q))
+    values = [
+        field[tuple(n)] if np.all(n >= 0) and np.all(n < field.shape) and field[tuple(n)] >= 0
+        else 10**9
+        for n in here + MOVES
+    ]  # fmt: skip
+    return int(np.argmin(values))
+
+
 def test_the_lattice_spans_the_joint_limits(lattice):
     arm = ArmWorld()
     assert lattice.shape == (125, 63, 101)
@@ -70,13 +81,7 @@ def test_descending_the_distances_in_the_env_reaches_the_goal_in_that_many_steps
         shaper.reset(env)
         terms = []
         for _ in range(start):
-            here = np.array(lattice.index(env.q))
-            values = [
-                dist[tuple(n)] if np.all(n >= 0) and np.all(n < lattice.shape) else 10**9
-                for n in here + MOVES
-            ]
-            action = int(np.argmin([v if v >= 0 else 10**9 for v in values]))
-            _, reward, terminated, _, info = env.step(action)
+            _, reward, terminated, _, info = env.step(_descent_action(lattice, dist, env.q))
             terms.append(shaper.reward(reward, info) - reward + info["reward_progress"])
         assert terminated and info["is_success"], seed
         np.testing.assert_allclose(terms, 1.0, atol=1e-9)
@@ -112,13 +117,9 @@ class _Descent:
         self.fields[slot] = self.lattice.goal_distances(base.goal, base.sigma)
 
     def act(self, obs, slots):
-        actions = []
-        for slot in slots:
-            here, field = np.array(self.lattice.index(self.envs[slot].q)), self.fields[slot]
-            values = [field[tuple(n)] if np.all(n >= 0) and np.all(n < field.shape) else -1
-                      for n in here + MOVES]  # fmt: skip
-            actions.append(int(np.argmin([v if v >= 0 else 10**9 for v in values])))
-        return np.array(actions)
+        return np.array(
+            [_descent_action(self.lattice, self.fields[s], self.envs[s].q) for s in slots]
+        )
 
 
 def test_evaluate_scores_arm_paths_against_the_lattice_optimum(lattice):
