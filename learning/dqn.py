@@ -45,6 +45,7 @@ from learning.symmetry import BatchAugmenter, uav_symmetries
 from learning.td_step import TDStep
 
 
+from sim.limits import MAX_BUFFER_SIZE, MAX_NUM_ENVS, power_of_ten
 class ProgressPotential(StrEnum):
     EUCLIDEAN = "euclidean"  #: the env's own reward (progress mode: Euclidean distance)
     GEODESIC = "geodesic"  #: progress term replaced by lattice geodesic progress (UavGrid, ArmReach; learning.shaping)
@@ -215,6 +216,14 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
         (cfg.num_envs >= 1, f"num_envs must be >= 1, got {cfg.num_envs}"),
         (cfg.batch_size >= 1, f"batch_size must be >= 1, got {cfg.batch_size}"),
         (
+        (
+            cfg.num_envs <= MAX_NUM_ENVS,
+            f"num_envs: {cfg.num_envs} exceeds the limit of {power_of_ten(MAX_NUM_ENVS)}",
+        ),
+        (
+            cfg.buffer_size <= MAX_BUFFER_SIZE,
+            f"buffer_size: {cfg.buffer_size} exceeds the limit of {power_of_ten(MAX_BUFFER_SIZE)}",
+        ),
             cfg.buffer_size >= cfg.batch_size,
             f"buffer_size={cfg.buffer_size} < batch_size={cfg.batch_size}",
         ),
@@ -286,8 +295,9 @@ def train(
     torch.set_num_threads(
         min(cfg.torch_threads, int(os.environ.get("MJPATH_MAX_TORCH_THREADS", cfg.torch_threads)))
     )
-    envs = [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.num_envs)]
-    validate_config(cfg, max_episode_steps(envs[0]))
+    envs = [make_env(cfg.env_id, cfg.env_kwargs)]
+    validate_config(cfg, max_episode_steps(envs[0]))  # before num_envs - 1 more are built
+    envs += [make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.num_envs - 1)]
     obs_dim, n_actions = _spaces(envs[0])
     for env in envs:
         env.action_space.seed(int(rng.integers(2**31)))

@@ -48,6 +48,15 @@ BLOCKED = frozenset("@OTW")
 REL_TOL = 1e-5
 """Relative tolerance on lengths: the files print 6-8 significant digits."""
 DEFAULT_LANDMARKS = 8
+MAX_MAP_CELLS = 8192 * 8192
+"""Cells in one map. The largest MovingAI maps are 8192 wide in their widest
+dimension; the ALT search keeps ``landmarks + 2`` float64 tables of this size
+(~5 GB at the limit with 8 landmarks). Planners do not import ``sim``, so this
+bound lives here rather than in ``sim.limits``."""
+MAX_MAP_BYTES = 2 * MAX_MAP_CELLS + 2**16
+"""Bytes of a ``.map`` file: the cells, a line ending per row, the header."""
+MAX_SCEN_BYTES = 2**28
+"""Bytes of a ``.scen`` file (the largest published ones are a few MB)."""
 
 
 class MovingAIFormatError(ValueError):
@@ -155,6 +164,10 @@ def parse_map(text: str, name: str = "") -> MovingAIMap:
         raise MovingAIFormatError(f"{name}: header needs integer 'height' and 'width'") from None
     if height <= 0 or width <= 0:
         raise MovingAIFormatError(f"{name}: non-positive size {height}x{width}")
+    if height * width > MAX_MAP_CELLS:
+        raise MovingAIFormatError(
+            f"{name}: a map of {height}x{width} cells exceeds the limit of {MAX_MAP_CELLS:,}"
+        )
     rows = [r.rstrip("\r\n") for r in lines[i + 1 :]]
     while rows and not rows[-1].strip():
         rows.pop()
@@ -181,7 +194,16 @@ def parse_map(text: str, name: str = "") -> MovingAIMap:
 def read_map(path: str | Path) -> MovingAIMap:
     """Read a ``.map`` file (see :func:`parse_map`; ``OSError`` if unreadable)."""
     path = Path(path)
-    return parse_map(path.read_text(encoding="latin-1"), name=path.name)
+    return parse_map(_read_bounded(path, MAX_MAP_BYTES), name=path.name)
+
+
+def _read_bounded(path: Path, limit: int) -> str:
+    """The file's text (latin-1), refusing one over ``limit`` bytes before reading it all."""
+    with path.open("rb") as f:
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise MovingAIFormatError(f"{path.name}: file exceeds the limit of {limit:,} bytes")
+    return data.decode("latin-1")
 
 
 def read_scenario(path: str | Path) -> list[ScenarioQuery]:
@@ -192,7 +214,7 @@ def read_scenario(path: str | Path) -> list[ScenarioQuery]:
         OSError: the file cannot be read.
     """
     path = Path(path)
-    lines = path.read_text(encoding="latin-1").splitlines()
+    lines = _read_bounded(path, MAX_SCEN_BYTES).splitlines()
     if not lines or lines[0].split()[:1] != ["version"]:
         raise MovingAIFormatError(f"{path.name}: first line must be 'version 1'")
     queries = []

@@ -36,6 +36,7 @@ from learning.evaluate import (
 from learning.presets import get_preset
 from sim.atomic import write_json_atomic
 from sim.layouts import describe
+from sim.limits import MAX_TRIALS, bounded_int
 from sim.plots import plot_path_3d
 from sim.render import RenderError
 from sim.replay import ReplayConfig, replay
@@ -94,8 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--preset", default="best-d4")
     parser.add_argument("--steps", type=int, help="training env steps (default: the preset's)")
-    parser.add_argument("--trials", type=int, default=1000)
-    parser.add_argument("--physics-trials", type=int, default=50)
+    parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
+    parser.add_argument("--physics-trials", type=bounded_int(MAX_TRIALS), default=50)
     args = parser.parse_args(argv)
     t_start = time.perf_counter()
     out = args.out

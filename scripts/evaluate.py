@@ -23,6 +23,7 @@ import gymnasium as gym
 from learning import runs
 from learning.dqn import make_env
 from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
+from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,8 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env", help="gymnasium id (default: the checkpoint's)")
     parser.add_argument("--set-env", action="append", default=[], metavar="KEY=VALUE",
                         help="env keyword (JSON value); default: the checkpoint's env kwargs")  # fmt: skip
-    parser.add_argument("--trials", type=int, default=1000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
+    parser.add_argument("--repeats", type=bounded_int(MAX_REPEATS), default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mode", choices=["kinematic", "dynamic"], default="kinematic")
     parser.add_argument("--json", type=Path, help="write the report here")

@@ -39,6 +39,7 @@ from learning.seeding import seed_everything
 from sim.atomic import write_json_atomic
 
 
+from sim.limits import MAX_TRIALS, bounded_int
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=["bc", "dagger", "expert"], default="dagger")
@@ -61,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dagger-iters", type=int, default=4)
     p.add_argument("--fresh-scenes", type=int, default=1000, help="DAgger: scenes per round")
     p.add_argument("--beta", type=float, default=0.5)
-    p.add_argument("--eval-trials", type=int, default=1000)
+    p.add_argument("--eval-trials", type=bounded_int(MAX_TRIALS), default=1000)
     p.add_argument("--eval-seed", type=int, default=0)
     p.add_argument("--checkpoint", type=Path, help="evaluate this checkpoint.pt instead")
     p.add_argument("--threads", type=int, default=1, help="torch threads")

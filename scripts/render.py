@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from sim.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
 from sim.mjutil import MujocoWarning
 from sim.render import CameraMode, Quality, RenderError
 from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
@@ -92,12 +93,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
     parser.add_argument("--checkpoint", help="record a trained policy (checkpoint.pt)")
     parser.add_argument("--env", help="env id for --checkpoint (default: the checkpoint's)")
-    parser.add_argument("--episodes", type=int, default=1, help="episodes for --checkpoint")
+    parser.add_argument(
+        "--episodes", type=bounded_int(MAX_EPISODES), default=1, help="episodes for --checkpoint"
+    )
     parser.add_argument("--seed", type=int, default=0, help="episode seeds for --checkpoint")
     parser.add_argument("--out", required=True, help=".mp4 or .gif")
-    parser.add_argument("--fps", type=int, default=30)
-    parser.add_argument("--width", type=int, default=640)
-    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--fps", type=bounded_int(MAX_VIDEO_FPS), default=30)
+    parser.add_argument("--width", type=bounded_int(MAX_VIDEO_SIDE), default=640)
+    parser.add_argument("--height", type=bounded_int(MAX_VIDEO_SIDE), default=480)
     parser.add_argument("--camera", choices=[c.value for c in CameraMode], default="three_quarter")
     parser.add_argument("--quality", choices=[q.value for q in Quality], default="fast")
     parser.add_argument("--speed", type=float, default=1.0, help="sim seconds per video second")

@@ -34,6 +34,7 @@ from learning import runs
 from learning.dqn import DQNConfig, make_env, train
 from learning.evaluate import LatticePlannerPolicy, QPolicy, evaluate, run_trials, trial_seeds
 from learning.presets import get_preset
+from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -231,8 +232,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--seeds", type=int, nargs="+")
     parser.add_argument("--only", nargs="+", choices=[e.key for e in EXPERIMENTS])
-    parser.add_argument("--trials", type=int)
-    parser.add_argument("--repeats", type=int)
+    parser.add_argument("--trials", type=bounded_int(MAX_TRIALS))
+    parser.add_argument("--repeats", type=bounded_int(MAX_REPEATS))
     parser.add_argument("--eval-seed", type=int, default=2024)
     parser.add_argument("--runs", type=Path, default=REPO / "runs" / "reproduce")
     parser.add_argument("--results", type=Path, default=REPO / "RESULTS.md")

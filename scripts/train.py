@@ -25,6 +25,7 @@ from learning import runs
 from learning.dqn import DQNConfig, config_from_dict, train
 from learning.evaluate import QPolicy, evaluate
 from learning.presets import PRESETS, apply_overrides, get_preset
+from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
 def build_config(args: argparse.Namespace) -> DQNConfig:
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         "--out", type=Path, help="run folder (default runs/<env>__dqn__<seed>__<time>)"
     )
     budget = parser.add_mutually_exclusive_group()
-    budget.add_argument("--episodes", type=int, help="budget in episodes")
+    budget.add_argument("--episodes", type=bounded_int(MAX_EPISODES), help="budget in episodes")
     budget.add_argument("--steps", type=int, help="budget in env steps")
     parser.add_argument(
         "--set",
@@ -65,8 +66,13 @@ def main(argv: list[str] | None = None) -> int:
         help="override a DQNConfig field (JSON value); env_kwargs.NAME=VALUE for the env",
     )
     parser.add_argument("--resume", action="store_true", help="continue the run in --out")
-    parser.add_argument("--eval-trials", type=int, default=1000, help="0 skips eval.json")
-    parser.add_argument("--eval-repeats", type=int, default=1)
+    parser.add_argument(
+        "--eval-trials",
+        type=bounded_int(MAX_TRIALS, minimum=0),
+        default=1000,
+        help="0 skips eval.json",
+    )
+    parser.add_argument("--eval-repeats", type=bounded_int(MAX_REPEATS), default=1)
     parser.add_argument("--eval-seed", type=int, default=12345)
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)  # fmt: skip

@@ -11,8 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 from itertools import product
+from math import prod
 
 import numpy as np
+
+from sim.limits import MAX_LATTICE_POINTS, check_count, lattice_points
 
 
 class Move(IntEnum):
@@ -49,15 +52,32 @@ class Lattice:
     shape: tuple[int, int, int]
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        # every table over the lattice (positions, occupancy, edges) is sized by this
+        check_count(
+            "lattice",
+            prod(self.shape),
+            MAX_LATTICE_POINTS,
+            f"a lattice of {lattice_points(self.shape)}",
+        )
+
     @classmethod
     def over(cls, workspace: tuple[float, float, float], delta: float) -> Lattice:
         """Lattice covering the box ``[0, workspace]`` with step ``delta``.
 
-        Raises ValueError when ``delta`` is not positive or does not divide the
-        workspace into whole steps (to 1e-6 of a step).
+        Raises ValueError when ``delta`` is not positive, does not divide the
+        workspace into whole steps (to 1e-6 of a step) or the lattice would have
+        more than :data:`sim.limits.MAX_LATTICE_POINTS` points.
         """
         if not delta > 0:
             raise ValueError(f"lattice step delta must be > 0, got {delta}")
+        points = [side / delta + 1 for side in workspace]
+        check_count(
+            "workspace",
+            prod(points),
+            MAX_LATTICE_POINTS,
+            f"a lattice of {lattice_points(tuple(points))}",
+        )
         counts = []
         for side in workspace:
             steps = side / delta

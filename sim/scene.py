@@ -32,11 +32,19 @@ import hashlib
 import json
 import math
 import os
+import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from sim.atomic import write_json_atomic
+from sim.limits import (
+    MAX_LATTICE_POINTS,
+    MAX_OBSTACLES,
+    MAX_SCENE_BYTES,
+    check_count,
+    lattice_points,
+)
 
 SCHEMA_VERSION = 1
 _TOL = 1e-9
@@ -145,14 +153,28 @@ class Scene:
 
 
 def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    # an int beyond float range (JSON allows 1e400 written as digits) is not finite either;
+    # math.isfinite would raise OverflowError on it
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or abs(value) > sys.float_info.max
+    ):
+        raise SceneError(f"{where}: expected a finite number, got {_short(value)}")
+    if not math.isfinite(value):
         raise SceneError(f"{where}: expected a finite number, got {value!r}")
     return float(value)
 
 
+def _short(value: Any) -> str:
+    """``repr`` cut to 60 characters: a message stays one readable line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _vec3(value: Any, where: str) -> Vec3:
     if not isinstance(value, list | tuple) or len(value) != 3:
-        raise SceneError(f"{where}: expected 3 numbers [x, y, z], got {value!r}")
+        raise SceneError(f"{where}: expected 3 numbers [x, y, z], got {_short(value)}")
     x, y, z = (_number(v, where) for v in value)
     return (x, y, z)
 
@@ -173,9 +195,18 @@ def validate(scene: Scene) -> None:
     delta = _number(scene.delta, "delta")
     if delta <= 0:
         raise SceneError(f"delta: must be > 0, got {delta}")
-    for side in workspace:
-        steps = side / delta
-        if abs(steps - round(steps)) > 1e-6:
+    # bound the lattice before dividing it up: round() of an infinite step count raises,
+    # and every later table (occupancy, edges) is allocated at this size
+    steps = [side / delta for side in workspace]
+    check_count(
+        "workspace",
+        math.prod(s + 1 for s in steps),  # a float: inf at worst, never an OverflowError
+        MAX_LATTICE_POINTS,
+        f"a lattice of {lattice_points(tuple(s + 1 for s in steps))} (delta {delta} m)",
+        SceneError,
+    )
+    for side, step in zip(workspace, steps, strict=True):
+        if abs(step - round(step)) > 1e-6:
             raise SceneError(f"delta: {delta} m does not divide the workspace side {side} m")
     radius = _number(scene.robot_radius, "robot_radius")
     if radius <= 0:
@@ -184,6 +215,8 @@ def validate(scene: Scene) -> None:
         point = _vec3(getattr(scene, name), name)
         if not _inside(point, workspace):
             raise SceneError(f"{name}: {list(point)} is outside the workspace {list(workspace)}")
+    n = len(scene.obstacles)
+    check_count("obstacles", n, MAX_OBSTACLES, f"a list of {n} obstacles", SceneError)
     for i, obstacle in enumerate(scene.obstacles):
         where = f"obstacles[{i}]"
         if not isinstance(obstacle, Box | Cylinder):
@@ -209,7 +242,7 @@ def validate(scene: Scene) -> None:
 
 def _obstacle_from_dict(raw: Any, where: str) -> Obstacle:
     if not isinstance(raw, dict):
-        raise SceneError(f"{where}: expected an object, got {raw!r}")
+        raise SceneError(f"{where}: expected an object, got {_short(raw)}")
     kind = raw.get("type")
     if kind == "box":
         _require(raw, ("type", "center", "size"), where)
@@ -221,7 +254,9 @@ def _obstacle_from_dict(raw: Any, where: str) -> Obstacle:
             _number(raw["radius"], f"{where}.radius"),
             _number(raw["height"], f"{where}.height"),
         )
-    raise SceneError(f"{where}.type: unknown obstacle type {kind!r} (expected 'box' or 'cylinder')")
+    raise SceneError(
+        f"{where}.type: unknown obstacle type {_short(kind)} (expected 'box' or 'cylinder')"
+    )
 
 
 def _require(raw: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
@@ -230,7 +265,7 @@ def _require(raw: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
         raise SceneError(f"{where}: missing field(s) {missing}")
     unknown = sorted(set(raw) - set(keys))
     if unknown:
-        raise SceneError(f"{where}: unknown field(s) {unknown}")
+        raise SceneError(f"{where}: unknown field(s) {_short(unknown)}")
 
 
 _SCENE_KEYS = (
@@ -251,19 +286,21 @@ def scene_from_dict(raw: Any) -> Scene:
         raise SceneError(f"scene: expected a JSON object, got {type(raw).__name__}")
     unknown = sorted(set(raw) - set(_SCENE_KEYS))
     if unknown:
-        raise SceneError(f"scene: unknown field(s) {unknown}")
+        raise SceneError(f"scene: unknown field(s) {_short(unknown)}")
     for key in ("workspace", "delta", "start", "goal"):
         if key not in raw:
             raise SceneError(f"{key}: missing")
     version = raw.get("version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
-        raise SceneError(f"version: unsupported scene version {version!r} (expected 1)")
+        raise SceneError(f"version: unsupported scene version {_short(version)} (expected 1)")
     obstacles = raw.get("obstacles", [])
     if not isinstance(obstacles, list):
-        raise SceneError(f"obstacles: expected a list, got {obstacles!r}")
+        raise SceneError(f"obstacles: expected a list, got {_short(obstacles)}")
+    n = len(obstacles)
+    check_count("obstacles", n, MAX_OBSTACLES, f"a list of {n} obstacles", SceneError)
     name = raw.get("name", "")
     if not isinstance(name, str):
-        raise SceneError(f"name: expected a string, got {name!r}")
+        raise SceneError(f"name: expected a string, got {_short(name)}")
     return Scene(
         workspace=_vec3(raw["workspace"], "workspace"),
         delta=_number(raw["delta"], "delta"),
@@ -279,13 +316,19 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
     """Read a scene JSON file; any problem raises :class:`SceneError` naming it."""
     path = Path(path)
     try:
-        text = path.read_text()
+        with path.open("rb") as f:
+            data = f.read(MAX_SCENE_BYTES + 1)  # never more than the bound into memory
     except OSError as exc:
         raise SceneError(f"{path}: cannot read ({exc.strerror})") from None
+    check_count(str(path), len(data), MAX_SCENE_BYTES, "a scene file this large", SceneError)
     try:
-        raw = json.loads(text)
+        raw = json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     except json.JSONDecodeError as exc:
         raise SceneError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    except RecursionError:
+        raise SceneError(f"{path}: JSON nested too deeply") from None
     return scene_from_dict(raw)
 
 
