@@ -43,9 +43,9 @@ from learning.seeding import seed_everything
 from learning.shaping import GeodesicProgress, exploring_start, geodesic_progress
 from learning.symmetry import BatchAugmenter, uav_symmetries
 from learning.td_step import TDStep
-
-
 from sim.limits import MAX_BUFFER_SIZE, MAX_NUM_ENVS, power_of_ten
+
+
 class ProgressPotential(StrEnum):
     EUCLIDEAN = "euclidean"  #: the env's own reward (progress mode: Euclidean distance)
     GEODESIC = "geodesic"  #: progress term replaced by lattice geodesic progress (UavGrid, ArmReach; learning.shaping)
@@ -214,8 +214,6 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
         )
     checks = [
         (cfg.num_envs >= 1, f"num_envs must be >= 1, got {cfg.num_envs}"),
-        (cfg.batch_size >= 1, f"batch_size must be >= 1, got {cfg.batch_size}"),
-        (
         (
             cfg.num_envs <= MAX_NUM_ENVS,
             f"num_envs: {cfg.num_envs} exceeds the limit of {power_of_ten(MAX_NUM_ENVS)}",
@@ -224,6 +222,8 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
             cfg.buffer_size <= MAX_BUFFER_SIZE,
             f"buffer_size: {cfg.buffer_size} exceeds the limit of {power_of_ten(MAX_BUFFER_SIZE)}",
         ),
+        (cfg.batch_size >= 1, f"batch_size must be >= 1, got {cfg.batch_size}"),
+        (
             cfg.buffer_size >= cfg.batch_size,
             f"buffer_size={cfg.buffer_size} < batch_size={cfg.batch_size}",
         ),

@@ -37,9 +37,9 @@ from learning.imitation_uav import (
 )
 from learning.seeding import seed_everything
 from sim.atomic import write_json_atomic
-
-
 from sim.limits import MAX_TRIALS, bounded_int
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=["bc", "dagger", "expert"], default="dagger")
