@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import json
 import os
 import time
 from collections.abc import Callable, Mapping
@@ -38,6 +39,7 @@ from tqdm import tqdm
 
 from learning import runs
 from learning.buffers import NStepAccumulator, ReplayBuffer
+from learning.checkpoint_file import CheckpointError, load_checkpoint, save_checkpoint
 from learning.networks import ObsNormaliser, QNetwork
 from learning.seeding import seed_everything
 from learning.shaping import GeodesicProgress, exploring_start, geodesic_progress
@@ -279,15 +281,15 @@ def train(
 
     Args:
         cfg: the run's configuration.
-        run_dir: folder for config.json, metrics.csv, checkpoint.pt, resume.pt,
-            reward.png (nothing is written when None).
-        resume: continue from ``run_dir/resume.pt``.
+        run_dir: folder for config.json, metrics.csv, checkpoint.safetensors,
+            resume.safetensors, reward.png (nothing is written when None).
+        resume: continue from ``run_dir/resume.safetensors``.
         progress: show a tqdm bar on stderr.
         on_sync: called with the env-step count after each sync-point checkpoint
             (tests use it to kill a run).
 
     Raises:
-        ValueError: impossible settings; runs.CheckpointError: unusable resume state.
+        ValueError: impossible settings; CheckpointError: unusable resume state.
     """
     start_time = time.perf_counter()
     # --- seeding, envs ---------------------------------------------------------------
@@ -351,23 +353,25 @@ def train(
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
         if resume:
-            state = _load_resume(run_dir / "resume.pt", cfg)
-            q_network.load_state_dict(state["q_network"])
-            target_network.load_state_dict(state["target_network"])
-            if policy is not q_network:
-                policy.load_state_dict(state["policy"])
-            optimizer.load_state_dict(state["optimizer"])
-            buffer.load_state_dict(state["buffer"])
-            rng.bit_generator.state = state["rng"]
-            torch.set_rng_state(state["torch_rng"])
-            step, vstep, updates, episode = (
-                state["step"],
-                state["vstep"],
-                state["updates"],
-                state["episode"],
-            )
-            metrics, reset_seeds = state["metrics"], state["reset_seeds"]
-            pending_losses = state["losses"]
+            state = _load_resume(run_dir / runs.RESUME_NAME, cfg)
+            try:
+                q_network.load_state_dict(state["q_network"])
+                target_network.load_state_dict(state["target_network"])
+                if policy is not q_network:
+                    policy.load_state_dict(state["policy"])
+                optimizer.load_state_dict(state["optimizer"])
+                buffer.load_state_dict(state["buffer"])
+                rng.bit_generator.state = state["rng"]
+                torch.set_rng_state(state["torch_rng"])
+                step, vstep, updates, episode = (
+                    int(state[k]) for k in ("step", "vstep", "updates", "episode")
+                )
+                metrics, pending_losses = list(state["metrics"]), list(state["losses"])
+                reset_seeds = np.asarray(state["reset_seeds"], np.int64)
+            except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+                raise CheckpointError(
+                    f"{run_dir / runs.RESUME_NAME} is inconsistent: {exc.__class__.__name__}: {exc}"
+                ) from None
         runs.write_json_atomic(run_dir / "config.json", config_to_dict(cfg))
     elif resume:
         raise ValueError("resume needs a run_dir")
@@ -375,11 +379,11 @@ def train(
     def save(seeds: np.ndarray) -> None:
         extra = {"steps": step, "episodes": episode}
         runs.save_policy_checkpoint(
-            run_dir / "checkpoint.pt", policy, normalise, hidden=cfg.hidden, config=config_to_dict(cfg),
+            run_dir / runs.CHECKPOINT_NAME, policy, normalise, hidden=cfg.hidden, config=config_to_dict(cfg),
             env_id=cfg.env_id, env_kwargs=dict(cfg.env_kwargs), extra=extra,
         )  # fmt: skip
-        runs.torch_save_atomic(run_dir / "resume.pt", {
-            "format": runs.CHECKPOINT_FORMAT, "config": config_to_dict(cfg),
+        save_checkpoint(run_dir / runs.RESUME_NAME, {
+            "format": runs.RESUME_FORMAT, "config": config_to_dict(cfg),
             "q_network": q_network.state_dict(), "target_network": target_network.state_dict(),
             "optimizer": optimizer.state_dict(), "buffer": buffer.state_dict(),
             "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
@@ -542,17 +546,12 @@ def _update(
 
 def _load_resume(path: Path, cfg: DQNConfig) -> dict[str, Any]:
     if not path.is_file():
-        raise runs.CheckpointError(f"nothing to resume: {path} does not exist")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:
-        raise runs.CheckpointError(f"cannot read {path}: {exc.__class__.__name__}: {exc}") from None
-    if not isinstance(state, dict) or state.get("format") != runs.CHECKPOINT_FORMAT:
-        raise runs.CheckpointError(f"{path} is not an mjpath DQN resume file")
-    if state["config"] != config_to_dict(cfg):
-        saved = state["config"]
-        diff = sorted(k for k in saved if saved.get(k) != config_to_dict(cfg).get(k))
-        raise runs.CheckpointError(
-            f"resume config differs from the saved run in: {', '.join(diff)}"
-        )
+        raise CheckpointError(f"nothing to resume: {path} does not exist")
+    state = load_checkpoint(path, kind=runs.RESUME_FORMAT)
+    # compared as JSON, the form the file holds (tuples come back as lists)
+    ours = json.loads(json.dumps(config_to_dict(cfg)))
+    saved = state.get("config")
+    if saved != ours:
+        diff = sorted(k for k in {*ours, *(saved or {})} if (saved or {}).get(k) != ours.get(k))
+        raise CheckpointError(f"{path}: resume config differs from the saved run in: {', '.join(diff)}")
     return state

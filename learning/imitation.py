@@ -29,6 +29,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from learning.checkpoint_file import check_network_size
 from learning.imitation_data import (
     Expert,
     NavDataset,
@@ -42,6 +43,9 @@ from learning.imitation_fit import (
     fit_policy,
 )
 from sim.gridmaps import GridMap, GridNavSim, ObsSpec, map_seeds, maps_from_seeds
+
+#: ``format`` of a GridNav imitation checkpoint (a :mod:`learning.checkpoint_file`)
+CHECKPOINT_FORMAT = "mjpath-imitation-gridnav-v2"
 
 # ----------------------------------------------------------------------------- policy
 
@@ -75,6 +79,7 @@ class PolicyMLP(nn.Module):
     def checkpoint(self, extra: dict | None = None) -> dict:
         """Everything needed to rebuild and act: weights, spec, architecture."""
         return {
+            "format": CHECKPOINT_FORMAT,
             "state_dict": self.state_dict(),
             "spec": dataclasses.asdict(self.spec),
             "hidden": list(self.hidden),
@@ -84,7 +89,11 @@ class PolicyMLP(nn.Module):
 
     @classmethod
     def from_checkpoint(cls, ckpt: dict) -> PolicyMLP:
-        net = cls(ObsSpec(**ckpt["spec"]), tuple(ckpt["hidden"]), ckpt["dropout"])
+        if ckpt.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"not a GridNav imitation checkpoint (format {CHECKPOINT_FORMAT})")
+        spec = ObsSpec(**ckpt["spec"])
+        check_network_size(spec.size, 4, ckpt["hidden"])
+        net = cls(spec, tuple(ckpt["hidden"]), float(ckpt["dropout"]))
         net.load_state_dict(ckpt["state_dict"])
         return net.eval()
 

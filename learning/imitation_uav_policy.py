@@ -14,8 +14,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from learning.checkpoint_file import check_network_size
 from learning.networks import ObsNormaliser, QNetwork
 from sim.lattice import THESIS_MOVES
+
+#: ``format`` of a UAV imitation checkpoint (a :mod:`learning.checkpoint_file`)
+CHECKPOINT_FORMAT = "mjpath-imitation-uav-v2"
 
 ENV_ID = "mjpath/UavSensor-v0"
 #: The thesis' D4 (T2: delta 0.5) seen through the sensor observation.
@@ -107,7 +111,7 @@ class UavPolicyNet(nn.Module):
 
     def checkpoint(self, extra: dict | None = None) -> dict:
         return {
-            "format": "mjpath-imitation-uav-v1",
+            "format": CHECKPOINT_FORMAT,
             "state_dict": self.state_dict(),
             "features": dataclasses.asdict(self.features),
             "hidden": list(self.hidden),
@@ -117,9 +121,10 @@ class UavPolicyNet(nn.Module):
 
     @classmethod
     def from_checkpoint(cls, ckpt: dict) -> UavPolicyNet:
-        if ckpt.get("format") != "mjpath-imitation-uav-v1":
-            raise ValueError("not a UAV imitation checkpoint (format mjpath-imitation-uav-v1)")
+        if ckpt.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"not a UAV imitation checkpoint (format {CHECKPOINT_FORMAT})")
         features = UavFeatures(**ckpt["features"])
+        check_network_size(features.size, N_ACTIONS, ckpt["hidden"])
         sd = ckpt["state_dict"]
         net = cls(
             features, sd["offset"].numpy(), sd["scale"].numpy(), ckpt["hidden"], ckpt["dropout"]

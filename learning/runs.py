@@ -1,10 +1,12 @@
 """Run folders, atomic writes and checkpoint IO.
 
 A run folder ``runs/<env>__<algo>__<seed>__<time>/`` holds ``config.json``,
-``metrics.csv`` (one row per episode), ``checkpoint.pt`` (what a policy needs:
-network weights, network shape, config, env id and kwargs, normalisation),
-``resume.pt`` (what an exact resume needs on top: target network, optimiser,
-replay buffer, RNG states, counters), ``reward.png`` and ``eval.json``.
+``metrics.csv`` (one row per episode), ``checkpoint.safetensors`` (what a policy
+needs: network weights, network shape, config, env id and kwargs, normalisation),
+``resume.safetensors`` (what an exact resume needs on top: target network,
+optimiser, replay buffer, RNG states, counters), ``reward.png`` and ``eval.json``.
+Both checkpoints are :mod:`learning.checkpoint_file` files: tensors and JSON,
+nothing pickled.
 Every file is written to a temporary sibling and renamed, so a killed run never
 leaves a half-written file behind.
 """
@@ -20,19 +22,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
+from learning.checkpoint_file import (
+    CheckpointError,
+    check_network_size,
+    load_checkpoint,
+    save_checkpoint,
+)
 from learning.networks import ObsNormaliser, QNetwork
 from sim.atomic import write_bytes_atomic, write_json_atomic  # noqa: F401 (run-folder API)
 
-CHECKPOINT_FORMAT = "mjpath-dqn-v1"
+#: the ``format`` of a policy checkpoint (v1 was a torch pickle, no longer read)
+CHECKPOINT_FORMAT = "mjpath-dqn-v2"
+#: the ``format`` of the resume state beside it
+RESUME_FORMAT = "mjpath-dqn-resume-v2"
+CHECKPOINT_NAME, RESUME_NAME = "checkpoint.safetensors", "resume.safetensors"
 
 #: metrics.csv columns, in order.
 METRIC_FIELDS = ("episode", "step", "return", "length", "epsilon", "loss", "success", "collisions")
-
-
-class CheckpointError(ValueError):
-    """A checkpoint that cannot be read, or does not fit the requested env."""
 
 
 def default_run_dir(
@@ -40,12 +47,6 @@ def default_run_dir(
 ) -> Path:
     """``<root>/<env>__<algo>__<seed>__<unix time>`` with ``/`` in the env id made ``-``."""
     return Path(root) / f"{env_id.replace('/', '-')}__{algo}__{seed}__{int(time.time())}"
-
-
-def torch_save_atomic(path: str | os.PathLike[str], payload: Any) -> None:
-    buffer = io.BytesIO()
-    torch.save(payload, buffer)
-    write_bytes_atomic(path, buffer.getvalue())
 
 
 def write_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
@@ -74,7 +75,7 @@ def save_policy_checkpoint(
     env_kwargs: dict[str, Any],
     extra: dict[str, Any] | None = None,
 ) -> None:
-    """``checkpoint.pt``: everything :func:`load_policy_checkpoint` needs to act."""
+    """``checkpoint.safetensors``: everything :func:`load_policy_checkpoint` needs to act."""
     payload = {
         "format": CHECKPOINT_FORMAT,
         "algo": "dqn",
@@ -91,7 +92,7 @@ def save_policy_checkpoint(
         "state_dict": q_network.state_dict(),
         **(extra or {}),
     }
-    torch_save_atomic(path, payload)
+    save_checkpoint(path, payload)
 
 
 def load_policy_checkpoint(
@@ -102,21 +103,10 @@ def load_policy_checkpoint(
     Raises:
         CheckpointError: missing, unreadable, foreign or inconsistent file.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"checkpoint not found: {path}")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # torch raises several types for a damaged file
-        raise CheckpointError(
-            f"cannot read checkpoint {path}: {exc.__class__.__name__}: {exc}"
-        ) from None
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(
-            f"{path} is not an mjpath DQN checkpoint (format {CHECKPOINT_FORMAT})"
-        )
+    payload = load_checkpoint(path, kind=CHECKPOINT_FORMAT)
     try:
         net = payload["network"]
+        check_network_size(net["obs_dim"], net["n_actions"], net["hidden"])
         q = QNetwork(
             int(net["obs_dim"]),
             int(net["n_actions"]),

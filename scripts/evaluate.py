@@ -1,6 +1,6 @@
 """The thesis' reliability test for a trained policy or a planner, on the same random trials.
 
-    python scripts/evaluate.py --checkpoint runs/X/checkpoint.pt --trials 1000 --repeats 3 --json out.json
+    python scripts/evaluate.py --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
     python scripts/evaluate.py --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
     python scripts/evaluate.py --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
 
@@ -29,7 +29,7 @@ from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--checkpoint", type=Path, help="checkpoint.pt of a trained DQN")
+    source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of a trained DQN")
     source.add_argument("--planner", choices=["astar", "rrt_connect", "rrt", "prm"],
                         help="baseline: astar follows the lattice-optimal path; the sampling planners "
                         "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip

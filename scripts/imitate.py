@@ -3,9 +3,9 @@
     python scripts/imitate.py --algo bc --seed 0
     python scripts/imitate.py --algo dagger --history 3 --visits --hidden 256 256 --loss optimal
     python scripts/imitate.py --algo astar            # evaluate the expert itself
-    python scripts/imitate.py --checkpoint runs/.../checkpoint.pt   # evaluate only
+    python scripts/imitate.py --checkpoint runs/.../checkpoint.safetensors   # evaluate only
     python scripts/imitate.py --algo dqn --history 3 --visits --dqn-steps 300000
-    python scripts/imitate.py --dqn-checkpoint runs/GridNav.../checkpoint.pt  # a DQN
+    python scripts/imitate.py --dqn-checkpoint runs/GridNav.../checkpoint.safetensors  # a DQN
 
 ``--algo dqn`` trains learning.dqn on mjpath/GridNav-v0 with the same feature layout
 (learning/imitation_dqn.py; its run folder is <out>/dqn) and scores the greedy
@@ -14,7 +14,7 @@ Q-network with the same metrics, on the same held-out maps.
 Issue 7 names this ``scripts/train.py --algo bc|dagger``; train.py is the DQN
 entry point, so the imitation learners live here with the same flag style until
 the two are merged. A run writes ``runs/GridNav-v0__<algo>__<seed>__<time>/``
-with config.json, checkpoint.pt (weights + feature layout + architecture) and
+with config.json, checkpoint.safetensors (weights + feature layout + architecture) and
 eval.json (held-out maps ``map_seeds(--eval-root, --eval-maps)``, never used for
 training). Exit 1 with one line on a user error.
 """
@@ -28,6 +28,7 @@ from pathlib import Path
 import torch
 
 from learning import runs
+from learning.checkpoint_file import load_checkpoint, save_checkpoint
 from learning.imitation import BCConfig, DAggerConfig, ImitateConfig, PolicyMLP, imitate
 from learning.imitation_dqn import QNavNet, train_gridnav_dqn
 from learning.imitation_eval import evaluate_navigator
@@ -49,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         "--algo", choices=["bc", "dagger", "dqn", "astar", "optimistic", "random"], default="bc"
     )
     p.add_argument("--dqn-steps", type=int, default=300_000, help="DQN: env steps")
-    p.add_argument("--dqn-checkpoint", type=Path, help="evaluate a GridNav DQN checkpoint.pt")
+    p.add_argument("--dqn-checkpoint", type=Path, help="evaluate a GridNav DQN checkpoint.safetensors")
     p.add_argument("--seed", type=int, default=0, help="torch/init seed and split seed")
     p.add_argument("--train-maps", type=int, default=2000)
     p.add_argument("--map-root", type=int, default=0, help="seed root of training maps")
@@ -90,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         run_dir = args.out or runs.default_run_dir("mjpath/GridNav-v0", args.algo, args.seed)
         config, test, net = vars(args).copy(), None, None
         if args.checkpoint is not None:
-            net = PolicyMLP.from_checkpoint(torch.load(args.checkpoint, weights_only=False))
+            net = PolicyMLP.from_checkpoint(load_checkpoint(args.checkpoint))
             config["algo"] = args.algo = "checkpoint"
         elif args.dqn_checkpoint is not None:
             net = QNavNet.from_checkpoint(args.dqn_checkpoint)
@@ -138,9 +139,7 @@ def main(argv: list[str] | None = None) -> int:
                 "dagger_rounds": res.rounds,
                 "samples": {"train": len(res.train), "val": len(res.val), "test": len(res.test)},
             }
-            runs.torch_save_atomic(
-                run_dir / "checkpoint.pt", net.checkpoint({"config": cfg.to_dict()})
-            )
+            save_checkpoint(run_dir / runs.CHECKPOINT_NAME, net.checkpoint({"config": cfg.to_dict()}))
         report = evaluate_navigator(
             args.algo,
             eval_maps,
@@ -155,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
             {k: str(v) if isinstance(v, Path) else v for k, v in config.items()},
         )
         write_json_atomic(run_dir / "eval.json", report)
-    except (ValueError, OSError, KeyError, runs.CheckpointError) as exc:
+    except (ValueError, OSError, KeyError, TypeError, RuntimeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     r = report["rollout"]

@@ -4,14 +4,14 @@
     python scripts/imitate_uav.py --algo dagger --history 3 --visits
     python scripts/imitate_uav.py --algo dagger --layout clutter --delta 0.2
     python scripts/imitate_uav.py --algo expert                        # score the expert
-    python scripts/imitate_uav.py --checkpoint runs/.../checkpoint.pt  # evaluate only
+    python scripts/imitate_uav.py --checkpoint runs/.../checkpoint.safetensors  # evaluate only
 
 Env: ``mjpath/UavSensor-v0`` with ``--layout``/``--delta`` (default d4 / 0.5: the
 scenes of ``mjpath/UavGrid-D4-v0``, seed for seed). A run writes
-``runs/UavSensor-v0__<algo>__<seed>__<time>/`` with config.json, checkpoint.pt
+``runs/UavSensor-v0__<algo>__<seed>__<time>/`` with config.json, checkpoint.safetensors
 (``mjpath-imitation-uav-v1``), eval.json (``--eval-trials`` episodes on the seeds of
 ``scripts/evaluate.py --seed <eval-seed>``'s first repeat, never trained on; masked
-and unmasked rollouts) and, for a memoryless policy, dqn_checkpoint.pt, which
+and unmasked rollouts) and, for a memoryless policy, dqn_checkpoint.safetensors, which
 ``scripts/evaluate.py --checkpoint`` and ``scripts/render.py --checkpoint`` load.
 Exit 1 with one line on a user error.
 """
@@ -25,6 +25,7 @@ from pathlib import Path
 import torch
 
 from learning import runs
+from learning.checkpoint_file import load_checkpoint, save_checkpoint
 from learning.imitation import BCConfig
 from learning.imitation_uav import (
     ENV_ID,
@@ -35,6 +36,7 @@ from learning.imitation_uav import (
     imitate_uav,
     to_dqn_checkpoint,
 )
+from learning.imitation_uav_policy import CHECKPOINT_FORMAT as UAV_CHECKPOINT_FORMAT
 from learning.seeding import seed_everything
 from sim.atomic import write_json_atomic
 from sim.limits import MAX_TRIALS, bounded_int
@@ -64,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--beta", type=float, default=0.5)
     p.add_argument("--eval-trials", type=bounded_int(MAX_TRIALS), default=1000)
     p.add_argument("--eval-seed", type=int, default=0)
-    p.add_argument("--checkpoint", type=Path, help="evaluate this checkpoint.pt instead")
+    p.add_argument("--checkpoint", type=Path, help="evaluate this checkpoint.safetensors instead")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     p.add_argument("--out", type=Path, help="run folder (default runs/<env>__<algo>__...)")
     args = p.parse_args(argv)
@@ -76,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         config: dict = {"cli": {k: str(v) for k, v in vars(args).items()}}
         net = None
         if args.checkpoint is not None:
-            ckpt = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
+            ckpt = load_checkpoint(args.checkpoint, kind=UAV_CHECKPOINT_FORMAT)
             net = UavPolicyNet.from_checkpoint(ckpt)
             env_kwargs = ckpt.get("env_kwargs", env_kwargs)
         elif args.algo != "expert":
@@ -102,10 +104,10 @@ def main(argv: list[str] | None = None) -> int:
                 }
             )
             meta = {"env_id": ENV_ID, "env_kwargs": env_kwargs, "config": config}
-            runs.torch_save_atomic(run_dir / "checkpoint.pt", net.checkpoint(meta))
+            save_checkpoint(run_dir / runs.CHECKPOINT_NAME, net.checkpoint(meta))
             if net.features.memoryless:
                 to_dqn_checkpoint(
-                    net, str(run_dir / "dqn_checkpoint.pt"), ENV_ID, env_kwargs, config
+                    net, str(run_dir / "dqn_checkpoint.safetensors"), ENV_ID, env_kwargs, config
                 )
         report = evaluate_uav(
             net, trials=args.eval_trials, eval_seed=args.eval_seed, env_kwargs=env_kwargs
@@ -122,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         report["algo"] = "checkpoint" if args.checkpoint else args.algo
         write_json_atomic(run_dir / "config.json", config)
         write_json_atomic(run_dir / "eval.json", report)
-    except (ValueError, OSError, KeyError, RuntimeError) as exc:
+    except (ValueError, OSError, KeyError, TypeError, RuntimeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     r = report["rollout"]

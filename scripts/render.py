@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", help="scene JSON")
     parser.add_argument("--path", help="path JSON (scripts/plan.py)")
     parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
-    parser.add_argument("--checkpoint", help="record a trained policy (checkpoint.pt)")
+    parser.add_argument("--checkpoint", help="record a trained policy (checkpoint.safetensors)")
     parser.add_argument("--env", help="env id for --checkpoint (default: the checkpoint's)")
     parser.add_argument(
         "--episodes", type=bounded_int(MAX_EPISODES), default=1, help="episodes for --checkpoint"

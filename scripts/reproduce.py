@@ -135,7 +135,7 @@ def path_figure(cfg: DQNConfig, run_dir: Path, out_png: Path, eval_seed: int) ->
     env = make_env(cfg.env_id, cfg.env_kwargs)
     if not hasattr(getattr(env.unwrapped, "task", None), "scene"):
         return False
-    policy, _ = QPolicy.from_checkpoint(str(run_dir / "checkpoint.pt"))
+    policy, _ = QPolicy.from_checkpoint(str(run_dir / "checkpoint.safetensors"))
     for trial in run_trials(cfg.env_id, policy, trial_seeds(eval_seed, 0, 20), env_kwargs=cfg.env_kwargs,
                             record_waypoints=True):  # fmt: skip
         if trial.found:

@@ -5,7 +5,7 @@
     python scripts/train.py --out runs/x --resume        # continue a killed run
 
 The run folder (``runs/<env>__dqn__<seed>__<time>/`` or ``--out``) gets
-config.json, metrics.csv, checkpoint.pt, resume.pt, reward.png and, at the end,
+config.json, metrics.csv, checkpoint.safetensors, resume.safetensors, reward.png and, at the end,
 eval.json (the reliability test on ``--eval-trials`` random trials). A progress bar
 goes to stderr. Exit 0 on success, 1 with one line on stderr for a user error
 (bad setting, unknown env, unusable checkpoint), 2 for bad arguments.

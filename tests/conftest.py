@@ -21,3 +21,15 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"external ground truth not found at {SHARED_DATA}")
     return SHARED_DATA
+
+
+def load_script(name: str):
+    """``scripts/<name>.py`` as a module, so tests call its ``main(argv)`` in process."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        f"_script_{name}", REPO / "scripts" / f"{name}.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -25,7 +25,7 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
     assert rows["astar"]["found_path_rate"] == 1.0 and rows["astar"]["collision_rate"] == 0.0
     assert rows["astar"]["physics_found_path_rate"] == 1.0
     assert (out / "paths.png").stat().st_size > 10_000
-    assert (out / "replay_astar.json").exists() and (out / "train" / "checkpoint.pt").exists()
+    assert (out / "replay_astar.json").exists() and (out / "train" / "checkpoint.safetensors").exists()
     if gl:
         assert (out / "compare.mp4").stat().st_size > 10_000
         assert (out / "astar.mp4").exists()
@@ -47,7 +47,7 @@ def test_render_records_two_policy_episodes_from_a_checkpoint(tmp_path):
     out = tmp_path / "policy.mp4"
     done = subprocess.run(
         [sys.executable, str(REPO / "scripts" / "render.py"), "--checkpoint",
-         str(tmp_path / "run" / "checkpoint.pt"), "--episodes", "2", "--out", str(out),
+         str(tmp_path / "run" / "checkpoint.safetensors"), "--episodes", "2", "--out", str(out),
          "--width", "160", "--height", "120", "--speed", "4"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip

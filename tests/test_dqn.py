@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from learning import runs
+from learning.checkpoint_file import save_checkpoint
 from learning.dqn import DQNConfig, EpsilonSchedule, epsilon_at, train, validate_config
 from learning.evaluate import QPolicy, evaluate
 from learning.presets import PRESETS, apply_overrides, get_preset
@@ -170,25 +171,25 @@ def test_resume_refuses_a_different_config(tmp_path):
 
 def test_checkpoint_round_trip_acts_like_the_trained_network(tmp_path):
     result = train(TINY, tmp_path / "run")
-    q, normaliser, payload = runs.load_policy_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    q, normaliser, payload = runs.load_policy_checkpoint(tmp_path / "run" / "checkpoint.safetensors")
     assert payload["env_id"] == "CartPole-v1" and payload["config"]["hidden"] == [16, 16]
     obs = np.random.default_rng(0).normal(size=(32, 4)).astype(np.float32)
     with torch.no_grad():
         expected = result.q_network(torch.from_numpy(result.normaliser(obs)))
         got = q(torch.from_numpy(normaliser(obs)))
     assert torch.equal(expected, got)
-    for name in ("config.json", "metrics.csv", "reward.png", "resume.pt"):
+    for name in ("config.json", "metrics.csv", "reward.png", "resume.safetensors"):
         assert (tmp_path / "run" / name).is_file()
     assert not list((tmp_path / "run").glob(".*.tmp"))  # atomic writes leave no temp files
 
 
 def test_corrupt_checkpoint_gives_one_clear_error(tmp_path):
-    bad = tmp_path / "checkpoint.pt"
+    bad = tmp_path / "checkpoint.safetensors"
     bad.write_bytes(b"not a checkpoint")
-    with pytest.raises(runs.CheckpointError, match="cannot read"):
+    with pytest.raises(runs.CheckpointError, match="not a readable checkpoint"):
         runs.load_policy_checkpoint(bad)
-    torch.save({"format": "something-else"}, bad)
-    with pytest.raises(runs.CheckpointError, match="not an mjpath"):
+    save_checkpoint(bad, {"format": "something-else"})
+    with pytest.raises(runs.CheckpointError, match="'something-else' checkpoint, expected"):
         runs.load_policy_checkpoint(bad)
     with pytest.raises(runs.CheckpointError, match="not found"):
         runs.load_policy_checkpoint(tmp_path / "missing.pt")

@@ -170,7 +170,7 @@ def test_cli_imitate_trains_evaluates_and_reloads(tmp_path):
         "timing",
     } <= report.keys()
     again = tmp_path / "again"
-    ckpt = ["--checkpoint", str(run / "checkpoint.pt"), "--eval-maps", "10"]
+    ckpt = ["--checkpoint", str(run / "checkpoint.safetensors"), "--eval-maps", "10"]
     assert cli.main([*ckpt, "--out", str(again)]) == 0
     again_report = json.loads((again / "eval.json").read_text())
     assert again_report["rollout"] == report["rollout"]  # same maps, same greedy policy

@@ -246,7 +246,7 @@ def test_gridnav_dqn_navigator_round_trips_and_scores(tmp_path):
                    checkpoint_interval=1000, hidden=(32,))  # fmt: skip
     net, summary = train_gridnav_dqn(spec, total_steps=1000, run_dir=tmp_path, base=base)
     assert summary["steps"] == 1000
-    again = QNavNet.from_checkpoint(tmp_path / "checkpoint.pt")
+    again = QNavNet.from_checkpoint(tmp_path / "checkpoint.safetensors")
     assert again.spec == spec
     x = torch.rand(8, spec.size)
     with torch.no_grad():

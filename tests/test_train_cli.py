@@ -31,7 +31,7 @@ SMALL = ["--env", "CartPole-v1", "--preset", "thesis-a", "--steps", "600", "--no
 def test_train_writes_a_complete_run_folder(tmp_path, capsys):
     out = tmp_path / "run"
     assert train_cli.main([*SMALL, "--out", str(out), "--seed", "3"]) == 0
-    for name in ("config.json", "metrics.csv", "checkpoint.pt", "reward.png", "eval.json"):
+    for name in ("config.json", "metrics.csv", "checkpoint.safetensors", "reward.png", "eval.json"):
         assert (out / name).is_file(), name
     config = json.loads((out / "config.json").read_text())
     assert config["seed"] == 3 and config["hidden"] == [16, 16] and config["total_steps"] == 600
@@ -64,7 +64,7 @@ def test_user_errors_exit_1_with_one_line(tmp_path, capsys, argv, message):
     assert train_cli.main([*SMALL, "--out", str(tmp_path / "r"), *argv]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("train.py: error:")
-    assert not (tmp_path / "r" / "checkpoint.pt").exists()
+    assert not (tmp_path / "r" / "checkpoint.safetensors").exists()
 
 
 def test_resume_without_a_run_folder_is_refused(tmp_path, capsys):
@@ -79,17 +79,17 @@ def test_bad_arguments_exit_2():
 
 
 def test_evaluate_cli_corrupt_and_mismatched_checkpoints(tmp_path, capsys):
-    bad = tmp_path / "checkpoint.pt"
+    bad = tmp_path / "checkpoint.safetensors"
     bad.write_bytes(b"\x00garbage")
     assert evaluate_cli.main(["--checkpoint", str(bad), "--trials", "2"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "cannot read checkpoint" in err[0]
+    assert len(err) == 1 and "not a readable checkpoint" in err[0]
     out = tmp_path / "run"
     assert train_cli.main([*SMALL, "--out", str(out), "--eval-trials", "0"]) == 0
     capsys.readouterr()
     assert (
         evaluate_cli.main(
-            ["--checkpoint", str(out / "checkpoint.pt"), "--env", "mjpath/UavGrid-D1-v0"]
+            ["--checkpoint", str(out / "checkpoint.safetensors"), "--env", "mjpath/UavGrid-D1-v0"]
         )
         == 1
     )
