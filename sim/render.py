@@ -79,15 +79,15 @@ def _gl_context(width: int, height: int) -> object:
             context = importlib.import_module(f"mujoco.{backend}").GLContext(width, height)
             context.make_current()
         except Exception as exc:  # every backend failure is reported together below
-            errors.append(f"{backend}: {type(exc).__name__}: {exc}".strip())
+            reason = " ".join(f"{type(exc).__name__}: {exc}".split())  # one line
+            errors.append(f"{backend}: {reason}")
             continue
         _working_backend = backend
         return context
     raise RenderError(
-        "no OpenGL context for off-screen rendering ("
-        + "; ".join(errors)
-        + "). Install Mesa EGL (libegl1) or OSMesa (libosmesa6) and set MUJOCO_GL=egl or osmesa"
-        " before Python starts."
+        f"MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}: no OpenGL context for off-screen "
+        f"rendering (tried {'; '.join(errors)}). Install Mesa EGL (libegl1) or OSMesa "
+        "(libosmesa6) and set MUJOCO_GL=egl or osmesa before Python starts."
     )
 
 
