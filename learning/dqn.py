@@ -44,7 +44,7 @@ from learning.networks import ObsNormaliser, QNetwork
 from learning.seeding import seed_everything
 from learning.shaping import GeodesicProgress, exploring_start, geodesic_progress
 from learning.symmetry import BatchAugmenter, uav_symmetries
-from learning.td_step import TDStep
+from learning.td_step import TDStep, lerp_, make_adam
 from sim.limits import MAX_BUFFER_SIZE, MAX_NUM_ENVS, power_of_ten
 
 
@@ -338,7 +338,7 @@ def train(
     # fused: one kernel for the whole Adam step (2.5x faster than foreach, 4x than the
     # per-tensor loop SB3 gets by default on CPU); TDStep: the step without autograd's
     # bookkeeping (learning.td_step; scripts/benchmarks/dqn.py)
-    optimizer = torch.optim.Adam(q_network.parameters(), lr=cfg.learning_rate, fused=True)
+    optimizer = make_adam(q_network.parameters(), cfg.learning_rate)
     td_step = TDStep(q_network, target_network, optimizer, double_dqn=cfg.double_dqn,
                      max_grad_norm=cfg.max_grad_norm)  # fmt: skip
     buffer = ReplayBuffer(cfg.buffer_size, obs_dim)
@@ -489,7 +489,7 @@ def train(
                 losses.append(_update(cfg, td_step, buffer, rng, augment))
                 if policy is not q_network:
                     with torch.no_grad():
-                        torch._foreach_lerp_(policy_params, td_step.params, cfg.policy_ema)
+                        lerp_(policy_params, td_step.params, cfg.policy_ema)
                 updates += 1
 
         # --- target network ---------------------------------------------------------
@@ -501,9 +501,7 @@ def train(
                 target_network.load_state_dict(q_network.state_dict())
             else:
                 with torch.no_grad():
-                    torch._foreach_lerp_(
-                        list(target_network.parameters()), list(q_network.parameters()), cfg.tau
-                    )
+                    lerp_(list(target_network.parameters()), list(q_network.parameters()), cfg.tau)
 
     bar.close()
     for env in envs:

@@ -16,17 +16,78 @@ tensor calls, writing the gradients into tensors allocated once:
 * the global-norm clip of ``torch.nn.utils.clip_grad_norm_`` and the optimiser's step
   (a fused Adam's kernel called directly).
 
+The fast path calls private torch kernels (``torch._fused_adam_``, ``torch._foreach_*``,
+``aten.threshold_backward``): they are not public API and a torch upgrade may rename or
+drop them. :data:`KERNELS` records which exist in the running torch; each missing one
+is replaced by its public equivalent (``Optimizer.step``, ``clip_grad_norm_``, a ReLU
+mask, per-tensor ``lerp_``), slower by ~0.3 ms a step but the same weights to float
+tolerance. pyproject.toml pins the torch minor version the fast path is tested on.
+
 ``tests/test_td_step.py`` checks it against the autograd step (loss, gradients and
 weights after several steps, dueling or not, Double DQN or not).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
 import torch
 from torch import nn
 
 from learning.buffers import ReplaySamples
 from learning.networks import QNetwork
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """Which private torch kernels the fast path may call (False: use the public route)."""
+
+    foreach: bool  #: torch._foreach_norm / _foreach_mul_ / _foreach_add_ / _foreach_lerp_
+    fused_adam: bool  #: torch._fused_adam_ (needs ``foreach`` too, for the step counters)
+    threshold_backward: bool  #: torch.ops.aten.threshold_backward (ReLU's gradient)
+
+    @classmethod
+    def detect(cls) -> Kernels:
+        """The kernels the running torch has."""
+        foreach = all(
+            hasattr(torch, f"_foreach_{name}") for name in ("norm", "mul_", "add_", "lerp_")
+        )
+        return cls(
+            foreach=foreach,
+            fused_adam=foreach and hasattr(torch, "_fused_adam_"),
+            threshold_backward=hasattr(torch.ops.aten, "threshold_backward"),
+        )
+
+
+#: What this torch provides, detected once at import.
+KERNELS = Kernels.detect()
+#: Every route public: what a torch without the private kernels runs.
+PUBLIC = Kernels(foreach=False, fused_adam=False, threshold_backward=False)
+
+
+def make_adam(params: Iterable[torch.Tensor], lr: float) -> torch.optim.Adam:
+    """Adam with ``fused=True`` (one kernel for the whole step), ``foreach`` where unsupported."""
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError, ValueError):  # a torch or device without fused Adam
+        return torch.optim.Adam(params, lr=lr, foreach=True)
+
+
+@torch.no_grad()
+def lerp_(
+    dst: Sequence[torch.Tensor],
+    src: Sequence[torch.Tensor],
+    weight: float,
+    kernels: Kernels = KERNELS,
+) -> None:
+    """``dst[i] += weight * (src[i] - dst[i])`` in place (Polyak / EMA averaging)."""
+    if kernels.foreach:
+        torch._foreach_lerp_(list(dst), list(src), weight)
+    else:
+        for d, s in zip(dst, src, strict=True):
+            d.lerp_(s, weight)
 
 
 def _linears(net: QNetwork) -> tuple[list[nn.Linear], list[nn.Linear]]:
@@ -50,8 +111,10 @@ class TDStep:
         *,
         double_dqn: bool,
         max_grad_norm: float,
+        kernels: Kernels = KERNELS,
     ) -> None:
         self.optimizer = optimizer
+        self.kernels = kernels
         self.double_dqn, self.max_grad_norm = double_dqn, max_grad_norm
         self.body, self.head = _linears(q_network)
         self.target_body, self.target_head = _linears(target_network)
@@ -65,7 +128,8 @@ class TDStep:
         # a fused Adam is stepped by its kernel directly: Optimizer.step's hooks, profiler
         # records and tensor grouping cost ~0.2 ms, as much as the kernel at these sizes
         self._fused_adam = (
-            type(optimizer) is torch.optim.Adam
+            kernels.fused_adam
+            and type(optimizer) is torch.optim.Adam
             and len(optimizer.param_groups) == 1
             and bool(group["fused"])
             and not (group["amsgrad"] or group["maximize"] or group["weight_decay"])
@@ -124,15 +188,21 @@ class TDStep:
             torch.sum(d, dim=0, out=next(grads))
             dh = d @ module.weight if dh is None else dh.addmm_(d, module.weight)
         for i in range(len(self.body) - 1, -1, -1):
-            dh = torch.ops.aten.threshold_backward(dh, hidden[i], 0.0)  # ReLU's gradient
+            if self.kernels.threshold_backward:
+                dh = torch.ops.aten.threshold_backward(dh, hidden[i], 0.0)  # ReLU's gradient
+            else:
+                dh = dh * (hidden[i] > 0)
             weight_grad, bias_grad = body_grads[i]
             torch.mm(dh.t(), hidden[i - 1] if i > 0 else batch.obs, out=weight_grad)
             torch.sum(dh, dim=0, out=bias_grad)
             if i > 0:
                 dh = dh @ self.body[i].weight
         # torch.nn.utils.clip_grad_norm_'s rule: scale by max_norm / (norm + 1e-6) when below 1
-        norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(self.grads)))
-        torch._foreach_mul_(self.grads, (self.max_grad_norm / (norm + 1e-6)).clamp_(max=1.0))
+        if self.kernels.foreach:
+            norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(self.grads)))
+            torch._foreach_mul_(self.grads, (self.max_grad_norm / (norm + 1e-6)).clamp_(max=1.0))
+        else:
+            torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
         self._optimizer_step()
         return float(loss)
 

@@ -8,9 +8,10 @@ import pytest
 import torch
 import torch.nn.functional as F
 
+from learning import td_step
 from learning.buffers import ReplaySamples
 from learning.networks import QNetwork
-from learning.td_step import TDStep
+from learning.td_step import PUBLIC, Kernels, TDStep, lerp_, make_adam
 
 
 def _autograd_step(q, target, optimizer, batch, double_dqn, max_grad_norm):
@@ -62,3 +63,64 @@ def test_the_hand_written_step_matches_autograd(dueling, double_dqn, hidden, max
             torch.testing.assert_close(ours_grad, ref_grad, rtol=1e-4, atol=1e-6)
         for p, r in zip(ours.parameters(), reference.parameters(), strict=True):
             torch.testing.assert_close(p, r, rtol=1e-4, atol=1e-6)
+
+
+@pytest.mark.parametrize("dueling", [False, True])
+@pytest.mark.parametrize("public_optimizer", ["fused", "foreach"])
+def test_public_fallback_gives_the_private_kernels_weights(dueling, public_optimizer):
+    # a torch without _fused_adam_ / _foreach_* / threshold_backward runs the PUBLIC route
+    torch.manual_seed(0)
+    fast_net = QNetwork(7, 5, (32, 24), dueling=dueling)
+    target = QNetwork(7, 5, (32, 24), dueling=dueling)
+    public_net = copy.deepcopy(fast_net)
+    start = [p.detach().clone() for p in fast_net.parameters()]
+    fast = TDStep(fast_net, target, make_adam(fast_net.parameters(), 1e-2), double_dqn=True,
+                  max_grad_norm=0.5)  # fmt: skip
+    public_opt = torch.optim.Adam(public_net.parameters(), lr=1e-2, **{public_optimizer: True})
+    public = TDStep(public_net, target, public_opt, double_dqn=True, max_grad_norm=0.5,
+                    kernels=PUBLIC)  # fmt: skip
+    assert td_step.KERNELS == Kernels(True, True, True), "the tested torch has every kernel"
+    assert fast._fused_adam and not public._fused_adam
+    generator = torch.Generator().manual_seed(1)
+    for i in range(8):
+        batch = _batch(generator, 33, 7, 5, scale=3.0 if i % 2 else 0.1)
+        assert fast(batch) == pytest.approx(public(batch), rel=1e-5, abs=1e-7)
+    for p, q in zip(fast_net.parameters(), public_net.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+    moved = max(
+        float((p.detach() - p0).abs().max())
+        for p, p0 in zip(fast_net.parameters(), start, strict=True)
+    )
+    assert moved > 1e-2  # the weights moved: the comparison is not of two untouched nets
+
+
+def test_missing_private_kernels_are_detected(monkeypatch):
+    assert Kernels.detect() == Kernels(True, True, True)
+    monkeypatch.delattr(torch, "_fused_adam_")
+    assert Kernels.detect() == Kernels(foreach=True, fused_adam=False, threshold_backward=True)
+    monkeypatch.delattr(torch, "_foreach_lerp_")
+    assert Kernels.detect() == Kernels(foreach=False, fused_adam=False, threshold_backward=True)
+
+
+def test_lerp_and_make_adam_fall_back_to_public_calls(monkeypatch):
+    g = torch.Generator().manual_seed(0)
+    dst = [torch.randn(3, 4, generator=g), torch.randn(5, generator=g)]
+    src = [torch.randn(3, 4, generator=g), torch.randn(5, generator=g)]
+    a, b = [d.clone() for d in dst], [d.clone() for d in dst]
+    lerp_(a, src, 0.3)
+    lerp_(b, src, 0.3, kernels=PUBLIC)
+    for x, y, d, s in zip(a, b, dst, src, strict=True):
+        torch.testing.assert_close(x, y)
+        torch.testing.assert_close(x, d + 0.3 * (s - d))
+    params = [torch.nn.Parameter(torch.zeros(2))]
+    assert make_adam(params, 1e-3).param_groups[0]["fused"]
+    adam = torch.optim.Adam
+
+    def no_fused(params, lr, fused=None, foreach=None):
+        if fused:
+            raise RuntimeError("fused=True requires all the params to be floating point CUDA")
+        return adam(params, lr=lr, foreach=foreach)
+
+    monkeypatch.setattr(torch.optim, "Adam", no_fused)
+    fallback = make_adam(params, 1e-3)
+    assert fallback.param_groups[0]["foreach"] and not fallback.param_groups[0]["fused"]
