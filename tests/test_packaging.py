@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import ast
+import importlib.metadata
 import os
 import subprocess
 import sys
+import tomllib
 import venv
 import zipfile
 
 import pytest
+from packaging.utils import canonicalize_name
 
 from tests.conftest import REPO
 
@@ -86,3 +90,57 @@ def test_wheel_installs_into_a_fresh_venv(tmp_path):
         [str(python), "-c", _PROBE, site], capture_output=True, text=True, cwd=tmp_path
     )
     assert result.returncode == 0, result.stderr
+
+
+def _declared() -> dict[str, list[str]]:
+    """Normalised distribution name -> its requirement strings, runtime and extras."""
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    reqs = list(project["dependencies"])
+    for extra in project.get("optional-dependencies", {}).values():
+        reqs += extra
+    out: dict[str, list[str]] = {}
+    for text in reqs:
+        out.setdefault(canonicalize_name(Requirement(text).name), []).append(text)
+    return out
+
+
+def _imported_top_level(roots: list[str]) -> set[str]:
+    names = set()
+    for root in roots:
+        for path in (REPO / root).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Import):
+                    names |= {a.name.split(".")[0] for a in node.names}
+                elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                    names.add(node.module.split(".")[0])
+    local = {"sim", "learning", "planners", "mjpath", "tests", "benchmarks"}
+    local |= {p.stem for p in (REPO / "scripts").glob("*.py")}  # scripts import each other
+    return names - local - set(sys.stdlib_module_names)
+
+
+def test_every_imported_distribution_is_declared():
+    # issue 12: sim/render.py imported PIL while pyproject.toml did not declare Pillow
+    declared = _declared()
+    owners = importlib.metadata.packages_distributions()
+    missing = {}
+    for module in sorted(_imported_top_level(["sim", "learning", "planners", "mjpath", "scripts"])):
+        dists = {canonicalize_name(d) for d in owners.get(module, [module])}
+        if not dists & declared.keys():
+            missing[module] = sorted(dists)
+    assert not missing, f"imported but not declared in pyproject.toml: {missing}"
+    assert "pillow" in declared
+
+
+def test_installed_versions_are_inside_the_declared_ranges():
+    # the torch range is the tested one (learning/td_step.py's private kernels)
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    for text in project["dependencies"]:
+        req = Requirement(text)
+        version = importlib.metadata.version(req.name)
+        assert req.specifier.contains(version, prereleases=True), f"{req.name} {version} vs {text}"
+    torch_req = next(Requirement(t) for t in project["dependencies"] if t.startswith("torch"))
+    assert not torch_req.specifier.contains("2.14.0"), "state the tested torch range"
