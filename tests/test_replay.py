@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from sim.control import UavControlConfig
+from sim.mjutil import MujocoWarning
 from sim.replay import (
     OnWarning,
     ReplayConfig,
@@ -148,10 +149,20 @@ def test_bad_paths_are_refused(d4):
         replay(scene, np.array([scene.start, [np.nan, 0, 0]]), world=world)
 
 
-def test_warnings_are_recorded_not_raised_when_asked(d4):
-    scene, path, world = d4
+def test_warnings_are_recorded_not_raised_when_asked():
+    # motors geared 1e12: the controller's first command accelerates the 0.5 kg UAV past
+    # MuJoCo's 1e10 bound, so mjWARN_BADQACC fires and MuJoCo resets the state
+    scene, path = D4()
+    world = World(scene)
+    world.model.actuator_gear[:, 0] = 1e12
+    with pytest.raises(MujocoWarning, match="mjWARN_BADQACC"):
+        replay(scene, path, world=world)  # RAISE, the default
     report = replay(scene, path, ReplayConfig(on_warning=OnWarning.RECORD), world=world)
-    assert report.warnings == {}
+    assert report.warnings.get("mjWARN_BADQACC", 0) >= 1
+    assert not report.reached_goal  # stopped at the first NaN step, as documented
+    assert len(report.t) <= 52 and np.isfinite(report.qpos).all()
+    clean = replay(scene, path, ReplayConfig(on_warning=OnWarning.RECORD), world=World(scene))
+    assert clean.warnings == {} and clean.reached_goal  # the same path flies clean at gear 1
 
 
 def _path_json(tmp_path: Path, scene: Scene, path: np.ndarray, **extra) -> Path:
