@@ -27,7 +27,7 @@ demo: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python scripts/demo.py
 
 bench: setup
-	$(BIN)/python scripts/bench.py all
+	$(BIN)/mjpath bench all
 
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

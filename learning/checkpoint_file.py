@@ -16,7 +16,7 @@ BOOL}``; dicts with integer keys (as ``torch.optim`` state dicts have) become
 ``{"__intkeys__": [[KEY, VALUE], ...]}``. Tuples come back as lists.
 
 Checkpoints of mjpath 0.1 were ``torch.save`` pickles. They are refused with a
-message naming ``scripts/convert_checkpoint.py``, which converts a file the user
+message naming ``mjpath convert``, which converts a file the user
 vouches for.
 """
 
@@ -37,7 +37,7 @@ from sim.atomic import write_bytes_atomic
 #: the metadata key that holds the JSON tree
 HEADER_KEY = "mjpath"
 _ARRAY, _INTKEYS = "__array__", "__intkeys__"
-CONVERT_HINT = "python scripts/convert_checkpoint.py --trust OLD NEW"
+CONVERT_HINT = "mjpath convert --trust OLD NEW"
 #: bounds on the network a checkpoint asks for, checked before anything is allocated
 MAX_OBS_DIM, MAX_ACTIONS, MAX_WIDTH, MAX_LAYERS = 100_000, 1_000, 8_192, 16
 

@@ -3,7 +3,7 @@
 mjpath 0.1 wrote checkpoints with ``torch.save``: a pickle, which can run any
 code when it is loaded. :mod:`learning.checkpoint_file` never reads those. This
 module is the one place that does, and only for a file whose source the user
-vouches for (``scripts/convert_checkpoint.py --trust OLD NEW``). The converted
+vouches for (``mjpath convert --trust OLD NEW``). The converted
 file holds the same values and is read like any other checkpoint.
 """
 

@@ -5,7 +5,7 @@ collects a vector step from ``num_envs`` envs, stores the (n-step) transitions,
 trains, and updates the target network. The envs are a plain list stepped in turn
 (auto-reset by hand, so the true final observation is stored); that is lighter than
 ``gymnasium.vector.SyncVectorEnv``, whose info-merging dominates at these env
-speeds (see ``scripts/benchmarks/dqn.py``).
+speeds (see ``mjpath/benchmarks/dqn.py``).
 
 Exact resume. Every ``checkpoint_interval`` env steps the loop reaches a *sync
 point*: episodes still running are cut (stored as truncated, so they bootstrap, and
@@ -337,7 +337,7 @@ def train(
     policy_params = list(policy.parameters())
     # fused: one kernel for the whole Adam step (2.5x faster than foreach, 4x than the
     # per-tensor loop SB3 gets by default on CPU); TDStep: the step without autograd's
-    # bookkeeping (learning.td_step; scripts/benchmarks/dqn.py)
+    # bookkeeping (learning.td_step; mjpath/benchmarks/dqn.py)
     optimizer = make_adam(q_network.parameters(), cfg.learning_rate)
     td_step = TDStep(q_network, target_network, optimizer, double_dqn=cfg.double_dqn,
                      max_grad_norm=cfg.max_grad_norm)  # fmt: skip

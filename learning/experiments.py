@@ -3,7 +3,7 @@
 Each :class:`Experiment` names the thesis preset and ours, the thesis' reported
 figure and the target we hold ourselves to; :func:`target_met` judges a set of
 per-seed rows against it. :func:`run_cell` is one cell of any grid (train, then
-the reliability test on fixed trials); ``scripts/reproduce.py`` runs the
+the reliability test on fixed trials); ``mjpath reproduce`` runs the
 registry's cells serially, and sweeps run the same function.
 """
 

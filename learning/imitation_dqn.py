@@ -80,7 +80,7 @@ class QNavNet(nn.Module):
 
     @classmethod
     def from_checkpoint(cls, path: str | Path) -> QNavNet:
-        """A GridNav DQN checkpoint (``mjpath-dqn-v1``, e.g. from scripts/train.py)."""
+        """A GridNav DQN checkpoint (``mjpath-dqn-v2``, e.g. from mjpath train)."""
         q, normaliser, payload = runs.load_policy_checkpoint(path)
         if payload["env_id"] != ENV_ID:
             raise ValueError(f"{path}: trained on {payload['env_id']}, not {ENV_ID}")

@@ -36,7 +36,7 @@ generator); only the observation differs.
   protocol: ``reset(slot, env, obs, info)`` / ``act(obs, slots)``, with the
   history and visit memory per slot), and :func:`to_dqn_checkpoint`: a memoryless
   policy exported as an ``mjpath-dqn-v1`` checkpoint (logits as Q-values), which
-  ``scripts/evaluate.py --checkpoint`` and ``scripts/render.py --checkpoint`` load.
+  ``mjpath evaluate --checkpoint`` and ``mjpath render --checkpoint`` load.
 * **Modules**: :mod:`learning.imitation_uav_policy` (features, network, policy,
   export), :mod:`learning.imitation_uav_data` (expert, seeds, datasets,
   :func:`collect`); this module runs the experiment (:func:`imitate_uav`,
@@ -188,7 +188,7 @@ def evaluate_uav(
     mask_refused: bool = True,
 ) -> dict:
     """Greedy episodes on the trials ``trial_seeds(eval_seed, 0, trials)`` (the first
-    repeat of ``scripts/evaluate.py --seed eval_seed``); ``net`` None = the expert.
+    repeat of ``mjpath evaluate --seed eval_seed``); ``net`` None = the expert.
 
     Also: optimal-move accuracy of the net on the expert's own states of those
     scenes, and the time of one decision (batch 1) vs one lattice BFS.

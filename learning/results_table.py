@@ -40,7 +40,7 @@ def render_section(
     results: dict[str, Any], header: dict[str, Any], figures: str = "figures"
 ) -> str:
     """The ``## DQN`` section for ``results`` (reproduce.json's), images under ``figures/``."""
-    lines = ["## DQN", "", f"Written by `python scripts/reproduce.py{' --quick' if header['quick'] else ''}` "
+    lines = ["## DQN", "", f"Written by `mjpath reproduce{' --quick' if header['quick'] else ''}` "
              f"on {header['date']} in {header['seconds'] / 60:.1f} min ({header['note']}). Seeds "
              f"{header['seeds']}; reliability test {header['repeats']} x {header['trials']} greedy trials "
              f"(eval seed {header['eval_seed']}), found = reached the goal within the step limit, collided = "

@@ -2,9 +2,12 @@
 
 1. Train the DQN on the thesis' D4 task (two cylinders, lambda = 3 m, delta =
    0.5 m) with our tuned preset ``best-d4``.
-2. Reliability table on the same random trials: DQN vs A* (lattice-optimal)
-   vs RRT-Connect (OMPL) -- lattice figures on ``--trials`` trials, physics
-   figures (every found path flown in MuJoCo dynamics) on ``--physics-trials``.
+2. Reliability table on the same random trials: DQN vs A* (planners.astar on
+   the occupancy lattice; it can plan a move that clips a cylinder between two
+   free waypoints, which the env refuses) vs RRT-Connect (OMPL) -- lattice
+   figures on ``--trials`` trials, physics figures (every found path flown in
+   MuJoCo dynamics) on ``--physics-trials``. The path ratio is over the exact
+   lattice optimum of the step rule's own edges.
 3. One random D4 scene planned by each, flown, and filmed side by side; a 3-D
    plot of the paths; one replay report per path.
 
@@ -77,7 +80,7 @@ def reliability(env_id, env_kwargs, policies, trials, physics_trials, seed) -> l
 
 def table(rows: list[dict]) -> str:
     lines = [
-        "| policy | found % | collisions % | path / A* | physics found % | physics collisions % |",
+        "| policy | found % | collisions % | path / optimal | physics found % | physics collisions % |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:

@@ -31,3 +31,19 @@ def model_path(relative: str) -> Path:
     if not path.is_file():
         raise FileNotFoundError(f"model file not found: {path}")
     return path
+
+
+def external_data_dir() -> Path | None:
+    """The external ground truth (MovingAI maps, the peer navigator dataset), or None.
+
+    ``$MJPATH_DATA`` when set; else ``shared/data`` beside a source checkout (the
+    team's layout: ``<checkout>/../shared/data``); else None, and the comparisons
+    that need it are skipped with a note.
+    """
+    import os
+
+    env = os.environ.get("MJPATH_DATA")
+    if env:
+        return Path(env)
+    beside = _HERE.parent.parent / "shared" / "data"
+    return beside if beside.is_dir() else None

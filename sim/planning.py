@@ -303,7 +303,7 @@ def plan_uav(
 
 
 def path_file(scene: Scene, result: PlanResult) -> dict[str, Any]:
-    """The ``path.json`` payload that ``scripts/replay.py`` and ``render.py`` read."""
+    """The ``path.json`` payload that ``mjpath replay`` and ``render.py`` read."""
     return {
         "waypoints": result.path.tolist(),
         "planner": result.planner,

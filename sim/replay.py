@@ -11,7 +11,7 @@ with an obstacle. Contacts here are real: the UAV bounces off, it is not refused
 
 :func:`evaluate_paths` flies a batch and gives the physics-validated reliability
 figures (``physics_found_path_rate``, ``physics_collision_rate``) reported
-beside the lattice figures by ``scripts/evaluate.py --mode dynamic``.
+beside the lattice figures by ``mjpath evaluate --mode dynamic``.
 
 Everything is deterministic: same scene, path and config, same bytes.
 """
@@ -433,7 +433,7 @@ def evaluate_paths(
     )
 
 
-# -- path files (written by scripts/plan.py) ---------------------------------------
+# -- path files (written by mjpath plan) ---------------------------------------
 
 
 @dataclass(frozen=True)

@@ -93,7 +93,7 @@ def test_a_malicious_pickle_is_refused_without_running(tmp_path, writer):
         torch.save({"format": "mjpath-dqn-v1", "x": _Payload(marker)}, path)
     else:
         path.write_bytes(pickle.dumps(_Payload(marker), protocol=2))
-    with pytest.raises(CheckpointError, match=r"convert_checkpoint\.py --trust"):
+    with pytest.raises(CheckpointError, match="mjpath convert --trust"):
         load_checkpoint(path)
     assert not marker.exists()
     # the payload is live: unpickling it the old way would have run the command
@@ -123,10 +123,8 @@ def _as_v1_pickle(tree: dict, path) -> None:
 def test_convert_needs_trust_and_keeps_every_value(tmp_path, capsys):
     from learning import runs
     from learning.dqn import train
-    from tests.conftest import load_script
+    from mjpath.commands import convert as convert_checkpoint
     from tests.test_dqn import TINY
-
-    convert_checkpoint = load_script("convert_checkpoint")
 
     train(TINY, tmp_path / "run")
     for name, fmt in (

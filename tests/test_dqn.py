@@ -171,7 +171,9 @@ def test_resume_refuses_a_different_config(tmp_path):
 
 def test_checkpoint_round_trip_acts_like_the_trained_network(tmp_path):
     result = train(TINY, tmp_path / "run")
-    q, normaliser, payload = runs.load_policy_checkpoint(tmp_path / "run" / "checkpoint.safetensors")
+    q, normaliser, payload = runs.load_policy_checkpoint(
+        tmp_path / "run" / "checkpoint.safetensors"
+    )
     assert payload["env_id"] == "CartPole-v1" and payload["config"]["hidden"] == [16, 16]
     obs = np.random.default_rng(0).normal(size=(32, 4)).astype(np.float32)
     with torch.no_grad():

@@ -10,7 +10,6 @@ import pytest
 
 from sim import gl, render
 from sim.render import RenderError
-from tests.conftest import REPO
 
 
 def test_gl_problem_matches_mujocos_own_check():
@@ -42,15 +41,14 @@ def test_every_value_mujoco_rejects_is_caught_first():
 @pytest.mark.parametrize(
     "argv",
     [
-        ["render.py", "--scene", "s.json", "--path", "p.json", "--out", "v.mp4"],
-        ["scene.py", "validate", "s.json"],
-        ["plan.py", "--scene", "s.json", "--planner", "astar", "--out", "p.json"],
+        ["render", "--scene", "s.json", "--path", "p.json", "--out", "v.mp4"],
+        ["scene", "validate", "s.json"],
+        ["plan", "--scene", "s.json", "--planner", "astar", "--out", "p.json"],
     ],
 )
 def test_issue_repro_unknown_mujoco_gl_is_one_line_exit_1(argv, tmp_path):
-    script, *rest = argv
     result = subprocess.run(
-        [sys.executable, str(REPO / "scripts" / script), *rest],
+        [sys.executable, "-m", "mjpath", *argv],
         env={**os.environ, "MUJOCO_GL": "bogus"},
         cwd=tmp_path,
         capture_output=True,

@@ -144,7 +144,7 @@ def test_decision_timing_is_measured(maps):
 
 
 def test_cli_dataset_writes_file_and_refuses_bad_spec(tmp_path):
-    import scripts.dataset as cli
+    import mjpath.commands.dataset as cli
 
     out = tmp_path / "d.npz"
     assert cli.main(["--maps", "5", "--history", "2", "--out", str(out)]) == 0
@@ -156,7 +156,7 @@ def test_cli_dataset_writes_file_and_refuses_bad_spec(tmp_path):
 def test_cli_imitate_trains_evaluates_and_reloads(tmp_path):
     import json
 
-    import scripts.imitate as cli
+    import mjpath.commands.imitate as cli
 
     run = tmp_path / "run"
     args = ["--train-maps", "40", "--eval-maps", "10", "--epochs", "2", "--out", str(run)]

@@ -15,7 +15,7 @@ from planners import movingai
 from sim import limits
 from sim.lattice import Lattice
 from sim.scene import SceneError, load_scene, scene_from_dict
-from tests.conftest import REPO
+from tests.conftest import load_script
 
 SMALL = {
     "workspace": [3, 3, 3],
@@ -26,14 +26,10 @@ SMALL = {
 
 
 def _script_main(name: str):
-    """``main`` of scripts/<name>.py (scripts/ is not a package)."""
-    spec = importlib.util.spec_from_file_location(
-        f"mjpath_scripts_{name}", REPO / "scripts" / f"{name}.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses in the script look their module up
-    spec.loader.exec_module(module)
-    return module.main
+    """``main`` of the ``mjpath <name>`` verb (or of scripts/demo.py)."""
+    if name == "demo":
+        return load_script("demo").main
+    return importlib.import_module(f"mjpath.commands.{name}").main
 
 
 def test_issue_repro_scene_validate_names_workspace_and_allocates_nothing(tmp_path):
@@ -42,7 +38,7 @@ def test_issue_repro_scene_validate_names_workspace_and_allocates_nothing(tmp_pa
     path.write_text(json.dumps({**SMALL, "workspace": [1e6, 1e6, 1e6], "start": [0, 1, 1]}))
     t0 = time.perf_counter()
     result = subprocess.run(
-        [sys.executable, str(REPO / "scripts" / "scene.py"), "validate", str(path)],
+        [sys.executable, "-m", "mjpath", "scene", "validate", str(path)],
         capture_output=True,
         text=True,
         timeout=120,

@@ -1,8 +1,7 @@
-"""MovingAI .map/.scen reading, benchmark agreement, and the scripts/movingai.py CLI."""
+"""MovingAI .map/.scen reading, benchmark agreement, and the mjpath movingai CLI."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -22,7 +21,6 @@ from planners.movingai import (
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data" / "movingai"
-CLI = REPO / "scripts" / "movingai.py"
 SMALL = [
     ("random-32-32-10.map", "random-32-32-10-random-1.scen"),
     ("random-32-32-20.map", "random-32-32-20-random-1.scen"),
@@ -39,11 +37,10 @@ def data_file(name: str) -> Path:
 
 
 def cli_main():
-    """``main`` of scripts/movingai.py (scripts/ is not a package)."""
-    spec = importlib.util.spec_from_file_location("mjpath_scripts_movingai", CLI)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.main
+    """``main`` of ``mjpath movingai``."""
+    from mjpath.commands.movingai import main
+
+    return main
 
 
 @pytest.mark.parametrize("landmarks", [0, 8])
@@ -181,7 +178,9 @@ def test_cli_missing_file_is_one_clear_message_exit_2(tmp_path):
     proc = subprocess.run(
         [
             sys.executable,
-            str(CLI),
+            "-m",
+            "mjpath",
+            "movingai",
             "--map",
             str(tmp_path / "nope.map"),
             "--scen",

@@ -24,7 +24,6 @@ from sim.planning import (
 )
 from sim.scene import Box, Cylinder, Scene, save_scene
 from sim.world import World
-from tests.conftest import REPO
 
 SAMPLING = [p for p in UavPlanner if p not in (UavPlanner.ASTAR, UavPlanner.ASTAR26)]
 
@@ -143,7 +142,7 @@ def test_arm_path_is_free_and_reaches_the_target():
 
 def _plan_cli(*args):
     return subprocess.run(
-        [sys.executable, str(REPO / "scripts" / "plan.py"), *args],
+        [sys.executable, "-m", "mjpath", "plan", *args],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
 

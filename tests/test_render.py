@@ -23,13 +23,10 @@ from sim.replay import replay
 from sim.scene import save_scene
 from sim.video import RenderConfig, render_path_video
 from sim.world import World
+from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location(
-    "mjpath_regen", REPO / "scripts" / "regen_goldens.py"
-)
-_regen = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_regen)
+_regen = load_script("regen_goldens")
 
 _OK, _WHY = gl_available()
 needs_gl = pytest.mark.skipif(not _OK, reason=f"no OpenGL context for off-screen rendering: {_WHY}")
@@ -181,11 +178,8 @@ def test_bad_video_settings_are_refused():
 @needs_gl
 def test_render_cli(tmp_path, case, capsys):
     scene, path, _ = case
-    spec = importlib.util.spec_from_file_location(
-        "mjpath_render_cli", REPO / "scripts" / "render.py"
-    )
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
+    from mjpath.commands import render as cli
+
     save_scene(scene, tmp_path / "s.json")
     (tmp_path / "p.json").write_text(
         json.dumps(

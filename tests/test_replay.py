@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import json
 from pathlib import Path
@@ -23,21 +22,13 @@ from sim.replay import (
 )
 from sim.scene import Cylinder, Scene, save_scene, scene_from_dict
 from sim.world import World
+from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN = REPO / "tests" / "golden" / "replay_d4.npz"
 
 
-def _load_script(name: str):
-    spec = importlib.util.spec_from_file_location(
-        f"mjpath_scripts_{name}", REPO / "scripts" / f"{name}.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-D4 = _load_script("regen_goldens").d4_hand_case
+D4 = load_script("regen_goldens").d4_hand_case
 
 #: aggressive enough that the motors saturate (m * 40 m/s^2 = 20 N > 10 N) and the
 #: UAV overshoots corners: the reference is infeasible on purpose
@@ -198,7 +189,8 @@ def test_load_path_file_checks_scene_and_format(tmp_path, d4):
 
 def test_replay_cli_writes_report_and_refuses_bad_input(tmp_path, d4, capsys):
     scene, path, _ = d4
-    main = _load_script("replay").main
+    from mjpath.commands.replay import main
+
     scene_file = tmp_path / "s.json"
     save_scene(scene, scene_file)
     path_file = _path_json(tmp_path, scene, path)

@@ -8,7 +8,8 @@ import math
 
 from learning.experiments import EXPERIMENTS, get_experiment, target_met
 from learning.results_table import SECTION, merge_section, publish_section, render_section
-from tests.conftest import REPO, load_script
+from mjpath.commands import reproduce
+from tests.conftest import REPO
 
 
 def _row(found, collided, ratio=1.0, ret=0.0, seconds=100.0):
@@ -71,7 +72,6 @@ def test_merging_one_row_keeps_every_other_row_of_the_committed_table():
 
 
 def test_a_partial_reproduce_leaves_results_and_docs_byte_identical(tmp_path):
-    reproduce = load_script("reproduce")
     watched = [REPO / "RESULTS.md", *sorted((REPO / "docs").rglob("*"))]
     digest = lambda: {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in watched if p.is_file()}  # noqa: E731
     before = digest()

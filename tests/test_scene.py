@@ -9,7 +9,6 @@ import sys
 import pytest
 
 from sim.scene import Box, Cylinder, Scene, SceneError, load_scene, save_scene, scene_from_dict
-from tests.conftest import REPO
 
 GOOD = {
     "version": 1,
@@ -96,7 +95,7 @@ def test_dataclass_validates_on_construction():
 
 def _cli(*args):
     return subprocess.run(
-        [sys.executable, str(REPO / "scripts" / "scene.py"), *args],
+        [sys.executable, "-m", "mjpath", "scene", *args],
         capture_output=True,
         text=True,
         timeout=120,

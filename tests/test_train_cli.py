@@ -1,27 +1,16 @@
-"""scripts/train.py and scripts/evaluate.py: run folders, exit codes, one-line errors."""
+"""mjpath train and mjpath evaluate: run folders, exit codes, one-line errors."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 
+from mjpath.commands import evaluate as evaluate_cli
+from mjpath.commands import train as train_cli
+
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _script(name: str):
-    spec = importlib.util.spec_from_file_location(
-        f"_script_{name}", REPO / "scripts" / f"{name}.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-train_cli = _script("train")
-evaluate_cli = _script("evaluate")
 
 SMALL = ["--env", "CartPole-v1", "--preset", "thesis-a", "--steps", "600", "--no-progress",
          "--set", "learning_starts=100", "--set", "hidden=[16,16]", "--set", "checkpoint_interval=200",

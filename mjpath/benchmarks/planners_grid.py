@@ -1,7 +1,7 @@
 """Grid-planner benchmark: our A* vs scipy Dijkstra vs networkx A*, plus a 3-D lattice.
 
     python -m scripts.benchmarks.planners_grid      (from the repository root)
-    python scripts/bench.py planners_grid [--json F]
+    mjpath bench planners_grid [--json F]
 
 MovingAI ``AcrosstheCape`` (768x768, 2940 queries; 8-connected, sqrt(2) diagonals,
 no corner cutting): ours on every query (ALT, 8 landmarks; preprocessing reported
@@ -27,8 +27,9 @@ from scipy.sparse.csgraph import dijkstra
 
 from planners.astar import GridSearch, warm_up
 from planners.movingai import make_search, read_map, read_scenario, solve_scenario, summarize
+from sim.paths import external_data_dir
 
-DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "movingai"
+DATA = (external_data_dir() or Path("shared-data-not-found")) / "movingai"
 TARGETS = {"median_ms": 10.0, "total_s": 60.0, "lattice_ms": 2.0}
 
 
@@ -179,7 +180,7 @@ def format_table(result: dict[str, Any]) -> str:
 
 
 def main() -> dict[str, Any]:
-    """Run, print the table, return the numbers (``scripts/bench.py planners_grid``)."""
+    """Run, print the table, return the numbers (``mjpath bench planners_grid``)."""
     result = run()
     print(format_table(result))
     return result

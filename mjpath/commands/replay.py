@@ -1,6 +1,6 @@
 """Fly a planned path in MuJoCo dynamics and report contacts, deviation, clearance.
 
-    python scripts/replay.py --scene s.json --path p.json --json report.json
+    mjpath replay --scene s.json --path p.json --json report.json
         [--max-speed 1.0 --max-accel 2.0 --kp 40 --kd 6] [--trajectory]
 
 Prints one summary line. Exit status 0 when the flight was clean (goal reached,
@@ -24,8 +24,8 @@ from sim.world import check_scene
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scene", required=True, help="scene JSON (scripts/scene.py)")
-    parser.add_argument("--path", required=True, help="path JSON (scripts/plan.py)")
+    parser.add_argument("--scene", required=True, help="scene JSON (mjpath scene)")
+    parser.add_argument("--path", required=True, help="path JSON (mjpath plan)")
     parser.add_argument("--json", help="write the report here (atomically)")
     parser.add_argument("--trajectory", action="store_true", help="include t/qpos/qvel/ctrl")
     defaults = UavControlConfig()

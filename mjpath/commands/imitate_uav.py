@@ -1,18 +1,18 @@
 """Train and evaluate 3-D UAV imitation learners (BC, DAgger) against the lattice expert.
 
-    python scripts/imitate_uav.py --algo dagger                       # D4 (delta 0.5)
-    python scripts/imitate_uav.py --algo dagger --history 3 --visits
-    python scripts/imitate_uav.py --algo dagger --layout clutter --delta 0.2
-    python scripts/imitate_uav.py --algo expert                        # score the expert
-    python scripts/imitate_uav.py --checkpoint runs/.../checkpoint.safetensors  # evaluate only
+    mjpath imitate-uav --algo dagger                       # D4 (delta 0.5)
+    mjpath imitate-uav --algo dagger --history 3 --visits
+    mjpath imitate-uav --algo dagger --layout clutter --delta 0.2
+    mjpath imitate-uav --algo expert                        # score the expert
+    mjpath imitate-uav --checkpoint runs/.../checkpoint.safetensors  # evaluate only
 
 Env: ``mjpath/UavSensor-v0`` with ``--layout``/``--delta`` (default d4 / 0.5: the
 scenes of ``mjpath/UavGrid-D4-v0``, seed for seed). A run writes
 ``runs/UavSensor-v0__<algo>__<seed>__<time>/`` with config.json, checkpoint.safetensors
 (``mjpath-imitation-uav-v1``), eval.json (``--eval-trials`` episodes on the seeds of
-``scripts/evaluate.py --seed <eval-seed>``'s first repeat, never trained on; masked
+``mjpath evaluate --seed <eval-seed>``'s first repeat, never trained on; masked
 and unmasked rollouts) and, for a memoryless policy, dqn_checkpoint.safetensors, which
-``scripts/evaluate.py --checkpoint`` and ``scripts/render.py --checkpoint`` load.
+``mjpath evaluate --checkpoint`` and ``mjpath render --checkpoint`` load.
 Exit 1 with one line on a user error.
 """
 

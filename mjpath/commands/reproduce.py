@@ -1,9 +1,9 @@
 """Reproduce the thesis' experiments A-D with its presets and ours.
 
-    python scripts/reproduce.py --quick          # tiny budgets, 1 seed, 100 trials: <= 5 min
-    python scripts/reproduce.py                  # full budgets, 3 seeds, 3 x 1000 trials
-    python scripts/reproduce.py --only D4-T2 --seeds 0 1 2
-    python scripts/reproduce.py --only D1 --publish   # also merge the rows into RESULTS.md
+    mjpath reproduce --quick          # tiny budgets, 1 seed, 100 trials: <= 5 min
+    mjpath reproduce                  # full budgets, 3 seeds, 3 x 1000 trials
+    mjpath reproduce --only D4-T2 --seeds 0 1 2
+    mjpath reproduce --only D1 --publish   # also merge the rows into RESULTS.md
 
 For every experiment and preset (thesis and ours) and every seed: train
 (:func:`learning.dqn.train`, run folder under ``--runs``), then the reliability test
@@ -38,8 +38,6 @@ from learning.presets import get_preset
 from learning.results_table import publish_section, render_section
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
-REPO = Path(__file__).resolve().parents[1]
-
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -51,13 +49,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trials", type=bounded_int(MAX_TRIALS))
     parser.add_argument("--repeats", type=bounded_int(MAX_REPEATS))
     parser.add_argument("--eval-seed", type=int, default=2024)
-    parser.add_argument("--runs", type=Path, default=REPO / "runs" / "reproduce",
+    parser.add_argument("--runs", type=Path, default=Path("runs/reproduce"),
                         help="run folder: runs, reproduce.json, RESULTS.md and figures/ go here")  # fmt: skip
     parser.add_argument("--publish", action="store_true",
                         help="also merge the rows into --results and copy the figures to --figures")  # fmt: skip
-    parser.add_argument("--results", type=Path, default=REPO / "RESULTS.md",
+    parser.add_argument("--results", type=Path, default=Path("RESULTS.md"),
                         help="with --publish: the RESULTS.md to merge into")  # fmt: skip
-    parser.add_argument("--figures", type=Path, default=REPO / "docs" / "results" / "dqn",
+    parser.add_argument("--figures", type=Path, default=Path("docs/results/dqn"),
                         help="with --publish: where the figures go")  # fmt: skip
     parser.add_argument(
         "--thesis-fraction",

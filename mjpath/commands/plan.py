@@ -1,11 +1,11 @@
 """Plan a path on a scene file and write path.json.
 
-    python scripts/plan.py --scene s.json --planner astar|astar26|rrt|rrt_connect|rrt_star|
+    mjpath plan --scene s.json --planner astar|astar26|rrt|rrt_connect|rrt_star|
                            informed_rrt_star|bit_star|prm|prm_star [--seed N] [--smooth]
                            [--resolution R] [--max-iterations N] --out path.json
 
 path.json: waypoints (m), planner, success, cost (m), time_s, expanded, settings,
-scene_sha256 -- what scripts/replay.py and scripts/render.py read. Exit 0 on a
+scene_sha256 -- what mjpath replay and mjpath render read. Exit 0 on a
 path; 1 with one line on stderr for a bad scene, an unknown planner or no path
 found (and no output file is written).
 """

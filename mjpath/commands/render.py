@@ -1,14 +1,14 @@
 """Render a flown path to an mp4/gif video (headless), or several side by side.
 
-    python scripts/render.py --scene s.json --path p.json --out v.mp4
+    mjpath render --scene s.json --path p.json --out v.mp4
         [--fps 30 --width 640 --height 480 --camera three_quarter|chase
          --quality fast|high --speed 1.0 --label NAME]
-    python scripts/render.py --scene s.json --compare astar,rrt_connect --out cmp.mp4
-    python scripts/render.py --checkpoint C [--env ID] [--episodes N] [--seed S] --out v.mp4
+    mjpath render --scene s.json --compare astar,rrt_connect --out cmp.mp4
+    mjpath render --checkpoint C [--env ID] [--episodes N] [--seed S] --out v.mp4
 
 The path is flown in MuJoCo dynamics first (sim.replay) and the video shows the
 planned path, the flown trail, start/goal and a caption. ``--compare`` plans the
-scene with each named planner (any of scripts/plan.py's: astar = the thesis'
+scene with each named planner (any of mjpath plan's: astar = the thesis'
 lattice moves, astar26, the OMPL planners; seed 0), flies each and puts the videos
 side by side. Exit status 0 on success; 1 with one line on stderr for a bad
 input, a failed plan or no GL (no video written); 2 for bad arguments.
@@ -89,7 +89,7 @@ def record_policy(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", help="scene JSON")
-    parser.add_argument("--path", help="path JSON (scripts/plan.py)")
+    parser.add_argument("--path", help="path JSON (mjpath plan)")
     parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
     parser.add_argument("--checkpoint", help="record a trained policy (checkpoint.safetensors)")
     parser.add_argument("--env", help="env id for --checkpoint (default: the checkpoint's)")

@@ -1,8 +1,8 @@
 """Train a DQN on an env with a named preset.
 
-    python scripts/train.py --env mjpath/UavGrid-D4-v0 --preset best-d4 --seed 0
-    python scripts/train.py --preset thesis-d1 --episodes 500 --set learning_rate=5e-4
-    python scripts/train.py --out runs/x --resume        # continue a killed run
+    mjpath train --env mjpath/UavGrid-D4-v0 --preset best-d4 --seed 0
+    mjpath train --preset thesis-d1 --episodes 500 --set learning_rate=5e-4
+    mjpath train --out runs/x --resume        # continue a killed run
 
 The run folder (``runs/<env>__dqn__<seed>__<time>/`` or ``--out``) gets
 config.json, metrics.csv, checkpoint.safetensors, resume.safetensors, reward.png and, at the end,

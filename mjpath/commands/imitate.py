@@ -1,17 +1,17 @@
 """Train and evaluate GridNav imitation learners (BC, DAgger) against the A* expert.
 
-    python scripts/imitate.py --algo bc --seed 0
-    python scripts/imitate.py --algo dagger --history 3 --visits --hidden 256 256 --loss optimal
-    python scripts/imitate.py --algo astar            # evaluate the expert itself
-    python scripts/imitate.py --checkpoint runs/.../checkpoint.safetensors   # evaluate only
-    python scripts/imitate.py --algo dqn --history 3 --visits --dqn-steps 300000
-    python scripts/imitate.py --dqn-checkpoint runs/GridNav.../checkpoint.safetensors  # a DQN
+    mjpath imitate --algo bc --seed 0
+    mjpath imitate --algo dagger --history 3 --visits --hidden 256 256 --loss optimal
+    mjpath imitate --algo astar            # evaluate the expert itself
+    mjpath imitate --checkpoint runs/.../checkpoint.safetensors   # evaluate only
+    mjpath imitate --algo dqn --history 3 --visits --dqn-steps 300000
+    mjpath imitate --dqn-checkpoint runs/GridNav.../checkpoint.safetensors  # a DQN
 
 ``--algo dqn`` trains learning.dqn on mjpath/GridNav-v0 with the same feature layout
 (learning/imitation_dqn.py; its run folder is <out>/dqn) and scores the greedy
 Q-network with the same metrics, on the same held-out maps.
 
-Issue 7 names this ``scripts/train.py --algo bc|dagger``; train.py is the DQN
+Issue 7 names this ``mjpath train --algo bc|dagger``; train.py is the DQN
 entry point, so the imitation learners live here with the same flag style until
 the two are merged. A run writes ``runs/GridNav-v0__<algo>__<seed>__<time>/``
 with config.json, checkpoint.safetensors (weights + feature layout + architecture) and
@@ -33,15 +33,10 @@ from learning.imitation import BCConfig, DAggerConfig, ImitateConfig, PolicyMLP,
 from learning.imitation_dqn import QNavNet, train_gridnav_dqn
 from learning.imitation_eval import evaluate_navigator
 from learning.seeding import seed_everything
+from mjpath.commands.dataset import add_spec_args, spec_from_args
 from sim.atomic import write_json_atomic
 from sim.gridmaps import map_seeds, maps_from_seeds
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from dataset import add_spec_args, spec_from_args
-
-EXTERNAL = (
-    Path(__file__).resolve().parents[2] / "shared/data/robot_navigation/large_training_dataset.npz"
-)
+from sim.paths import external_data_dir
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,7 +45,9 @@ def main(argv: list[str] | None = None) -> int:
         "--algo", choices=["bc", "dagger", "dqn", "astar", "optimistic", "random"], default="bc"
     )
     p.add_argument("--dqn-steps", type=int, default=300_000, help="DQN: env steps")
-    p.add_argument("--dqn-checkpoint", type=Path, help="evaluate a GridNav DQN checkpoint.safetensors")
+    p.add_argument(
+        "--dqn-checkpoint", type=Path, help="evaluate a GridNav DQN checkpoint.safetensors"
+    )
     p.add_argument("--seed", type=int, default=0, help="torch/init seed and split seed")
     p.add_argument("--train-maps", type=int, default=2000)
     p.add_argument("--map-root", type=int, default=0, help="seed root of training maps")
@@ -139,14 +136,16 @@ def main(argv: list[str] | None = None) -> int:
                 "dagger_rounds": res.rounds,
                 "samples": {"train": len(res.train), "val": len(res.val), "test": len(res.test)},
             }
-            save_checkpoint(run_dir / runs.CHECKPOINT_NAME, net.checkpoint({"config": cfg.to_dict()}))
+            save_checkpoint(
+                run_dir / runs.CHECKPOINT_NAME, net.checkpoint({"config": cfg.to_dict()})
+            )
         report = evaluate_navigator(
             args.algo,
             eval_maps,
             net=net,
             max_steps=args.max_steps,
             test=test,
-            external=EXTERNAL if EXTERNAL.is_file() else None,
+            external=_external_dataset(),
             seed=args.seed,
         )
         write_json_atomic(
@@ -165,6 +164,13 @@ def main(argv: list[str] | None = None) -> int:
         f"on-policy optimal {r['on_policy_optimal_acc']:.3f}"
     )
     return 0
+
+
+def _external_dataset() -> Path | None:
+    """The peer's navigator dataset (``$MJPATH_DATA`` or ../shared/data), when present."""
+    root = external_data_dir()
+    path = root / "robot_navigation" / "large_training_dataset.npz" if root else None
+    return path if path is not None and path.is_file() else None
 
 
 if __name__ == "__main__":

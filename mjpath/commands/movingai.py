@@ -1,6 +1,6 @@
 """Check our grid A* against a MovingAI benchmark: every query's optimal length.
 
-    python scripts/movingai.py --map M.map --scen M.map.scen [--json out.json]
+    mjpath movingai --map M.map --scen M.map.scen [--json out.json]
 
 Solves every query 8-connected with sqrt(2) diagonals and no corner cutting, and
 compares with the file's optimal length (relative tolerance 1e-5; length 0 with

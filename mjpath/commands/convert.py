@@ -1,6 +1,6 @@
 """Convert a pickled mjpath 0.1 checkpoint (``checkpoint.pt``, ``resume.pt``) to safetensors.
 
-    python scripts/convert_checkpoint.py --trust runs/X/checkpoint.pt runs/X/checkpoint.safetensors
+    mjpath convert --trust runs/X/checkpoint.pt runs/X/checkpoint.safetensors
 
 Converting unpickles OLD, and unpickling runs whatever code the file holds, so
 it is done only with ``--trust``: use it for files you made yourself or whose

@@ -1,7 +1,7 @@
 """Write an A* expert dataset of random GridNav maps (the external file's .npz layout).
 
-    python scripts/dataset.py --maps 2000 --root 0 --out data/gridnav_3x3.npz
-    python scripts/dataset.py --maps 100 --view 5 --no-goal-delta --history 3 --out small.npz
+    mjpath dataset --maps 2000 --root 0 --out data/gridnav_3x3.npz
+    mjpath dataset --maps 100 --view 5 --no-goal-delta --history 3 --out small.npz
 
 Keys: X_train (float32), y_train (int8), env_indices, path_lengths, obstacle_counts,
 obstacle_densities (as in shared/data/robot_navigation), plus map_ids, map_seeds,
@@ -20,7 +20,7 @@ from sim.gridmaps import MapConfig, ObsSpec, map_seeds, maps_from_seeds
 
 
 def add_spec_args(parser: argparse.ArgumentParser) -> None:
-    """The ObsSpec flags shared with scripts/imitate.py."""
+    """The ObsSpec flags shared with mjpath imitate."""
     parser.add_argument("--view", type=int, default=3, help="local view side (odd)")
     parser.add_argument("--no-goal-delta", action="store_true", help="omit the goal delta")
     parser.add_argument("--history", type=int, default=0, help="last k actions one-hot")

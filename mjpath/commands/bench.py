@@ -1,6 +1,6 @@
-"""Run the benchmarks: ``python scripts/bench.py [world|planners_grid|envs|render|dqn|all] [--json F]``.
+"""Run the benchmarks: ``mjpath bench [world|planners_grid|envs|render|dqn|all] [--json F]``.
 
-Each benchmark lives in ``scripts/benchmarks/<name>.py`` with ``run() -> dict``
+Each benchmark lives in ``mjpath/benchmarks/<name>.py`` with ``run() -> dict``
 and ``main()`` (prints a table). Figures are ratios or medians measured side by
 side in one run; the machine is shared, so compare ratios, not absolutes.
 """
@@ -11,12 +11,8 @@ import argparse
 import importlib
 import pkgutil
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import benchmarks
-
+from mjpath import benchmarks
 from sim.atomic import write_json_atomic
 
 
@@ -33,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     results = {}
     for name in names if args.name == "all" else [args.name]:
         print(f"== {name} ==")
-        results[name] = importlib.import_module(f"benchmarks.{name}").main()
+        results[name] = importlib.import_module(f"mjpath.benchmarks.{name}").main()
     if args.json:
         write_json_atomic(args.json, results)
     return 0

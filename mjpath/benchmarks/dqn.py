@@ -9,7 +9,7 @@ whole budget (collection + training), and the ratio ours / SB3. A second table
 compares our plain list of envs with ``gymnasium.vector.SyncVectorEnv`` for
 collection only (random actions), which is why :mod:`learning.dqn` uses the list.
 
-    python scripts/bench.py dqn            # or: python scripts/benchmarks/dqn.py [--steps N]
+    mjpath bench dqn            # or: python mjpath/benchmarks/dqn.py [--steps N]
 
 SB3 is a benchmark-only dependency (``pip install -e '.[bench]'``); without it the
 SB3 column is reported as missing. The machine is shared: compare the ratio.

@@ -1,8 +1,8 @@
 """The thesis' reliability test for a trained policy or a planner, on the same random trials.
 
-    python scripts/evaluate.py --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
-    python scripts/evaluate.py --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
-    python scripts/evaluate.py --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
+    mjpath evaluate --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
+    mjpath evaluate --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
+    mjpath evaluate --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
 
 Trials are drawn from ``--seed``: the same seed gives every policy the same layouts,
 starts and goals (see learning/evaluate.py). A checkpoint brings its env id and

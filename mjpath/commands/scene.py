@@ -1,8 +1,8 @@
 """Make, check and describe scene files.
 
-    python scripts/scene.py random --layout d4 --seed 3 [--delta 0.5] --out s.json
-    python scripts/scene.py validate s.json
-    python scripts/scene.py info s.json
+    mjpath scene random --layout d4 --seed 3 [--delta 0.5] --out s.json
+    mjpath scene validate s.json
+    mjpath scene info s.json
 
 Exit status 0 on success; 1 with one line on stderr for a bad scene or
 unsolvable layout (no traceback, no output file written); 2 for bad arguments.

@@ -7,7 +7,7 @@ the median is reported. Targets (issue 4): ``mjpath/UavGrid-D4-v0`` (kinematic,
 delta 0.5) >= 0.6x Reacher-v5's steps/s; ``reset()`` with a fresh solvable layout
 <= 1 ms median at delta 0.5 and <= 20 ms at delta 0.1 (``UavGrid-D4T1-v0``).
 
-``python scripts/bench.py envs`` prints the table; ``run()`` returns the numbers.
+``mjpath bench envs`` prints the table; ``run()`` returns the numbers.
 """
 
 from __future__ import annotations

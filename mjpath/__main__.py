@@ -1,0 +1,5 @@
+import sys
+
+from mjpath.cli import main
+
+sys.exit(main())

@@ -1,1 +1,0 @@
-"""Benchmark functions: each module has ``run() -> dict`` and ``main()``; see scripts/bench.py."""
