@@ -22,7 +22,9 @@ Per trial:
 The report (:class:`EvalReport`, written as JSON) has per-repeat rates and their
 means. Policies act on batches: :class:`QPolicy` (greedy on a checkpoint),
 :class:`ScriptedPolicy` (a function of the observation) and
-:class:`LatticePlannerPolicy` (follows a shortest lattice path).
+:class:`LatticePlannerPolicy` (``"astar"``: the project's grid A* on the occupancy
+lattice; ``"optimal"``: the exact shortest path on the step rule's own edges, the
+yardstick of the path ratio, so its ratio is 1 by construction).
 """
 
 from __future__ import annotations
@@ -40,7 +42,10 @@ import torch
 from learning import runs
 from learning.dqn import make_env
 from learning.networks import ObsNormaliser, QNetwork
+from planners.astar import astar
+from sim.lattice import THESIS_MOVES
 from sim.planning import PlanningError, lattice_distance_field, plan_uav, thesis_action_towards
+from sim.replay import evaluate_paths
 
 
 class Policy(Protocol):
@@ -88,24 +93,35 @@ class ScriptedPolicy:
 
 
 class LatticePlannerPolicy:
-    """Follows a shortest path on the env's own lattice graph (the A* expert).
+    """Follows a lattice path planned at reset: the project's A*, or the exact optimum.
 
-    ``planner="astar"``: at reset, a breadth-first distance field from the goal is
-    computed on the episode's edge table (``task.plus``, the very edges the step
-    rule accepts; BFS is A* with a zero heuristic on these unit-cost moves, and
-    exact, unlike an occupancy-grid A* that misses a segment clipping a thin
-    cylinder between two free points). Each step takes the first thesis action
-    (in action order) that leads to a waypoint one move closer, so the path is
-    lattice-optimal and never refused. Sampling planners are scored by
-    :class:`ContinuousPlanner` instead.
+    ``planner="astar"``: :func:`planners.astar.astar` (6-connected, unit cost) on the
+    episode's occupancy lattice (``World.occupancy``: the robot collides at a point),
+    its moves played in order. Occupancy cannot see a segment that clips a thin
+    cylinder between two free waypoints, so the env may refuse one of its moves
+    (a *collision*; the rest of the plan is then played from where the UAV stands):
+    this is the classical planner as a user would run it, scored like any policy.
+
+    ``planner="optimal"`` (the expert of the imitation and reproduce figures): a
+    breadth-first distance field from the goal on the episode's edge table
+    (``task.plus``, the very edges the step rule accepts), each step taking the first
+    thesis action (in action order) one move closer. It is the path ratio's
+    yardstick, so its ratio is 1 and it is never refused, by construction.
+    Sampling planners are scored by :class:`ContinuousPlanner` instead.
     """
 
-    def __init__(self, planner: str = "astar") -> None:
-        if planner != "astar":
-            raise ValueError(f"LatticePlannerPolicy follows lattice paths; {planner!r} is not one")
+    PLANNERS = ("astar", "optimal")
+
+    def __init__(self, planner: str = "optimal") -> None:
+        if planner not in self.PLANNERS:
+            raise ValueError(
+                f"LatticePlannerPolicy follows lattice paths ({', '.join(self.PLANNERS)}); "
+                f"{planner!r} is not one"
+            )
         self.planner, self.name = planner, planner
         self.tasks: dict[int, Any] = {}
         self.fields: dict[int, np.ndarray] = {}
+        self.plans: dict[int, list[int]] = {}
 
     def reset(self, slot: int, env: gym.Env, obs: np.ndarray, info: dict[str, Any]) -> None:
         task = getattr(env.unwrapped, "task", None)
@@ -114,11 +130,23 @@ class LatticePlannerPolicy:
                 f"{env.spec.id if env.spec else env}: planner baselines need a UavGrid env"
             )
         self.tasks[slot] = task
-        self.fields[slot] = lattice_distance_field(task.plus, tuple(task.goal_index))
+        if self.planner == "optimal":
+            self.fields[slot] = lattice_distance_field(task.plus, tuple(task.goal_index))
+            return
+        result = astar(task.world.occupancy(), tuple(task.index), tuple(task.goal_index),
+                       connectivity=6, cost="unit")  # fmt: skip
+        steps = np.diff(result.path, axis=0) if result.success else np.empty((0, 3))
+        # each unit step is one thesis move: its action is the row of THESIS_MOVES it equals
+        actions = [int(np.flatnonzero((THESIS_MOVES == d).all(axis=1))[0]) for d in steps]
+        self.plans[slot] = actions[::-1]  # popped from the end
 
     def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
         out = np.zeros(len(slots), np.int64)
         for n, s in enumerate(slots):
+            if self.planner == "astar":
+                plan = self.plans[s]
+                out[n] = plan.pop() if plan else 0  # no plan (or spent): wait for the limit
+                continue
             task, dist = self.tasks[s], self.fields[s]
             action = thesis_action_towards(task.plus, dist, tuple(task.index))
             out[n] = 0 if action is None else action
@@ -296,13 +324,12 @@ def evaluate(
     :func:`sim.replay.evaluate_paths` and adds its figures under ``physics``.
 
     Raises:
-        ValueError: bad counts or mode; RuntimeError: dynamic mode without sim.replay.
+        ValueError: bad counts or mode; RuntimeError: dynamic mode on a non-UAV env.
     """
     if trials < 1 or repeats < 1:
         raise ValueError(f"trials and repeats must be >= 1, got {trials}, {repeats}")
     if mode not in ("kinematic", "dynamic"):
         raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
-    evaluate_paths = _physics_batch() if mode == "dynamic" else None
     t0 = time.perf_counter()
     per_repeat, all_trials = [], []
     for r in range(repeats):
@@ -316,8 +343,8 @@ def evaluate(
     collided = [p["collision_rate"] for p in per_repeat]
     overall = _summary(all_trials)
     physics = None
-    if evaluate_paths is not None:
-        physics = _physics(env_id, env_kwargs, all_trials, evaluate_paths)
+    if mode == "dynamic":
+        physics = _physics(env_id, env_kwargs, all_trials)
     return EvalReport(
         env_id=env_id,
         env_kwargs=dict(env_kwargs or {}),
@@ -349,19 +376,10 @@ def _summary(results: list[TrialResult]) -> dict[str, float]:
     }
 
 
-def _physics_batch() -> Callable[..., Any]:
-    try:
-        from sim.replay import evaluate_paths
-    except ImportError as exc:
-        raise RuntimeError(f"--mode dynamic needs sim.replay.evaluate_paths ({exc})") from None
-    return evaluate_paths
-
-
 def _physics(
     env_id: str,
     env_kwargs: Mapping[str, Any] | None,
     results: list[TrialResult],
-    evaluate_paths: Callable[..., Any],
 ) -> dict[str, Any]:
     """Fly the found paths: rebuild each trial's scene from its seed (same layout)."""
     env = make_env(env_id, env_kwargs)

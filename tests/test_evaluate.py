@@ -16,6 +16,7 @@ from learning.evaluate import (
     run_trials,
     trial_seeds,
 )
+from planners.astar import astar
 from sim.lattice import Move
 
 D1 = "mjpath/UavGrid-D1-v0"
@@ -70,11 +71,31 @@ def test_layout_reuse_does_not_change_evaluation():
     assert reuse == plain
 
 
-def test_astar_policy_is_optimal_and_never_collides():
-    report = evaluate("mjpath/UavGrid-D4-v0", LatticePlannerPolicy(), trials=60, repeats=2, seed=1)
+def test_optimal_policy_is_optimal_and_never_collides():
+    policy = LatticePlannerPolicy("optimal")
+    report = evaluate("mjpath/UavGrid-D4-v0", policy, trials=60, repeats=2, seed=1)
     assert report.found_path_rate == 1.0 and report.collision_rate == 0.0
     assert report.mean_path_ratio == pytest.approx(1.0)
     assert len(report.repeats) == 2 and report.trials == 60
+
+
+def test_astar_baseline_is_the_grid_astar_and_can_be_refused():
+    # issue 12: the "astar" row was the BFS the optimum is computed from (ratio 1.0 and
+    # found 100 % by construction); now it is planners.astar on the occupancy lattice
+    seeds = trial_seeds(0, 0, 60)
+    trials = run_trials("mjpath/UavGrid-D4-v0", LatticePlannerPolicy("astar"), seeds)
+    assert all(t.found != t.collided for t in trials)  # reached, or a planned move refused
+    refused = [t for t in trials if t.collided]
+    assert 0 < len(refused) < len(trials) / 4
+    assert all(t.moves == t.optimal_steps for t in trials if t.found)
+    env = make_env("mjpath/UavGrid-D4-v0")
+    for t in refused:  # each refusal is a real clip: a planned segment MuJoCo finds blocked
+        env.reset(seed=t.seed)
+        task = env.unwrapped.task
+        plan = astar(task.world.occupancy(), tuple(task.index), tuple(task.goal_index),
+                     connectivity=6, cost="unit")  # fmt: skip
+        points = task.world.lattice.position(plan.path)
+        assert plan.success and not task.world.segments_free(points[:-1], points[1:]).all()
 
 
 def test_collisions_are_counted_when_a_policy_drives_into_a_box():
@@ -85,10 +106,41 @@ def test_collisions_are_counted_when_a_policy_drives_into_a_box():
     assert report.found_path_rate + report.collision_rate <= 1.0 + 1e-9
 
 
-def test_non_navigation_env_uses_its_success_flag():
-    report = evaluate("CartPole-v1", ScriptedPolicy(lambda o: 0), trials=5, repeats=1)
-    assert report.found_path_rate == 0.0 and report.collision_rate == 0.0
-    assert math.isnan(report.mean_path_ratio) and report.mean_return > 0
+class _FlagEnv(gym.Env):
+    """Three steps; the episode succeeds (``info["is_success"]``) iff every action was
+    the one named in the observation, drawn at reset. No lattice, no path ratio."""
+
+    observation_space = gym.spaces.Box(0.0, 1.0, (1,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.wanted, self.ok, self.t = int(self.np_random.integers(2)), True, 0
+        return np.array([self.wanted], np.float32), {}
+
+    def step(self, action):
+        self.ok &= int(action) == self.wanted
+        self.t += 1
+        done = self.t == 3
+        info = {"is_success": self.ok} if done else {}
+        return np.array([self.wanted], np.float32), 1.0, done, False, info
+
+
+gym.register("mjpath-test/Flag-v0", entry_point=_FlagEnv)
+
+
+@pytest.mark.parametrize(
+    ("policy", "found"),
+    [(lambda o: int(o[0]), 1.0), (lambda o: 1 - int(o[0]), 0.0), (lambda o: 1, None)],
+)
+def test_non_navigation_env_uses_its_success_flag(policy, found):
+    report = evaluate("mjpath-test/Flag-v0", ScriptedPolicy(policy), trials=40, repeats=1)
+    if found is None:  # always 1: found on the trials whose observation says 1
+        found = float(np.mean([_FlagEnv().reset(seed=int(s))[0][0] for s in trial_seeds(0, 0, 40)]))
+        assert 0 < found < 1
+    assert report.found_path_rate == pytest.approx(found)
+    assert report.collision_rate == 0.0 and report.mean_return == 3.0
+    assert math.isnan(report.mean_path_ratio)
 
 
 def test_bad_arguments_are_refused():

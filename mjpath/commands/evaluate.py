@@ -30,8 +30,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of a trained DQN")
-    source.add_argument("--planner", choices=["astar", "rrt_connect", "rrt", "prm"],
-                        help="baseline: astar follows the lattice-optimal path; the sampling planners "
+    source.add_argument("--planner", choices=["astar", "optimal", "rrt_connect", "rrt", "prm"],
+                        help="baseline: astar = planners.astar on the occupancy lattice, optimal = the "
+                        "exact lattice optimum (the path ratio's yardstick); the sampling planners "
                         "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip
     parser.add_argument("--env", help="gymnasium id (default: the checkpoint's)")
     parser.add_argument("--set-env", action="append", default=[], metavar="KEY=VALUE",
@@ -50,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if args.env is None:
                 raise ValueError("--planner needs --env")
-            planner = LatticePlannerPolicy if args.planner == "astar" else ContinuousPlanner
+            lattice = args.planner in LatticePlannerPolicy.PLANNERS
+            planner = LatticePlannerPolicy if lattice else ContinuousPlanner
             policy, payload, env_id, env_kwargs = planner(args.planner), None, args.env, {}
         for item in args.set_env:
             key, _, value = item.partition("=")
