@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from importlib.util import find_spec
 
 import numpy as np
 import pytest
@@ -211,11 +210,6 @@ def test_policy_ema_returns_an_average_of_the_online_weights():
 # --- every env ---------------------------------------------------------------------------
 @pytest.mark.parametrize("env_id", _mjpath_ids())
 def test_smoke_train_every_env(env_id):
-    module = {"GridNav": "gridnav", "CartPole": "cartpole", "Cubli": "cubli", "ArmReach": "arm_reach",
-              "UavGrid": "uav_grid", "UavSensor": "uav_sensor"}  # fmt: skip
-    name = next((m for k, m in module.items() if env_id.split("/")[1].startswith(k)), None)
-    if name is not None and find_spec(f"sim.envs.{name}") is None:
-        pytest.skip(f"{env_id}: sim.envs.{name} is not written yet")
     cfg = dataclasses.replace(TINY, env_id=env_id, total_steps=160, learning_starts=40,
                               checkpoint_interval=80, n_step=2)  # fmt: skip
     result = train(cfg)

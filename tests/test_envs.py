@@ -14,6 +14,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
 
 import sim  # noqa: F401  (registers the ids)
+from sim import render
 from sim.envs import env_ids
 from sim.envs.cartpole import CartPoleEnv
 from sim.scene import Box
@@ -105,7 +106,6 @@ def test_async_vector_env_steps(env_id):
 
 @pytest.mark.parametrize("env_id", [i for i in IDS if "GridNav" not in i])
 def test_rgb_array_render_gives_a_frame(env_id):
-    render = pytest.importorskip("sim.render")
     ok, why = render.gl_available()
     if not ok:
         pytest.skip(why)

@@ -138,9 +138,36 @@ def test_masked_learner_never_collides(maps):
     assert stats.collisions.sum() == 0
 
 
-def test_decision_timing_is_measured(maps):
-    t = decision_timing(PolicyMLP(ObsSpec()).eval(), maps[:20], repeats=5)
-    assert 0 < t["astar_search_s"] < 1 and 0 < t["policy_decision_s"] < 1
+def test_decision_timing_measures_the_calls_it_names(maps, monkeypatch):
+    # 0 < t < 1 held for any number: slow the A* search and the policy decision by known
+    # sleeps and the medians must move by those amounts, each only in its own field
+    import time
+
+    from learning import imitation_eval
+    from planners.astar import GridSearch
+
+    net = PolicyMLP(ObsSpec()).eval()
+    base = decision_timing(net, maps[:5], repeats=5)
+    search, decide = GridSearch._run, imitation_eval.policy_actions
+
+    def slow_search(self, *args):
+        time.sleep(0.02)
+        return search(self, *args)
+
+    def slow_decide(*args):
+        time.sleep(0.04)
+        return decide(*args)
+
+    monkeypatch.setattr(GridSearch, "_run", slow_search)
+    monkeypatch.setattr(imitation_eval, "policy_actions", slow_decide)
+    slow = decision_timing(net, maps[:5], repeats=5)
+    for key, added in (
+        ("astar_search_s", 0.02),
+        ("astar_call_s", 0.02),
+        ("policy_decision_s", 0.04),
+    ):
+        assert added - 0.005 < slow[key] - base[key] < added + 0.03, (key, base[key], slow[key])
+    assert slow["observe_s"] < base["observe_s"] + 0.01  # not a timed call of either
 
 
 def test_cli_dataset_writes_file_and_refuses_bad_spec(tmp_path):

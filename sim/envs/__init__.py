@@ -25,8 +25,6 @@ themselves), so the specs carry no ``max_episode_steps``.
 
 from __future__ import annotations
 
-from importlib.util import find_spec
-
 from gymnasium.envs.registration import register, registry
 
 NAMESPACE = "mjpath"
@@ -42,11 +40,8 @@ _ENVS: dict[str, tuple[str, dict]] = {
     "UavGrid-D4-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D4"}),
     "UavGrid-D4T1-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D4T1"}),
     "UavSensor-v0": ("sim.envs.uav_sensor:UavSensorEnv", {}),
+    "GridNav-v0": ("sim.envs.gridnav:GridNavEnv", {}),
 }
-# GridNav is written in another module; register it only once that module exists,
-# so that importing sim never fails on a partial checkout.
-if find_spec("sim.envs.gridnav") is not None:
-    _ENVS["GridNav-v0"] = ("sim.envs.gridnav:GridNavEnv", {})
 
 
 def env_ids() -> list[str]:

@@ -1,14 +1,13 @@
 """Pieces every mjpath env shares: the render hook and lattice shortest paths.
 
 Rendering belongs to :mod:`sim.render`; an env only keeps one long-lived
-``FrameRenderer`` and asks :func:`sim.render.render_frame` for frames, so this
-module is a small hook that fails with one clear message when that module (or
-OpenGL) is missing.
+``FrameRenderer`` and asks :func:`sim.render.render_frame` for frames (no GL is
+one :class:`sim.render.RenderError`). sim.render is imported on the first frame,
+so envs without a render mode never load it.
 """
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
 import mujoco
@@ -49,20 +48,12 @@ class RenderHook:
         """An RGB frame ``(height, width, 3)`` uint8, or None without a render mode."""
         if self.render_mode is None:
             return None
-        try:
-            render = importlib.import_module("sim.render")
-            render_frame = render.render_frame
-        except (ImportError, AttributeError) as exc:
-            raise RuntimeError(
-                "render_mode='rgb_array' needs sim.render.render_frame, which is not "
-                f"available ({exc})"
-            ) from None
+        from sim.render import FrameRenderer, render_frame
+
         if self._renderer is None or self._model is not model:
             self.close()
-            maker = getattr(render, "FrameRenderer", None)
-            if maker is not None:
-                self._renderer = maker(model, self.width, self.height)
-                self._model = model
+            self._renderer = FrameRenderer(model, self.width, self.height)
+            self._model = model
         camera = self.camera if self.camera and _has_camera(model, self.camera) else None
         return render_frame(
             model,
