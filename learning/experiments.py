@@ -19,7 +19,8 @@ import gymnasium as gym
 import numpy as np
 
 from learning import runs
-from learning.dqn import DQNConfig, make_env, train
+from learning.dqn import make_env, train
+from learning.dqn_config import DQNConfig
 from learning.evaluate import LatticePlannerPolicy, QPolicy, evaluate, run_trials, trial_seeds
 
 

@@ -22,7 +22,8 @@ import torch
 from torch import nn
 
 from learning import runs
-from learning.dqn import DQNConfig, EpsilonSchedule, train
+from learning.dqn import train
+from learning.dqn_config import DQNConfig, EpsilonSchedule
 from learning.networks import ObsNormaliser, QNetwork
 from sim.gridmaps import ObsSpec
 

@@ -32,7 +32,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from learning.dqn import (
+from learning.dqn_config import (
     DQNConfig,
     EpsilonSchedule,
     ProgressPotential,

@@ -11,7 +11,8 @@ import torch
 
 from learning import runs
 from learning.checkpoint_file import save_checkpoint
-from learning.dqn import DQNConfig, EpsilonSchedule, epsilon_at, train, validate_config
+from learning.dqn import train
+from learning.dqn_config import DQNConfig, EpsilonSchedule, epsilon_at, validate_config
 from learning.evaluate import QPolicy, evaluate
 from learning.presets import PRESETS, apply_overrides, get_preset
 

@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from learning.dqn import DQNConfig, ProgressPotential, make_env, train
+from learning.dqn import make_env, train
+from learning.dqn_config import DQNConfig, ProgressPotential
 from learning.presets import get_preset
 
 ENV_ID = "mjpath/UavGrid-D4-v0"

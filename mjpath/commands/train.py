@@ -22,7 +22,8 @@ from pathlib import Path
 import gymnasium as gym
 
 from learning import runs
-from learning.dqn import DQNConfig, config_from_dict, train
+from learning.dqn import train
+from learning.dqn_config import DQNConfig, config_from_dict
 from learning.evaluate import QPolicy, evaluate
 from learning.presets import PRESETS, apply_overrides, get_preset
 from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_TRIALS, bounded_int

@@ -1,0 +1,199 @@
+"""The DQN's configuration: one frozen dataclass, its JSON form, its schedules and checks.
+
+:class:`DQNConfig` documents every field (units, meaning); :func:`validate_config`
+refuses settings that cannot train, with a message that says why, before anything
+is built; :func:`epsilon_at` is the exploration schedule. The presets of
+:mod:`learning.presets` are instances of this class.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+from sim.limits import MAX_BUFFER_SIZE, MAX_NUM_ENVS, power_of_ten
+
+
+class ProgressPotential(StrEnum):
+    EUCLIDEAN = "euclidean"  #: the env's own reward (progress mode: Euclidean distance)
+    GEODESIC = "geodesic"  #: progress term replaced by lattice geodesic progress (UavGrid, ArmReach; learning.shaping)
+
+
+class EpsilonSchedule(StrEnum):
+    MULTIPLICATIVE = "multiplicative"  #: thesis: eps *= decay after every episode
+    LINEAR = "linear"  #: linear from start to end over exploration_fraction of the budget
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    env_id: str = "CartPole-v1"
+    """gymnasium id (``mjpath/...`` ids are registered by ``import sim``)."""
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    """keyword arguments for ``gymnasium.make`` (e.g. ``obs_mode``, ``max_steps``)."""
+    seed: int = 0
+    """seeds torch, NumPy, exploration and every env reset."""
+    total_steps: int | None = 100_000
+    """budget in env steps (transitions); exactly one of total_steps / total_episodes."""
+    total_episodes: int | None = None
+    """budget in finished episodes (the thesis counts episodes)."""
+    num_envs: int = 1
+    """envs stepped together per vector step."""
+    hidden: tuple[int, ...] = (64, 64)
+    """hidden layer widths of the Q-network."""
+    dueling: bool = False
+    """dueling value/advantage head."""
+    double_dqn: bool = True
+    """Double-DQN target: online net picks the next action, target net values it."""
+    n_step: int = 1
+    """steps per return in the TD target."""
+    gamma: float = 0.99
+    """discount factor."""
+    learning_rate: float = 1e-3
+    """Adam step size (the thesis' alpha)."""
+    learning_rate_end: float | None = None
+    """step-budget runs: Adam step size falls linearly to this at the end (None = constant)."""
+    batch_size: int = 64
+    """transitions per gradient step."""
+    buffer_size: int = 100_000
+    """replay capacity in transitions."""
+    learning_starts: int = 1_000
+    """env steps collected before the first gradient step."""
+    train_freq: int = 1
+    """vector steps between training phases (SB3's meaning with a vector env)."""
+    gradient_steps: int = 1
+    """gradient steps per training phase."""
+    target_update_interval: int = 1_000
+    """env steps between target-network updates."""
+    tau: float = 1.0
+    """target update rate: 1 = hard copy, < 1 = Polyak averaging."""
+    max_grad_norm: float = 10.0
+    """global gradient-norm clip."""
+    epsilon_schedule: EpsilonSchedule = EpsilonSchedule.MULTIPLICATIVE
+    """exploration schedule."""
+    epsilon_start: float = 1.0
+    """initial exploration rate (the thesis' eps_max)."""
+    epsilon_end: float = 0.01
+    """final exploration rate (eps_min)."""
+    epsilon_decay: float = 0.9995
+    """multiplicative decay per finished episode (eps_decay)."""
+    exploration_fraction: float = 0.5
+    """linear schedule: fraction of the budget over which eps falls to epsilon_end."""
+    normalize_obs: bool = True
+    """map the observation space's finite bounds onto [-1, 1] inside the network."""
+    checkpoint_interval: int = 50_000
+    """env steps between sync points (checkpoints; see the module docstring)."""
+    torch_threads: int = 1
+    """intra-op threads: 1 suits the thesis' 64-wide nets; the 256-wide ``best-*`` presets use 2
+    (a dueling Double-DQN update at batch 512 takes 2.5 ms instead of 4.1 on a quiet 2-core
+    machine). The environment variable ``MJPATH_MAX_TORCH_THREADS`` caps it (parallel test
+    workers)."""
+    progress_potential: ProgressPotential = ProgressPotential.EUCLIDEAN
+    """progress reward's potential during training (UavGrid, ArmReach; see :mod:`learning.shaping`)."""
+    random_start_fraction: float = 0.0
+    """UavGrid: share of training episodes started from a random waypoint (exploring starts)."""
+    policy_ema: float = 0.0
+    """> 0: the saved policy is an exponential moving average of the online weights, updated
+    by this fraction after every gradient step (Polyak averaging; 0 = the online net itself)."""
+    symmetry_augmentation: bool = False
+    """map each replayed transition by a random task symmetry (UavGrid; :mod:`learning.symmetry`)."""
+
+
+def config_to_dict(cfg: DQNConfig) -> dict[str, Any]:
+    """JSON-ready dict of a config."""
+    out = dataclasses.asdict(cfg)
+    out["env_kwargs"] = dict(cfg.env_kwargs)
+    out["hidden"] = list(cfg.hidden)
+    out["epsilon_schedule"] = str(cfg.epsilon_schedule)
+    out["progress_potential"] = str(cfg.progress_potential)
+    return out
+
+
+def config_from_dict(raw: Mapping[str, Any]) -> DQNConfig:
+    """Inverse of :func:`config_to_dict`; unknown keys are a ValueError."""
+    names = {f.name for f in dataclasses.fields(DQNConfig)}
+    unknown = sorted(set(raw) - names)
+    if unknown:
+        raise ValueError(f"unknown DQNConfig field(s): {', '.join(unknown)}")
+    values = dict(raw)
+    if "hidden" in values:
+        values["hidden"] = tuple(int(h) for h in values["hidden"])
+    if "epsilon_schedule" in values:
+        values["epsilon_schedule"] = EpsilonSchedule(values["epsilon_schedule"])
+    if "progress_potential" in values:
+        values["progress_potential"] = ProgressPotential(values["progress_potential"])
+    if "env_kwargs" in values:
+        values["env_kwargs"] = dict(values["env_kwargs"])
+    return DQNConfig(**values)
+
+
+def epsilon_at(cfg: DQNConfig, step: int, episode: int) -> float:
+    """Exploration rate after ``step`` env steps and ``episode`` finished episodes."""
+    if cfg.epsilon_schedule == EpsilonSchedule.MULTIPLICATIVE:
+        return max(cfg.epsilon_end, cfg.epsilon_start * cfg.epsilon_decay**episode)
+    done, budget = (step, cfg.total_steps) if cfg.total_steps else (episode, cfg.total_episodes)
+    frac = min(1.0, done / max(1.0, cfg.exploration_fraction * budget))
+    return cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
+
+
+def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
+    """Refuse settings that cannot train, with a message that says why (ValueError)."""
+    if (cfg.total_steps is None) == (cfg.total_episodes is None):
+        raise ValueError("set exactly one of total_steps and total_episodes")
+    budget = cfg.total_steps if cfg.total_steps is not None else cfg.total_episodes
+    if budget is None or budget < 1:
+        raise ValueError(f"the training budget must be >= 1, got {budget}")
+    max_steps = cfg.total_steps
+    if cfg.total_episodes is not None and episode_limit is not None:
+        max_steps = cfg.total_episodes * episode_limit
+    if max_steps is not None and cfg.learning_starts >= max_steps:
+        raise ValueError(
+            f"learning_starts={cfg.learning_starts} >= the {max_steps} env steps the budget "
+            "allows: the network would never be trained"
+        )
+    checks = [
+        (cfg.num_envs >= 1, f"num_envs must be >= 1, got {cfg.num_envs}"),
+        (
+            cfg.num_envs <= MAX_NUM_ENVS,
+            f"num_envs: {cfg.num_envs} exceeds the limit of {power_of_ten(MAX_NUM_ENVS)}",
+        ),
+        (
+            cfg.buffer_size <= MAX_BUFFER_SIZE,
+            f"buffer_size: {cfg.buffer_size} exceeds the limit of {power_of_ten(MAX_BUFFER_SIZE)}",
+        ),
+        (cfg.batch_size >= 1, f"batch_size must be >= 1, got {cfg.batch_size}"),
+        (
+            cfg.buffer_size >= cfg.batch_size,
+            f"buffer_size={cfg.buffer_size} < batch_size={cfg.batch_size}",
+        ),
+        (
+            cfg.buffer_size >= cfg.num_envs * cfg.n_step,
+            "buffer_size must hold a vector step",
+        ),
+        (cfg.learning_starts >= 0, "learning_starts must be >= 0"),
+        (0.0 <= cfg.gamma <= 1.0, f"gamma must be in [0, 1], got {cfg.gamma}"),
+        (cfg.learning_rate > 0, f"learning_rate must be > 0, got {cfg.learning_rate}"),
+        (cfg.n_step >= 1, f"n_step must be >= 1, got {cfg.n_step}"),
+        (cfg.train_freq >= 1 and cfg.gradient_steps >= 0, "train_freq >= 1, gradient_steps >= 0"),
+        (cfg.target_update_interval >= 1, "target_update_interval must be >= 1"),
+        (0.0 < cfg.tau <= 1.0, f"tau must be in (0, 1], got {cfg.tau}"),
+        (cfg.max_grad_norm > 0, "max_grad_norm must be > 0"),
+        (
+            0.0 <= cfg.epsilon_end <= cfg.epsilon_start <= 1.0,
+            f"need 0 <= epsilon_end <= epsilon_start <= 1, got {cfg.epsilon_end}, {cfg.epsilon_start}",
+        ),
+        (
+            0.0 < cfg.epsilon_decay <= 1.0,
+            f"epsilon_decay must be in (0, 1], got {cfg.epsilon_decay}",
+        ),
+        (0.0 < cfg.exploration_fraction <= 1.0, "exploration_fraction must be in (0, 1]"),
+        (cfg.checkpoint_interval >= cfg.num_envs, "checkpoint_interval must be >= num_envs"),
+        (cfg.torch_threads >= 1, "torch_threads must be >= 1"),
+        (0.0 <= cfg.random_start_fraction <= 1.0, "random_start_fraction must be in [0, 1]"),
+        (0.0 <= cfg.policy_ema < 1.0, "policy_ema must be in [0, 1)"),
+    ]
+    for ok, message in checks:
+        if not ok:
+            raise ValueError(message)
