@@ -170,12 +170,12 @@ def test_dqn_sizes_are_refused_before_the_envs_and_buffer_are_built(
 ):
     import dataclasses
 
-    from learning import dqn
+    from learning import collector, dqn
     from learning.presets import get_preset
 
     built = []
-    make_env = dqn.make_env
-    monkeypatch.setattr(dqn, "make_env", lambda *a, **k: built.append(1) or make_env(*a, **k))
+    make_env = collector.make_env  # the one the DQN's Collector builds its envs with
+    monkeypatch.setattr(collector, "make_env", lambda *a, **k: built.append(1) or make_env(*a, **k))
     cfg = dataclasses.replace(get_preset("thesis-d1").config, **{field: value})
     with pytest.raises(ValueError, match=rf"^{field}: {value} exceeds the limit of"):
         dqn.train(cfg, tmp_path / "run", progress=False)
