@@ -64,6 +64,16 @@ class TrainResult:
     run_dir: Path | None
 
 
+def max_torch_threads(default: int) -> int:
+    """``$MJPATH_MAX_TORCH_THREADS`` (a cap for parallel workers), else ``default``."""
+    text = os.environ.get("MJPATH_MAX_TORCH_THREADS")
+    if text is None:
+        return default
+    if not text.strip().isdigit() or int(text) < 1:
+        raise ValueError(f"MJPATH_MAX_TORCH_THREADS must be a positive integer, got {text!r}")
+    return int(text)
+
+
 @dataclass
 class Progress:
     """The counters of a run; saved at every sync point and restored on resume."""
@@ -205,9 +215,7 @@ def train(
     start_time = time.perf_counter()
     # --- seeding, envs, networks, replay -----------------------------------------------
     rng = seed_everything(cfg.seed)
-    torch.set_num_threads(
-        min(cfg.torch_threads, int(os.environ.get("MJPATH_MAX_TORCH_THREADS", cfg.torch_threads)))
-    )
+    torch.set_num_threads(min(cfg.torch_threads, max_torch_threads(cfg.torch_threads)))
     collector = Collector(cfg, rng)
     learner = Learner(cfg, collector.obs_dim, collector.n_actions)
     run = Progress()

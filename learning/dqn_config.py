@@ -118,6 +118,8 @@ def config_from_dict(raw: Mapping[str, Any]) -> DQNConfig:
     if unknown:
         raise ValueError(f"unknown DQNConfig field(s): {', '.join(unknown)}")
     values = dict(raw)
+    for name, value in values.items():
+        _check_type(name, value)
     if "hidden" in values:
         values["hidden"] = tuple(int(h) for h in values["hidden"])
     if "epsilon_schedule" in values:
@@ -127,6 +129,31 @@ def config_from_dict(raw: Mapping[str, Any]) -> DQNConfig:
     if "env_kwargs" in values:
         values["env_kwargs"] = dict(values["env_kwargs"])
     return DQNConfig(**values)
+
+
+#: what each annotated field accepts from JSON (int fields take no bool, float fields take int)
+_JSON_TYPES = {
+    "int": (int,), "float": (int, float), "bool": (bool,), "str": (str,),
+    "int | None": (int, type(None)), "float | None": (int, float, type(None)),
+}  # fmt: skip
+
+
+def _check_type(name: str, value: Any) -> None:
+    """ValueError naming the field when a JSON value has the wrong type for it."""
+    annotation = {f.name: f.type for f in dataclasses.fields(DQNConfig)}[name]
+    if annotation == "tuple[int, ...]":
+        ok = isinstance(value, list | tuple) and all(
+            isinstance(h, int) and not isinstance(h, bool) for h in value
+        )
+    elif annotation == "Mapping[str, Any]":
+        ok = isinstance(value, Mapping)
+    elif annotation in _JSON_TYPES:
+        allowed = _JSON_TYPES[annotation]
+        ok = isinstance(value, allowed) and (bool in allowed or not isinstance(value, bool))
+    else:  # the enums: their string values
+        ok = isinstance(value, str)
+    if not ok:
+        raise ValueError(f"{name}: expected {annotation}, got {value!r}")
 
 
 def epsilon_at(cfg: DQNConfig, step: int, episode: int) -> float:

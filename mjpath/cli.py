@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib
 import sys
 
+from sim.atomic import OutputError
+
 #: verb -> (module in mjpath.commands, one line for ``mjpath --help``)
 VERBS: dict[str, tuple[str, str]] = {
     "scene": ("scene", "make, validate or describe a scene JSON"),
@@ -46,7 +48,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     module = importlib.import_module(f"mjpath.commands.{VERBS[verb][0]}")
     sys.argv[0] = f"mjpath {verb}"  # argparse names the verb in usage and errors
-    return int(module.main(rest) or 0)
+    try:
+        return int(module.main(rest) or 0)
+    except OutputError as exc:  # any verb: an output path that cannot be written
+        print(f"mjpath {verb}: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ for the videos: the table and reports are still written).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import sys
@@ -37,6 +36,7 @@ from learning.evaluate import (
     trial_seeds,
 )
 from learning.presets import get_preset
+from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 from sim.layouts import describe
 from sim.limits import MAX_TRIALS, bounded_int
@@ -93,7 +93,7 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--preset", default="best-d4")

@@ -39,6 +39,9 @@ MAX_REPEATS = 100
 #: Training or rendered episodes (per-episode metrics are kept in memory).
 MAX_EPISODES = 10**7
 
+#: Training env steps (a budget; nothing is allocated per step but the metrics rows).
+MAX_STEPS = 10**10
+
 #: Replay buffer capacity in transitions: two float32 observation rows each, so
 #: 10^7 transitions of a 40-feature observation are 3.2 GB.
 MAX_BUFFER_SIZE = 10**7

@@ -7,12 +7,12 @@ side in one run; the machine is shared, so compare ratios, not absolutes.
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import pkgutil
 import sys
 
 from mjpath import benchmarks
+from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 
 
@@ -22,7 +22,7 @@ def available() -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     names = available()
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("name", choices=[*names, "all"])
     parser.add_argument("--json", help="also write the numbers to this JSON file")
     args = parser.parse_args(argv)

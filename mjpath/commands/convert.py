@@ -16,10 +16,11 @@ from pathlib import Path
 
 from learning.checkpoint_file import CheckpointError
 from learning.checkpoint_legacy import convert
+from mjpath.parser import ArgumentParser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("old", type=Path, help="the pickled checkpoint of mjpath 0.1")
@@ -29,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         fmt = convert(args.old, args.new, trust=args.trust)
     except (CheckpointError, OSError) as exc:
-        print(f"convert_checkpoint: {exc}", file=sys.stderr)
+        print(f"mjpath convert: error: {exc}", file=sys.stderr)
         return 1
     print(f"{args.new}: {fmt}")
     return 0

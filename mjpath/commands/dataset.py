@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from learning.imitation_data import expert_dataset
+from mjpath.parser import ArgumentParser
 from sim.gridmaps import MapConfig, ObsSpec, map_seeds, maps_from_seeds
 
 
@@ -33,7 +34,7 @@ def spec_from_args(args: argparse.Namespace) -> ObsSpec:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--maps", type=int, required=True, help="number of random maps")
     parser.add_argument("--root", type=int, default=0, help="map seed root")
     parser.add_argument("--density", type=float, nargs=2, default=(0.1, 0.4))
@@ -48,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         ds.save(args.out)
     except (ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath dataset: error: {exc}", file=sys.stderr)
         return 1
     print(f"wrote {args.out}: {len(ds)} samples x {ds.X.shape[1]} features from {args.maps} maps")
     return 0

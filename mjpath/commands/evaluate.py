@@ -13,7 +13,6 @@ an unknown env or an unavailable mode; 2 for bad arguments.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -23,11 +22,12 @@ import gymnasium as gym
 from learning import runs
 from learning.dqn import make_env
 from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
+from mjpath.parser import ArgumentParser
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of a trained DQN")
     source.add_argument("--planner", choices=["astar", "optimal", "rrt_connect", "rrt", "prm"],
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         report = evaluate(env_id, policy, trials=args.trials, repeats=args.repeats, seed=args.seed,
                           env_kwargs=env_kwargs, mode=args.mode)  # fmt: skip
     except (ValueError, RuntimeError, runs.CheckpointError, gym.error.Error) as exc:
-        print(f"evaluate.py: error: {exc}", file=sys.stderr)
+        print(f"mjpath evaluate: error: {exc}", file=sys.stderr)
         return 1
     out = report.to_dict()
     if args.checkpoint is not None:

@@ -21,7 +21,6 @@ training). Exit 1 with one line on a user error.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -34,13 +33,14 @@ from learning.imitation_dqn import QNavNet, train_gridnav_dqn
 from learning.imitation_eval import evaluate_navigator
 from learning.seeding import seed_everything
 from mjpath.commands.dataset import add_spec_args, spec_from_args
+from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 from sim.gridmaps import map_seeds, maps_from_seeds
 from sim.paths import external_data_dir
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument(
         "--algo", choices=["bc", "dagger", "dqn", "astar", "optimistic", "random"], default="bc"
     )
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         write_json_atomic(run_dir / "eval.json", report)
     except (ValueError, OSError, KeyError, TypeError, RuntimeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath imitate: error: {exc}", file=sys.stderr)
         return 1
     r = report["rollout"]
     eff = "n/a" if r["path_efficiency"] is None else f"{r['path_efficiency']:.3f}"

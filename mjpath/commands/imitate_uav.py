@@ -18,7 +18,6 @@ Exit 1 with one line on a user error.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -38,12 +37,13 @@ from learning.imitation_uav import (
 )
 from learning.imitation_uav_policy import CHECKPOINT_FORMAT as UAV_CHECKPOINT_FORMAT
 from learning.seeding import seed_everything
+from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 from sim.limits import MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=["bc", "dagger", "expert"], default="dagger")
     p.add_argument("--layout", default="d4", help="d4, d3, clutter, empty")
     p.add_argument("--delta", type=float, default=0.5, help="lattice step (m)")
@@ -125,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         write_json_atomic(run_dir / "config.json", config)
         write_json_atomic(run_dir / "eval.json", report)
     except (ValueError, OSError, KeyError, TypeError, RuntimeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath imitate-uav: error: {exc}", file=sys.stderr)
         return 1
     r = report["rollout"]
     eff = "n/a" if r["path_efficiency"] is None else f"{r['path_efficiency']:.3f}"

@@ -14,12 +14,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from mjpath.parser import ArgumentParser
 from planners import astar, movingai
 from sim.atomic import write_json_atomic
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--map", required=True, type=Path, help="MovingAI .map file")
     p.add_argument("--scen", required=True, type=Path, help="MovingAI .scen file for that map")
     p.add_argument("--json", type=Path, default=None, help="write the summary + mismatches here")
@@ -43,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, movingai.MovingAIFormatError, ValueError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         where = f": {exc.filename}" if isinstance(exc, OSError) and exc.filename else ""
-        print(f"movingai: error: {reason}{where}", file=sys.stderr)
+        print(f"mjpath movingai: error: {reason}{where}", file=sys.stderr)
         return 2
 
     summary = movingai.summarize(results, preprocess_s=search.preprocess_s)
@@ -80,7 +81,9 @@ def main(argv: list[str] | None = None) -> int:
         try:
             write_json_atomic(args.json, payload)
         except OSError as exc:
-            print(f"movingai: error: cannot write {args.json}: {exc.strerror}", file=sys.stderr)
+            print(
+                f"mjpath movingai: error: cannot write {args.json}: {exc.strerror}", file=sys.stderr
+            )
             return 2
     return 1 if bad else 0
 

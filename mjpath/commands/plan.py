@@ -12,9 +12,9 @@ found (and no output file is written).
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 from sim.planning import PlanningError, UavPlanner, path_file, plan_uav
 from sim.scene import SceneError, load_scene
@@ -22,7 +22,7 @@ from sim.world import check_scene
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", required=True)
     parser.add_argument("--planner", required=True, help=", ".join(p.value for p in UavPlanner))
     parser.add_argument("--seed", type=int, default=0)
@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         if not result.success:
             raise PlanningError(f"{args.planner} found no path from start to goal")
     except (SceneError, PlanningError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath plan: error: {exc}", file=sys.stderr)
         return 1
     write_json_atomic(args.out, path_file(scene, result))
     print(

@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from mjpath.parser import ArgumentParser
 from sim.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
 from sim.mjutil import MujocoWarning
 from sim.render import CameraMode, Quality, RenderError
@@ -77,7 +78,7 @@ def record_policy(args: argparse.Namespace) -> int:
                            camera=CameraMode(args.camera), quality=Quality(args.quality))  # fmt: skip
         info = render_episodes_video(episodes, args.out, cfg, world=world)
     except (CheckpointError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath render: error: {exc}", file=sys.stderr)
         return 1
     found = sum(t.found for t in trials)
     print(
@@ -87,7 +88,7 @@ def record_policy(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", help="scene JSON")
     parser.add_argument("--path", help="path JSON (mjpath plan)")
     parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
@@ -141,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
                 runs.append((name, replay(scene, path, ReplayConfig(), world=world)))
             info = render_compare_video(scene, runs, args.out, cfg, world=world)
     except (SceneError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath render: error: {exc}", file=sys.stderr)
         return 1
     print(
         f"wrote {info.path}: {info.frames} frames {info.width}x{info.height} @ {info.fps} fps "

@@ -11,9 +11,9 @@ no contact); 3 when it was flown but reached no goal or touched an obstacle;
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 from sim.control import UavControlConfig
 from sim.mjutil import MujocoWarning
@@ -23,7 +23,7 @@ from sim.world import check_scene
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", required=True, help="scene JSON (mjpath scene)")
     parser.add_argument("--path", required=True, help="path JSON (mjpath plan)")
     parser.add_argument("--json", help="write the report here (atomically)")
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         report = replay(scene, plan.waypoints, ReplayConfig(control=control), world=world)
     except (SceneError, ReplayError, MujocoWarning, ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath replay: error: {exc}", file=sys.stderr)
         return 1
     payload = report.to_dict() if args.trajectory else {**report.summary()}
     payload["contacts"] = [c.to_dict() for c in report.contacts]
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             write_json_atomic(args.json, payload)
         except OSError as exc:
-            print(f"error: {args.json}: {exc.strerror}", file=sys.stderr)
+            print(f"mjpath replay: error: {args.json}: {exc.strerror}", file=sys.stderr)
             return 1
     s = report.summary()
     ttg = "never" if s["time_to_goal"] is None else f"{s['time_to_goal']:.2f} s"

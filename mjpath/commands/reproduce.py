@@ -22,7 +22,6 @@ row, figure and paragraph it did not re-measure.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import os
@@ -36,11 +35,12 @@ from learning import runs
 from learning.experiments import EXPERIMENTS, available, path_figure, quick_config, run_cell
 from learning.presets import get_preset
 from learning.results_table import publish_section, render_section
+from mjpath.parser import ArgumentParser
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--quick", action="store_true", help="tiny budgets, 1 seed, 100 trials (<= 5 min)"
     )

@@ -10,18 +10,18 @@ unsolvable layout (no traceback, no output file written); 2 for bad arguments.
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
 
+from mjpath.parser import ArgumentParser
 from sim.layouts import Layout, LayoutConfig, LayoutError, describe, random_scene, solvable
 from sim.scene import SceneError, load_scene, save_scene
 from sim.world import check_scene
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     rnd = sub.add_parser("random", help="write a seeded random solvable scene")
     rnd.add_argument("--layout", choices=[x.value for x in Layout], required=True)
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
             print("\n".join(describe(scene, world)))
         return 0
     except (SceneError, LayoutError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"mjpath scene: error: {exc}", file=sys.stderr)
         return 1
 
 

@@ -26,7 +26,8 @@ from learning.dqn import train
 from learning.dqn_config import DQNConfig, config_from_dict
 from learning.evaluate import QPolicy, evaluate
 from learning.presets import PRESETS, apply_overrides, get_preset
-from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_TRIALS, bounded_int
+from mjpath.parser import ArgumentParser
+from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_STEPS, MAX_TRIALS, bounded_int
 
 
 def build_config(args: argparse.Namespace) -> DQNConfig:
@@ -49,7 +50,7 @@ def build_config(args: argparse.Namespace) -> DQNConfig:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", help="gymnasium id (default: the preset's)")
     parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
     parser.add_argument("--seed", type=int, default=0)
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=bounded_int(MAX_EPISODES), help="budget in episodes")
-    budget.add_argument("--steps", type=int, help="budget in env steps")
+    budget.add_argument("--steps", type=bounded_int(MAX_STEPS), help="budget in env steps")
     parser.add_argument(
         "--set",
         action="append",
@@ -109,10 +110,10 @@ def main(argv: list[str] | None = None) -> int:
                 file=sys.stderr,
             )
     except (ValueError, runs.CheckpointError, gym.error.Error) as exc:
-        print(f"train.py: error: {exc}", file=sys.stderr)
+        print(f"mjpath train: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("train.py: interrupted; resume with --resume --out <run folder>", file=sys.stderr)
+        print("mjpath train: interrupted; resume with --resume --out <run folder>", file=sys.stderr)
         return 130
     return 0
 

@@ -1,0 +1,20 @@
+"""The argument parser every verb uses: a bad argument is one line on stderr, exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` whose errors are one line (no usage block).
+
+    argparse prints the whole usage before the error; for a command line with a
+    dozen options that buries the one line that says what is wrong. The usage is
+    one ``--help`` away, and the line says so.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(2)

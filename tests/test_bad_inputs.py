@@ -1,0 +1,443 @@
+"""Every CLI on bad input: exit non-zero, one line on stderr naming the field or file,
+no traceback, no output file, an answer within seconds (issue 12, item 7).
+
+Each case runs ``mjpath <verb> ...`` in process (``mjpath.cli.main``) with a fresh
+output path; a few run as subprocesses where the environment itself is the bad
+input. The malicious checkpoints carry a pickle payload that would create a
+marker file: the marker must never appear.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pickle
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from mjpath.cli import main as mjpath
+
+SECONDS = 10.0  #: an answer within this, on a loaded 2-core machine
+
+
+class _Payload:
+    """Unpickling it runs ``touch MARKER``: what a hostile checkpoint would do."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory) -> dict[str, Path]:
+    """Good inputs to spoil: a D4 scene, its A* path, a D1 DQN checkpoint and run."""
+    from learning.dqn import train
+    from learning.presets import get_preset
+
+    d = tmp_path_factory.mktemp("good")
+    assert (
+        mjpath(["scene", "random", "--layout", "d4", "--seed", "0", "--out", str(d / "s.json")])
+        == 0
+    )
+    assert (
+        mjpath(["scene", "random", "--layout", "d4", "--seed", "1", "--out", str(d / "s1.json")])
+        == 0
+    )
+    assert (
+        mjpath(
+            ["plan", "--scene", str(d / "s.json"), "--planner", "astar", "--out", str(d / "p.json")]
+        )
+        == 0
+    )
+    cfg = dataclasses.replace(get_preset("best-d1").config, total_steps=300, learning_starts=100,
+                              checkpoint_interval=300, hidden=(8,), buffer_size=1000, batch_size=8)  # fmt: skip
+    train(cfg, d / "run")
+    return {"scene": d / "s.json", "other_scene": d / "s1.json", "path": d / "p.json",
+            "ckpt": d / "run" / "checkpoint.safetensors", "run": d / "run"}  # fmt: skip
+
+
+def _write(tmp: Path, name: str, content: bytes | str | object) -> Path:
+    path = tmp / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    elif isinstance(content, str):
+        path.write_text(content)
+    else:
+        path.write_text(json.dumps(content))
+    return path
+
+
+def _scene(files, **changes) -> dict:
+    raw = json.loads(files["scene"].read_text())
+    raw.update(changes)
+    return raw
+
+
+def _path(files, **changes) -> dict:
+    raw = json.loads(files["path"].read_text())
+    raw.update(changes)
+    return raw
+
+
+def _truncated(path: Path) -> bytes:
+    data = path.read_bytes()
+    return data[: len(data) // 2]
+
+
+def _pickle_checkpoint(tmp: Path, marker: Path) -> bytes:
+    target = tmp / "evil.bin"
+    torch.save({"format": "mjpath-dqn-v2", "x": _Payload(marker)}, target)
+    return target.read_bytes()
+
+
+# (id, argv template, {name: content}, the word the one line must contain)
+# In argv, "{name}" is a file made from the content, "{out}" the output path,
+# "{scene}", "{path}", "{ckpt}", "{other_scene}", "{run}" the good inputs.
+CASES = [
+    ("scene-empty", ["scene", "validate", "{bad}"], {"bad": b""}, "bad"),
+    ("scene-truncated", ["scene", "validate", "{bad}"], {"bad": "trunc:scene"}, "bad"),
+    ("scene-random-bytes", ["scene", "validate", "{bad}"], {"bad": os.urandom(256)}, "bad"),
+    (
+        "scene-nan",
+        ["scene", "validate", "{bad}"],
+        {"bad": "scene:workspace=[NaN, 3, 3]"},
+        "workspace",
+    ),
+    (
+        "scene-huge",
+        ["scene", "validate", "{bad}"],
+        {"bad": "scene:workspace=[1e6, 1e6, 1e6]"},
+        "workspace",
+    ),
+    (
+        "scene-wrong-type",
+        ["scene", "validate", "{bad}"],
+        {"bad": 'scene:workspace="abc"'},
+        "workspace",
+    ),
+    (
+        "scene-obstacles-type",
+        ["scene", "info", "{bad}"],
+        {"bad": 'scene:obstacles={"a": 1}'},
+        "obstacles",
+    ),
+    ("scene-missing", ["scene", "validate", "{missing}"], {}, "missing"),
+    (
+        "scene-random-unwritable",
+        ["scene", "random", "--layout", "d4", "--seed", "0", "--out", "{nodir}/s.json"],
+        {},
+        "afile",
+    ),
+    (
+        "scene-bad-layout",
+        ["scene", "random", "--layout", "bogus", "--seed", "0", "--out", "{out}"],
+        {},
+        "layout",
+    ),
+    (
+        "plan-truncated-scene",
+        ["plan", "--scene", "{bad}", "--planner", "astar", "--out", "{out}"],
+        {"bad": "trunc:scene"},
+        "bad",
+    ),
+    (
+        "plan-bad-planner",
+        ["plan", "--scene", "{scene}", "--planner", "bogus", "--out", "{out}"],
+        {},
+        "planner",
+    ),
+    (
+        "plan-start-in-box",
+        ["plan", "--scene", "{bad}", "--planner", "astar", "--out", "{out}"],
+        {"bad": 'scene:start="in_obstacle"'},
+        "start",
+    ),
+    (
+        "plan-unwritable",
+        ["plan", "--scene", "{scene}", "--planner", "astar", "--out", "{nodir}/p.json"],
+        {},
+        "afile",
+    ),
+    (
+        "replay-truncated-path",
+        ["replay", "--scene", "{scene}", "--path", "{bad}", "--json", "{out}"],
+        {"bad": "trunc:path"},
+        "bad",
+    ),
+    (
+        "replay-other-scene",
+        ["replay", "--scene", "{other_scene}", "--path", "{path}", "--json", "{out}"],
+        {},
+        "scene",
+    ),
+    (
+        "replay-nan-waypoint",
+        ["replay", "--scene", "{scene}", "--path", "{bad}", "--json", "{out}"],
+        {"bad": "path:nan"},
+        "waypoints",
+    ),
+    (
+        "replay-waypoints-type",
+        ["replay", "--scene", "{scene}", "--path", "{bad}", "--json", "{out}"],
+        {"bad": 'path:waypoints="x"'},
+        "waypoints",
+    ),
+    (
+        "replay-path-is-a-scene",
+        ["replay", "--scene", "{scene}", "--path", "{scene}", "--json", "{out}"],
+        {},
+        "s.json",
+    ),
+    (
+        "render-random-ckpt",
+        ["render", "--checkpoint", "{bad}", "--out", "{out}"],
+        {"bad": os.urandom(512)},
+        "bad",
+    ),
+    (
+        "render-malicious-ckpt",
+        ["render", "--checkpoint", "{bad}", "--out", "{out}"],
+        {"bad": "evil"},
+        "bad",
+    ),
+    (
+        "render-huge-width",
+        ["render", "--scene", "{scene}", "--path", "{path}", "--width", "100000", "--out", "{out}"],
+        {},
+        "width",
+    ),
+    (
+        "render-unwritable",
+        ["render", "--scene", "{scene}", "--path", "{path}", "--out", "{nodir}/v.mp4"],
+        {},
+        "afile",
+    ),
+    ("train-bad-preset", ["train", "--preset", "bogus", "--out", "{out}"], {}, "preset"),
+    (
+        "train-bad-set",
+        ["train", "--preset", "best-d1", "--set", "learning_rate=abc", "--out", "{out}"],
+        {},
+        "learning_rate",
+    ),
+    (
+        "train-negative-steps",
+        ["train", "--preset", "best-d1", "--steps", "-5", "--out", "{out}"],
+        {},
+        "steps",
+    ),
+    (
+        "train-resume-nothing",
+        ["train", "--preset", "best-d1", "--resume", "--out", "{out}"],
+        {},
+        "resume",
+    ),
+    (
+        "train-resume-malicious",
+        ["train", "--preset", "best-d1", "--resume", "--out", "{evilrun}"],
+        {},
+        "resume",
+    ),
+    (
+        "evaluate-truncated-ckpt",
+        ["evaluate", "--checkpoint", "{bad}", "--trials", "2", "--json", "{out}"],
+        {"bad": "trunc:ckpt"},
+        "bad",
+    ),
+    (
+        "evaluate-other-env",
+        [
+            "evaluate",
+            "--checkpoint",
+            "{ckpt}",
+            "--env",
+            "mjpath/UavGrid-D4-v0",
+            "--trials",
+            "2",
+            "--json",
+            "{out}",
+        ],
+        {},
+        "obs_dim",
+    ),
+    (
+        "evaluate-huge-trials",
+        ["evaluate", "--checkpoint", "{ckpt}", "--trials", "1000000000", "--json", "{out}"],
+        {},
+        "trials",
+    ),
+    (
+        "evaluate-malicious-ckpt",
+        ["evaluate", "--checkpoint", "{bad}", "--trials", "2", "--json", "{out}"],
+        {"bad": "evil"},
+        "bad",
+    ),
+    (
+        "evaluate-pickle-ckpt",
+        ["evaluate", "--checkpoint", "{bad}", "--trials", "2", "--json", "{out}"],
+        {"bad": "evilpickle"},
+        "bad",
+    ),
+    (
+        "evaluate-unwritable-json",
+        ["evaluate", "--checkpoint", "{ckpt}", "--trials", "2", "--json", "{nodir}/e.json"],
+        {},
+        "afile",
+    ),
+    (
+        "movingai-missing-map",
+        ["movingai", "--map", "{missing}", "--scen", "{missing}", "--json", "{out}"],
+        {},
+        "missing",
+    ),
+    (
+        "movingai-garbage-map",
+        ["movingai", "--map", "{bad}", "--scen", "{bad}", "--json", "{out}"],
+        {"bad": os.urandom(300)},
+        "bad",
+    ),
+    (
+        "movingai-huge-map",
+        ["movingai", "--map", "{bad}", "--scen", "{bad}", "--json", "{out}"],
+        {"bad": "type octile\nheight 100000\nwidth 100000\nmap\n"},
+        "100000",
+    ),
+    (
+        "imitate-random-ckpt",
+        ["imitate", "--checkpoint", "{bad}", "--eval-maps", "2", "--out", "{out}"],
+        {"bad": os.urandom(64)},
+        "bad",
+    ),
+    (
+        "imitate-uav-dqn-ckpt",
+        ["imitate-uav", "--checkpoint", "{ckpt}", "--eval-trials", "2", "--out", "{out}"],
+        {},
+        "checkpoint",
+    ),
+    ("reproduce-bad-experiment", ["reproduce", "--only", "ZZ", "--runs", "{out}"], {}, "only"),
+    (
+        "reproduce-huge-trials",
+        ["reproduce", "--trials", "1000000000", "--runs", "{out}"],
+        {},
+        "trials",
+    ),
+    ("convert-without-trust", ["convert", "{bad}", "{out}"], {"bad": "evil"}, "trust"),
+    ("unknown-verb", ["fly"], {}, "fly"),
+]
+
+
+def _materialise(tmp: Path, files: dict[str, Path], spec: str | bytes, marker: Path) -> bytes | str:
+    """The bad file's bytes from its short description in CASES."""
+    if isinstance(spec, bytes):
+        return spec
+    if spec == "evil":
+        return pickle.dumps(_Payload(marker), protocol=2)
+    if spec == "evilpickle":
+        return _pickle_checkpoint(tmp, marker)
+    if spec.startswith("trunc:"):
+        return _truncated(files[spec[6:]])
+    if spec.startswith("scene:"):
+        key, value = spec[6:].split("=", 1)
+        raw = _scene(files)
+        if value == '"in_obstacle"':  # a box around the start
+            x, y, z = raw["start"]
+            box = {"type": "box", "center": [0.2, y, z], "size": [0.4, 0.4, 0.4]}
+            return json.dumps({**raw, "obstacles": [*raw["obstacles"], box]})
+        text = json.dumps(raw)
+        return text.replace(json.dumps({key: raw[key]})[1:-1], f'"{key}": {value}')
+    if spec == "path:nan":
+        raw = _path(files)
+        raw["waypoints"][1][0] = float("nan")
+        return json.dumps(raw)
+    if spec.startswith("path:"):
+        key, value = spec[5:].split("=", 1)
+        return json.dumps({**_path(files), key: json.loads(value)})
+    return spec
+
+
+@pytest.mark.parametrize(
+    ("argv", "contents", "word"), [c[1:] for c in CASES], ids=[c[0] for c in CASES]
+)
+def test_bad_input_is_one_line_nonzero_no_traceback_no_output(
+    argv, contents, word, files, tmp_path, capsys
+):
+    marker = tmp_path / "MARKER"
+    out = tmp_path / "out"
+    names = {k: str(v) for k, v in files.items()}
+    afile = (
+        tmp_path / "afile"
+    )  # "{nodir}/x" is a path under a regular file: unwritable, even for root
+    afile.write_text("")
+    names.update(out=str(out), missing=str(tmp_path / "missing"), nodir=str(afile))
+    evilrun = tmp_path / "evilrun"
+    evilrun.mkdir()
+    (evilrun / "resume.safetensors").write_bytes(pickle.dumps(_Payload(marker), protocol=2))
+    names["evilrun"] = str(evilrun)
+    for name, spec in contents.items():
+        data = _materialise(tmp_path, files, spec, marker)
+        path = tmp_path / name
+        path.write_bytes(data if isinstance(data, bytes) else data.encode())
+        names[name] = str(path)
+    args = [a.format(**names) for a in argv]
+    before = {p for p in tmp_path.rglob("*")}
+    t0 = time.perf_counter()
+    try:
+        code = mjpath(args)
+    except SystemExit as exc:  # argparse
+        code = exc.code
+    seconds = time.perf_counter() - t0
+    err = capsys.readouterr().err
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert code not in (0, None), f"exit {code} for {args}"
+    assert len(lines) == 1, f"stderr should be one line, got {lines}"
+    assert "Traceback" not in err
+    assert word in lines[0], f"{word!r} not named in {lines[0]!r}"
+    assert not marker.exists(), "a checkpoint ran code"
+    assert {p for p in tmp_path.rglob("*")} <= before, "an output file was written"
+    assert not out.exists() and afile.read_text() == ""
+    assert seconds < SECONDS, f"took {seconds:.1f} s"
+
+
+@pytest.mark.parametrize(
+    ("env", "argv", "word"),
+    [
+        (
+            {"MUJOCO_GL": "bogus"},
+            ["render", "--scene", "{scene}", "--path", "{path}", "--out", "{out}"],
+            "MUJOCO_GL",
+        ),
+        (
+            {"MJPATH_MAX_TORCH_THREADS": "many"},
+            ["train", "--preset", "best-d1", "--steps", "200", "--out", "{out}"],
+            "MJPATH_MAX_TORCH_THREADS",
+        ),
+        (
+            {"MJPATH_MAX_TORCH_THREADS": "0"},
+            ["train", "--preset", "best-d1", "--steps", "200", "--out", "{out}"],
+            "MJPATH_MAX_TORCH_THREADS",
+        ),
+    ],
+    ids=["mujoco-gl-bogus", "torch-threads-word", "torch-threads-zero"],
+)
+def test_bad_environment_variables(env, argv, word, files, tmp_path):
+    out = tmp_path / "out"
+    args = [a.format(**{k: str(v) for k, v in files.items()}, out=str(out)) for a in argv]
+    proc = subprocess.run([sys.executable, "-m", "mjpath", *args], env={**os.environ, **env}, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert proc.returncode == 1 and len(lines) == 1 and word in lines[0], proc.stderr
+    assert not out.exists()
+
+
+def test_the_cases_cover_every_cli():
+    verbs = {c[1][0] for c in CASES}
+    assert {"scene", "plan", "replay", "render", "train", "evaluate", "movingai", "imitate", "imitate-uav",
+            "reproduce", "convert"} <= verbs  # fmt: skip
+    assert len(CASES) >= 30
