@@ -202,7 +202,7 @@ class TrialResult:
 
 @dataclass
 class EvalReport:
-    """The JSON written by ``scripts/evaluate.py`` (see the module docstring)."""
+    """The JSON written by ``mjpath evaluate`` (see the module docstring)."""
 
     env_id: str
     env_kwargs: dict[str, Any]

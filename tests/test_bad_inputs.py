@@ -347,7 +347,7 @@ def _materialise(tmp: Path, files: dict[str, Path], spec: str | bytes, marker: P
         key, value = spec[6:].split("=", 1)
         raw = _scene(files)
         if value == '"in_obstacle"':  # a box around the start
-            x, y, z = raw["start"]
+            _, y, z = raw["start"]
             box = {"type": "box", "center": [0.2, y, z], "size": [0.4, 0.4, 0.4]}
             return json.dumps({**raw, "obstacles": [*raw["obstacles"], box]})
         text = json.dumps(raw)
