@@ -45,7 +45,7 @@ def test_issue_repro_scene_validate_names_workspace_and_allocates_nothing(tmp_pa
     )
     assert result.returncode == 1
     assert result.stderr.strip().splitlines() == [
-        "error: workspace: a lattice of 2000001^3 points (delta 0.5 m) exceeds the limit of 10^7"
+        "mjpath scene: error: workspace: a lattice of 2000001^3 points (delta 0.5 m) exceeds the limit of 10^7"
     ]
     assert time.perf_counter() - t0 < 60
 

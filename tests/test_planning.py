@@ -89,7 +89,9 @@ def test_unreachable_goal_fails_cleanly():
 @pytest.mark.parametrize("planner", SAMPLING)
 def test_sampling_paths_are_free_when_rechecked_at_1mm(d4, planner):
     scene, world = d4
-    kwargs = {"max_iterations": 3000}
+    # the wall-clock safety net would cut a loaded machine's run short and break the
+    # determinism asserted below: the iteration budget is what this test fixes
+    kwargs = {"max_iterations": 3000, "time_limit_s": 600.0}
     if UavPlanner(planner) in (
         UavPlanner.RRT_STAR,
         UavPlanner.INFORMED_RRT_STAR,

@@ -213,7 +213,7 @@ def test_render_cli(tmp_path, case, capsys):
     (tmp_path / "p.json").write_text("[]")
     args[3], args[5] = str(tmp_path / "p.json"), str(bad)
     assert cli.main(args) == 1
-    assert capsys.readouterr().err.startswith("error:")
+    assert capsys.readouterr().err.startswith("mjpath render: error:")
     assert not bad.exists() and not list(tmp_path.glob(".*tmp*"))
 
 

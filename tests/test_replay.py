@@ -204,6 +204,6 @@ def test_replay_cli_writes_report_and_refuses_bad_input(tmp_path, d4, capsys):
     path_file.write_text(json.dumps({"waypoints": [[0, 0]]}))
     assert main(["--scene", str(scene_file), "--path", str(path_file), "--json", str(bad_out)]) == 1
     err = capsys.readouterr().err
-    assert err.startswith("error:") and err.count("\n") == 1
+    assert err.startswith("mjpath replay: error:") and err.count("\n") == 1
     assert not bad_out.exists()
     assert not list(tmp_path.glob(".*tmp"))

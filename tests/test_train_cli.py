@@ -52,7 +52,7 @@ def test_resume_of_a_finished_run_keeps_its_metrics(tmp_path):
 def test_user_errors_exit_1_with_one_line(tmp_path, capsys, argv, message):
     assert train_cli.main([*SMALL, "--out", str(tmp_path / "r"), *argv]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and message in err[0] and err[0].startswith("train.py: error:")
+    assert len(err) == 1 and message in err[0] and err[0].startswith("mjpath train: error:")
     assert not (tmp_path / "r" / "checkpoint.safetensors").exists()
 
 
