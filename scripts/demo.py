@@ -35,10 +35,10 @@ from learning.evaluate import (
 )
 from learning.presets import get_preset
 from sim.atomic import write_json_atomic
+from sim.gl import RenderError
 from sim.layouts import describe
 from sim.limits import MAX_TRIALS, bounded_int
 from sim.plots import plot_path_3d
-from sim.render import RenderError
 from sim.replay import ReplayConfig, replay
 from sim.video import RenderConfig, render_compare_video, render_path_video
 from sim.world import World

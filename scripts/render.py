@@ -22,9 +22,11 @@ import time
 
 import numpy as np
 
+from sim.cameras import CameraMode
+from sim.gl import RenderError
 from sim.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
 from sim.mjutil import MujocoWarning
-from sim.render import CameraMode, Quality, RenderError
+from sim.render import Quality
 from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
 from sim.scene import Scene, SceneError, load_scene
 from sim.video import RenderConfig

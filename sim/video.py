@@ -17,16 +17,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from sim.render import (
-    CameraMode,
-    ChaseCamera,
-    FrameRenderer,
-    Overlay,
-    OverlayStyle,
-    Quality,
-    RenderError,
-    three_quarter_camera,
-)
+from sim.cameras import CameraMode, ChaseCamera, three_quarter_camera
+from sim.gl import RenderError
+from sim.overlays import Overlay, OverlayStyle
+from sim.render import FrameRenderer, Quality
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-from sim.render import gl_available
+from sim.gl import gl_available
 from tests.conftest import REPO
 
 

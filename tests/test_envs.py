@@ -105,8 +105,8 @@ def test_async_vector_env_steps(env_id):
 
 @pytest.mark.parametrize("env_id", [i for i in IDS if "GridNav" not in i])
 def test_rgb_array_render_gives_a_frame(env_id):
-    render = pytest.importorskip("sim.render")
-    ok, why = render.gl_available()
+    gl = pytest.importorskip("sim.gl")
+    ok, why = gl.gl_available()
     if not ok:
         pytest.skip(why)
     env = gym.make(env_id, render_mode="rgb_array")

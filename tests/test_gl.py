@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from sim import gl, render
-from sim.render import RenderError
+from sim import gl
+from sim.gl import RenderError
 from tests.conftest import REPO
 
 
@@ -73,11 +73,11 @@ def test_unusable_gl_names_each_backend_tried_on_one_line(monkeypatch):
         def GLContext(self, width, height):
             raise OSError(f"cannot load lib{self.name}\nsecond line")
 
-    monkeypatch.setattr(render, "_working_backend", None)
-    monkeypatch.setattr(render.importlib, "import_module", lambda name: Broken(name.split(".")[-1]))
+    monkeypatch.setattr(gl, "_working_backend", None)
+    monkeypatch.setattr(gl.importlib, "import_module", lambda name: Broken(name.split(".")[-1]))
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
     with pytest.raises(RenderError) as err:
-        render._gl_context(16, 16)
+        gl.gl_context(16, 16)
     message = str(err.value)
     assert "\n" not in message
     assert message.startswith("MUJOCO_GL='osmesa': no OpenGL context")

@@ -10,15 +10,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim import render, video
+from sim import gl, render, video
+from sim.cameras import three_quarter_camera
+from sim.gl import RenderError, gl_available
+from sim.overlays import Overlay
 from sim.plots import plot_path_3d
-from sim.render import (
-    FrameRenderer,
-    Overlay,
-    RenderError,
-    gl_available,
-    three_quarter_camera,
-)
+from sim.render import FrameRenderer
 from sim.replay import replay
 from sim.scene import save_scene
 from sim.video import RenderConfig, render_path_video
@@ -164,11 +161,11 @@ def test_render_frame_for_envs_uses_model_cameras():
 
 
 def test_missing_gl_is_one_clear_error(monkeypatch):
-    monkeypatch.setattr(render, "_BACKENDS", ("no_such_backend",))
-    monkeypatch.setattr(render, "_working_backend", None)
+    monkeypatch.setattr(gl, "OFFSCREEN", ("no_such_backend",))
+    monkeypatch.setattr(gl, "_working_backend", None)
     monkeypatch.setenv("MUJOCO_GL", "no_such_backend")
     with pytest.raises(RenderError, match="no OpenGL context"):
-        render._gl_context(16, 16)
+        gl.gl_context(16, 16)
 
 
 def test_bad_video_settings_are_refused():

@@ -17,15 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.cameras import three_quarter_camera
+from sim.gl import gl_available
 from sim.layouts import Layout, LayoutConfig, random_scene
+from sim.overlays import Overlay
 from sim.planning import plan_lattice
-from sim.render import (
-    FrameRenderer,
-    Overlay,
-    Quality,
-    gl_available,
-    three_quarter_camera,
-)
+from sim.render import FrameRenderer, Quality
 from sim.replay import replay
 from sim.video import RenderConfig, VideoWriter, replay_frames
 from sim.world import World
