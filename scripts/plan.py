@@ -16,7 +16,8 @@ import argparse
 import sys
 
 from sim.atomic import write_json_atomic
-from sim.planning import PlanningError, UavPlanner, path_file, plan_uav
+from sim.pathfile import path_file
+from sim.planning import PlanningError, UavPlanner, plan_uav
 from sim.scene import SceneError, load_scene
 from sim.world import check_scene
 

@@ -26,8 +26,9 @@ from sim.cameras import CameraMode
 from sim.gl import RenderError
 from sim.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
 from sim.mjutil import MujocoWarning
+from sim.pathfile import load_path_file
 from sim.render import Quality
-from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
+from sim.replay import ReplayConfig, ReplayError, replay
 from sim.scene import Scene, SceneError, load_scene
 from sim.video import RenderConfig
 from sim.world import World, check_scene

@@ -17,7 +17,8 @@ import sys
 from sim.atomic import write_json_atomic
 from sim.control import UavControlConfig
 from sim.mjutil import MujocoWarning
-from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
+from sim.pathfile import load_path_file
+from sim.replay import ReplayConfig, ReplayError, replay
 from sim.scene import SceneError, load_scene
 from sim.world import check_scene
 

@@ -32,7 +32,6 @@ from scipy.sparse.csgraph import dijkstra
 from planners.base import PlanResult
 from sim import lattice_graph
 from sim.lattice import MOVES_26, THESIS_MOVES
-from sim.scene import Scene
 from sim.world import World
 
 #: The +z, +y, +x thesis moves: the "forward" half of the undirected edge table.
@@ -300,20 +299,6 @@ def plan_uav(
     else:
         result = plan_continuous(world, kind.value, seed=seed, **kwargs)
     return smooth(world, result) if smoothed else result
-
-
-def path_file(scene: Scene, result: PlanResult) -> dict[str, Any]:
-    """The ``path.json`` payload that ``scripts/replay.py`` and ``render.py`` read."""
-    return {
-        "waypoints": result.path.tolist(),
-        "planner": result.planner,
-        "success": result.success,
-        "cost": result.cost if np.isfinite(result.cost) else None,
-        "time_s": result.time_s,
-        "expanded": result.expanded,
-        "settings": result.settings,
-        "scene_sha256": scene.digest(),
-    }
 
 
 # -- the arm ---------------------------------------------------------------------------

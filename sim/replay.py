@@ -19,14 +19,11 @@ Everything is deterministic: same scene, path and config, same bytes.
 from __future__ import annotations
 
 import itertools
-import json
 import math
-import os
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import StrEnum
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -34,6 +31,7 @@ import numpy as np
 
 from sim.control import Trajectory, UavControlConfig, UavController
 from sim.mjutil import MujocoWarning, raise_on_warnings, warnings_of
+from sim.pathfile import PathFileError, as_waypoints
 from sim.scene import Scene
 from sim.world import CONTACT_TOLERANCE, World
 
@@ -207,14 +205,9 @@ def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
 
 def _as_path(path: Any) -> np.ndarray:
     try:
-        arr = np.asarray(path, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ReplayError("path: expected an (N, 3) array of waypoints in metres") from None
-    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
-        raise ReplayError(f"path: expected an (N, 3) array of waypoints, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ReplayError("path: waypoints must be finite numbers")
-    return arr
+        return as_waypoints(path, "path")
+    except PathFileError as exc:  # the same rule as the path file's; a replay's own error
+        raise ReplayError(str(exc)) from None
 
 
 def replay(
@@ -430,72 +423,4 @@ def evaluate_paths(
         mean_rms_deviation=float(np.mean(devs)) if devs else math.nan,
         mean_min_clearance=float(np.mean(clears)) if clears else math.nan,
         summaries=tuple(summaries),
-    )
-
-
-# -- path files (written by scripts/plan.py) ---------------------------------------
-
-
-@dataclass(frozen=True)
-class PathFile:
-    """A planned path as stored in ``path.json``.
-
-    ``{"waypoints": [[x, y, z], ...], "planner": str, "success": bool, "cost": float,
-    "time_s": float, "settings": {...}, "scene_sha256": str}`` -- waypoints in metres.
-    """
-
-    waypoints: np.ndarray
-    planner: str = ""
-    success: bool = True
-    cost: float | None = None
-    time_s: float | None = None
-    settings: dict[str, Any] = field(default_factory=dict)
-    scene_sha256: str | None = None
-
-
-def load_path_file(path: str | os.PathLike[str], scene: Scene | None = None) -> PathFile:
-    """Read and check a path JSON file; raises :class:`ReplayError` naming the problem.
-
-    With ``scene``, also checks that the file was planned on that exact scene
-    (``scene_sha256``, when present) and that it starts at the scene's start.
-    """
-    path = Path(path)
-    try:
-        raw = json.loads(path.read_text())
-    except OSError as exc:
-        raise ReplayError(f"{path}: cannot read ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise ReplayError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
-    if not isinstance(raw, dict) or "waypoints" not in raw:
-        raise ReplayError(f"{path}: expected an object with a 'waypoints' list")
-    if raw.get("success", True) is not True:
-        raise ReplayError(f"{path}: success is {raw.get('success')!r}: no path to fly")
-    try:
-        waypoints = _as_path(raw["waypoints"])
-    except ReplayError as exc:
-        raise ReplayError(f"{path}: {exc}") from None
-    settings = raw.get("settings") or {}
-    if not isinstance(settings, dict):
-        raise ReplayError(f"{path}: settings must be an object")
-    sha = raw.get("scene_sha256")
-    if scene is not None:
-        if sha is not None and sha != scene.digest():
-            raise ReplayError(
-                f"{path}: scene_sha256 {str(sha)[:12]}... does not match the scene "
-                f"({scene.digest()[:12]}...): this path was planned on another scene"
-            )
-        gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
-        if gap > 1e-6:
-            raise ReplayError(
-                f"{path}: first waypoint {waypoints[0].tolist()} is not the scene's start "
-                f"{list(scene.start)}"
-            )
-    return PathFile(
-        waypoints=waypoints,
-        planner=str(raw.get("planner", "")),
-        success=True,
-        cost=raw.get("cost"),
-        time_s=raw.get("time_s"),
-        settings=settings,
-        scene_sha256=sha,
     )

@@ -149,7 +149,7 @@ def _plan_cli(*args):
 
 
 def test_plan_cli_writes_a_path_file_replay_accepts(tmp_path, d4):
-    from sim.replay import load_path_file
+    from sim.pathfile import load_path_file
 
     scene, _ = d4
     save_scene(scene, tmp_path / "s.json")

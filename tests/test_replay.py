@@ -16,7 +16,6 @@ from sim.replay import (
     ReplayConfig,
     ReplayError,
     evaluate_paths,
-    load_path_file,
     polyline_distance,
     replay,
 )
@@ -168,21 +167,6 @@ def _path_json(tmp_path: Path, scene: Scene, path: np.ndarray, **extra) -> Path:
     out = tmp_path / "p.json"
     out.write_text(json.dumps(payload))
     return out
-
-
-def test_load_path_file_checks_scene_and_format(tmp_path, d4):
-    scene, path, _ = d4
-    good = _path_json(tmp_path, scene, path)
-    assert load_path_file(good, scene).planner == "hand"
-    other = scene.with_endpoints(scene.start, (3.0, 1.0, 1.0))
-    with pytest.raises(ReplayError, match="another scene"):
-        load_path_file(good, other)
-    with pytest.raises(ReplayError, match="no path to fly"):
-        load_path_file(_path_json(tmp_path, scene, path, success=False), scene)
-    bad = tmp_path / "bad.json"
-    bad.write_text("{not json")
-    with pytest.raises(ReplayError, match="malformed JSON"):
-        load_path_file(bad)
 
 
 def test_replay_cli_writes_report_and_refuses_bad_input(tmp_path, d4, capsys):
