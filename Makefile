@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: setup test test-slow demo bench lint clean
+.PHONY: setup browser test test-slow demo bench lint clean
 
 setup: $(STAMP)
 
@@ -16,6 +16,17 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q torch==2.13.0
 	$(BIN)/pip install -q -e '.[dev]'
 	touch $(STAMP)
+
+# tests/test_report.py opens the demo's index.html in Debian's headless Chromium and
+# skips those checks (saying why) without one. apt-get needs root; CI machines start bare.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) \
+	      || echo "make browser: chromium not installed; the report's browser tests will skip" >&2; \
+	  else \
+	    echo "make browser: no chromium, and no root apt-get to install it; the report's browser tests will skip" >&2; \
+	  fi; }
 
 test: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -n 2

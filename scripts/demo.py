@@ -7,10 +7,12 @@
    figures (every found path flown in MuJoCo dynamics) on ``--physics-trials``.
 3. One random D4 scene planned by each, flown, and filmed side by side; a 3-D
    plot of the paths; one replay report per path.
+4. ``index.html`` beside it all (:mod:`learning.report`): the table, the plots,
+   the reward curve and the videos on one page, relative links only.
 
 Everything goes to ``--out`` (default runs/demo/); the script prints where.
 Exit 0 on success, 1 with one line on stderr when a step cannot run (e.g. no GL
-for the videos: the table and reports are still written).
+for the videos: the table, reports and page are still written).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from learning.evaluate import (
     trial_seeds,
 )
 from learning.presets import get_preset
+from learning.report import ReportError, write_report
 from sim.atomic import write_json_atomic
 from sim.gl import RenderError
 from sim.layouts import describe
@@ -177,6 +180,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"   {name} video: {info.path}")
     except RenderError as exc:
         print(f"error: videos not written: {exc}", file=sys.stderr)
+        status = 1
+    try:
+        print(f"   report: {write_report(out)}")
+    except ReportError as exc:
+        print(f"error: report not written: {exc}", file=sys.stderr)
         status = 1
     print(f"== done in {time.perf_counter() - t_start:.0f} s; everything is in {out}/ ==")
     return status

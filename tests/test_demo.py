@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+from learning.report import check_report
 from sim.gl import gl_available
 from tests.conftest import REPO
 
@@ -25,11 +26,18 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
     assert rows["astar"]["found_path_rate"] == 1.0 and rows["astar"]["collision_rate"] == 0.0
     assert rows["astar"]["physics_found_path_rate"] == 1.0
     assert (out / "paths.png").stat().st_size > 10_000
-    assert (out / "replay_astar.json").exists() and (out / "train" / "checkpoint.safetensors").exists()
+    assert (out / "replay_astar.json").exists() and (
+        out / "train" / "checkpoint.safetensors"
+    ).exists()
     if gl:
         assert (out / "compare.mp4").stat().st_size > 10_000
         assert (out / "astar.mp4").exists()
     assert "everything is in" in done.stdout
+    page = out / "index.html"  # the report: every file it links is there
+    assert check_report(page) == [] and '<table id="reliability">' in page.read_text()
+    assert 'src="train/reward.png"' in page.read_text()
+    if gl:
+        assert 'src="compare.mp4"' in page.read_text()
 
 
 def test_render_records_two_policy_episodes_from_a_checkpoint(tmp_path):

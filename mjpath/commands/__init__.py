@@ -1,0 +1,1 @@
+"""One module per ``mjpath`` verb, each with ``main(argv) -> int``."""
