@@ -15,7 +15,9 @@ before it (``sim/__init__.py``).
 then the other one, and one :class:`RenderError` names every backend tried and why
 it failed. The backend that worked is kept for the rest of the process. This is
 done here and not through ``mujoco.Renderer`` because that binds its backend at
-``import mujoco`` time and so cannot fall back.
+``import mujoco`` time and so cannot fall back. Nothing here sets ``MUJOCO_GL``:
+the backend module is imported by name, which works whatever ``import mujoco``
+picked (checked with ``MUJOCO_GL`` unset and mujoco imported first: an egl context).
 """
 
 from __future__ import annotations
