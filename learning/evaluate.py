@@ -293,10 +293,10 @@ def evaluate(
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
     ``mode="dynamic"`` also flies every found path in MuJoCo dynamics through
-    :func:`sim.replay.evaluate_paths` and adds its figures under ``physics``.
+    :func:`sim.reliability.evaluate_paths` and adds its figures under ``physics``.
 
     Raises:
-        ValueError: bad counts or mode; RuntimeError: dynamic mode without sim.replay.
+        ValueError: bad counts or mode; RuntimeError: dynamic mode without sim.reliability.
     """
     if trials < 1 or repeats < 1:
         raise ValueError(f"trials and repeats must be >= 1, got {trials}, {repeats}")
@@ -351,9 +351,9 @@ def _summary(results: list[TrialResult]) -> dict[str, float]:
 
 def _physics_batch() -> Callable[..., Any]:
     try:
-        from sim.replay import evaluate_paths
+        from sim.reliability import evaluate_paths
     except ImportError as exc:
-        raise RuntimeError(f"--mode dynamic needs sim.replay.evaluate_paths ({exc})") from None
+        raise RuntimeError(f"--mode dynamic needs sim.reliability.evaluate_paths ({exc})") from None
     return evaluate_paths
 
 

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from sim.control import UavControlConfig
+from sim.reliability import evaluate_paths
 from sim.replay import (
     OnWarning,
     ReplayConfig,
     ReplayError,
-    evaluate_paths,
     polyline_distance,
     replay,
 )
