@@ -165,8 +165,8 @@ FLIGHT_COLUMNS: dict[str, tuple[str, Callable[[Any], str]]] = {
     "reached_goal": ("reached goal", str),
     "n_contacts": ("contacts", str),
     "time_to_goal": ("time to goal (s)", _num(2)),
-    "max_deviation": ("max deviation (mm)", _num(1, 1e3)),
-    "rms_deviation": ("rms deviation (mm)", _num(1, 1e3)),
+    "max_deviation": ("max deviation (mm)", _num(2, 1e3)),
+    "rms_deviation": ("rms deviation (mm)", _num(2, 1e3)),
     "min_clearance": ("min clearance (m)", _num(3)),
     "realtime_factor": ("x real time", _num(0)),
 }

@@ -125,7 +125,7 @@ def test_report_shows_table_flights_plots_and_videos_with_relative_links(tmp_pat
     assert page == run / "index.html"
     text = page.read_text()
     assert '<table id="reliability">' in text and "<td>astar</td><td>6</td><td>100.0</td>" in text
-    assert '<table id="flights">' in text and "<td>12.0</td>" in text  # max deviation in mm
+    assert '<table id="flights">' in text and "<td>12.00</td>" in text  # max deviation in mm
     assert 'src="compare.mp4"' in text and 'src="rrt%20connect.mp4"' in text
     assert text.index("compare.mp4") < text.index("astar.mp4")  # the comparison first
     assert 'src="train/reward.png"' in text and 'src="paths.png"' in text
