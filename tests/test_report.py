@@ -3,8 +3,8 @@
 The browser checks run Debian's ``chromium`` headless on a copy of the page with a
 small script added that marks, once every ``<img>``/``<video>`` has loaded or
 failed, whether it loaded (an image with pixels, a video with a decoded frame);
-``--dump-dom`` then shows the marks. ``.ci/run`` installs chromium on a bare
-machine; without it these checks skip and say so.
+``--dump-dom`` then shows the marks. ``make browser`` (run by ``.ci/run``) installs
+chromium on a bare machine; without it these checks skip and say so.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ CHROMIUM = next(
 )
 needs_chromium = pytest.mark.skipif(
     CHROMIUM is None,
-    reason="headless Chromium is not installed (Debian: apt-get install -y chromium; .ci/run does it)",
+    reason="headless Chromium is not installed (make browser, or as root: apt-get install -y chromium)",
 )
 FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
