@@ -45,7 +45,7 @@ from learning.networks import ObsNormaliser, QNetwork
 from planners.astar import astar
 from sim.lattice import THESIS_MOVES
 from sim.planning import PlanningError, lattice_distance_field, plan_uav, thesis_action_towards
-from sim.replay import evaluate_paths
+from sim.reliability import evaluate_paths
 
 
 class Policy(Protocol):
@@ -321,7 +321,7 @@ def evaluate(
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
     ``mode="dynamic"`` also flies every found path in MuJoCo dynamics through
-    :func:`sim.replay.evaluate_paths` and adds its figures under ``physics``.
+    :func:`sim.reliability.evaluate_paths` and adds its figures under ``physics``.
 
     Raises:
         ValueError: bad counts or mode; RuntimeError: dynamic mode on a non-UAV env.

@@ -21,6 +21,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "train": ("train", "train a learner (DQN) on an env with a preset"),
     "evaluate": ("evaluate", "the reliability test for a checkpoint or a planner"),
     "reproduce": ("reproduce", "the thesis' experiments A-D, thesis presets and ours"),
+    "report": ("report", "write index.html for a run folder (tables, plots, videos inline)"),
     "movingai": ("movingai", "solve MovingAI scenarios and check their optimal lengths"),
     "dataset": ("dataset", "A*-expert datasets for the 2-D navigator"),
     "imitate": ("imitate", "behaviour cloning / DAgger for the 2-D navigator"),

@@ -9,9 +9,8 @@ deviation from the planned polyline, the minimum clearance
 (:meth:`World.clearance`, i.e. ``mj_geomDistance``) and every contact of the UAV
 with an obstacle. Contacts here are real: the UAV bounces off, it is not refused.
 
-:func:`evaluate_paths` flies a batch and gives the physics-validated reliability
-figures (``physics_found_path_rate``, ``physics_collision_rate``) reported
-beside the lattice figures by ``mjpath evaluate --mode dynamic``.
+A batch of flights and its physics-validated reliability figures are
+:mod:`sim.reliability`'s; the path file is :mod:`sim.pathfile`'s.
 
 Everything is deterministic: same scene, path and config, same bytes.
 """
@@ -19,14 +18,10 @@ Everything is deterministic: same scene, path and config, same bytes.
 from __future__ import annotations
 
 import itertools
-import json
 import math
-import os
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from enum import StrEnum
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -34,6 +29,7 @@ import numpy as np
 
 from sim.control import Trajectory, UavControlConfig, UavController
 from sim.mjutil import MujocoWarning, raise_on_warnings, warnings_of
+from sim.pathfile import PathFileError, as_waypoints
 from sim.scene import Scene
 from sim.world import CONTACT_TOLERANCE, World
 
@@ -207,14 +203,9 @@ def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
 
 def _as_path(path: Any) -> np.ndarray:
     try:
-        arr = np.asarray(path, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ReplayError("path: expected an (N, 3) array of waypoints in metres") from None
-    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
-        raise ReplayError(f"path: expected an (N, 3) array of waypoints, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ReplayError("path: waypoints must be finite numbers")
-    return arr
+        return as_waypoints(path, "path")
+    except PathFileError as exc:  # the same rule as the path file's; a replay's own error
+        raise ReplayError(str(exc)) from None
 
 
 def replay(
@@ -351,151 +342,4 @@ def replay(
         warnings=found,
         duration=trajectory.duration,
         wall_s=wall,
-    )
-
-
-# -- batches: physics-validated reliability ----------------------------------------
-
-
-@dataclass(frozen=True)
-class PhysicsReliability:
-    """Physics figures of a batch of paths (one per trial).
-
-    A trial *finds a path* in physics when a path was given and flying it reaches
-    the goal without a single obstacle contact; it *collides* when the flight
-    touches an obstacle. Trials without a path (the planner or policy failed)
-    count as neither found nor collided, like the lattice figures.
-
-    Attributes:
-        n_trials: trials evaluated.
-        physics_found_path_rate: found / n_trials.
-        physics_collision_rate: collided / n_trials.
-        reached_goal_rate: reached the goal, contacts or not / n_trials.
-        mean_rms_deviation, mean_min_clearance: over trials that had a path (m).
-        summaries: per trial, :meth:`ReplayReport.summary` (None without a path).
-    """
-
-    n_trials: int
-    physics_found_path_rate: float
-    physics_collision_rate: float
-    reached_goal_rate: float
-    mean_rms_deviation: float
-    mean_min_clearance: float
-    summaries: tuple[dict[str, Any] | None, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "summaries"}
-        out["summaries"] = list(self.summaries)
-        return out
-
-
-def evaluate_paths(
-    trials: Iterable[tuple[Scene, np.ndarray | None]],
-    cfg: ReplayConfig = ReplayConfig(),
-    *,
-    world: World | None = None,
-) -> PhysicsReliability:
-    """Fly each ``(scene, path)``; ``path`` None or empty means no path was found.
-
-    One World is reused for the whole batch (:meth:`World.set_obstacles`).
-    MuJoCo warnings are recorded per trial, never raised, so one bad trial does
-    not end an evaluation.
-    """
-    cfg = ReplayConfig(**{**cfg.__dict__, "on_warning": OnWarning.RECORD})
-    summaries: list[dict[str, Any] | None] = []
-    found = collided = reached = 0
-    devs, clears = [], []
-    for scene, path in trials:
-        if path is None or len(path) == 0:
-            summaries.append(None)
-            continue
-        if world is None:
-            world = World(scene)
-        report = replay(scene, path, cfg, world=world)
-        s = report.summary()
-        summaries.append(s)
-        reached += report.reached_goal
-        collided += report.collided
-        found += report.reached_goal and not report.collided and not report.warnings
-        devs.append(report.rms_deviation)
-        clears.append(report.min_clearance)
-    n = len(summaries)
-    if n == 0:
-        raise ValueError("evaluate_paths: no trials given")
-    return PhysicsReliability(
-        n_trials=n,
-        physics_found_path_rate=found / n,
-        physics_collision_rate=collided / n,
-        reached_goal_rate=reached / n,
-        mean_rms_deviation=float(np.mean(devs)) if devs else math.nan,
-        mean_min_clearance=float(np.mean(clears)) if clears else math.nan,
-        summaries=tuple(summaries),
-    )
-
-
-# -- path files (written by mjpath plan) ---------------------------------------
-
-
-@dataclass(frozen=True)
-class PathFile:
-    """A planned path as stored in ``path.json``.
-
-    ``{"waypoints": [[x, y, z], ...], "planner": str, "success": bool, "cost": float,
-    "time_s": float, "settings": {...}, "scene_sha256": str}`` -- waypoints in metres.
-    """
-
-    waypoints: np.ndarray
-    planner: str = ""
-    success: bool = True
-    cost: float | None = None
-    time_s: float | None = None
-    settings: dict[str, Any] = field(default_factory=dict)
-    scene_sha256: str | None = None
-
-
-def load_path_file(path: str | os.PathLike[str], scene: Scene | None = None) -> PathFile:
-    """Read and check a path JSON file; raises :class:`ReplayError` naming the problem.
-
-    With ``scene``, also checks that the file was planned on that exact scene
-    (``scene_sha256``, when present) and that it starts at the scene's start.
-    """
-    path = Path(path)
-    try:
-        raw = json.loads(path.read_text())
-    except OSError as exc:
-        raise ReplayError(f"{path}: cannot read ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise ReplayError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
-    if not isinstance(raw, dict) or "waypoints" not in raw:
-        raise ReplayError(f"{path}: expected an object with a 'waypoints' list")
-    if raw.get("success", True) is not True:
-        raise ReplayError(f"{path}: success is {raw.get('success')!r}: no path to fly")
-    try:
-        waypoints = _as_path(raw["waypoints"])
-    except ReplayError as exc:
-        raise ReplayError(f"{path}: {exc}") from None
-    settings = raw.get("settings") or {}
-    if not isinstance(settings, dict):
-        raise ReplayError(f"{path}: settings must be an object")
-    sha = raw.get("scene_sha256")
-    if scene is not None:
-        if sha is not None and sha != scene.digest():
-            raise ReplayError(
-                f"{path}: scene_sha256 {str(sha)[:12]}... does not match the scene "
-                f"({scene.digest()[:12]}...): this path was planned on another scene"
-            )
-        gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
-        if gap > 1e-6:
-            raise ReplayError(
-                f"{path}: first waypoint {waypoints[0].tolist()} is not the scene's start "
-                f"{list(scene.start)}"
-            )
-    return PathFile(
-        waypoints=waypoints,
-        planner=str(raw.get("planner", "")),
-        success=True,
-        cost=raw.get("cost"),
-        time_s=raw.get("time_s"),
-        settings=settings,
-        scene_sha256=sha,
     )

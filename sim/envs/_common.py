@@ -2,7 +2,7 @@
 
 Rendering belongs to :mod:`sim.render`; an env only keeps one long-lived
 ``FrameRenderer`` and asks :func:`sim.render.render_frame` for frames (no GL is
-one :class:`sim.render.RenderError`). sim.render is imported on the first frame,
+one :class:`sim.gl.RenderError`). sim.render is imported on the first frame,
 so envs without a render mode never load it.
 """
 
