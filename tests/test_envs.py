@@ -183,11 +183,11 @@ def test_cubli_slow_wheel_does_not_tip():
 # -- ArmReach -------------------------------------------------------------------------
 def _lattice_config(env, goal_q):
     """The start's delta-lattice configuration nearest to goal_q, inside the limits."""
-    limits = env.arm.joint_limits
-    k = np.round((goal_q - env.home) / env.delta)
-    q = env.home + env.delta * k
-    q = np.where(q < limits[:, 0], q + env.delta, q)
-    return np.where(q > limits[:, 1], q - env.delta, q)
+    limits = env.task.limits
+    k = np.round((goal_q - env.task.home) / env.config.delta)
+    q = env.task.home + env.config.delta * k
+    q = np.where(q < limits[:, 0], q + env.config.delta, q)
+    return np.where(q > limits[:, 1], q - env.config.delta, q)
 
 
 def test_arm_goals_are_reachable_within_sigma():
@@ -196,8 +196,8 @@ def test_arm_goals_are_reachable_within_sigma():
         obs, info = env.reset(seed=seed)
         goal = obs[:3].astype(np.float64)
         q = _lattice_config(env, info["goal_q"])
-        assert np.linalg.norm(env.arm.ee_position(q) - goal) < env.sigma
-        _, solved = env.arm.solve_ik(goal, tol=1e-3)
+        assert np.linalg.norm(env.task.arm.ee_position(q) - goal) < env.config.sigma
+        _, solved = env.task.arm.solve_ik(goal, tol=1e-3)
         assert solved
 
 
@@ -206,15 +206,17 @@ def test_arm_success_fires_within_sigma():
     for seed in range(20):
         _, info = env.reset(seed=seed)
         q = _lattice_config(env, info["goal_q"])
-        q[2] -= env.delta  # one "increase joint 3" away
-        if env.arm.is_valid(q) and env.arm.is_valid(q + [0, 0, env.delta]):
+        q[2] -= env.config.delta  # one "increase joint 3" away
+        arm = env.task.arm
+        if arm.is_valid(q) and arm.is_valid(q + [0, 0, env.config.delta]):
             break
     else:
         pytest.fail("no usable goal in 20 seeds")
-    env.q, env.ee = q, env.arm.ee_position(q)
-    env.distance = float(np.linalg.norm(env.ee - env.goal))
+    task = env.task
+    task.q, task.ee = q, task.arm.ee_position(q)
+    task.distance = float(np.linalg.norm(task.ee - task.goal))
     _obs, reward, terminated, truncated, info = env.step(4)
-    assert info["distance"] < env.sigma
+    assert info["distance"] < env.config.sigma
     assert reward == 1.0 and terminated and info["is_success"] and not truncated
 
 
@@ -222,7 +224,7 @@ def test_arm_reward_follows_eq_3_3():
     env = gym.make("mjpath/ArmReach-v0").unwrapped
     env.reset(seed=1)
     for a in np.random.default_rng(0).integers(0, 8, size=100):
-        before = env.distance
+        before = env.task.distance
         _, reward, terminated, _, info = env.step(a)
         if terminated:
             break
@@ -232,8 +234,8 @@ def test_arm_reward_follows_eq_3_3():
 def test_arm_refuses_a_move_into_a_box_and_counts_it():
     env = gym.make("mjpath/ArmReachObstacles-v0").unwrapped
     env.reset(seed=0)
-    arm, q = env.arm, env.q.copy()
-    q_next = q + [env.delta, 0, 0]  # action 0 turns the base
+    arm, q = env.task.arm, env.task.q.copy()
+    q_next = q + [env.config.delta, 0, 0]  # action 0 turns the base
     tip, tip_next = arm.ee_position(q), arm.ee_position(q_next)
     u = (tip_next - tip) / np.linalg.norm(tip_next - tip)
     box = Box(tuple(tip + u * (0.025 + 0.01 + 0.012)), (0.02, 0.02, 0.02))
@@ -241,18 +243,18 @@ def test_arm_refuses_a_move_into_a_box_and_counts_it():
     assert not arm.collides_arm(q) and arm.collides_arm(q_next)
     _, reward, _, _, info = env.step(0)
     assert info["collision"] and info["collisions"] == 1 and reward == -1.0
-    np.testing.assert_array_equal(env.q, q)
+    np.testing.assert_array_equal(env.task.q, q)
 
 
 def test_arm_refuses_moves_past_the_joint_limits():
     env = gym.make("mjpath/ArmReach-v0").unwrapped
     env.reset(seed=0)
-    limit = env.arm.joint_limits[1, 1]  # shoulder
-    env.q = np.array([0.0, limit - 0.01, 0.3])
-    env.ee = env.arm.ee_position(env.q)
+    limit = env.task.limits[1, 1]  # shoulder
+    env.task.q = np.array([0.0, limit - 0.01, 0.3])
+    env.task.ee = env.task.arm.ee_position(env.task.q)
     _, _, _, _, info = env.step(2)
     assert info["out_of_limits"] and not info["collision"]
-    assert env.q[1] == pytest.approx(limit - 0.01)
+    assert env.task.q[1] == pytest.approx(limit - 0.01)
 
 
 @pytest.mark.parametrize("env_id", ["mjpath/ArmReach-v0", "mjpath/ArmReachObstacles-v0"])
@@ -264,7 +266,7 @@ def test_arm_observe_joints_appends_the_joint_angles(env_id):
     plain_obs, _ = plain.reset(seed=4)
     for a in np.random.default_rng(1).integers(0, 8, size=60):
         np.testing.assert_array_equal(obs[:-3], plain_obs)
-        np.testing.assert_allclose(obs[-3:], env.q, atol=1e-6)
+        np.testing.assert_allclose(obs[-3:], env.task.q, atol=1e-6)
         assert obs in env.observation_space
         obs, *_ = env.step(int(a))
         plain_obs, *_ = plain.step(int(a))
@@ -275,10 +277,10 @@ def test_arm_observe_offset_appends_the_clipped_goal_offset_in_steps():
     plain = gym.make("mjpath/ArmReach-v0", observe_joints=True).unwrapped
     obs, _ = env.reset(seed=5)
     plain_obs, _ = plain.reset(seed=5)
-    step = env.delta * 0.55  # the largest end-effector move of one step (reach 0.55 m)
+    step = env.config.delta * 0.55  # the largest end-effector move of one step (reach 0.55 m)
     for a in np.random.default_rng(2).integers(0, 8, size=40):
         np.testing.assert_array_equal(obs[:-3], plain_obs)
-        expected = np.clip((env.goal - env.ee) / step, -4.0, 4.0)
+        expected = np.clip((env.task.goal - env.task.ee) / step, -4.0, 4.0)
         np.testing.assert_allclose(obs[-3:], expected, rtol=1e-5, atol=1e-5)
         assert obs in env.observation_space
         obs, *_ = env.step(int(a))
@@ -289,13 +291,13 @@ def test_arm_progress_reward_terms_sum_to_the_reward():
     env = gym.make("mjpath/ArmReach-v0", reward_mode="progress").unwrapped
     env.reset(seed=2)
     for a in np.random.default_rng(3).integers(0, 8, size=120):
-        before = env.distance
+        before = env.task.distance
         _, reward, terminated, _, info = env.step(int(a))
         parts = info["reward_progress"] + info["reward_refused"] + info["reward_goal"]
         assert reward == pytest.approx(parts) and info["reward_reach"] == 0.0
         refused = info["collision"] or info["out_of_limits"]
         assert info["reward_refused"] == (-1.0 if refused else 0.0)
-        expected = (before - info["distance"]) / env._progress_scale - 0.01
+        expected = (before - info["distance"]) / env.task.progress_scale - 0.01
         assert info["reward_progress"] == pytest.approx(expected)
         assert -1.5 < info["reward_progress"] < 1.5  # one step moves the ee by <= delta * R
         if terminated:

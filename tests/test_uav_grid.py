@@ -95,7 +95,9 @@ def test_reward_terms_sum_to_the_reward(env_id, reward_mode):
         _, reward, terminated, truncated, info = env.step(a)
         assert reward == pytest.approx(sum(info[k] for k in keys), abs=1e-12)
         if reward_mode == "progress":
-            progress = (math.dist(before, env.task.scene.goal) - info["distance"]) / env.config.delta
+            progress = (
+                math.dist(before, env.task.scene.goal) - info["distance"]
+            ) / env.config.delta
             assert info["reward_progress"] == pytest.approx(progress)
             assert info["reward_collision"] == (-0.1 if info["collision"] else 0.0)
         if terminated or truncated:

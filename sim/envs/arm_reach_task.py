@@ -1,0 +1,234 @@
+"""The 3-DOF arm reach task's rules (thesis experiment C), shared by every adapter.
+
+The *Task* of dm_control's Physics / Task / Environment split for the arm:
+:class:`ArmReachConfig`, the step rule (a joint increment, refused at the limits
+or on a contact), the reward (eq. 3.3, or ``progress``), the episode end and the
+observation vector. :class:`sim.envs.arm_reach.ArmReachEnv` (gymnasium; its class
+docstring is the spec) and :mod:`sim.suite` (dm_control) are thin adapters over
+:class:`ArmReachTask`. Geometry is :class:`sim.arm.ArmWorld` (MuJoCo kinematics
+and contacts); the joints move kinematically, no dynamics are stepped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.arm import ArmConfig, ArmWorld
+from sim.arm_lattice import MOVES, lattice_for
+from sim.scene import Box
+
+ARM_MOVES = MOVES.astype(np.float64)  # (8, 3): action -> joint change in units of delta
+BOX_EDGE = (0.05, 0.15)  # m, range of each box edge
+BOX_RADIUS = (0.15, 0.5)  # m, horizontal distance of a box centre from the base axis
+BOX_TOP = 0.6  # m, highest box centre
+OFFSET_CLIP = 4.0  # observe_offset: steps of the largest end-effector move
+REWARD_MODES = ("thesis", "progress")
+
+
+@dataclass(frozen=True)
+class ArmReachConfig:
+    """Every parameter of the arm reach task (angles rad, lengths m).
+
+    Attributes:
+        delta: joint increment of one action (table 3.5 T3: 0.05; T1/T2: 0.01).
+        sigma: success tolerance on the end-effector distance (thesis: none; 0.05).
+        max_steps: actions per episode before truncation.
+        n_boxes: random boxes among which the arm reaches (0: ArmReach-v0).
+        observe_joints: append the joint angles to the observation.
+        observe_offset: append the clipped goal offset in units of one step.
+        reward_mode: ``thesis`` (eq. 3.3) or ``progress``.
+    """
+
+    delta: float = 0.05
+    sigma: float = 0.05
+    max_steps: int = 300
+    n_boxes: int = 0
+    observe_joints: bool = False
+    observe_offset: bool = False
+    reward_mode: str = "thesis"
+
+    def __post_init__(self) -> None:
+        if not self.delta > 0 or not self.sigma > 0:
+            raise ValueError(
+                f"delta and sigma must be > 0, got delta={self.delta}, sigma={self.sigma}"
+            )
+        if self.max_steps < 1 or self.n_boxes < 0:
+            raise ValueError(
+                f"max_steps >= 1 and n_boxes >= 0, got {self.max_steps}, {self.n_boxes}"
+            )
+        if self.reward_mode not in REWARD_MODES:
+            raise ValueError(
+                f"reward_mode: expected 'thesis' or 'progress', got {self.reward_mode!r}"
+            )
+        object.__setattr__(self, "observe_joints", bool(self.observe_joints))
+        object.__setattr__(self, "observe_offset", bool(self.observe_offset))
+
+
+class ArmStep(NamedTuple):
+    """What one action did: the outcome of :meth:`ArmReachTask.step`.
+
+    ``reach``, ``progress``, ``refused`` and ``goal`` are the reward terms; they sum
+    to ``reward``.
+    """
+
+    collision: bool
+    out_of_limits: bool
+    distance: float
+    success: bool
+    truncated: bool
+    reach: float
+    progress: float
+    refused: float
+    goal: float
+
+    @property
+    def reward(self) -> float:
+        return self.reach + self.progress + self.refused + self.goal
+
+
+class ArmReachTask:
+    """The arm task state: boxes, goal, joint angles ``q``; the step rule and reward.
+
+    Args:
+        config: the task parameters.
+
+    Attributes:
+        arm: the MuJoCo geometry (its ``model`` is the one the adapters show).
+        q, ee, goal, goal_q, distance: joint angles (rad), end-effector and goal
+            positions (m), the goal's joint angles, and ``|ee - goal|`` (m) now.
+    """
+
+    def __init__(self, config: ArmReachConfig) -> None:
+        self.config = config
+        self.arm = ArmWorld((), ArmConfig(obstacle_slots=config.n_boxes))
+        m = self.arm.model
+        self.limits = self.arm.joint_limits
+        self.home = self.arm.home
+        # the shoulder sits on the yaw axis; at q = 0 the arm points straight up
+        s_z = float(m.body("upper_arm").pos[2])
+        self.reach = float(self.arm.ee_position(np.zeros(3))[2]) - s_z
+        self.shoulder_z = s_z
+        self.progress_scale = config.delta * self.reach  # the ee moves at most about this
+        self.q = self.home.copy()
+        self.ee = self.arm.ee_position(self.q)
+        self.goal = self.ee.copy()
+        self.goal_q = self.q.copy()
+        self.distance = 0.0
+        self.steps = self.collisions = 0
+        self._box_obs: list[float] = []
+        self._optimal: int | None = None
+
+    # -- observation --------------------------------------------------------------
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` float32 bounds of :meth:`observation`."""
+        cfg, reach, s_z = self.config, self.reach, self.shoulder_z
+        lo = [-reach, -reach, s_z - reach] * 2 + [0.0]
+        hi = [reach, reach, s_z + reach] * 2 + [2 * reach]
+        r_max, half = BOX_RADIUS[1], (BOX_EDGE[0] / 2, BOX_EDGE[1] / 2)
+        for _ in range(cfg.n_boxes):
+            lo += [-r_max, -r_max, half[0], half[0], half[0], half[0]]
+            hi += [r_max, r_max, BOX_TOP, half[1], half[1], half[1]]
+        if cfg.observe_joints:
+            lo += self.limits[:, 0].tolist()
+            hi += self.limits[:, 1].tolist()
+        if cfg.observe_offset:
+            lo += [-OFFSET_CLIP] * 3
+            hi += [OFFSET_CLIP] * 3
+        return np.array(lo, dtype=np.float32), np.array(hi, dtype=np.float32)
+
+    @property
+    def sections(self) -> tuple[tuple[str, int], ...]:
+        """``(name, size)`` of each consecutive part of :meth:`observation`."""
+        out = [("goal", 3), ("end_effector", 3), ("distance", 1)]
+        if self.config.n_boxes:
+            out.append(("boxes", 6 * self.config.n_boxes))
+        if self.config.observe_joints:
+            out.append(("joints", 3))
+        if self.config.observe_offset:
+            out.append(("offset", 3))
+        return tuple(out)
+
+    def observation(self) -> np.ndarray:
+        """The observation now, float32 (the table of ``ArmReachEnv``)."""
+        joints = self.q if self.config.observe_joints else ()
+        offset = ()
+        if self.config.observe_offset:
+            offset = np.clip((self.goal - self.ee) / self.progress_scale, -OFFSET_CLIP, OFFSET_CLIP)
+        return np.array(
+            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints, *offset],
+            dtype=np.float32,
+        )
+
+    # -- episode ------------------------------------------------------------------
+    def _draw_boxes(self, rng: np.random.Generator) -> None:
+        n, boxes = self.config.n_boxes, []
+        for _ in range(100 * max(1, n)):
+            if len(boxes) == n:
+                break
+            edge = rng.uniform(*BOX_EDGE, size=3)
+            radius, angle = rng.uniform(*BOX_RADIUS), rng.uniform(-math.pi, math.pi)
+            z = rng.uniform(edge[2] / 2, BOX_TOP)
+            box = Box((radius * math.cos(angle), radius * math.sin(angle), z), tuple(edge))
+            self.arm.set_boxes((*boxes, box))
+            if self.arm.collides_arm(self.home):
+                continue
+            boxes.append(box)
+        if len(boxes) < n:
+            raise RuntimeError(f"could not place {n} boxes clear of the home pose")
+        self.arm.set_boxes(boxes)
+        self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """New boxes (if any) and goal from ``rng``; the arm back at ``home``."""
+        if self.config.n_boxes:
+            self._draw_boxes(rng)
+        self.goal_q = self.arm.sample_configuration(rng)
+        self.goal = self.arm.ee_position(self.goal_q)
+        self.q = self.home.copy()
+        self.ee = self.arm.ee_position(self.q)
+        self.distance = float(np.linalg.norm(self.ee - self.goal))
+        self.steps, self.collisions = 0, 0
+        self._optimal = None
+
+    def step(self, action: int) -> ArmStep:
+        """Apply one joint increment (0..7) and score it: the whole rule of one env step."""
+        if not 0 <= action < 8:
+            raise ValueError(f"action: expected 0..7, got {action!r}")
+        cfg = self.config
+        q = self.q + cfg.delta * ARM_MOVES[action]
+        out_of_limits = bool(np.any(q < self.limits[:, 0]) or np.any(q > self.limits[:, 1]))
+        collision = not out_of_limits and self.arm.collides_arm(q)
+        if not (out_of_limits or collision):
+            self.q = q
+            self.ee = self.arm.ee_position(q)
+        self.collisions += collision
+        self.steps += 1
+        previous, d = self.distance, float(np.linalg.norm(self.ee - self.goal))
+        self.distance = d
+        success = d < cfg.sigma
+        reach = progress = refused = goal = 0.0
+        if cfg.reward_mode == "thesis":
+            reach = 1.0 if success else (-1.0 if d >= previous else 0.0)
+        else:
+            progress = (previous - d) / self.progress_scale - 0.01
+            refused = -1.0 if (out_of_limits or collision) else 0.0
+            goal = 10.0 if success else 0.0
+        truncated = not success and self.steps >= cfg.max_steps
+        return ArmStep(
+            collision, out_of_limits, d, success, truncated, reach, progress, refused, goal
+        )
+
+    def optimal_steps(self) -> int | None:
+        """Fewest moves from home to within sigma of the goal on the joint lattice
+        (:mod:`sim.arm_lattice`; -1 if none); None with obstacles, which the lattice
+        does not model. Computed on demand (~10 ms), once per episode."""
+        if self.config.n_boxes:
+            return None
+        if self._optimal is None:
+            lattice = lattice_for(self.arm, self.config.delta)
+            self._optimal = lattice.steps_to_goal(self.home, self.goal, self.config.sigma)
+        return self._optimal
