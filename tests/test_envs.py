@@ -3,7 +3,9 @@ the thesis semantics of CartPole, Cubli and ArmReach (the UAV task: test_uav_gri
 
 from __future__ import annotations
 
+import inspect
 import math
+import pydoc
 import subprocess
 import sys
 import warnings
@@ -46,6 +48,62 @@ def test_check_env_passes_without_warnings(env_id):
         check_env(env.unwrapped, skip_render_check=True)
     assert env.observation_space.dtype == np.float32
     env.close()
+
+
+SPEC_SECTIONS = (
+    "Action Space",
+    "Observation Space",
+    "Rewards",
+    "Starting State",
+    "Episode End",
+    "Arguments",
+    "Version History",
+)
+
+
+def _spec_problems(doc: str | None) -> list[str]:
+    """What a class docstring lacks to be a Gymnasium-style spec (empty: nothing)."""
+    text = inspect.cleandoc(doc or "")
+    lines = text.splitlines()
+    problems = []
+    sections: dict[str, str] = {}
+    for title in SPEC_SECTIONS:
+        at = [i for i, line in enumerate(lines[:-1]) if line == title]
+        if not at or set(lines[at[0] + 1]) != {"-"}:
+            problems.append(f"no {title!r} section")
+            continue
+        rest = lines[at[0] + 2 :]
+        end = next((i for i, line in enumerate(rest[:-1]) if set(rest[i + 1]) == {"-"}), len(rest))
+        sections[title] = "\n".join(rest[:end])
+    if "Action Space" in sections and "Discrete(" not in sections["Action Space"]:
+        problems.append("the Action Space section names no space")
+    if "Observation Space" in sections and "index" not in sections["Observation Space"]:
+        problems.append("the Observation Space section has no index table")
+    if "Version History" in sections and "* v" not in sections["Version History"]:
+        problems.append("the Version History lists no version")
+    if "module docstring" in text:
+        problems.append("it points at the module docstring")
+    return problems
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_help_of_every_env_shows_its_spec(env_id):
+    env = gym.make(env_id)
+    cls = type(env.unwrapped)
+    assert _spec_problems(cls.__doc__) == []
+    shown = pydoc.render_doc(env.unwrapped, renderer=pydoc.plaintext)  # what help() prints
+    assert all(title in shown for title in SPEC_SECTIONS)
+    env.close()
+
+
+def test_the_spec_check_catches_a_missing_spec():
+    assert (
+        len(_spec_problems('"""See the module docstring (the spec)."""')) == len(SPEC_SECTIONS) + 1
+    )
+    no_history = CartPoleEnv.__doc__.split("Version History")[0]
+    assert _spec_problems(no_history) == ["no 'Version History' section"]
+    no_table = CartPoleEnv.__doc__.replace("index", "row")
+    assert _spec_problems(no_table) == ["the Observation Space section has no index table"]
 
 
 def test_make_works_through_the_module_prefix_without_importing_sim():

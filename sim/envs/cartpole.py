@@ -1,47 +1,6 @@
-"""``mjpath/CartPole-v0``: the thesis' inverted pendulum (experiment A, table 3.1, eq. 3.1).
+"""``mjpath/CartPole-v0``: the thesis' inverted pendulum (experiment A).
 
-A cart on a rail along x carries a pole on a free hinge (``models/cartpole``: cart
-1 kg, pole 0.1 kg and 1 m). The cart is driven by a velocity servo; the two
-actions command a constant cart velocity to the left or to the right.
-
-Actions (``Discrete(2)``):
-
-==  ===============  ==========================================
-id  name             effect
-==  ===============  ==========================================
-0   left movement    servo ``drive`` commands -``cart_speed`` m/s
-1   right movement   servo ``drive`` commands +``cart_speed`` m/s
-==  ===============  ==========================================
-
-Observation (``Box``, float32):
-
-=====  =====================  ====  ================================================
-index  name                   unit  range in the space
-=====  =====================  ====  ================================================
-0      cart position x        m     [-5.2, 5.2] (the rail's hard stops are at +-5)
-1      cart velocity v        m/s   [-5, 5] (table 3.1: unbounded; see V_MAX)
-2      pole angle theta       rad   [-pi/2, pi/2] (0 = upright, > 0 tilts to +x)
-3      pole angular rate      rad/s [-20, 20] (table 3.1: unbounded)
-=====  =====================  ====  ================================================
-
-Table 3.1 lists x in [-4.8, 4.8] and theta in [-24, 24] deg: those are the ranges
-that end the episode, and the last observation of an episode lies just outside
-them, so the space is wider.
-
-Reward (eq. 3.1, ``info["reward_alive"]``): 1 after a control step that ends with
-|theta| < ``theta_limit`` (24 deg) and |x| < ``x_limit`` (4.8 m), else 0.
-
-Start: cart and pole at rest near upright, every entry of (x, theta, v, omega)
-uniform in [-``reset_noise``, ``reset_noise``] (0.05), from ``self.np_random``.
-
-Episode end: terminated when |theta| >= 24 deg or |x| >= 4.8 m; truncated after
-``max_steps`` control steps. The thesis gives no episode length; its "average
-reward 195" points at gym's CartPole-v0 cap of 200, the default here (500 is
-gym's CartPole-v1).
-
-Arguments: ``cart_speed`` (1 m/s, the servo's range), ``control_dt`` (0.02 s, 10
-physics steps of 2 ms), ``theta_limit`` (rad), ``x_limit`` (m), ``max_steps``,
-``reset_noise``, ``render_mode`` (None or ``"rgb_array"``).
+The spec is the docstring of :class:`CartPoleEnv` (``help(env.unwrapped)``).
 """
 
 from __future__ import annotations
@@ -64,7 +23,68 @@ V_MAX, OMEGA_MAX = 5.0, 20.0
 
 
 class CartPoleEnv(gym.Env):
-    """See the module docstring (the spec)."""
+    """The thesis' inverted pendulum (experiment A, table 3.1, eq. 3.1): ``mjpath/CartPole-v0``.
+
+    A cart on a rail along x carries a pole on a free hinge (``models/cartpole``: cart
+    1 kg, pole 0.1 kg and 1 m). The cart is driven by a velocity servo; the two
+    actions command a constant cart velocity to the left or to the right.
+
+    Action Space
+    ------------
+    ``Discrete(2)``:
+
+    ==  ===============  ==========================================
+    id  name             effect
+    ==  ===============  ==========================================
+    0   left movement    servo ``drive`` commands -``cart_speed`` m/s
+    1   right movement   servo ``drive`` commands +``cart_speed`` m/s
+    ==  ===============  ==========================================
+
+    Observation Space
+    -----------------
+    ``Box``, float32:
+
+    =====  =====================  ====  ================================================
+    index  name                   unit  range in the space
+    =====  =====================  ====  ================================================
+    0      cart position x        m     [-5.2, 5.2] (the rail's hard stops are at +-5)
+    1      cart velocity v        m/s   [-5, 5] (table 3.1: unbounded; see V_MAX)
+    2      pole angle theta       rad   [-pi/2, pi/2] (0 = upright, > 0 tilts to +x)
+    3      pole angular rate      rad/s [-20, 20] (table 3.1: unbounded)
+    =====  =====================  ====  ================================================
+
+    Table 3.1 lists x in [-4.8, 4.8] and theta in [-24, 24] deg: those are the ranges
+    that end the episode, and the last observation of an episode lies just outside
+    them, so the space is wider.
+
+    Rewards
+    -------
+    Eq. 3.1 (``info["reward_alive"]``): 1 after a control step that ends with
+    |theta| < ``theta_limit`` (24 deg) and |x| < ``x_limit`` (4.8 m), else 0.
+
+    Starting State
+    --------------
+    Cart and pole at rest near upright, every entry of (x, theta, v, omega)
+    uniform in [-``reset_noise``, ``reset_noise``] (0.05), from ``self.np_random``.
+
+    Episode End
+    -----------
+    Terminated when |theta| >= 24 deg or |x| >= 4.8 m; truncated after
+    ``max_steps`` control steps. The thesis gives no episode length; its "average
+    reward 195" points at gym's CartPole-v0 cap of 200, the default here (500 is
+    gym's CartPole-v1).
+
+    Arguments
+    ---------
+    ``cart_speed`` (1 m/s, the servo's range), ``control_dt`` (0.02 s, 10
+    physics steps of 2 ms), ``theta_limit`` (rad), ``x_limit`` (m), ``max_steps``,
+    ``reset_noise``, ``render_mode`` (None or ``"rgb_array"``).
+
+    Version History
+    ---------------
+    * v0 (issue 13): the spec moved onto this class; no change in behaviour.
+    * v0: initial release.
+    """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
 

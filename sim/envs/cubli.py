@@ -1,60 +1,6 @@
-"""``mjpath/Cubli-v0``: the thesis' one-wheel Cubli (experiment B, table 3.2, eq. 3.2).
+"""``mjpath/Cubli-v0``: the thesis' one-wheel Cubli (experiment B).
 
-A 15 cm cube on the floor with one momentum wheel about its x axis
-(``models/cubli``). Spinning the wheel up and braking it hands the wheel's angular
-momentum to the cube, which tips about an edge onto its next face and so advances
-along y by one edge (0.15 m). The task is to travel as far as possible along +y.
-
-The controller keeps a wheel-speed set point ``direction * speed`` for the velocity
-servo ``wheel_speed`` (direction -1 = cw, +1 = ccw about the wheel's +x axis; braking
-at a cw speed tips the cube towards +y).
-
-Actions (``Discrete(5)``, table 3.2):
-
-==  ===================  ===================================================
-id  name                 effect on the set point (the brake is released
-                         by every action but 2)
-==  ===================  ===================================================
-0   rotate the disk cw   direction = -1
-1   rotate the disk ccw  direction = +1
-2   brake disk           brake on (damper ``brake``), set point 0, speed 0
-3   increase velocity    speed += ``speed_step`` (at most 350 rad/s)
-4   decrease velocity    speed -= ``speed_step`` (at least 0)
-==  ===================  ===================================================
-
-Observation (``Box``, float32, table 3.2):
-
-=====  ===================  =====  ==================================================
-index  name                 unit   range in the space
-=====  ===================  =====  ==================================================
-0      disk velocity        rad/s  [-400, 400], the wheel relative to the cube
-1      distance in Y        m      [y_min - 0.15, y_goal + 0.15], cube centre y (starts at 0)
-2      linear velocity Y    m/s    [-5, 5]
-3      phi (roll, about x)  rad    [0, 2 pi), wrapped; a tip towards +y is -pi/2
-4      theta (pitch, y)     rad    [-pi/2, pi/2]
-5      psi (yaw, z)         rad    [-pi, pi]
-=====  ===================  =====  ==================================================
-
-Euler angles are z-y-x (yaw psi, pitch theta, roll phi) of the cube's orientation.
-Table 3.2's ranges (y in [0, 2] m, theta in [0, 0.2], psi in [0, 0.1] rad) are the
-episode constraints below, read as magnitudes.
-
-Reward (eq. 3.2 with the thesis' final weights, ``info`` terms ``reward_dy``,
-``reward_vy``, ``reward_psi``): ``w_dy * (y_t - y_{t-1}) + w_vy * v_y - w_psi * |sin psi|``
-with w = (2.0, 1.0, 0.5).
-
-Start: the cube at rest on a face at the origin (keyframe ``rest``), the wheel at
-a speed uniform in [-``reset_noise``, ``reset_noise``] rad/s (1), from
-``self.np_random``.
-
-Episode end: terminated when y >= ``y_goal`` (2 m, ``info["is_success"]``), when
-|theta| > 0.2 rad or |psi| > 0.1 rad (the cube left its rolling plane), or when
-y < ``y_min`` (-0.15 m: it rolled a face backwards); truncated after
-``max_steps`` control steps (400 = 20 s; the thesis gives no length).
-
-Arguments: ``speed_step`` (50 rad/s), ``control_dt`` (0.05 s = 50 physics steps),
-``w_dy``, ``w_vy``, ``w_psi``, ``y_goal``, ``y_min``, ``theta_limit``, ``psi_limit``,
-``max_steps``, ``reset_noise``, ``render_mode`` (None or ``"rgb_array"``).
+The spec is the docstring of :class:`CubliEnv` (``help(env.unwrapped)``).
 """
 
 from __future__ import annotations
@@ -88,7 +34,81 @@ def euler_zyx(quat: np.ndarray) -> tuple[float, float, float]:
 
 
 class CubliEnv(gym.Env):
-    """See the module docstring (the spec)."""
+    """The thesis' one-wheel Cubli (experiment B, table 3.2, eq. 3.2): ``mjpath/Cubli-v0``.
+
+    A 15 cm cube on the floor with one momentum wheel about its x axis
+    (``models/cubli``). Spinning the wheel up and braking it hands the wheel's angular
+    momentum to the cube, which tips about an edge onto its next face and so advances
+    along y by one edge (0.15 m). The task is to travel as far as possible along +y.
+
+    The controller keeps a wheel-speed set point ``direction * speed`` for the velocity
+    servo ``wheel_speed`` (direction -1 = cw, +1 = ccw about the wheel's +x axis; braking
+    at a cw speed tips the cube towards +y).
+
+    Action Space
+    ------------
+    ``Discrete(5)``, table 3.2:
+
+    ==  ===================  ===================================================
+    id  name                 effect on the set point (the brake is released
+                             by every action but 2)
+    ==  ===================  ===================================================
+    0   rotate the disk cw   direction = -1
+    1   rotate the disk ccw  direction = +1
+    2   brake disk           brake on (damper ``brake``), set point 0, speed 0
+    3   increase velocity    speed += ``speed_step`` (at most 350 rad/s)
+    4   decrease velocity    speed -= ``speed_step`` (at least 0)
+    ==  ===================  ===================================================
+
+    Observation Space
+    -----------------
+    ``Box``, float32, table 3.2:
+
+    =====  ===================  =====  ==================================================
+    index  name                 unit   range in the space
+    =====  ===================  =====  ==================================================
+    0      disk velocity        rad/s  [-400, 400], the wheel relative to the cube
+    1      distance in Y        m      [y_min - 0.15, y_goal + 0.15], cube centre y (starts at 0)
+    2      linear velocity Y    m/s    [-5, 5]
+    3      phi (roll, about x)  rad    [0, 2 pi), wrapped; a tip towards +y is -pi/2
+    4      theta (pitch, y)     rad    [-pi/2, pi/2]
+    5      psi (yaw, z)         rad    [-pi, pi]
+    =====  ===================  =====  ==================================================
+
+    Euler angles are z-y-x (yaw psi, pitch theta, roll phi) of the cube's orientation.
+    Table 3.2's ranges (y in [0, 2] m, theta in [0, 0.2], psi in [0, 0.1] rad) are the
+    episode constraints below, read as magnitudes.
+
+    Rewards
+    -------
+    Eq. 3.2 with the thesis' final weights (``info`` terms ``reward_dy``,
+    ``reward_vy``, ``reward_psi``): ``w_dy * (y_t - y_{t-1}) + w_vy * v_y - w_psi *
+    |sin psi|`` with w = (2.0, 1.0, 0.5); y in m, v_y in m/s.
+
+    Starting State
+    --------------
+    The cube at rest on a face at the origin (keyframe ``rest``), the wheel at
+    a speed uniform in [-``reset_noise``, ``reset_noise``] rad/s (1), from
+    ``self.np_random``.
+
+    Episode End
+    -----------
+    Terminated when y >= ``y_goal`` (2 m, ``info["is_success"]``), when
+    |theta| > 0.2 rad or |psi| > 0.1 rad (the cube left its rolling plane), or when
+    y < ``y_min`` (-0.15 m: it rolled a face backwards); truncated after
+    ``max_steps`` control steps (400 = 20 s; the thesis gives no length).
+
+    Arguments
+    ---------
+    ``speed_step`` (50 rad/s), ``control_dt`` (0.05 s = 50 physics steps),
+    ``w_dy``, ``w_vy``, ``w_psi``, ``y_goal``, ``y_min``, ``theta_limit``, ``psi_limit``,
+    ``max_steps``, ``reset_noise``, ``render_mode`` (None or ``"rgb_array"``).
+
+    Version History
+    ---------------
+    * v0 (issue 13): the spec moved onto this class; no change in behaviour.
+    * v0: initial release.
+    """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
 

@@ -1,59 +1,7 @@
-"""``mjpath/GridNav-v0``: the seed's 2-D point-robot navigator on random 10x10 grids.
+"""``mjpath/GridNav-v0``: the gymnasium adapter of the seed's 2-D grid navigator.
 
-A robot on a grid of free and blocked cells sees only a small window around
-itself plus the vector to its goal, and moves one cell per step. Maps, moves,
-features and the step rule live in :mod:`sim.gridmaps`; this class is the
-gymnasium adapter.
-
-Actions (``Discrete(4)``):
-
-====  =======  ============
-id    name     move
-====  =======  ============
-0     UP       row - 1
-1     DOWN     row + 1
-2     LEFT     col - 1
-3     RIGHT    col + 1
-====  =======  ============
-
-Observation (``Box``, float32), default ``view=3, goal_delta=True``: 11 features,
-the layout of ``shared/data/robot_navigation/large_training_dataset.npz``:
-
-=====  ==================  =====================================  ==========
-index  name                meaning                                range
-=====  ==================  =====================================  ==========
-0-2    view[-1,-1..1]      row above the robot, left to right     {0, 1}
-3-5    view[0,-1..1]       robot's row (index 4 = robot, 0)       {0, 1}
-6-8    view[1,-1..1]       row below the robot                    {0, 1}
-9      goal_drow           goal row - robot row (cells)           [-9, 9]
-10     goal_dcol           goal col - robot col (cells)           [-9, 9]
-=====  ==================  =====================================  ==========
-
-1 = obstacle or outside the grid. Options append blocks in this order: ``history=k``
-(the last k actions one-hot, oldest first, ``4k``), ``visits=True`` (visit counts of
-the view cells, ``min(n, 3)/3``, ``v*v``), ``memory=m`` (egocentric ``m x m`` crop of
-the cells seen this episode: known obstacle, seen, visits; ``3 m*m``); ``view=5``
-with ``goal_delta=False, history=3`` is the 37-feature layout of
-``small_training_dataset.npz``. ``ObsSpec.names()`` lists every index.
-
-Reward: ``step_penalty`` (-0.01) every step, plus ``collision_penalty`` (-0.1) when
-the move is refused (into an obstacle or off the grid: the robot stays and
-``info["collision"]`` is True), plus ``goal_reward`` (+1) on reaching the goal. The
-terms are returned in ``info["reward_terms"]`` and sum to the reward.
-
-Start distribution: a fresh map per ``reset`` from ``self.np_random`` (obstacle
-count uniform in density 0.1-0.4 of the cells, start/goal free and at Manhattan
-distance >= 3, goal reachable), unless ``options={"map": GridMap}`` fixes one.
-
-Episode end: terminated on reaching the goal; truncated after ``max_steps`` steps
-(100). ``info``: ``collision``, ``success`` (= ``is_success``, the key of
-``learning.evaluate``), ``optimal_steps`` (A* moves start -> goal), ``collisions``,
-``steps``, ``pos``, ``goal``, ``reward_terms``.
-
-Arguments: ``size``, ``density``, ``min_manhattan`` (map distribution,
-:class:`sim.gridmaps.MapConfig`), ``max_steps``, ``view``, ``goal_delta``,
-``history``, ``visits``, ``memory`` (:class:`sim.gridmaps.ObsSpec`), the three
-reward terms.
+The spec is the docstring of :class:`GridNavEnv` (``help(env.unwrapped)``); maps,
+moves, features and the step rule live in :mod:`sim.gridmaps`.
 """
 
 from __future__ import annotations
@@ -77,7 +25,80 @@ def observation_bounds(spec: ObsSpec, size: int) -> tuple[np.ndarray, np.ndarray
 
 
 class GridNavEnv(gym.Env):
-    """See the module docstring (the spec)."""
+    """The seed's 2-D point-robot navigator on random 10x10 grids: ``mjpath/GridNav-v0``.
+
+    A robot on a grid of free and blocked cells sees only a small window around
+    itself plus the vector to its goal, and moves one cell per step. Maps, moves,
+    features and the step rule live in :mod:`sim.gridmaps`; this class is the
+    gymnasium adapter.
+
+    Action Space
+    ------------
+    ``Discrete(4)``:
+
+    ====  =======  ============
+    id    name     move
+    ====  =======  ============
+    0     UP       row - 1
+    1     DOWN     row + 1
+    2     LEFT     col - 1
+    3     RIGHT    col + 1
+    ====  =======  ============
+
+    Observation Space
+    -----------------
+    ``Box``, float32 (unitless), default ``view=3, goal_delta=True``: 11 features,
+    the layout of ``shared/data/robot_navigation/large_training_dataset.npz``:
+
+    =====  ==================  =====================================  ==========
+    index  name                meaning                                range
+    =====  ==================  =====================================  ==========
+    0-2    view[-1,-1..1]      row above the robot, left to right     {0, 1}
+    3-5    view[0,-1..1]       robot's row (index 4 = robot, 0)       {0, 1}
+    6-8    view[1,-1..1]       row below the robot                    {0, 1}
+    9      goal_drow           goal row - robot row (cells)           [-9, 9]
+    10     goal_dcol           goal col - robot col (cells)           [-9, 9]
+    =====  ==================  =====================================  ==========
+
+    1 = obstacle or outside the grid. Options append blocks in this order: ``history=k``
+    (the last k actions one-hot, oldest first, ``4k``), ``visits=True`` (visit counts of
+    the view cells, ``min(n, 3)/3``, ``v*v``), ``memory=m`` (egocentric ``m x m`` crop of
+    the cells seen this episode: known obstacle, seen, visits; ``3 m*m``); ``view=5``
+    with ``goal_delta=False, history=3`` is the 37-feature layout of
+    ``small_training_dataset.npz``. ``ObsSpec.names()`` lists every index.
+
+    Rewards
+    -------
+    ``step_penalty`` (-0.01) every step, plus ``collision_penalty`` (-0.1) when
+    the move is refused (into an obstacle or off the grid: the robot stays and
+    ``info["collision"]`` is True), plus ``goal_reward`` (+1) on reaching the goal. The
+    terms are returned in ``info["reward_terms"]`` and sum to the reward.
+
+    Starting State
+    --------------
+    A fresh map per ``reset`` from ``self.np_random`` (obstacle
+    count uniform in density 0.1-0.4 of the cells, start/goal free and at Manhattan
+    distance >= 3, goal reachable), unless ``options={"map": GridMap}`` fixes one.
+
+    Episode End
+    -----------
+    Terminated on reaching the goal; truncated after ``max_steps`` steps
+    (100). ``info``: ``collision``, ``success`` (= ``is_success``, the key of
+    ``learning.evaluate``), ``optimal_steps`` (A* moves start -> goal), ``collisions``,
+    ``steps``, ``pos``, ``goal``, ``reward_terms``.
+
+    Arguments
+    ---------
+    ``size``, ``density``, ``min_manhattan`` (map distribution,
+    :class:`sim.gridmaps.MapConfig`), ``max_steps``, ``view``, ``goal_delta``,
+    ``history``, ``visits``, ``memory`` (:class:`sim.gridmaps.ObsSpec`), the three
+    reward terms.
+
+    Version History
+    ---------------
+    * v0 (issue 13): the spec moved onto this class; no change in behaviour.
+    * v0: initial release; ``info["is_success"]`` and ``info["optimal_steps"]`` added since.
+    """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}  # noqa: RUF012 -- gymnasium API
 
