@@ -58,14 +58,6 @@ class UavObservation:
             sections.append(("blocked", 6))
         self.sections: tuple[tuple[str, int], ...] = tuple(sections)
 
-    def split(self, obs: np.ndarray) -> dict[str, np.ndarray]:
-        """The flat vector as ``{section name: its entries}`` (views, in order)."""
-        out, at = {}, 0
-        for name, size in self.sections:
-            out[name] = obs[at : at + size]
-            at += size
-        return out
-
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """``(low, high)`` float32 bounds of the vector (m, or m / lambda when relative)."""
         cfg = self.config
