@@ -372,3 +372,47 @@ def test_unknown_arguments_and_bad_scenes_are_refused():
     boxy = Scene((LAM,) * 3, 0.5, (0.0, 1.5, 1.5), (3.0, 1.5, 1.5), (Box((1.5,) * 3, (1,) * 3),))
     with pytest.raises(ValueError):
         env.reset(options={"scene": boxy})
+
+
+def _pd_flight(start, target, steps, kp, kd, speed_limit=math.inf, dt=0.002, m=0.5, g=9.81):
+    """The dynamic step's flight by hand: PD + gravity feed-forward, the motors' +-10 N
+    clip, semi-implicit Euler (MuJoCo's integrator for a force-driven slide joint)."""
+    x, v = np.array(start, float), np.zeros(3)
+    for _ in range(steps):
+        v_cmd = (kp / kd) * (np.asarray(target) - x)
+        speed = np.linalg.norm(v_cmd)
+        if speed > speed_limit:
+            v_cmd *= speed_limit / speed
+        f = np.clip(kd * (v_cmd - v) + [0.0, 0.0, m * g], -10.0, 10.0)
+        v = v + dt * (f - [0.0, 0.0, m * g]) / m
+        x = x + dt * v
+    return x
+
+
+def test_dynamic_step_is_the_pd_flight_through_sim_control(monkeypatch):
+    """One dynamic action equals the PD flight computed by hand, and every force comes
+    from sim.control.UavController (no second copy of the law in the env)."""
+    import sim.control
+
+    calls = []
+    real = sim.control.UavController.force_from_reference
+    monkeypatch.setattr(
+        sim.control.UavController,
+        "force_from_reference",
+        lambda self, *a: calls.append(1) or real(self, *a),
+    )
+    env = _env(mode="dynamic", flight_time=0.3)
+    env.reset(seed=0, options={"scene": _d4_scene()})
+    *_, info = env.step(0)  # up by 0.5 m: the first 0.1 s saturate the z motor
+    assert not info["collision"] and len(calls) == 150
+    kd = 2 * math.sqrt(30.0 * 0.5)
+    expected = _pd_flight((0.0, 1.5, 1.5), (0.0, 1.5, 2.0), 150, 30.0, kd)
+    np.testing.assert_allclose(info["position"], expected, atol=1e-9)
+    assert 0.05 < expected[2] - 1.5 < 0.45  # mid-flight, not at either end
+    # the comparison can fail: the controller's default speed limit or damping would
+    # fly a measurably different path
+    for other in (
+        _pd_flight((0.0, 1.5, 1.5), (0.0, 1.5, 2.0), 150, 30.0, kd, speed_limit=1.5),
+        _pd_flight((0.0, 1.5, 1.5), (0.0, 1.5, 2.0), 150, 30.0, 6.0),
+    ):
+        assert np.abs(other - info["position"]).max() > 1e-3

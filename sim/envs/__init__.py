@@ -21,6 +21,12 @@ mjpath/GridNav-v0               sim.envs.gridnav             seed 2-D navigator
 
 Episode lengths are the envs' own ``max_steps`` arguments (they truncate
 themselves), so the specs carry no ``max_episode_steps``.
+
+Each env class docstring is its spec (``help(gymnasium.make(id).unwrapped)``: action
+and observation tables, rewards, start, episode end, arguments, version history).
+Where a task has rules of its own they live beside the adapter
+(``uav_grid_task.py`` with ``uav_grid_config.py`` and ``uav_grid_obs.py``,
+``arm_reach_task.py``), so :mod:`sim.suite` serves the same tasks to dm_control.
 """
 
 from __future__ import annotations
