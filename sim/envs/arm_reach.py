@@ -18,6 +18,14 @@ from sim.envs._common import RenderHook
 from sim.envs.arm_reach_task import ArmReachConfig, ArmReachTask
 
 
+def _of_task(name: str, doc: str) -> property:
+    return property(lambda self: getattr(self.task, name), doc=doc)
+
+
+def _of_config(name: str) -> property:
+    return property(lambda self: getattr(self.config, name), doc=f"``config.{name}``")
+
+
 class ArmReachEnv(gym.Env):
     """The thesis' 3-DOF arm reach (experiment C): ``mjpath/ArmReach-v0``, ``ArmReachObstacles-v0``.
 
@@ -128,6 +136,19 @@ class ArmReachEnv(gym.Env):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    # read-only views of the task and its config (the attributes this env always had)
+    arm = _of_task("arm", "The :class:`sim.arm.ArmWorld` (MuJoCo geometry).")
+    home = _of_task("home", "``(3,)`` start joint angles (rad).")
+    q = _of_task("q", "``(3,)`` joint angles (rad) now.")
+    ee = _of_task("ee", "``(3,)`` end-effector position (m) now.")
+    goal = _of_task("goal", "``(3,)`` goal position (m).")
+    goal_q = _of_task("goal_q", "``(3,)`` joint angles (rad) the goal was drawn at.")
+    distance = _of_task("distance", "``|ee - goal|`` (m) now.")
+    collisions = _of_task("collisions", "Refused moves into contact this episode.")
+    delta, sigma, max_steps = _of_config("delta"), _of_config("sigma"), _of_config("max_steps")
+    n_boxes, reward_mode = _of_config("n_boxes"), _of_config("reward_mode")
+    observe_joints, observe_offset = _of_config("observe_joints"), _of_config("observe_offset")
 
     def __init__(
         self,
