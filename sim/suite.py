@@ -194,7 +194,7 @@ class UavTask(control.Task):
         return _named(self.observe(self.rules), self.observe.sections)
 
     def get_reward(self, physics: UavPhysics) -> float:
-        return self.last.reward.total
+        return self.last.reward
 
     def get_termination(self, physics: UavPhysics) -> float | None:
         return _discount(self.last.success, self.last.truncated)

@@ -217,12 +217,9 @@ class UavGridEnv(gym.Env):
         return obs, {"distance": self.task.distance, "collisions": 0}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = int(action)
-        if not 0 <= a < 6:
-            raise ValueError(f"action: expected 0..5, got {action!r}")
         task = self.task
-        out = task.step(a)
-        terms = out.reward
+        out = task.step(int(action))  # refuses actions outside 0..5
+        step, distance, progress, collision, goal = out.terms
         info = {
             "distance": out.distance,
             "collision": out.collision,
@@ -230,18 +227,18 @@ class UavGridEnv(gym.Env):
             "collisions": task.collisions,
             "path_length": task.moves * self.config.delta,
             "is_success": out.success,
-            "reward_step": terms.step,
-            "reward_distance": terms.distance,
-            "reward_progress": terms.progress,
-            "reward_collision": terms.collision,
-            "reward_goal": terms.goal,
+            "reward_step": step,
+            "reward_distance": distance,
+            "reward_progress": progress,
+            "reward_collision": collision,
+            "reward_goal": goal,
         }
         if self.config.mode is StepMode.DYNAMIC:
             info["position"] = task.flown_position()
         if out.success or out.truncated:
             info["optimal_steps"] = task.optimal_steps()
             info["optimal_length"] = info["optimal_steps"] * self.config.delta
-        return self.observe(task), terms.total, out.success, out.truncated, info
+        return self.observe(task), out.reward, out.success, out.truncated, info
 
     def optimal_steps(self) -> int:
         """Shortest path (moves) from this episode's start to its goal; -1 if none."""

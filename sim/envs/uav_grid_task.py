@@ -62,32 +62,24 @@ def keeps_layout(layout_uses: int, layout_episodes: int, *, new_layout: bool) ->
     return not new_layout and 0 < layout_uses < layout_episodes
 
 
-class RewardTerms(NamedTuple):
-    """The reward of one step, term by term (they sum to :attr:`total`)."""
-
-    step: float
-    distance: float
-    progress: float
-    collision: float
-    goal: float
-
-    @property
-    def total(self) -> float:
-        return self.step + self.distance + self.progress + self.collision + self.goal
+#: The names of the reward terms, in the order :func:`reward_terms` returns them.
+REWARD_TERMS = ("step", "distance", "progress", "collision", "goal")
 
 
 def reward_terms(
     config: UavGridConfig, previous: float, distance: float, success: bool, collision: bool
-) -> RewardTerms:
+) -> tuple[float, float, float, float, float]:
     """Eq. 3.4 (``reward_mode="thesis"``) or the potential-based ``progress`` reward.
 
-    ``previous`` and ``distance`` are the goal distances (m) before and after the action.
+    ``previous`` and ``distance`` are the goal distances (m) before and after the
+    action. Returns the terms in :data:`REWARD_TERMS` order (a plain tuple: this runs
+    on every training step); the reward is their sum, in that order.
     """
     if config.reward_mode is RewardMode.THESIS:
         if success:
-            return RewardTerms(0.0, 0.0, 0.0, 0.0, config.goal_reward)
-        return RewardTerms(-config.step_penalty, -config.distance_weight * distance, 0.0, 0.0, 0.0)
-    return RewardTerms(
+            return (0.0, 0.0, 0.0, 0.0, config.goal_reward)
+        return (-config.step_penalty, -config.distance_weight * distance, 0.0, 0.0, 0.0)
+    return (
         -config.progress_step_cost,
         0.0,
         (previous - distance) / config.delta,
@@ -106,7 +98,8 @@ class UavStep(NamedTuple):
         distance: goal distance (m) after the action.
         success: ``distance <= sigma`` (the episode terminates).
         truncated: not ``success`` and ``max_steps`` actions taken.
-        reward: the terms and their sum.
+        reward: the sum of ``terms``.
+        terms: the reward terms in :data:`REWARD_TERMS` order.
     """
 
     collision: bool
@@ -114,7 +107,8 @@ class UavStep(NamedTuple):
     distance: float
     success: bool
     truncated: bool
-    reward: RewardTerms
+    reward: float
+    terms: tuple[float, float, float, float, float]
 
 
 class UavGridTask:
@@ -274,8 +268,11 @@ class UavGridTask:
         d = self.distance = math.dist(self.position, self.scene.goal)
         success = d <= self.sigma
         truncated = not success and self.steps >= self.config.max_steps
-        terms = reward_terms(self.config, previous, d, success, collision)
-        return UavStep(collision, out_of_bounds, d, success, truncated, terms)
+        terms = step, dist, progress, crash, goal = reward_terms(
+            self.config, previous, d, success, collision
+        )
+        reward = step + dist + progress + crash + goal
+        return UavStep(collision, out_of_bounds, d, success, truncated, reward, terms)
 
     def move(self, action: int) -> tuple[bool, bool]:
         """Move by one thesis action (no scoring); returns ``(collision, out_of_bounds)``."""
