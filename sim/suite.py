@@ -200,9 +200,13 @@ class UavTask(control.Task):
         return _discount(self.last.success, self.last.truncated)
 
     def action_spec(self, physics: UavPhysics) -> specs.DiscreteArray:
+        """``DiscreteArray(6)``: 0 up, 1 down, 2 left, 3 right, 4 forward, 5 backward."""
         return specs.DiscreteArray(6, dtype=np.int64, name="action")
 
     def observation_spec(self, physics: UavPhysics) -> collections.OrderedDict:
+        """float32 bounded arrays ``agent``, ``goal``, ``obstacles``, ``blocked`` (thesis
+        and relative modes, the ones the config has) or ``goal``, ``occupancy``,
+        ``rays`` (sensor); concatenated, the gymnasium observation and its bounds."""
         return _specs(self.observe.sections, *self.observe.bounds())
 
 
@@ -238,9 +242,13 @@ class ArmReachSuiteTask(control.Task):
         return _discount(self.last.success, self.last.truncated)
 
     def action_spec(self, physics: ArmPhysics) -> specs.DiscreteArray:
+        """``DiscreteArray(8)``: +-delta on joint 1, 2, 3 (0-5), +-delta on all (6, 7)."""
         return specs.DiscreteArray(8, dtype=np.int64, name="action")
 
     def observation_spec(self, physics: ArmPhysics) -> collections.OrderedDict:
+        """float32 bounded arrays ``goal``, ``end_effector`` (m), ``distance`` (m),
+        ``boxes`` (m), ``joints`` (rad), ``offset`` (steps), the ones the config has;
+        concatenated, the gymnasium observation and its bounds."""
         return _specs(self.rules.sections, *self.rules.bounds())
 
 
