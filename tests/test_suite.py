@@ -182,3 +182,13 @@ class UavD4ConformanceTest(_Conformance, absltest.TestCase):
 
 class ArmReachConformanceTest(_Conformance, absltest.TestCase):
     twin = ("arm", "reach")
+
+
+def test_importing_sim_does_not_import_dm_control():
+    """dm_control probes for a GL backend on import; only sim.suite may pay for that."""
+    import subprocess
+    import sys
+
+    code = "import sys, sim, sim.envs; assert 'dm_control' not in sys.modules, 'imported'"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+    assert "dm_control" in sys.modules  # here sim.suite is imported: the check can fail
