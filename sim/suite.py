@@ -56,7 +56,9 @@ field of the task's config (:class:`~sim.envs.uav_grid_config.UavGridConfig`,
 :class:`~sim.envs.arm_reach_task.ArmReachConfig`). A seed ``s`` draws the episodes
 gymnasium's ``reset(seed=s)`` followed by unseeded resets would draw.
 ``environment_kwargs`` go to :class:`dm_control.rl.control.Environment` (e.g.
-``flat_observation=True``); the episode length is the task's ``max_steps``.
+``flat_observation=True``); its timing arguments (``time_limit``,
+``control_timestep``, ``n_sub_steps``) are refused: the episode length is the
+task's ``max_steps``.
 """
 
 from __future__ import annotations
@@ -267,11 +269,18 @@ def load(
         environment_kwargs: keyword arguments of ``control.Environment``.
 
     Raises:
-        ValueError: an unknown domain, task or config field (one line naming it).
+        ValueError: an unknown domain, task or config field, or a timing argument in
+            ``environment_kwargs`` (one line naming it).
     """
     kwargs = dict(task_kwargs or {})
     random = kwargs.pop("random", None)
-    env_kwargs = {"n_sub_steps": 1, **(environment_kwargs or {})}
+    env_kwargs = dict(environment_kwargs or {})
+    timing = sorted({"time_limit", "control_timestep", "n_sub_steps"} & set(env_kwargs))
+    if timing:
+        raise ValueError(
+            f"sim.suite.load: environment_kwargs {timing}: one action is one whole move here; "
+            "set the episode length with task_kwargs={'max_steps': n}"
+        )
     if (domain, task) not in ALL_TASKS:
         known = ", ".join(f"{d}/{t}" for d, t in ALL_TASKS)
         raise ValueError(f"sim.suite.load: unknown task {domain}/{task}; known: {known}")
@@ -288,4 +297,4 @@ def load(
             physics = ArmPhysics.from_model(wrapper.MjModel(suite_task.rules.arm.model))
     except TypeError as exc:  # an unknown config field
         raise ValueError(f"sim.suite.load({domain!r}, {task!r}): task_kwargs: {exc}") from None
-    return control.Environment(physics, suite_task, **env_kwargs)
+    return control.Environment(physics, suite_task, n_sub_steps=1, **env_kwargs)

@@ -159,6 +159,10 @@ def test_load_refuses_unknown_tasks_and_fields_in_one_line():
         suite.load("uav", "d4", task_kwargs={"lamda": 3.0})
     with pytest.raises(ValueError, match=r"task_kwargs.*sigmaa"):
         suite.load("arm", "reach", task_kwargs={"sigmaa": 0.1})
+    with pytest.raises(ValueError, match=r"\['time_limit'\].*max_steps"):
+        suite.load("uav", "d1", environment_kwargs={"time_limit": 10.0})
+    flat = suite.load("uav", "d1", environment_kwargs={"flat_observation": True})
+    assert list(flat.reset().observation) == [control.FLAT_OBSERVATION_KEY]
 
 
 class _Conformance(test_utils.EnvironmentTestMixin):
