@@ -64,6 +64,7 @@ task's ``max_steps``.
 from __future__ import annotations
 
 import collections
+import functools
 from dataclasses import replace
 from typing import Any
 
@@ -104,18 +105,31 @@ class PosedPhysics(Physics):
 class UavPhysics(PosedPhysics):
     """The UAV scene (``models/uav`` plus the obstacle slots), read by name."""
 
+    @functools.cached_property
+    def _xyz(self) -> tuple[np.ndarray, np.ndarray]:
+        # the x, y, z slide joints' qpos and dof addresses, looked up by name once
+        # (named indexing on every step would cost more than the step itself)
+        names = ["x", "y", "z"]
+        return self.named.model.jnt_qposadr[names], self.named.model.jnt_dofadr[names]
+
     def uav_position(self) -> np.ndarray:
         """``(3,)`` the UAV's position (m): its ``x``, ``y``, ``z`` slide joints."""
-        return self.named.data.qpos[["x", "y", "z"]].copy()
+        return self.data.qpos[self._xyz[0]].copy()
 
     def place_uav(self, position: tuple[float, float, float]) -> None:
         """Put the UAV at ``position`` (m), at rest (a kinematic move)."""
-        self.named.data.qpos[["x", "y", "z"]] = position
-        self.named.data.qvel[["x", "y", "z"]] = 0.0
+        qpos, dof = self._xyz
+        self.data.qpos[qpos] = position
+        self.data.qvel[dof] = 0.0
 
 
 class ArmPhysics(PosedPhysics):
     """The arm scene (``models/arm3`` plus the box slots), read by name."""
+
+    @functools.cached_property
+    def _joints(self) -> tuple[np.ndarray, np.ndarray]:
+        names = list(ARM_JOINTS)
+        return self.named.model.jnt_qposadr[names], self.named.model.jnt_dofadr[names]
 
     def end_effector(self) -> np.ndarray:
         """``(3,)`` world position (m) of the ``ee`` site."""
@@ -123,8 +137,9 @@ class ArmPhysics(PosedPhysics):
 
     def set_joints(self, q: np.ndarray) -> None:
         """Joint angles ``(3,)`` (rad) in :data:`sim.arm.ARM_JOINTS` order, at rest."""
-        self.named.data.qpos[list(ARM_JOINTS)] = q
-        self.named.data.qvel[list(ARM_JOINTS)] = 0.0
+        qpos, dof = self._joints
+        self.data.qpos[qpos] = q
+        self.data.qvel[dof] = 0.0
 
 
 def _rng(random: int | np.random.Generator | None) -> np.random.Generator:
