@@ -20,7 +20,10 @@ from sim import suite
 #: (domain, task) -> the gymnasium id of the same task
 TWINS = {
     ("uav", "d1"): "mjpath/UavGrid-D1-v0",
+    ("uav", "d2"): "mjpath/UavGrid-D2-v0",
+    ("uav", "d3"): "mjpath/UavGrid-D3-v0",
     ("uav", "d4"): "mjpath/UavGrid-D4-v0",
+    ("uav", "d4t1"): "mjpath/UavGrid-D4T1-v0",
     ("uav", "sensor"): "mjpath/UavSensor-v0",
     ("arm", "reach"): "mjpath/ArmReach-v0",
     ("arm", "reach_obstacles"): "mjpath/ArmReachObstacles-v0",
@@ -116,6 +119,10 @@ def test_the_parity_check_catches_a_deliberate_difference(change, where):
     dm_env = suite.load("uav", "d1", task_kwargs={"random": 3, **change})
     mismatch = first_mismatch(gym_env, dm_env, 3, _actions(6, 250))
     assert mismatch is not None and where in mismatch
+
+
+def test_every_suite_task_has_a_gymnasium_twin():
+    assert set(TWINS) == set(suite.ALL_TASKS)
 
 
 @pytest.mark.parametrize("twin", list(TWINS))
