@@ -3,7 +3,9 @@ the thesis semantics of CartPole, Cubli and ArmReach (the UAV task: test_uav_gri
 
 from __future__ import annotations
 
+import inspect
 import math
+import pydoc
 import subprocess
 import sys
 import warnings
@@ -46,6 +48,62 @@ def test_check_env_passes_without_warnings(env_id):
         check_env(env.unwrapped, skip_render_check=True)
     assert env.observation_space.dtype == np.float32
     env.close()
+
+
+SPEC_SECTIONS = (
+    "Action Space",
+    "Observation Space",
+    "Rewards",
+    "Starting State",
+    "Episode End",
+    "Arguments",
+    "Version History",
+)
+
+
+def _spec_problems(doc: str | None) -> list[str]:
+    """What a class docstring lacks to be a Gymnasium-style spec (empty: nothing)."""
+    text = inspect.cleandoc(doc or "")
+    lines = text.splitlines()
+    problems = []
+    sections: dict[str, str] = {}
+    for title in SPEC_SECTIONS:
+        at = [i for i, line in enumerate(lines[:-1]) if line == title]
+        if not at or set(lines[at[0] + 1]) != {"-"}:
+            problems.append(f"no {title!r} section")
+            continue
+        rest = lines[at[0] + 2 :]
+        end = next((i for i, line in enumerate(rest[:-1]) if set(rest[i + 1]) == {"-"}), len(rest))
+        sections[title] = "\n".join(rest[:end])
+    if "Action Space" in sections and "Discrete(" not in sections["Action Space"]:
+        problems.append("the Action Space section names no space")
+    if "Observation Space" in sections and "index" not in sections["Observation Space"]:
+        problems.append("the Observation Space section has no index table")
+    if "Version History" in sections and "* v" not in sections["Version History"]:
+        problems.append("the Version History lists no version")
+    if "module docstring" in text:
+        problems.append("it points at the module docstring")
+    return problems
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_help_of_every_env_shows_its_spec(env_id):
+    env = gym.make(env_id)
+    cls = type(env.unwrapped)
+    assert _spec_problems(cls.__doc__) == []
+    shown = pydoc.render_doc(env.unwrapped, renderer=pydoc.plaintext)  # what help() prints
+    assert all(title in shown for title in SPEC_SECTIONS)
+    env.close()
+
+
+def test_the_spec_check_catches_a_missing_spec():
+    assert (
+        len(_spec_problems('"""See the module docstring (the spec)."""')) == len(SPEC_SECTIONS) + 1
+    )
+    no_history = CartPoleEnv.__doc__.split("Version History")[0]
+    assert _spec_problems(no_history) == ["no 'Version History' section"]
+    no_table = CartPoleEnv.__doc__.replace("index", "row")
+    assert _spec_problems(no_table) == ["the Observation Space section has no index table"]
 
 
 def test_make_works_through_the_module_prefix_without_importing_sim():
@@ -184,11 +242,11 @@ def test_cubli_slow_wheel_does_not_tip():
 # -- ArmReach -------------------------------------------------------------------------
 def _lattice_config(env, goal_q):
     """The start's delta-lattice configuration nearest to goal_q, inside the limits."""
-    limits = env.arm.joint_limits
-    k = np.round((goal_q - env.home) / env.delta)
-    q = env.home + env.delta * k
-    q = np.where(q < limits[:, 0], q + env.delta, q)
-    return np.where(q > limits[:, 1], q - env.delta, q)
+    limits = env.task.limits
+    k = np.round((goal_q - env.task.home) / env.config.delta)
+    q = env.task.home + env.config.delta * k
+    q = np.where(q < limits[:, 0], q + env.config.delta, q)
+    return np.where(q > limits[:, 1], q - env.config.delta, q)
 
 
 def test_arm_goals_are_reachable_within_sigma():
@@ -197,8 +255,8 @@ def test_arm_goals_are_reachable_within_sigma():
         obs, info = env.reset(seed=seed)
         goal = obs[:3].astype(np.float64)
         q = _lattice_config(env, info["goal_q"])
-        assert np.linalg.norm(env.arm.ee_position(q) - goal) < env.sigma
-        _, solved = env.arm.solve_ik(goal, tol=1e-3)
+        assert np.linalg.norm(env.task.arm.ee_position(q) - goal) < env.config.sigma
+        _, solved = env.task.arm.solve_ik(goal, tol=1e-3)
         assert solved
 
 
@@ -207,15 +265,17 @@ def test_arm_success_fires_within_sigma():
     for seed in range(20):
         _, info = env.reset(seed=seed)
         q = _lattice_config(env, info["goal_q"])
-        q[2] -= env.delta  # one "increase joint 3" away
-        if env.arm.is_valid(q) and env.arm.is_valid(q + [0, 0, env.delta]):
+        q[2] -= env.config.delta  # one "increase joint 3" away
+        arm = env.task.arm
+        if arm.is_valid(q) and arm.is_valid(q + [0, 0, env.config.delta]):
             break
     else:
         pytest.fail("no usable goal in 20 seeds")
-    env.q, env.ee = q, env.arm.ee_position(q)
-    env.distance = float(np.linalg.norm(env.ee - env.goal))
+    task = env.task
+    task.q, task.ee = q, task.arm.ee_position(q)
+    task.distance = float(np.linalg.norm(task.ee - task.goal))
     _obs, reward, terminated, truncated, info = env.step(4)
-    assert info["distance"] < env.sigma
+    assert info["distance"] < env.config.sigma
     assert reward == 1.0 and terminated and info["is_success"] and not truncated
 
 
@@ -223,7 +283,7 @@ def test_arm_reward_follows_eq_3_3():
     env = gym.make("mjpath/ArmReach-v0").unwrapped
     env.reset(seed=1)
     for a in np.random.default_rng(0).integers(0, 8, size=100):
-        before = env.distance
+        before = env.task.distance
         _, reward, terminated, _, info = env.step(a)
         if terminated:
             break
@@ -233,8 +293,8 @@ def test_arm_reward_follows_eq_3_3():
 def test_arm_refuses_a_move_into_a_box_and_counts_it():
     env = gym.make("mjpath/ArmReachObstacles-v0").unwrapped
     env.reset(seed=0)
-    arm, q = env.arm, env.q.copy()
-    q_next = q + [env.delta, 0, 0]  # action 0 turns the base
+    arm, q = env.task.arm, env.task.q.copy()
+    q_next = q + [env.config.delta, 0, 0]  # action 0 turns the base
     tip, tip_next = arm.ee_position(q), arm.ee_position(q_next)
     u = (tip_next - tip) / np.linalg.norm(tip_next - tip)
     box = Box(tuple(tip + u * (0.025 + 0.01 + 0.012)), (0.02, 0.02, 0.02))
@@ -242,18 +302,18 @@ def test_arm_refuses_a_move_into_a_box_and_counts_it():
     assert not arm.collides_arm(q) and arm.collides_arm(q_next)
     _, reward, _, _, info = env.step(0)
     assert info["collision"] and info["collisions"] == 1 and reward == -1.0
-    np.testing.assert_array_equal(env.q, q)
+    np.testing.assert_array_equal(env.task.q, q)
 
 
 def test_arm_refuses_moves_past_the_joint_limits():
     env = gym.make("mjpath/ArmReach-v0").unwrapped
     env.reset(seed=0)
-    limit = env.arm.joint_limits[1, 1]  # shoulder
-    env.q = np.array([0.0, limit - 0.01, 0.3])
-    env.ee = env.arm.ee_position(env.q)
+    limit = env.task.limits[1, 1]  # shoulder
+    env.task.q = np.array([0.0, limit - 0.01, 0.3])
+    env.task.ee = env.task.arm.ee_position(env.task.q)
     _, _, _, _, info = env.step(2)
     assert info["out_of_limits"] and not info["collision"]
-    assert env.q[1] == pytest.approx(limit - 0.01)
+    assert env.task.q[1] == pytest.approx(limit - 0.01)
 
 
 @pytest.mark.parametrize("env_id", ["mjpath/ArmReach-v0", "mjpath/ArmReachObstacles-v0"])
@@ -265,7 +325,7 @@ def test_arm_observe_joints_appends_the_joint_angles(env_id):
     plain_obs, _ = plain.reset(seed=4)
     for a in np.random.default_rng(1).integers(0, 8, size=60):
         np.testing.assert_array_equal(obs[:-3], plain_obs)
-        np.testing.assert_allclose(obs[-3:], env.q, atol=1e-6)
+        np.testing.assert_allclose(obs[-3:], env.task.q, atol=1e-6)
         assert obs in env.observation_space
         obs, *_ = env.step(int(a))
         plain_obs, *_ = plain.step(int(a))
@@ -276,10 +336,10 @@ def test_arm_observe_offset_appends_the_clipped_goal_offset_in_steps():
     plain = gym.make("mjpath/ArmReach-v0", observe_joints=True).unwrapped
     obs, _ = env.reset(seed=5)
     plain_obs, _ = plain.reset(seed=5)
-    step = env.delta * 0.55  # the largest end-effector move of one step (reach 0.55 m)
+    step = env.config.delta * 0.55  # the largest end-effector move of one step (reach 0.55 m)
     for a in np.random.default_rng(2).integers(0, 8, size=40):
         np.testing.assert_array_equal(obs[:-3], plain_obs)
-        expected = np.clip((env.goal - env.ee) / step, -4.0, 4.0)
+        expected = np.clip((env.task.goal - env.task.ee) / step, -4.0, 4.0)
         np.testing.assert_allclose(obs[-3:], expected, rtol=1e-5, atol=1e-5)
         assert obs in env.observation_space
         obs, *_ = env.step(int(a))
@@ -290,13 +350,13 @@ def test_arm_progress_reward_terms_sum_to_the_reward():
     env = gym.make("mjpath/ArmReach-v0", reward_mode="progress").unwrapped
     env.reset(seed=2)
     for a in np.random.default_rng(3).integers(0, 8, size=120):
-        before = env.distance
+        before = env.task.distance
         _, reward, terminated, _, info = env.step(int(a))
         parts = info["reward_progress"] + info["reward_refused"] + info["reward_goal"]
         assert reward == pytest.approx(parts) and info["reward_reach"] == 0.0
         refused = info["collision"] or info["out_of_limits"]
         assert info["reward_refused"] == (-1.0 if refused else 0.0)
-        expected = (before - info["distance"]) / env._progress_scale - 0.01
+        expected = (before - info["distance"]) / env.task.progress_scale - 0.01
         assert info["reward_progress"] == pytest.approx(expected)
         assert -1.5 < info["reward_progress"] < 1.5  # one step moves the ee by <= delta * R
         if terminated:
