@@ -198,6 +198,11 @@ class UavController:
         self.high = np.minimum(rng[:, 1], cfg.max_force)
         self._ratio = cfg.kp / cfg.kd
         self._mass_ff = -self.mass * self.gravity  # gravity feed-forward (N)
+        self._hold_consts = (
+            tuple(self._mass_ff.tolist()),
+            tuple(self.low.tolist()),
+            tuple(self.high.tolist()),
+        )
 
     def force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Actuator forces ``(3,)`` (N) at time ``t`` (s) for the UAV state (m, m/s)."""
@@ -222,6 +227,31 @@ class UavController:
             v_cmd *= self.cfg.speed_limit / speed
         f = self._mass_ff + self.mass * a_ref + self.cfg.kd * (v_cmd - velocity)
         return np.minimum(np.maximum(f, self.low), self.high)
+
+    def hold_forces(
+        self, target: tuple[float, float, float], position: np.ndarray, velocity: np.ndarray
+    ) -> tuple[float, float, float]:
+        """:meth:`force_from_reference` for a target held at rest (``v_ref = a_ref = 0``).
+
+        The same control law, in plain floats: at 500 Hz inside an env step, NumPy's
+        per-call overhead on 3-vectors would cost more than ``mj_step`` itself.
+        ``position`` and ``velocity`` are the UAV's ``(3,)`` state (m, m/s).
+        """
+        cfg, r = self.cfg, self._ratio
+        px, py, pz = position.tolist()
+        vx, vy, vz = velocity.tolist()
+        cx, cy, cz = r * (target[0] - px), r * (target[1] - py), r * (target[2] - pz)
+        speed = math.sqrt(cx * cx + cy * cy + cz * cz)
+        if speed > cfg.speed_limit:
+            s = cfg.speed_limit / speed
+            cx, cy, cz = cx * s, cy * s, cz * s
+        (gx, gy, gz), (lx, ly, lz), (hx, hy, hz) = self._hold_consts
+        kd = cfg.kd
+        return (
+            min(max(gx + kd * (cx - vx), lx), hx),
+            min(max(gy + kd * (cy - vy), ly), hy),
+            min(max(gz + kd * (cz - vz), lz), hz),
+        )
 
 
 @dataclass(frozen=True)

@@ -94,6 +94,33 @@ def test_speed_limit_bounds_recovery_from_a_large_error():
     np.testing.assert_allclose(data.qpos, [2.0, 0, 1.0], atol=1e-3)
 
 
+def test_hold_forces_is_the_same_law_as_force_from_reference():
+    # the float fast path of a held target (UavGrid's dynamic step) against the NumPy law
+    model, _ = _uav()
+    target = np.array([1.2, 0.7, 1.9])
+    ctl = UavController(
+        model, Trajectory.through(target[None], 1, 1), UavControlConfig(speed_limit=0.8)
+    )
+    rng = np.random.default_rng(0)
+    zero = np.zeros(3)
+    limited = 0
+    for _ in range(500):
+        pos, vel = target + rng.normal(0, 0.1, 3), rng.normal(0, 1.5, 3)
+        fast = ctl.hold_forces(tuple(target), pos, vel)
+        np.testing.assert_allclose(
+            fast, ctl.force_from_reference(target, zero, zero, pos, vel), rtol=0, atol=1e-12
+        )
+        limited += float(np.linalg.norm(ctl._ratio * (target - pos))) > 0.8
+    assert 50 < limited < 450  # both branches of the speed limit were exercised
+    # sibling: a law with another gain is told apart by the same comparison
+    other = UavController(
+        model, Trajectory.through(target[None], 1, 1), UavControlConfig(kd=5.0, speed_limit=0.8)
+    )
+    pos, vel = np.array([1.0, 0.6, 1.8]), np.array([0.1, 0.0, -0.1])
+    assert np.abs(np.subtract(other.hold_forces(tuple(target), pos, vel),
+                              ctl.force_from_reference(target, zero, zero, pos, vel))).max() > 1e-3  # fmt: skip
+
+
 def test_bad_gains_are_refused():
     with pytest.raises(ValueError, match="kp"):
         UavControlConfig(kp=0.0)

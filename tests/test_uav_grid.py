@@ -395,10 +395,10 @@ def test_dynamic_step_is_the_pd_flight_through_sim_control(monkeypatch):
     import sim.control
 
     calls = []
-    real = sim.control.UavController.force_from_reference
+    real = sim.control.UavController.hold_forces
     monkeypatch.setattr(
         sim.control.UavController,
-        "force_from_reference",
+        "hold_forces",
         lambda self, *a: calls.append(1) or real(self, *a),
     )
     env = _env(mode="dynamic", flight_time=0.3)

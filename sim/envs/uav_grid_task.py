@@ -314,13 +314,14 @@ class UavGridTask:
         model, data = world.model, world.data
         target = np.array([self.config.delta * i for i in target_index], dtype=np.float64)
         controller = UavController(model, Trajectory.through(target[None], 1.0, 1.0), self.control)
-        p_ref, v_ref, a_ref = controller.trajectory.sample(0.0)
-        act, uav = controller.actuator_ids, self._uav_geom
+        held = tuple(target.tolist())
+        (ax, ay, az), uav = controller.actuator_ids.tolist(), self._uav_geom
         q0, v0 = self.qpos_adr[0], self.qvel_adr[0]
         qpos_of, qvel_of = slice(q0, q0 + 3), slice(v0, v0 + 3)  # x, y, z are consecutive
+        ctrl = data.ctrl
         for _ in range(self._n_substeps):
-            data.ctrl[act] = controller.force_from_reference(
-                p_ref, v_ref, a_ref, data.qpos[qpos_of], data.qvel[qvel_of]
+            ctrl[ax], ctrl[ay], ctrl[az] = controller.hold_forces(
+                held, data.qpos[qpos_of], data.qvel[qvel_of]
             )
             mujoco.mj_step(model, data)
             ncon = data.ncon
