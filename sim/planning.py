@@ -133,7 +133,7 @@ def _lattice_bfs_path(world: World, start: tuple, goal: tuple) -> tuple[np.ndarr
 
 def _legal_26(world: World, occupancy: np.ndarray) -> np.ndarray:
     """Legal 26-moves ``(*shape, 26)``: free swept segment and no corner cut."""
-    from planners.astar import intermediate_cells
+    from planners.grid_moves import intermediate_cells
 
     legal = world.edges_free(MOVES_26)
     free = np.pad(~occupancy, 1, constant_values=False)
