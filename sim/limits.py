@@ -12,8 +12,12 @@ Planners never import ``sim``; :mod:`planners.movingai` keeps its own map bound.
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 #: Points in a waypoint lattice. The World caches every lattice position
 #: (24 B/point) and an edge table of one bool per point and move (26 moves for
@@ -111,3 +115,28 @@ def bounded_int(limit: int, minimum: int = 1) -> Callable[[str], int]:
 
     parse.__name__ = "int"  # argparse names the type in its "invalid int value" message
     return parse
+
+
+def read_json_file(
+    path: str | os.PathLike[str], max_bytes: int, what: str, error: type[Exception]
+) -> Any:
+    """The JSON value in ``path``, reading at most ``max_bytes`` (then ``error``).
+
+    Every problem is ``error("<path>: <problem>")``: unreadable, too large (``what``
+    names the file kind, e.g. ``"a scene file"``), not UTF-8, malformed, nested too deeply.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            data = f.read(max_bytes + 1)  # never more than the bound into memory
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror})") from None
+    check_count(str(path), len(data), max_bytes, f"{what} this large", error)
+    try:
+        return json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except json.JSONDecodeError as exc:
+        raise error(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+    except RecursionError:
+        raise error(f"{path}: JSON nested too deeply") from None

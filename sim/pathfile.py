@@ -25,7 +25,6 @@ whose message starts with the file and the field: ``p.json: waypoints: ...``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections.abc import Callable
@@ -36,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from planners.base import PlanResult
-from sim.limits import check_count
+from sim.limits import read_json_file
 from sim.scene import Scene
 
 SCHEMA_VERSION = 1
@@ -234,20 +233,7 @@ def load_path_file(path: str | os.PathLike[str], scene: Scene | None = None) -> 
             when the file itself cannot be read or decoded).
     """
     path = Path(path)
-    try:
-        with path.open("rb") as f:
-            data = f.read(MAX_PATH_FILE_BYTES + 1)  # never more than the bound into memory
-    except OSError as exc:
-        raise PathFileError(f"{path}: cannot read ({exc.strerror})") from None
-    check_count(str(path), len(data), MAX_PATH_FILE_BYTES, "a path file this large", PathFileError)
-    try:
-        raw = json.loads(data.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise PathFileError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise PathFileError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
-    except RecursionError:
-        raise PathFileError(f"{path}: JSON nested too deeply") from None
+    raw = read_json_file(path, MAX_PATH_FILE_BYTES, "a path file", PathFileError)
     plan = path_from_dict(raw, str(path))
     if not plan.success:
         raise PathFileError(f"{path}: success: false: the planner found no path, no path to fly")

@@ -34,7 +34,6 @@ import math
 import os
 import sys
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 from sim.atomic import write_json_atomic
@@ -44,6 +43,7 @@ from sim.limits import (
     MAX_SCENE_BYTES,
     check_count,
     lattice_points,
+    read_json_file,
 )
 
 SCHEMA_VERSION = 1
@@ -314,22 +314,7 @@ def scene_from_dict(raw: Any) -> Scene:
 
 def load_scene(path: str | os.PathLike[str]) -> Scene:
     """Read a scene JSON file; any problem raises :class:`SceneError` naming it."""
-    path = Path(path)
-    try:
-        with path.open("rb") as f:
-            data = f.read(MAX_SCENE_BYTES + 1)  # never more than the bound into memory
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read ({exc.strerror})") from None
-    check_count(str(path), len(data), MAX_SCENE_BYTES, "a scene file this large", SceneError)
-    try:
-        raw = json.loads(data.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise SceneError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
-    except RecursionError:
-        raise SceneError(f"{path}: JSON nested too deeply") from None
-    return scene_from_dict(raw)
+    return scene_from_dict(read_json_file(path, MAX_SCENE_BYTES, "a scene file", SceneError))
 
 
 def save_scene(scene: Scene, path: str | os.PathLike[str]) -> None:
