@@ -67,9 +67,13 @@ def load_checkpoint(path: str | os.PathLike[str], *, kind: str | None = None) ->
     if not path.is_file():
         raise CheckpointError(f"checkpoint not found: {path}")
     with open(path, "rb") as f:
-        head = f.read(8)
+        head = f.read(9)
+    # a safetensors file opens with its header length (u64, little-endian) and "{"; its
+    # first byte is that length's low byte, so it can be 0x80 or "P" too: check it first
+    n = int.from_bytes(head[:8], "little")
+    safetensors = head[8:9] == b"{" and n <= path.stat().st_size - 8
     # torch.save wrote a zip archive ("PK") or, in its legacy form, a raw pickle (0x80)
-    if head[:2] == b"PK" or head[:1] == b"\x80":
+    if not safetensors and (head[:2] == b"PK" or head[:1] == b"\x80"):
         raise CheckpointError(
             f"{path} is a pickle-based checkpoint of mjpath 0.1, which is never loaded "
             f"(unpickling can run code); if you trust its source, convert it: {CONVERT_HINT}"

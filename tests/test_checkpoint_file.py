@@ -150,3 +150,17 @@ def test_convert_needs_trust_and_keeps_every_value(tmp_path, capsys):
     q1, _, _ = runs.load_policy_checkpoint(tmp_path / f"new_{runs.CHECKPOINT_NAME}")
     x = torch.randn(16, q0.obs_dim)
     assert torch.equal(q0(x), q1(x))
+
+
+@pytest.mark.parametrize("marker", [b"\x80", b"PK"])
+def test_a_safetensors_header_whose_length_looks_like_a_pickle_marker_loads(tmp_path, marker):
+    # the header length (u64, little-endian) opens the file: a length with low byte 0x80
+    # (1 file in 256) or 0x4B50 ("PK") once looked like a torch.save pickle
+    path = tmp_path / "c.safetensors"
+    start = 0 if marker == b"\x80" else 0x4B50 - 400
+    for pad in range(start, start + 600):
+        save_checkpoint(path, {"format": "t", "pad": "x" * pad})
+        if path.read_bytes()[: len(marker)] == marker:
+            break
+    assert path.read_bytes()[: len(marker)] == marker
+    assert load_checkpoint(path)["format"] == "t"

@@ -12,7 +12,7 @@
 * **Split** (:func:`split_by_map`): train/val/test by map, never by sample: the
   samples of one map are correlated.
 
-The learners that consume these datasets are in :mod:`learning.imitation`.
+The learners that consume these datasets are in :mod:`learning.imitation.gridnav.train`.
 """
 
 from __future__ import annotations

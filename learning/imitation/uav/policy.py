@@ -1,6 +1,6 @@
 """The UAV imitation policy: feature layout, network, memory, DQN-checkpoint export.
 
-See :mod:`learning.imitation_uav` for the pipeline and the feature table.
+See :mod:`learning.imitation.uav.train` for the pipeline and the feature table.
 """
 
 from __future__ import annotations

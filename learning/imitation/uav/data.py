@@ -1,6 +1,6 @@
 """UAV imitation data: the exact lattice expert, training seeds, datasets and rollouts.
 
-See :mod:`learning.imitation_uav` for the pipeline.
+See :mod:`learning.imitation.uav.train` for the pipeline.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from torch import nn
 
 from learning.dqn import make_env
 from learning.evaluate import trial_seeds
-from learning.imitation_uav_policy import (
+from learning.imitation.uav.policy import (
     D4_KWARGS,
     ENV_ID,
     UavFeatures,

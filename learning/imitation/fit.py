@@ -1,7 +1,7 @@
 """Supervised fitting of a logits policy to expert moves (behaviour cloning's inner loop).
 
-Shared by the GridNav learner (:mod:`learning.imitation`, 4 moves) and the UAV one
-(:mod:`learning.imitation_uav`, 6 moves): Adam with exponential learning-rate decay,
+Shared by the GridNav learner (:mod:`learning.imitation.gridnav.train`, 4 moves) and
+the UAV one (:mod:`learning.imitation.uav.train`, 6 moves): Adam with exponential learning-rate decay,
 minibatches from a seeded generator, early stopping on the validation loss.
 ``loss="label"`` is cross-entropy on the expert's move; ``loss="optimal"`` is
 ``-log sum_{a optimal} p(a)``, which does not punish an equally short move that the

@@ -5,7 +5,7 @@ with the feature layout as env arguments (``history``, ``visits``: the env's
 observation is :class:`sim.gridmaps.ObsSpec`'s, the very features the imitation
 learners see), and :class:`QNavNet` wraps the trained Q-network (its normaliser
 inside) as a ``features -> scores`` module with a ``spec``, so every metric of
-:mod:`learning.imitation_eval` (masked and unmasked rollouts on the held-out maps,
+:mod:`learning.imitation.gridnav.eval` (masked and unmasked rollouts on the held-out maps,
 optimal-move accuracy, decision time) scores it exactly as it scores BC and DAgger.
 
 The DQN's maps come from the env's own generator (``reset(seed=...)`` from the
@@ -24,9 +24,8 @@ from torch import nn
 from learning import runs
 from learning.dqn import DQNConfig, EpsilonSchedule, train
 from learning.networks import ObsNormaliser, QNetwork
+from learning.imitation.gridnav.policy import ENV_ID, spec_kwargs
 from sim.gridmaps import ObsSpec
-
-ENV_ID = "mjpath/GridNav-v0"
 
 #: Settings chosen for GridNav, not tuned (nor a preset of learning.presets): 8 envs,
 #: 2 gradient steps per vector step, 3-step returns, Double DQN, linear exploration
@@ -51,17 +50,6 @@ GRIDNAV_DQN = DQNConfig(
     exploration_fraction=0.4,
     checkpoint_interval=50_000,
 )
-
-
-def spec_kwargs(spec: ObsSpec) -> dict:
-    """GridNav env arguments that give observation layout ``spec``."""
-    return {
-        "view": spec.view,
-        "goal_delta": spec.goal_delta,
-        "history": spec.history,
-        "visits": spec.visits,
-        "memory": spec.memory,
-    }
 
 
 class QNavNet(nn.Module):

@@ -2,7 +2,7 @@
 
 A *navigator* maps a :class:`sim.gridmaps.GridNavSim` to the moves of its
 unfinished episodes (:data:`Navigator`); the A* expert, a random walker and a
-trained :class:`learning.imitation.PolicyMLP` are all navigators, so one rollout
+trained :class:`learning.imitation.gridnav.policy.PolicyMLP` are all navigators, so one rollout
 function (:func:`rollout`, every map stepped in lockstep) scores them all.
 
 Per map (held-out maps, each from its start, at most ``max_steps`` steps):
@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from learning.imitation import PolicyMLP, policy_actions
-from learning.imitation_data import Expert, NavDataset, expert_dataset
+from learning.imitation.gridnav.data import Expert, NavDataset, expert_dataset
+from learning.imitation.gridnav.policy import PolicyMLP, policy_actions
 from planners.astar import distance_field
 from sim.gridmaps import GridMap, GridNavSim, ObsSpec, optimal_moves
 

@@ -1,6 +1,6 @@
 """Imitation of the exact lattice expert on the 3-D UAV task (issue 7, item 5).
 
-The GridNav pipeline (:mod:`learning.imitation`) carried to the UAV lattice of
+The GridNav pipeline (:mod:`learning.imitation.gridnav`) carried to the UAV lattice of
 ``mjpath/UavSensor-v0``. With ``layout="d4", delta=0.5`` its scenes are, seed for
 seed, those of ``mjpath/UavGrid-D4-v0`` (same ``random_scene`` call on the same
 generator); only the observation differs.
@@ -31,16 +31,18 @@ generator); only the observation differs.
 * **Data** (:func:`collect`): episodes on env seeds, ``beta`` = probability that
   the expert's action is executed (1 = expert demonstrations, BC; below 1 = DAgger
   rollouts); every visited state is labelled by the expert from where it is.
-* **Learner** (:class:`UavPolicyNet`, trained by :func:`learning.imitation_fit.fit_policy`),
+* **Learner** (:class:`UavPolicyNet`, trained by :func:`learning.imitation.fit.fit_policy`),
   **policy** (:class:`UavImitationPolicy`, the ``learning.evaluate.Policy``
   protocol: ``reset(slot, env, obs, info)`` / ``act(obs, slots)``, with the
   history and visit memory per slot), and :func:`to_dqn_checkpoint`: a memoryless
-  policy exported as an ``mjpath-dqn-v1`` checkpoint (logits as Q-values), which
-  ``mjpath evaluate --checkpoint`` and ``mjpath render --checkpoint`` load.
-* **Modules**: :mod:`learning.imitation_uav_policy` (features, network, policy,
-  export), :mod:`learning.imitation_uav_data` (expert, seeds, datasets,
-  :func:`collect`); this module runs the experiment (:func:`imitate_uav`,
-  :func:`evaluate_uav`) and re-exports both.
+  policy exported as a DQN checkpoint (logits as Q-values). The policy's own
+  checkpoint (``mjpath-imitation-uav-v2``, memory included) loads through
+  :func:`learning.policies.load_policy` in ``mjpath evaluate --checkpoint`` and
+  ``mjpath render --checkpoint``.
+* **Modules**: :mod:`.policy` (features, network, policy, export), :mod:`.data`
+  (expert, seeds, datasets, :func:`collect`), :mod:`.eval` (held-out metrics,
+  :func:`~learning.imitation.uav.eval.evaluate_uav`); this module runs the
+  experiment (:func:`imitate_uav`).
 * **Seeds**: :func:`training_seeds` never returns a seed of the evaluation trials
   (``learning.evaluate.trial_seeds(eval_seed, r, eval_trials)`` for r < 3).
 """
@@ -54,28 +56,15 @@ import numpy as np
 import torch
 
 from learning.dqn import make_env
-from learning.evaluate import trial_seeds
-from learning.imitation_fit import BCConfig, fit_policy
-from learning.imitation_uav_data import (  # noqa: F401 (re-exported: the pipeline's API)
-    EpisodeStats,
-    LatticeExpert,
-    UavDataset,
-    collect,
-    optimal_actions,
-    training_seeds,
-)
-from learning.imitation_uav_policy import (  # noqa: F401 (re-exported)
+from learning.imitation.fit import BCConfig, fit_policy
+from learning.imitation.uav.data import UavDataset, collect, training_seeds
+from learning.imitation.uav.policy import (
     D4_KWARGS,
     ENV_ID,
-    MOVE_CELL,
-    N_ACTIONS,
-    VISIT_CAP,
     UavFeatures,
     UavImitationPolicy,
     UavPolicyNet,
-    to_dqn_checkpoint,
 )
-from sim.planning import lattice_distance_field
 
 # ----------------------------------------------------------------------------- runs
 
@@ -176,78 +165,3 @@ def _round_stats(i: int, beta: float, new: int, total: int, stats, res) -> dict:
         "epochs": len(res.val_loss),
         "seconds": res.seconds,
     }
-
-
-def evaluate_uav(
-    net: UavPolicyNet | None,
-    *,
-    trials: int = 1000,
-    eval_seed: int = 0,
-    env_kwargs: dict | None = None,
-    mask_blocked: bool = True,
-    mask_refused: bool = True,
-) -> dict:
-    """Greedy episodes on the trials ``trial_seeds(eval_seed, 0, trials)`` (the first
-    repeat of ``mjpath evaluate --seed eval_seed``); ``net`` None = the expert.
-
-    Also: optimal-move accuracy of the net on the expert's own states of those
-    scenes, and the time of one decision (batch 1) vs one lattice BFS.
-    """
-    kw = dict(D4_KWARGS if env_kwargs is None else env_kwargs)
-    seeds = trial_seeds(eval_seed, 0, trials)
-    rng = np.random.default_rng(0)
-    feats = net.features if net is not None else UavFeatures()
-    policy = None if net is None else UavImitationPolicy(net, mask_blocked, mask_refused)
-    _, stats = collect(
-        seeds, policy, feats, beta=0.0 if policy else 1.0, rng=rng, env_kwargs=kw, label=False
-    )
-    out: dict = {
-        "env": ENV_ID,
-        "env_kwargs": kw,
-        "trials": trials,
-        "eval_seed": eval_seed,
-        "mask_blocked": mask_blocked,
-        "mask_refused": mask_refused,
-        "rollout": stats.summary(),
-        "seconds": stats.seconds,
-    }
-    demo, _ = collect(seeds, None, feats, beta=1.0, rng=rng, env_kwargs=kw)
-    if net is not None:
-        with torch.no_grad():
-            pred = net(torch.from_numpy(demo.X)).argmax(dim=1).numpy()
-        out["heldout_expert_states"] = {
-            "samples": len(demo),
-            "step_acc": float(np.mean(pred == demo.y)),
-            "optimal_acc": float(demo.optimal[np.arange(len(pred)), pred].mean()),
-        }
-    out["timing"] = _timing(net, demo, kw)
-    return out
-
-
-def _timing(net: UavPolicyNet | None, demo: UavDataset, kw: dict) -> dict:
-    env = make_env(ENV_ID, kw)
-    env.reset(seed=0)
-    task = env.unwrapped.task
-    t = []
-    for _ in range(50):
-        t0 = time.perf_counter()
-        lattice_distance_field(task.plus, tuple(task.goal_index))
-        t.append(time.perf_counter() - t0)
-    out = {"lattice_bfs_s": float(np.median(t)), "torch_threads": torch.get_num_threads()}
-    t = []
-    for k in range(20):
-        t0 = time.perf_counter()
-        env.reset(seed=k + 1)
-        t.append(time.perf_counter() - t0)
-    out["env_reset_s"] = float(np.median(t))  # layout + MuJoCo occupancy and edge table
-    env.close()
-    if net is not None:
-        one = torch.from_numpy(demo.X[:1])
-        t = []
-        with torch.no_grad():
-            for _ in range(200):
-                t0 = time.perf_counter()
-                net(one).argmax(dim=1)
-                t.append(time.perf_counter() - t0)
-        out["policy_decision_s"] = float(np.median(t))
-    return out

@@ -1,9 +1,8 @@
-"""Imitation of the A* expert on GridNav: the policy, behaviour cloning, DAgger.
+"""Imitation of the A* expert on GridNav: behaviour cloning, DAgger, the experiment.
 
-The expert, its datasets and the split by map are in :mod:`learning.imitation_data`;
-the fit loop (:func:`fit_policy`, :class:`BCConfig`) is in :mod:`learning.imitation_fit`.
-Both are re-exported here, so ``from learning.imitation import expert_dataset``
-keeps working.
+The expert, its datasets and the split by map are in :mod:`.data`, the network in
+:mod:`.policy`, the fit loop (:func:`~learning.imitation.fit.fit_policy`,
+:class:`~learning.imitation.fit.BCConfig`) in :mod:`learning.imitation.fit`.
 
 * **Behaviour cloning** (:func:`train_bc`): an MLP policy (the seed's 11-64-32-4 with
   ReLU and dropout 0.2 by default) fitted by :func:`fit_policy`: Adam with
@@ -27,85 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from torch import nn
 
-from learning.checkpoint_file import check_network_size
-from learning.imitation_data import (
-    Expert,
-    NavDataset,
-    expert_dataset,
-    path_actions,  # noqa: F401 (re-exported: callers import it from here)
-    split_by_map,
-)
-from learning.imitation_fit import (
-    BCConfig,
-    BCResult,
-    fit_policy,
-)
+from learning.imitation.fit import BCConfig, BCResult, fit_policy
+from learning.imitation.gridnav.data import Expert, NavDataset, expert_dataset, split_by_map
+from learning.imitation.gridnav.policy import PolicyMLP, policy_actions
 from sim.gridmaps import GridMap, GridNavSim, ObsSpec, map_seeds, maps_from_seeds
-
-#: ``format`` of a GridNav imitation checkpoint (a :mod:`learning.checkpoint_file`)
-CHECKPOINT_FORMAT = "mjpath-imitation-gridnav-v2"
-
-# ----------------------------------------------------------------------------- policy
-
-
-class PolicyMLP(nn.Module):
-    """``features (B, F) -> logits (B, 4)``; ReLU hidden layers with dropout.
-
-    The goal delta is scaled by ``1/9`` inside the network (a buffer), so a saved
-    state dict carries its input normalisation.
-    """
-
-    def __init__(self, spec: ObsSpec, hidden: tuple[int, ...] = (64, 32), dropout: float = 0.2):
-        super().__init__()
-        self.spec, self.hidden, self.dropout = spec, tuple(hidden), dropout
-        scale = np.ones(spec.size, np.float32)
-        if spec.goal_delta:
-            v2 = spec.view * spec.view
-            scale[v2 : v2 + 2] = 9.0
-        self.register_buffer("obs_scale", torch.as_tensor(scale))
-        layers: list[nn.Module] = []
-        width = spec.size
-        for h in hidden:
-            layers += [nn.Linear(width, h), nn.ReLU(), nn.Dropout(dropout)]
-            width = h
-        layers.append(nn.Linear(width, 4))
-        self.net = nn.Sequential(*layers)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x / self.obs_scale)
-
-    def checkpoint(self, extra: dict | None = None) -> dict:
-        """Everything needed to rebuild and act: weights, spec, architecture."""
-        return {
-            "format": CHECKPOINT_FORMAT,
-            "state_dict": self.state_dict(),
-            "spec": dataclasses.asdict(self.spec),
-            "hidden": list(self.hidden),
-            "dropout": self.dropout,
-            **(extra or {}),
-        }
-
-    @classmethod
-    def from_checkpoint(cls, ckpt: dict) -> PolicyMLP:
-        if ckpt.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"not a GridNav imitation checkpoint (format {CHECKPOINT_FORMAT})")
-        spec = ObsSpec(**ckpt["spec"])
-        check_network_size(spec.size, 4, ckpt["hidden"])
-        net = cls(spec, tuple(ckpt["hidden"]), float(ckpt["dropout"]))
-        net.load_state_dict(ckpt["state_dict"])
-        return net.eval()
-
-
-def policy_actions(net: PolicyMLP, X: np.ndarray, free: np.ndarray | None = None) -> np.ndarray:
-    """Greedy moves ``(B,)``; with ``free (B, 4)`` blocked moves are masked out."""
-    with torch.no_grad():
-        logits = net(torch.from_numpy(np.ascontiguousarray(X, dtype=np.float32)))
-    if free is not None:
-        logits = logits.masked_fill(torch.from_numpy(~free), -torch.inf)
-    return logits.argmax(dim=1).numpy()
-
 
 # ----------------------------------------------------------------------------- BC
 

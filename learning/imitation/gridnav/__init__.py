@@ -1,0 +1,1 @@
+"""GridNav imitation: see :mod:`learning.imitation` for the module map."""

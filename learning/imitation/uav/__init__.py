@@ -1,0 +1,1 @@
+"""UAV imitation: see :mod:`learning.imitation` for the module map."""
