@@ -25,8 +25,8 @@ _UAV_V1 = "mjpath-imitation-uav-v1"
 def new_format(tree: dict[str, Any]) -> str:
     """The v2 ``format`` of an unpickled v1 checkpoint tree (CheckpointError when unknown)."""
     from learning import runs
-    from learning.imitation import CHECKPOINT_FORMAT as GRIDNAV_FORMAT
-    from learning.imitation_uav_policy import CHECKPOINT_FORMAT as UAV_FORMAT
+    from learning.imitation.gridnav.policy import CHECKPOINT_FORMAT as GRIDNAV_FORMAT
+    from learning.imitation.uav.policy import CHECKPOINT_FORMAT as UAV_FORMAT
 
     old = tree.get("format")
     if old == _DQN_V1:

@@ -93,7 +93,7 @@ def test_external_small_dataset_is_5x5_view_plus_three_actions(shared_data):
 
 @pytest.mark.parametrize("spec", [ObsSpec(), ObsSpec(view=5, goal_delta=False, history=3)])
 def test_our_expert_paths_satisfy_the_same_invariants(spec):
-    from learning.imitation import expert_dataset
+    from learning.imitation.gridnav.data import expert_dataset
 
     ds = expert_dataset(maps_from_seeds(np.arange(30)), spec)
     check_trajectories(

@@ -6,19 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from learning.imitation import (
-    BCConfig,
-    DAggerConfig,
-    Expert,
-    NavDataset,
-    PolicyMLP,
-    collect_on_policy,
-    dagger,
-    expert_dataset,
-    split_by_map,
-    train_bc,
-)
-from learning.imitation_eval import (
+from learning.imitation.fit import BCConfig
+from learning.imitation.gridnav.data import Expert, NavDataset, expert_dataset, split_by_map
+from learning.imitation.gridnav.eval import (
     dataset_accuracy,
     decision_timing,
     expert_navigator,
@@ -27,6 +17,8 @@ from learning.imitation_eval import (
     random_navigator,
     rollout,
 )
+from learning.imitation.gridnav.policy import PolicyMLP
+from learning.imitation.gridnav.train import DAggerConfig, collect_on_policy, dagger, train_bc
 from sim.gridmaps import DOWN, RIGHT, GridMap, ObsSpec, map_seeds, maps_from_seeds
 
 torch.set_num_threads(1)
@@ -153,29 +145,102 @@ def test_cli_dataset_writes_file_and_refuses_bad_spec(tmp_path):
     assert not (tmp_path / "bad.npz").exists()
 
 
-def test_cli_imitate_trains_evaluates_and_reloads(tmp_path):
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory):
+    """A tiny DAgger run through ``mjpath train --env mjpath/GridNav-v0``."""
+    from mjpath.commands import train as cli
+
+    run = tmp_path_factory.mktemp("gridnav") / "run"
+    args = ["--env", "mjpath/GridNav-v0", "--train-maps", "80", "--eval-maps", "10",
+            "--epochs", "8", "--eval-trials", "20", "--out", str(run)]  # fmt: skip
+    assert cli.main(["--algo", "dagger", "--dagger-iters", "1", *args]) == 0
+    return run, args
+
+
+def test_cli_train_imitates_evaluates_and_rescores(cli_run, tmp_path):
     import json
 
-    import mjpath.commands.imitate as cli
+    from mjpath.commands import train as cli
 
-    run = tmp_path / "run"
-    args = ["--train-maps", "40", "--eval-maps", "10", "--epochs", "2", "--out", str(run)]
-    assert cli.main(["--algo", "dagger", "--dagger-iters", "1", *args]) == 0
+    run, args = cli_run
     report = json.loads((run / "eval.json").read_text())
-    assert {
-        "rollout",
-        "rollout_unmasked",
-        "test_split",
-        "heldout_expert_states",
-        "timing",
-    } <= report.keys()
+    # the shared schema at the top, the learner's own benchmark under "heldout"
+    assert {"found_path_rate", "collision_rate", "mean_path_ratio", "mean_return", "trials",
+            "repeats", "env_id", "heldout"} <= report.keys()  # fmt: skip
+    assert report["env_id"] == "mjpath/GridNav-v0" and report["trials"] == 20
+    assert {"rollout", "rollout_unmasked", "test_split", "heldout_expert_states",
+            "timing"} <= report["heldout"].keys()  # fmt: skip
     again = tmp_path / "again"
-    ckpt = ["--checkpoint", str(run / "checkpoint.safetensors"), "--eval-maps", "10"]
-    assert cli.main([*ckpt, "--out", str(again)]) == 0
+    ckpt = ["--env", "mjpath/GridNav-v0", "--checkpoint", str(run / "checkpoint.safetensors"),
+            "--eval-maps", "10", "--eval-trials", "20", "--out", str(again)]  # fmt: skip
+    assert cli.main(ckpt) == 0
     again_report = json.loads((again / "eval.json").read_text())
-    assert again_report["rollout"] == report["rollout"]  # same maps, same greedy policy
-    assert cli.main(["--map-root", "4", "--eval-root", "4", *args]) == 1
-    assert cli.main(["--fresh-maps", "5", "--fresh-root", "999", *args]) == 1
+    # same maps and trials, same greedy policy
+    assert again_report["heldout"]["rollout"] == report["heldout"]["rollout"]
+    assert again_report["found_path_rate"] == report["found_path_rate"]
+    bad = [a if a != str(run) else str(tmp_path / "bad") for a in args]
+    assert cli.main(["--map-root", "4", "--eval-root", "4", *bad]) == 1
+    assert cli.main(["--fresh-maps", "5", "--fresh-root", "999", *bad]) == 1
+    assert not (tmp_path / "bad").exists()
+
+
+def test_mjpath_evaluate_scores_an_imitation_checkpoint_as_its_own_rollouts(cli_run, tmp_path):
+    # same trials (the maps env.reset(seed) draws for learning.evaluate's trial seeds),
+    # same masked greedy policy: the same found and collision figures, trial by trial
+    import json
+
+    from learning.checkpoint_file import load_checkpoint
+    from learning.evaluate import evaluate, trial_seeds
+    from learning.imitation.gridnav.policy import GridNavPolicy
+    from mjpath.commands import evaluate as evaluate_cli
+
+    run, _ = cli_run
+    out = tmp_path / "e.json"
+    argv = ["--checkpoint", str(run / "checkpoint.safetensors"), "--trials", "40",
+            "--repeats", "1", "--seed", "5", "--json", str(out)]  # fmt: skip
+    assert evaluate_cli.main(argv) == 0
+    report = json.loads(out.read_text())
+    net = PolicyMLP.from_checkpoint(load_checkpoint(run / "checkpoint.safetensors"))
+    maps = maps_from_seeds(trial_seeds(5, 0, 40))
+    own = rollout(learner_navigator(net), maps, net.spec)
+    assert 0 < own.success.mean() < 1  # a figure that can disagree
+    assert report["found_path_rate"] == own.success.mean()
+    assert report["collision_rate"] == (own.collisions > 0).mean() == 0  # masked
+    assert report["mean_path_ratio"] == pytest.approx(own.summary()["mean_path_ratio"])
+    assert report["policy"] == "dagger"
+    # unmasked, collisions happen, and the env-side policy counts them the same way
+    free = evaluate("mjpath/GridNav-v0", GridNavPolicy(net, mask_blocked=False), trials=40,
+                    repeats=1, seed=5, env_kwargs={})  # fmt: skip
+    loose = rollout(learner_navigator(net, mask_blocked=False), maps, net.spec)
+    assert free.collision_rate == (loose.collisions > 0).mean() > 0
+    assert free.found_path_rate == loose.success.mean()
+    # other trials give other figures: the comparison above is not vacuous
+    other = rollout(learner_navigator(net), maps_from_seeds(trial_seeds(6, 0, 40)), net.spec)
+    assert other.success.tolist() != own.success.tolist()
+
+
+def test_free_moves_read_from_the_view_equal_the_simulators(maps):
+    from learning.imitation.gridnav.policy import free_moves_from_view
+    from sim.gridmaps import GridNavSim
+
+    rng = np.random.default_rng(0)
+    for spec in (ObsSpec(), ObsSpec(view=5, history=2, visits=True)):
+        sim = GridNavSim(maps[:40], spec)
+        for _ in range(15):
+            assert np.array_equal(free_moves_from_view(sim.observe(), spec), sim.free_moves())
+            sim.step(rng.integers(0, 4, size=40))
+    with pytest.raises(ValueError, match="view of 3"):
+        free_moves_from_view(np.zeros((1, 3)), ObsSpec(view=1))
+
+
+def test_wrong_env_for_a_gridnav_checkpoint_is_one_line_exit_1(cli_run, capsys):
+    from mjpath.commands import evaluate as evaluate_cli
+
+    run, _ = cli_run
+    argv = ["--checkpoint", str(run / "checkpoint.safetensors"), "--env", "mjpath/UavGrid-D1-v0"]
+    assert evaluate_cli.main([*argv, "--trials", "2"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "obs_dim=11" in err[0] and "mjpath/UavGrid-D1-v0" in err[0]
 
 
 def test_dagger_on_fresh_maps_aggregates_their_samples(data):

@@ -1,4 +1,4 @@
-"""3-D UAV imitation (learning.imitation_uav) and the GridNav DQN navigator (learning.imitation_dqn)."""
+"""3-D UAV imitation (learning.imitation.uav) and the GridNav DQN navigator (.gridnav.dqn)."""
 
 from __future__ import annotations
 
@@ -11,23 +11,19 @@ import torch
 from learning import runs
 from learning.dqn import make_env
 from learning.evaluate import QPolicy, run_trials, trial_seeds
-from learning.imitation import BCConfig, fit_policy
-from learning.imitation_uav import (
+from learning.imitation.fit import BCConfig, fit_policy
+from learning.imitation.uav.data import LatticeExpert, collect, optimal_actions, training_seeds
+from learning.imitation.uav.policy import (
     D4_KWARGS,
     ENV_ID,
     MOVE_CELL,
     N_ACTIONS,
-    LatticeExpert,
     UavFeatures,
-    UavImitateConfig,
     UavImitationPolicy,
     UavPolicyNet,
-    collect,
-    imitate_uav,
-    optimal_actions,
     to_dqn_checkpoint,
-    training_seeds,
 )
+from learning.imitation.uav.train import UavImitateConfig, imitate_uav
 from sim.lattice import THESIS_MOVES
 
 torch.set_num_threads(1)
@@ -237,8 +233,8 @@ def test_fit_policy_trains_any_logits_module():
 
 
 def test_gridnav_dqn_navigator_round_trips_and_scores(tmp_path):
-    from learning.imitation_dqn import GRIDNAV_DQN, QNavNet, train_gridnav_dqn
-    from learning.imitation_eval import evaluate_navigator
+    from learning.imitation.gridnav.dqn import GRIDNAV_DQN, QNavNet, train_gridnav_dqn
+    from learning.imitation.gridnav.eval import evaluate_navigator
     from sim.gridmaps import ObsSpec, map_seeds, maps_from_seeds
 
     spec = ObsSpec(history=2)

@@ -148,7 +148,11 @@ def test_bounded_int_accepts_the_range_and_names_the_limit():
         ("train", ["--eval-trials", "2000000"], "--eval-trials"),
         ("reproduce", ["--trials", "2000000"], "--trials"),
         ("demo", ["--trials", "2000000"], "--trials"),
-        ("imitate_uav", ["--eval-trials", "2000000"], "--eval-trials"),
+        (
+            "train",
+            ["--env", "mjpath/UavSensor-v0", "--algo", "dagger", "--eval-trials", "2000000"],
+            "--eval-trials",
+        ),
     ],
 )
 def test_cli_integers_that_size_memory_are_bounded(script, argv, flag, capsys, tmp_path):

@@ -15,12 +15,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from learning.imitation_data import expert_dataset
+from learning.imitation.gridnav.data import expert_dataset
 from sim.gridmaps import MapConfig, ObsSpec, map_seeds, maps_from_seeds
 
 
 def add_spec_args(parser: argparse.ArgumentParser) -> None:
-    """The ObsSpec flags shared with mjpath imitate."""
+    """The ObsSpec flags shared with mjpath train --env mjpath/GridNav-v0."""
     parser.add_argument("--view", type=int, default=3, help="local view side (odd)")
     parser.add_argument("--no-goal-delta", action="store_true", help="omit the goal delta")
     parser.add_argument("--history", type=int, default=0, help="last k actions one-hot")

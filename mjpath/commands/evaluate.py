@@ -1,12 +1,15 @@
-"""The thesis' reliability test for a trained policy or a planner, on the same random trials.
+"""The thesis' reliability test for any trained policy or a planner, on the same random trials.
 
     mjpath evaluate --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
     mjpath evaluate --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
     mjpath evaluate --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
 
 Trials are drawn from ``--seed``: the same seed gives every policy the same layouts,
-starts and goals (see learning/evaluate.py). A checkpoint brings its env id and
-kwargs; ``--env`` may name another env with the same spaces (e.g. the T1 variant).
+starts and goals (see learning/evaluate.py). A checkpoint of any learner -- DQN,
+GridNav or UAV imitation, memory policies included -- loads through
+``learning.policies.load_policy`` and brings its env id and kwargs; ``--env`` may
+name another env with the same spaces (e.g. the T1 variant). Every report has the
+same keys, for planners and learners alike (``learning.evaluate.EvalReport``).
 Exit 0 on success; 1 with one line on stderr for a corrupt or mismatched checkpoint,
 an unknown env or an unavailable mode; 2 for bad arguments.
 """
@@ -22,14 +25,15 @@ import gymnasium as gym
 
 from learning import runs
 from learning.dqn import make_env
-from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
+from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, evaluate
+from learning.policies import check_fits, load_policy
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of a trained DQN")
+    source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of any learner")
     source.add_argument("--planner", choices=["astar", "rrt_connect", "rrt", "prm"],
                         help="baseline: astar follows the lattice-optimal path; the sampling planners "
                         "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip
@@ -44,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.checkpoint is not None:
-            policy, payload = QPolicy.from_checkpoint(str(args.checkpoint))
+            policy, payload = load_policy(args.checkpoint)
             env_id = args.env or payload["env_id"]
             env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
         else:
@@ -60,10 +64,10 @@ def main(argv: list[str] | None = None) -> int:
                 env_kwargs[key] = value
         if payload is not None:
             env = make_env(env_id, env_kwargs)
-            runs.check_checkpoint_fits(
-                payload, int(env.observation_space.shape[0]), int(env.action_space.n), env_id
-            )
-            env.close()
+            try:
+                check_fits(payload, env, env_id)
+            finally:
+                env.close()
         report = evaluate(env_id, policy, trials=args.trials, repeats=args.repeats, seed=args.seed,
                           env_kwargs=env_kwargs, mode=args.mode)  # fmt: skip
     except (ValueError, RuntimeError, runs.CheckpointError, gym.error.Error) as exc:

@@ -46,20 +46,25 @@ def plan_for_compare(name: str, scene: Scene, world: World, seed: int = 0) -> np
 
 def record_policy(args: argparse.Namespace) -> int:
     """``--checkpoint``: fly ``--episodes`` greedy episodes of a trained policy into one video."""
+    import gymnasium as gym
+
     from learning.dqn import make_env
-    from learning.evaluate import QPolicy, run_trials, trial_seeds
+    from learning.evaluate import run_trials, trial_seeds
+    from learning.policies import check_fits, load_policy
     from learning.runs import CheckpointError
     from sim.video import render_episodes_video
 
     try:
-        policy, payload = QPolicy.from_checkpoint(str(args.checkpoint))
+        policy, payload = load_policy(args.checkpoint)  # any learner, memory policies included
         env_id = args.env or payload["env_id"]
         env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
+        env = make_env(env_id, env_kwargs)
+        check_fits(payload, env, env_id)
+        if not hasattr(getattr(env.unwrapped, "task", None), "scene"):
+            env.close()
+            raise ValueError(f"--checkpoint recording needs a UAV env, not {env_id}")
         seeds = trial_seeds(args.seed, 0, args.episodes)
         trials = run_trials(env_id, policy, seeds, env_kwargs=env_kwargs, record_waypoints=True)
-        env = make_env(env_id, env_kwargs)
-        if not hasattr(getattr(env.unwrapped, "task", None), "scene"):
-            raise ValueError(f"--checkpoint recording needs a UAV env, not {env_id}")
         episodes, world = [], None
         for k, trial in enumerate(trials):
             env.reset(seed=int(trial.seed))
@@ -76,7 +81,8 @@ def record_policy(args: argparse.Namespace) -> int:
         cfg = RenderConfig(width=args.width, height=args.height, fps=args.fps, speed=args.speed,
                            camera=CameraMode(args.camera), quality=Quality(args.quality))  # fmt: skip
         info = render_episodes_video(episodes, args.out, cfg, world=world)
-    except (CheckpointError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
+    except (CheckpointError, ReplayError, RenderError, MujocoWarning, ValueError, OSError,
+            gym.error.Error) as exc:  # fmt: skip
         print(f"error: {exc}", file=sys.stderr)
         return 1
     found = sum(t.found for t in trials)

@@ -1,10 +1,19 @@
-"""Train a DQN on an env with a named preset.
+"""Train any learner: the DQN on any env, BC / DAgger on the navigator and the UAV.
 
     mjpath train --env mjpath/UavGrid-D4-v0 --preset best-d4 --seed 0
     mjpath train --preset thesis-d1 --episodes 500 --set learning_rate=5e-4
     mjpath train --out runs/x --resume        # continue a killed run
+    mjpath train --algo bc|dagger|dqn --env mjpath/GridNav-v0 [...]       # train_gridnav.py
+    mjpath train --algo bc|dagger --env mjpath/UavSensor-v0|mjpath/UavGrid-D4-v0 [...]  # train_uav.py
 
-The run folder (``runs/<env>__dqn__<seed>__<time>/`` or ``--out``) gets
+``--algo dqn`` (the default) on any env but GridNav is the preset path below.
+``--env mjpath/GridNav-v0`` (any algo) and ``--algo bc|dagger`` on the UAV go to
+the imitation learners, whose flags ``mjpath train --algo A --env ID --help`` lists
+(mjpath/commands/train_gridnav.py, train_uav.py); they write the same run folder
+layout and an eval.json of the same schema, with the learners' own held-out
+benchmark under ``"heldout"``.
+
+The DQN run folder (``runs/<env>__dqn__<seed>__<time>/`` or ``--out``) gets
 config.json, metrics.csv, checkpoint.safetensors, resume.safetensors, reward.png and, at the end,
 eval.json (the reliability test on ``--eval-trials`` random trials). A progress bar
 goes to stderr. Exit 0 on success, 1 with one line on stderr for a user error
@@ -47,8 +56,45 @@ def build_config(args: argparse.Namespace) -> DQNConfig:
     return apply_overrides(cfg, args.set)
 
 
+def learner_module(algo: str, env: str | None):
+    """The module that trains ``algo`` on ``env``: train_gridnav, train_uav, or None (DQN).
+
+    Raises:
+        ValueError: an imitation algorithm on an env it has no expert for.
+    """
+    from mjpath.commands import train_gridnav, train_uav
+
+    if env == train_gridnav.ENV_ID:
+        return train_gridnav
+    if env in train_uav.ENVS and algo in train_uav.ALGOS:
+        return train_uav
+    if algo != "dqn":
+        envs = ", ".join([train_gridnav.ENV_ID, *train_uav.ENVS])
+        where = f"not {env}" if env else "give --env"
+        raise ValueError(f"--algo {algo} trains on {envs} (where an expert exists); {where}")
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    argv = sys.argv[1:] if argv is None else list(argv)
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--algo", default="dqn")
+    pre.add_argument("--env")
+    known, _ = pre.parse_known_args(argv)
+    try:
+        module = learner_module(known.algo, known.env)
+    except ValueError as exc:
+        print(f"train.py: error: {exc}", file=sys.stderr)
+        return 1
+    if module is not None:
+        return module.main(argv)
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        epilog="bc/dagger: mjpath train --algo bc --env mjpath/GridNav-v0 --help "
+        "(or --env mjpath/UavSensor-v0) lists the imitation flags",
+    )
+    parser.add_argument("--algo", choices=["dqn", "bc", "dagger"], default="dqn",
+                        help="bc/dagger: on mjpath/GridNav-v0 or the UAV envs (see above)")  # fmt: skip
     parser.add_argument("--env", help="gymnasium id (default: the preset's)")
     parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
     parser.add_argument("--seed", type=int, default=0)

@@ -23,8 +23,8 @@ from torch import nn
 
 from learning import runs
 from learning.dqn import DQNConfig, EpsilonSchedule, train
-from learning.networks import ObsNormaliser, QNetwork
 from learning.imitation.gridnav.policy import ENV_ID, spec_kwargs
+from learning.networks import ObsNormaliser, QNetwork
 from sim.gridmaps import ObsSpec
 
 #: Settings chosen for GridNav, not tuned (nor a preset of learning.presets): 8 envs,
@@ -86,10 +86,11 @@ def train_gridnav_dqn(
     seed: int = 0,
     run_dir: str | Path | None = None,
     base: DQNConfig = GRIDNAV_DQN,
+    progress: bool = False,
 ) -> tuple[QNavNet, dict]:
     """Train the DQN on GridNav with observation ``spec``; the navigator net and a summary."""
     cfg = replace(base, env_kwargs=spec_kwargs(spec), total_steps=total_steps, seed=seed)
-    res = train(cfg, run_dir)
+    res = train(cfg, run_dir, progress=progress)
     tail = res.metrics[-500:]
     summary = {
         "steps": res.steps,

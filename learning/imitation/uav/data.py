@@ -17,6 +17,7 @@ from learning.evaluate import trial_seeds
 from learning.imitation.uav.policy import (
     D4_KWARGS,
     ENV_ID,
+    OBS_DIM,
     UavFeatures,
     UavImitationPolicy,
 )
@@ -167,7 +168,7 @@ def collect(
     refused, colls = np.zeros(n, np.int64), np.zeros(n, np.int64)
     opt_steps, good = np.zeros(n, np.int64), np.zeros(n, np.int64)
     xs, ys, opts, eps = [], [], [], []
-    obs = np.zeros((len(envs), 44), np.float32)
+    obs = np.zeros((len(envs), OBS_DIM), np.float32)
     current = np.full(len(envs), -1)
     experts: list[LatticeExpert | None] = [None] * len(envs)
     nxt = 0

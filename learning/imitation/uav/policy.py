@@ -25,7 +25,9 @@ ENV_ID = "mjpath/UavSensor-v0"
 #: The thesis' D4 (T2: delta 0.5) seen through the sensor observation.
 D4_KWARGS: dict[str, Any] = {"layout": "d4", "delta": 0.5}
 N_ACTIONS = 6
-GOAL, PATCH, RAYS = slice(0, 3), slice(3, 30), slice(30, 44)
+#: length of the env observation (goal 3 + patch 27 + rays 14)
+OBS_DIM = 44
+GOAL, PATCH, RAYS = slice(0, 3), slice(3, 30), slice(30, OBS_DIM)
 #: patch index (C order, centre 13) of each thesis move's target waypoint
 MOVE_CELL = 13 + THESIS_MOVES @ np.array([9, 3, 1])
 VISIT_CAP = 3
@@ -53,7 +55,7 @@ class UavFeatures:
     @property
     def env_columns(self) -> np.ndarray:
         """Indices of the env observation used, in order."""
-        return np.arange(44 if self.rays else 30)
+        return np.arange(OBS_DIM if self.rays else 30)
 
     @property
     def size(self) -> int:
@@ -136,7 +138,7 @@ class UavPolicyNet(nn.Module):
 def to_dqn_checkpoint(
     net: UavPolicyNet, path: str, env_id: str, env_kwargs: dict, config: dict
 ) -> None:
-    """Write a memoryless policy as an ``mjpath-dqn-v1`` checkpoint (logits = "Q-values").
+    """Write a memoryless policy as a DQN policy checkpoint (logits = "Q-values").
 
     The greedy action of the exported Q-network equals the policy's unmasked
     argmax on every observation: same affine input map, same layers (dropout is
@@ -147,10 +149,10 @@ def to_dqn_checkpoint(
     if not net.features.memoryless:
         raise ValueError("only a memoryless policy fits the DQN checkpoint (no history/visits)")
     linears = [m for m in net.net if isinstance(m, nn.Linear)]
-    q = QNetwork(44, N_ACTIONS, net.hidden)
+    q = QNetwork(OBS_DIM, N_ACTIONS, net.hidden)
     q_linears = [m for m in q.modules() if isinstance(m, nn.Linear)]
     cols = net.features.env_columns
-    offset, scale = np.zeros(44, np.float32), np.ones(44, np.float32)
+    offset, scale = np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32)
     offset[cols], scale[cols] = net.offset.numpy(), net.scale.numpy()
     with torch.no_grad():
         for k, (src, dst) in enumerate(zip(linears, q_linears, strict=True)):

@@ -1,0 +1,99 @@
+"""One loader for every learner's checkpoint: ``load_policy(path) -> (Policy, payload)``.
+
+A checkpoint (:mod:`learning.checkpoint_file`) says what it is in its ``format``;
+this module turns each format into an object of ``learning.evaluate``'s ``Policy``
+protocol (``reset(slot, env, obs, info)``, ``act(obs, slots)``), so the reliability
+test (``mjpath evaluate``) and the video (``mjpath render``) take any of them:
+
+==================================  =======================================  =================
+format                              policy                                   memory
+==================================  =======================================  =================
+``mjpath-dqn-v2``                   :class:`learning.evaluate.QPolicy`       none
+``mjpath-imitation-gridnav-v2``     :class:`~learning.imitation.gridnav.     kept by the env
+                                    policy.GridNavPolicy` (blocked moves     (history, visits
+                                    masked)                                  are observations)
+``mjpath-imitation-uav-v2``         :class:`~learning.imitation.uav.policy.  history, visits,
+                                    UavImitationPolicy` (blocked and         refused moves,
+                                    refused moves masked)                    per slot
+==================================  =======================================  =================
+
+The imitation policies act as their own held-out evaluators roll them out by
+default (masks on), so ``mjpath evaluate`` scores the policy the learner reports.
+
+The returned payload is the checkpoint's tree with ``env_id`` and ``env_kwargs``
+always present (a GridNav checkpoint of an older run lacks them; they follow from
+its feature layout) and ``spaces``: the observation size and action count the
+policy needs, which :func:`check_fits` compares with an env's before any episode.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium as gym
+
+from learning import runs
+from learning.checkpoint_file import CheckpointError, load_checkpoint
+from learning.evaluate import Policy, QPolicy
+from learning.imitation.gridnav import policy as gridnav
+from learning.imitation.uav import policy as uav
+
+#: every format :func:`load_policy` reads
+FORMATS = (runs.CHECKPOINT_FORMAT, gridnav.CHECKPOINT_FORMAT, uav.CHECKPOINT_FORMAT)
+
+
+def load_policy(path: str | os.PathLike[str]) -> tuple[Policy, dict[str, Any]]:
+    """The greedy policy of any mjpath checkpoint, and its payload (see the module docstring).
+
+    Raises:
+        CheckpointError: missing, unreadable, foreign or inconsistent file.
+    """
+    tree = load_checkpoint(path)
+    kind = tree.get("format")
+    try:
+        if kind == runs.CHECKPOINT_FORMAT:
+            policy, payload = QPolicy.from_checkpoint(str(path))
+            net = payload["network"]
+            payload["spaces"] = {"obs_dim": net["obs_dim"], "n_actions": net["n_actions"]}
+            return policy, payload
+        if kind == gridnav.CHECKPOINT_FORMAT:
+            net = gridnav.PolicyMLP.from_checkpoint(tree)
+            tree.setdefault("env_id", gridnav.ENV_ID)
+            tree.setdefault("env_kwargs", gridnav.spec_kwargs(net.spec))
+            tree["spaces"] = {"obs_dim": net.spec.size, "n_actions": 4}
+            return gridnav.GridNavPolicy(net, name=_algo(tree)), tree
+        if kind == uav.CHECKPOINT_FORMAT:
+            net = uav.UavPolicyNet.from_checkpoint(tree)
+            tree.setdefault("env_id", uav.ENV_ID)
+            tree.setdefault("env_kwargs", dict(uav.D4_KWARGS))
+            tree["spaces"] = {"obs_dim": uav.OBS_DIM, "n_actions": uav.N_ACTIONS}
+            return uav.UavImitationPolicy(net, name=_algo(tree)), tree
+    except (KeyError, TypeError, RuntimeError, ValueError) as exc:
+        if isinstance(exc, CheckpointError):
+            raise
+        raise CheckpointError(f"checkpoint {path} is inconsistent: {exc}") from None
+    known = ", ".join(FORMATS)
+    raise CheckpointError(f"{path}: format {kind!r} is not a policy checkpoint (one of: {known})")
+
+
+def _algo(tree: dict[str, Any]) -> str:
+    """The learner's name (bc, dagger) from the checkpoint's config, for reports."""
+    config = tree.get("config")
+    algo = config.get("algo") if isinstance(config, dict) else None
+    return algo if isinstance(algo, str) else "imitation"
+
+
+def check_fits(payload: dict[str, Any], env: gym.Env, env_id: str) -> None:
+    """CheckpointError when the policy's observation size or action count is not ``env``'s."""
+    want = payload["spaces"]
+    space = env.observation_space
+    obs_dim = int(space.shape[0]) if space.shape and len(space.shape) == 1 else None
+    n_actions = (
+        int(env.action_space.n) if isinstance(env.action_space, gym.spaces.Discrete) else None
+    )
+    if (want["obs_dim"], want["n_actions"]) != (obs_dim, n_actions):
+        raise CheckpointError(
+            f"checkpoint was trained on {payload['env_id']} with obs_dim={want['obs_dim']}, "
+            f"n_actions={want['n_actions']}; {env_id} has obs_dim={obs_dim}, n_actions={n_actions}"
+        )
