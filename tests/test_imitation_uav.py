@@ -265,3 +265,93 @@ def test_refused_block_flags_the_moves_refused_from_this_waypoint():
     policy.commit(slots, np.array([5]))  # backward from x = 0: out of the workspace
     obs, *_ = env.step(5)
     assert policy.observe(obs[None], slots)[0, 30:].tolist() == [0, 0, 0, 0, 0, 1]
+
+
+@pytest.fixture(scope="module")
+def memory_run(tmp_path_factory):
+    """A tiny DAgger run with history and visits through ``mjpath train``."""
+    from mjpath.commands import train as cli
+
+    run = tmp_path_factory.mktemp("uav") / "run"
+    argv = ["--env", "mjpath/UavSensor-v0", "--algo", "dagger", "--train-scenes", "40",
+            "--val-scenes", "10", "--dagger-iters", "1", "--fresh-scenes", "10", "--hidden", "32",
+            "--epochs", "3", "--history", "2", "--visits", "--eval-trials", "5", "--out", str(run)]  # fmt: skip
+    assert cli.main(argv) == 0
+    return run
+
+
+def test_mjpath_evaluate_scores_a_memory_checkpoint_as_its_own_evaluator(memory_run, tmp_path):
+    # evaluate_uav rolls out the first repeat's trials of its eval_seed; mjpath evaluate
+    # --repeats 1 --seed <same> runs the same trials with the same masked memory policy
+    import json
+
+    from learning.checkpoint_file import load_checkpoint
+    from learning.imitation.uav.eval import evaluate_uav
+    from mjpath.commands import evaluate as evaluate_cli
+
+    report = json.loads((memory_run / "eval.json").read_text())  # mjpath train's, 5 trials
+    assert report["trials"] == 5 and report["env_id"] == ENV_ID
+    assert report["found_path_rate"] == report["heldout"]["rollout"]["found_path_rate"]
+    assert {"rollout_unmasked", "heldout_expert_states", "timing"} <= report["heldout"].keys()
+    net = UavPolicyNet.from_checkpoint(load_checkpoint(memory_run / "checkpoint.safetensors"))
+    own = evaluate_uav(net, trials=30, eval_seed=0)["rollout"]
+    out = tmp_path / "e.json"
+    argv = ["--checkpoint", str(memory_run / "checkpoint.safetensors"), "--trials", "30",
+            "--repeats", "1", "--seed", "0", "--json", str(out)]  # fmt: skip
+    assert evaluate_cli.main(argv) == 0
+    ev = json.loads(out.read_text())
+    assert 0 < own["found_path_rate"] < 1 and own["collision_rate"] > 0  # figures that can differ
+    assert ev["found_path_rate"] == own["found_path_rate"]
+    assert ev["collision_rate"] == own["collision_rate"]
+    assert ev["mean_path_ratio"] == pytest.approx(own["mean_path_ratio"])
+    assert ev["policy"] == "dagger" and ev["env_kwargs"] == D4_KWARGS
+    # another seed is other scenes: the equalities above are not vacuous
+    argv[argv.index("--seed") + 1] = "1"
+    assert evaluate_cli.main(argv) == 0
+    assert json.loads(out.read_text())["found_path_rate"] != own["found_path_rate"]
+
+
+def test_load_policy_restores_the_memory_policy(memory_run):
+    from learning.policies import load_policy
+
+    policy, payload = load_policy(memory_run / "checkpoint.safetensors")
+    assert isinstance(policy, UavImitationPolicy)
+    assert policy.features == UavFeatures(history=2, visits=True)
+    assert policy.mask_blocked and policy.mask_refused
+    assert payload["env_id"] == ENV_ID and payload["spaces"] == {"obs_dim": 44, "n_actions": 6}
+
+
+def test_render_films_a_memory_policy_checkpoint(memory_run, tmp_path, capsys):
+    from learning.evaluate import run_trials, trial_seeds
+    from learning.policies import load_policy
+    from mjpath.commands import render as render_cli
+
+    policy, payload = load_policy(memory_run / "checkpoint.safetensors")
+    # a seed whose first trial the policy solves: a short flight keeps the video short
+    seed = next(
+        s for s in range(40)
+        if run_trials(ENV_ID, policy, trial_seeds(s, 0, 1), env_kwargs=payload["env_kwargs"])[0].found
+    )  # fmt: skip
+    out = tmp_path / "v.mp4"
+    argv = ["--checkpoint", str(memory_run / "checkpoint.safetensors"), "--episodes", "1",
+            "--seed", str(seed), "--width", "64", "--height", "48", "--fps", "10", "--out", str(out)]  # fmt: skip
+    rc = render_cli.main(argv)
+    text = capsys.readouterr()
+    if rc == 1 and "OpenGL" in text.err:
+        pytest.skip(f"no off-screen GL: {text.err.strip()}")
+    assert rc == 0 and out.stat().st_size > 0
+    # the memory policy flew as in learning.evaluate: it reached the goal in the video too
+    assert "1 episodes (1 reached the goal)" in text.out
+
+
+def test_wrong_env_for_a_uav_checkpoint_is_one_line_exit_1(memory_run, tmp_path, capsys):
+    from mjpath.commands import evaluate as evaluate_cli
+    from mjpath.commands import render as render_cli
+
+    ckpt = ["--checkpoint", str(memory_run / "checkpoint.safetensors")]
+    wrong = ["--env", "mjpath/UavGrid-D4-v0"]
+    assert evaluate_cli.main([*ckpt, *wrong, "--trials", "2"]) == 1
+    assert render_cli.main([*ckpt, *wrong, "--out", str(tmp_path / "v.mp4")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all("obs_dim=44" in e and "obs_dim=12" in e for e in err)
+    assert not (tmp_path / "v.mp4").exists()

@@ -103,3 +103,64 @@ def test_scripts_have_help():
         with pytest.raises(SystemExit) as exc:
             module.main(["--help"])
         assert exc.value.code == 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--algo", "bc", "--env", "mjpath/UavGrid-D1-v0"], "not mjpath/UavGrid-D1-v0"),
+        (["--algo", "dagger"], "give --env"),
+        (
+            ["--algo", "dagger", "--env", "mjpath/UavGrid-D4-v0", "--layout", "clutter"],
+            "means layout='d4'",
+        ),
+    ],
+)
+def test_imitation_learners_refuse_envs_without_an_expert(tmp_path, capsys, argv, message):
+    assert train_cli.main([*argv, "--out", str(tmp_path / "r")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and err[0].startswith("train.py: error:")
+    assert not (tmp_path / "r").exists()
+
+
+def test_train_dispatches_each_learner_and_lists_its_flags(capsys):
+    for argv, flag in (
+        ([], "--preset"),
+        (["--algo", "bc", "--env", "mjpath/GridNav-v0"], "--train-maps"),
+        (["--algo", "dqn", "--env", "mjpath/GridNav-v0"], "--train-maps"),
+        (["--algo", "dagger", "--env", "mjpath/UavSensor-v0"], "--train-scenes"),
+        (["--algo", "bc", "--env", "mjpath/UavGrid-D4-v0"], "--train-scenes"),
+        (["--algo", "dqn", "--env", "mjpath/UavSensor-v0"], "--preset"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            train_cli.main([*argv, "--help"])
+        assert exc.value.code == 0 and flag in capsys.readouterr().out, argv
+
+
+def test_gridnav_dqn_trains_through_train_and_loads_in_evaluate(tmp_path):
+    out = tmp_path / "run"
+    argv = ["--algo", "dqn", "--env", "mjpath/GridNav-v0", "--steps", "400", "--no-progress",
+            "--set", "learning_starts=100", "--set", "num_envs=2", "--set", "buffer_size=1000",
+            "--set", "hidden=[16]", "--set", "checkpoint_interval=200", "--eval-trials", "5",
+            "--eval-maps", "5", "--history", "1", "--out", str(out)]  # fmt: skip
+    assert train_cli.main(argv) == 0
+    config = json.loads((out / "config.json").read_text())  # the DQN's own, which resume reads
+    assert config["total_steps"] == 400 and config["env_kwargs"]["history"] == 1
+    report = json.loads((out / "eval.json").read_text())
+    assert report["policy"] == "dqn" and report["trials"] == 5
+    assert report["heldout"]["rollout"]["maps"] == 5
+    target = tmp_path / "e.json"
+    ckpt = ["--checkpoint", str(out / "checkpoint.safetensors"), "--trials", "5", "--repeats", "1"]
+    assert evaluate_cli.main([*ckpt, "--seed", "12345", "--json", str(target)]) == 0
+    again = json.loads(target.read_text())
+    assert again["found_path_rate"] == report["found_path_rate"]  # same trials, same greedy Q
+
+
+def test_evaluate_refuses_a_checkpoint_of_no_policy_format(tmp_path, capsys):
+    from learning.checkpoint_file import save_checkpoint
+
+    path = tmp_path / "c.safetensors"
+    save_checkpoint(path, {"format": "mjpath-dqn-resume-v2"})
+    assert evaluate_cli.main(["--checkpoint", str(path), "--trials", "2"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is not a policy checkpoint" in err[0]
