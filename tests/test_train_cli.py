@@ -131,6 +131,7 @@ def test_train_dispatches_each_learner_and_lists_its_flags(capsys):
         (["--algo", "dagger", "--env", "mjpath/UavSensor-v0"], "--train-scenes"),
         (["--algo", "bc", "--env", "mjpath/UavGrid-D4-v0"], "--train-scenes"),
         (["--algo", "dqn", "--env", "mjpath/UavSensor-v0"], "--preset"),
+        (["--env", "mjpath/UavSensor-v0", "--checkpoint", "c"], "--train-scenes"),  # re-score
     ):
         with pytest.raises(SystemExit) as exc:
             train_cli.main([*argv, "--help"])

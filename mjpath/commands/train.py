@@ -56,8 +56,11 @@ def build_config(args: argparse.Namespace) -> DQNConfig:
     return apply_overrides(cfg, args.set)
 
 
-def learner_module(algo: str, env: str | None):
+def learner_module(algo: str, env: str | None, checkpoint: bool = False):
     """The module that trains ``algo`` on ``env``: train_gridnav, train_uav, or None (DQN).
+
+    ``checkpoint``: ``--checkpoint`` was given (re-score on the learners' benchmark;
+    the DQN path has no such flag).
 
     Raises:
         ValueError: an imitation algorithm on an env it has no expert for.
@@ -66,7 +69,7 @@ def learner_module(algo: str, env: str | None):
 
     if env == train_gridnav.ENV_ID:
         return train_gridnav
-    if env in train_uav.ENVS and algo in train_uav.ALGOS:
+    if env in train_uav.ENVS and (algo in train_uav.ALGOS or checkpoint):
         return train_uav
     if algo != "dqn":
         envs = ", ".join([train_gridnav.ENV_ID, *train_uav.ENVS])
@@ -80,9 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--algo", default="dqn")
     pre.add_argument("--env")
+    pre.add_argument("--checkpoint")
     known, _ = pre.parse_known_args(argv)
     try:
-        module = learner_module(known.algo, known.env)
+        module = learner_module(known.algo, known.env, known.checkpoint is not None)
     except ValueError as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 1
