@@ -17,8 +17,9 @@ format                              policy                                   mem
                                     refused moves masked)                    per slot
 ==================================  =======================================  =================
 
-The imitation policies act as their own held-out evaluators roll them out by
-default (masks on), so ``mjpath evaluate`` scores the policy the learner reports.
+The imitation policies keep the masks their own held-out evaluators use by default,
+so ``mjpath evaluate`` scores the policy the learner reports (tests check that both
+give the same found and collision figures on the same trials).
 
 The returned payload is the checkpoint's tree with ``env_id`` and ``env_kwargs``
 always present (a GridNav checkpoint of an older run lacks them; they follow from

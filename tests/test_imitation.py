@@ -256,3 +256,20 @@ def test_dagger_on_fresh_maps_aggregates_their_samples(data):
     assert {m.seed for m in res.data.maps[-30:]} == set(range(7_000_000, 7_000_030))
     fresh = res.data.map_ids >= len(train.maps)
     assert fresh.any() and np.all(res.data.optimal[np.arange(len(res.data)), res.data.y])
+
+
+def test_every_imitation_package_is_installed():
+    import tomllib
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    listed = set(
+        tomllib.loads((repo / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    found = {
+        ".".join(p.parent.relative_to(repo).parts)
+        for p in (repo / "learning" / "imitation").rglob("__init__.py")
+    }
+    assert found >= {"learning.imitation", "learning.imitation.gridnav", "learning.imitation.uav"}
+    assert found <= listed
+    assert not list((repo / "learning").glob("imitation*.py"))  # no flat modules, no shims
