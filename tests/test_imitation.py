@@ -273,3 +273,32 @@ def test_every_imitation_package_is_installed():
     assert found >= {"learning.imitation", "learning.imitation.gridnav", "learning.imitation.uav"}
     assert found <= listed
     assert not list((repo / "learning").glob("imitation*.py"))  # no flat modules, no shims
+
+
+def test_gridnav_baselines_get_the_shared_report_too(tmp_path, capsys):
+    import json
+
+    from mjpath.commands import evaluate as evaluate_cli
+    from mjpath.commands import train as cli
+
+    target = tmp_path / "astar.json"
+    argv = ["--planner", "astar", "--env", "mjpath/GridNav-v0", "--trials", "30", "--repeats", "2",
+            "--json", str(target)]  # fmt: skip
+    assert evaluate_cli.main(argv) == 0
+    report = json.loads(target.read_text())
+    # A* on the grid itself: every trial found, never refused, optimal length exactly
+    assert report["found_path_rate"] == 1.0 and report["collision_rate"] == 0.0
+    assert report["mean_path_ratio"] == 1.0 and report["policy"] == "astar"
+    for algo, found in (("astar", 1.0), ("random", None)):
+        run = tmp_path / algo
+        args = ["--env", "mjpath/GridNav-v0", "--algo", algo, "--eval-maps", "10",
+                "--eval-trials", "30", "--out", str(run)]  # fmt: skip
+        assert cli.main(args) == 0
+        out = json.loads((run / "eval.json").read_text())
+        assert out["policy"] == algo and out["heldout"]["algo"] == algo
+        if found is not None:
+            assert out["found_path_rate"] == found == out["heldout"]["rollout"]["success_rate"]
+        else:  # a random walk refuses moves and rarely arrives: the figures can differ from 1 and 0
+            assert out["collision_rate"] > 0 and out["found_path_rate"] < 1
+    assert evaluate_cli.main(["--planner", "prm", *argv[2:]]) == 1
+    assert "only the astar baseline" in capsys.readouterr().err

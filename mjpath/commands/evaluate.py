@@ -26,6 +26,8 @@ import gymnasium as gym
 from learning import runs
 from learning.dqn import make_env
 from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, evaluate
+from learning.imitation.gridnav.data import ExpertPolicy
+from learning.imitation.gridnav.policy import ENV_ID as GRIDNAV_ID
 from learning.policies import check_fits, load_policy
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
@@ -55,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
             if args.env is None:
                 raise ValueError("--planner needs --env")
             planner = LatticePlannerPolicy if args.planner == "astar" else ContinuousPlanner
+            if args.env == GRIDNAV_ID:  # the grid is the geometry: its own A* expert
+                planner = _gridnav_planner(args.planner)
             policy, payload, env_id, env_kwargs = planner(args.planner), None, args.env, {}
         for item in args.set_env:
             key, _, value = item.partition("=")
@@ -89,6 +93,12 @@ def main(argv: list[str] | None = None) -> int:
             f"physics: found {p['physics_found_path_rate']:.1%}, collisions {p['physics_collision_rate']:.1%}"
         )
     return 0
+
+
+def _gridnav_planner(name: str):
+    if name != "astar":
+        raise ValueError(f"--planner {name}: mjpath/GridNav-v0 has only the astar baseline")
+    return lambda _name: ExpertPolicy()
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ overrides a field) on the same feature layout. A run writes
 feature layout + architecture; the DQN's run files), config.json and eval.json:
 the reliability test of ``mjpath evaluate`` on ``--eval-trials`` env trials at
 ``--eval-seed`` (top-level keys, the schema every learner and planner shares; the
-baselines, which are no ``learning.evaluate`` policy, have none) and, under
+optimistic replanner, whose memory lives in the batched simulator, has none) and, under
 ``"heldout"``, the learners' benchmark on the held-out maps
 ``map_seeds(--eval-root, --eval-maps)``, never trained on (learning/imitation/gridnav/eval.py).
 Exit 1 with one line on a user error.
@@ -25,12 +25,14 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from learning import runs
 from learning.checkpoint_file import load_checkpoint, save_checkpoint
-from learning.evaluate import evaluate
+from learning.evaluate import Policy, ScriptedPolicy, evaluate
 from learning.imitation.fit import BCConfig
+from learning.imitation.gridnav.data import ExpertPolicy
 from learning.imitation.gridnav.dqn import GRIDNAV_DQN, QNavNet, train_gridnav_dqn
 from learning.imitation.gridnav.eval import evaluate_navigator
 from learning.imitation.gridnav.policy import (
@@ -106,6 +108,21 @@ def _load_net(path: Path) -> PolicyMLP | QNavNet:
     raise ValueError(f"{path}: a {tree.get('format')!r} checkpoint is no GridNav navigator")
 
 
+def _policy(algo: str, net: PolicyMLP | QNavNet | None, seed: int) -> Policy | None:
+    """The ``learning.evaluate`` policy of a navigator (None: the optimistic replanner,
+    whose seen-map memory lives in ``GridNavSim`` only)."""
+    if net is not None:
+        # a DQN acts greedily without a mask, as mjpath evaluate's QPolicy does
+        dqn = isinstance(net, QNavNet)
+        return GridNavPolicy(net, mask_blocked=not dqn, name="dqn" if dqn else algo)
+    if algo == "astar":
+        return ExpertPolicy()
+    if algo == "random":
+        rng = np.random.default_rng(seed)
+        return ScriptedPolicy(lambda _obs: int(rng.integers(0, 4)), name="random")
+    return None
+
+
 def _bc_config(args: argparse.Namespace) -> BCConfig:
     return BCConfig(tuple(args.hidden), args.dropout, args.lr, args.lr_decay, args.batch_size,
                     args.epochs, args.patience, args.loss, seed=args.seed)  # fmt: skip
@@ -160,13 +177,12 @@ def main(argv: list[str] | None = None) -> int:
             external=_external_dataset(), seed=args.seed,
         )  # fmt: skip
         report: dict = {}
-        if net is not None and args.eval_trials > 0:
-            # a DQN acts greedily without a mask, as mjpath evaluate's QPolicy does
-            name = "dqn" if isinstance(net, QNavNet) else algo
-            policy = GridNavPolicy(net, mask_blocked=not isinstance(net, QNavNet), name=name)
+        policy = _policy(algo, net, args.seed)
+        if policy is not None and args.eval_trials > 0:
+            spec = net.spec if net is not None else spec_from_args(args)
             report = evaluate(
                 ENV_ID, policy, trials=args.eval_trials, repeats=args.eval_repeats,
-                seed=args.eval_seed, env_kwargs={**spec_kwargs(net.spec), "max_steps": args.max_steps},
+                seed=args.eval_seed, env_kwargs={**spec_kwargs(spec), "max_steps": args.max_steps},
             ).to_dict()  # fmt: skip
         if config is not None:
             write_json_atomic(run_dir / "config.json", config)

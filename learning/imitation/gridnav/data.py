@@ -9,6 +9,8 @@
   ``shared/data/robot_navigation/*.npz`` plus map ids, seeds and optimal moves.
 * **Expert** (:class:`Expert`): A*'s next move and the optimal-move set from any
   cell of a set of maps (DAgger labels learner states with it).
+* **Expert policy** (:class:`ExpertPolicy`): the same A* as a ``learning.evaluate``
+  policy on ``mjpath/GridNav-v0`` (``mjpath evaluate --planner astar``).
 * **Split** (:func:`split_by_map`): train/val/test by map, never by sample: the
   samples of one map are correlated.
 
@@ -21,6 +23,7 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -135,6 +138,31 @@ class Expert:
     def optimal(self, idx: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """``(B, 4)`` optimal-move masks."""
         return optimal_moves(self.dist[idx], pos)
+
+
+class ExpertPolicy:
+    """A* as a batched ``learning.evaluate.Policy`` on ``mjpath/GridNav-v0``.
+
+    At reset it plans start -> goal on the episode's map (``env.unwrapped.map``) and
+    then plays the moves in order; none is refused, since the grid is the geometry.
+    """
+
+    name = "astar"
+
+    def __init__(self) -> None:
+        self.plans: dict[int, list[int]] = {}
+
+    def reset(self, slot: int, env: Any, obs: np.ndarray, info: dict[str, Any]) -> None:
+        m = getattr(env.unwrapped, "map", None)
+        if not isinstance(m, GridMap):
+            raise ValueError(
+                f"{env.spec.id if env.spec else env}: the GridNav expert needs a GridMap"
+            )
+        path = GridSearch(m.occupancy, connectivity=4, cost="unit").plan(m.start, m.goal).path
+        self.plans[slot] = path_actions(path).tolist()[::-1]  # pop() gives the next move
+
+    def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        return np.array([self.plans[s].pop() for s in slots], dtype=np.int64)
 
 
 def expert_dataset(maps: list[GridMap], spec: ObsSpec) -> NavDataset:
