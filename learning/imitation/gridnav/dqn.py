@@ -5,7 +5,7 @@ with the feature layout as env arguments (``history``, ``visits``: the env's
 observation is :class:`sim.gridmaps.ObsSpec`'s, the very features the imitation
 learners see), and :class:`QNavNet` wraps the trained Q-network (its normaliser
 inside) as a ``features -> scores`` module with a ``spec``, so every metric of
-:mod:`learning.imitation_eval` (masked and unmasked rollouts on the held-out maps,
+:mod:`learning.imitation.gridnav.eval` (masked and unmasked rollouts on the held-out maps,
 optimal-move accuracy, decision time) scores it exactly as it scores BC and DAgger.
 
 The DQN's maps come from the env's own generator (``reset(seed=...)`` from the
@@ -24,10 +24,9 @@ from torch import nn
 from learning import runs
 from learning.dqn import train
 from learning.dqn_config import DQNConfig, EpsilonSchedule
+from learning.imitation.gridnav.policy import ENV_ID, spec_kwargs
 from learning.networks import ObsNormaliser, QNetwork
 from sim.gridmaps import ObsSpec
-
-ENV_ID = "mjpath/GridNav-v0"
 
 #: Settings chosen for GridNav, not tuned (nor a preset of learning.presets): 8 envs,
 #: 2 gradient steps per vector step, 3-step returns, Double DQN, linear exploration
@@ -52,17 +51,6 @@ GRIDNAV_DQN = DQNConfig(
     exploration_fraction=0.4,
     checkpoint_interval=50_000,
 )
-
-
-def spec_kwargs(spec: ObsSpec) -> dict:
-    """GridNav env arguments that give observation layout ``spec``."""
-    return {
-        "view": spec.view,
-        "goal_delta": spec.goal_delta,
-        "history": spec.history,
-        "visits": spec.visits,
-        "memory": spec.memory,
-    }
 
 
 class QNavNet(nn.Module):
@@ -99,10 +87,11 @@ def train_gridnav_dqn(
     seed: int = 0,
     run_dir: str | Path | None = None,
     base: DQNConfig = GRIDNAV_DQN,
+    progress: bool = False,
 ) -> tuple[QNavNet, dict]:
     """Train the DQN on GridNav with observation ``spec``; the navigator net and a summary."""
     cfg = replace(base, env_kwargs=spec_kwargs(spec), total_steps=total_steps, seed=seed)
-    res = train(cfg, run_dir)
+    res = train(cfg, run_dir, progress=progress)
     tail = res.metrics[-500:]
     summary = {
         "steps": res.steps,

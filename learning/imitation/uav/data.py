@@ -1,6 +1,6 @@
 """UAV imitation data: the exact lattice expert, training seeds, datasets and rollouts.
 
-See :mod:`learning.imitation_uav` for the pipeline.
+See :mod:`learning.imitation.uav.train` for the pipeline.
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ from torch import nn
 
 from learning.dqn import make_env
 from learning.evaluate import trial_seeds
-from learning.imitation_uav_policy import (
+from learning.imitation.uav.policy import (
     D4_KWARGS,
     ENV_ID,
+    OBS_DIM,
     UavFeatures,
     UavImitationPolicy,
 )
@@ -167,7 +168,7 @@ def collect(
     refused, colls = np.zeros(n, np.int64), np.zeros(n, np.int64)
     opt_steps, good = np.zeros(n, np.int64), np.zeros(n, np.int64)
     xs, ys, opts, eps = [], [], [], []
-    obs = np.zeros((len(envs), 44), np.float32)
+    obs = np.zeros((len(envs), OBS_DIM), np.float32)
     current = np.full(len(envs), -1)
     experts: list[LatticeExpert | None] = [None] * len(envs)
     nxt = 0
