@@ -19,6 +19,9 @@ mjpath/UavSensor-v0             sim.envs.uav_sensor          UAV in clutter, sen
 mjpath/GridNav-v0               sim.envs.gridnav             seed 2-D navigator
 ==============================  ===========================  ==========================
 
+The UavGrid ids also have a vector entry point, :class:`sim.envs.uav_grid_vector.UavGridVectorEnv`:
+``gymnasium.make_vec("mjpath/UavGrid-D4-v0", num_envs=24, vectorization_mode="vector_entry_point")``.
+
 Episode lengths are the envs' own ``max_steps`` arguments (they truncate
 themselves), so the specs carry no ``max_episode_steps``.
 """
@@ -54,6 +57,15 @@ def env_ids() -> list[str]:
     return [f"{NAMESPACE}/{name}" for name in _ENVS]
 
 
+#: ids that also have a batched ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``
+_VECTOR_ENTRY = "sim.envs.uav_grid_vector:UavGridVectorEnv"
+_VECTOR = {name for name, (entry, _) in _ENVS.items() if entry == "sim.envs.uav_grid:UavGridEnv"}
+
 for _name, (_entry, _kwargs) in _ENVS.items():
     if f"{NAMESPACE}/{_name}" not in registry:
-        register(id=f"{NAMESPACE}/{_name}", entry_point=_entry, kwargs=dict(_kwargs))
+        register(
+            id=f"{NAMESPACE}/{_name}",
+            entry_point=_entry,
+            vector_entry_point=_VECTOR_ENTRY if _name in _VECTOR else None,
+            kwargs=dict(_kwargs),
+        )

@@ -299,6 +299,15 @@ def blocked_table(plus: np.ndarray) -> np.ndarray:
     return (~free).astype(np.float32)
 
 
+def keeps_layout(layout_uses: int, layout_episodes: int, *, new_layout: bool) -> bool:
+    """Does a reset without a scene keep the current obstacles (``layout_episodes``)?
+
+    Only while they have served fewer than ``layout_episodes`` episodes, never before the
+    first layout (``layout_uses`` 0) and never when a new one is asked for (a seeded reset).
+    """
+    return not new_layout and 0 < layout_uses < layout_episodes
+
+
 class UavGridTask:
     """The task state on a :class:`World`: layout, waypoint index, goal, edge table.
 
@@ -347,7 +356,9 @@ class UavGridTask:
         goal); otherwise a new solvable layout, start and goal are drawn.
         """
         endpoints = None
-        if scene is None and not new_layout and 0 < self.layout_uses < self.config.layout_episodes:
+        if scene is None and keeps_layout(
+            self.layout_uses, self.config.layout_episodes, new_layout=new_layout
+        ):
             if self._labels is None:  # obstacles that came from options["scene"]
                 self._labels = components(self.world)
             endpoints = draw_endpoints(self._labels, self.layout_config, rng)

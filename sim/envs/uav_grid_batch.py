@@ -1,0 +1,224 @@
+"""Batched UavGrid rules: N kinematic moves, observations and rewards in one numba call.
+
+:class:`sim.envs.uav_grid_vector.UavGridVectorEnv` steps N agents, each on its own
+edge table, with :func:`step_batch`; it reproduces :meth:`UavGridTask.move`,
+:meth:`UavGridEnv._obs` and the reward of :meth:`UavGridEnv.step` (``sim.envs.uav_grid``,
+the spec) bit for bit, which ``tests/test_uav_grid_vector.py`` checks trajectory by
+trajectory against single envs.
+
+Bit-for-bit needs one piece of care: the single env measures distances with
+``math.dist`` and ``math.hypot``, whose CPython 3.10/3.11 algorithm (``vector_norm``
+in ``Modules/mathmodule.c``: power-of-two scaling, Veltkamp splitting, three compensated
+accumulators, one differential correction of the square root) is *not* the plain
+``sqrt(x*x + y*y + z*z)`` that NumPy computes; the two differ in the last bit for
+some inputs (not on D4 T2's binary-exact 0.5 m lattice, but on the 0.1 m ones).
+:func:`vector_norm` is that algorithm, operation for operation (numba compiles it
+without fast-math, so no FMA contraction reorders it); ``tests/test_uav_grid_vector.py``
+compares it with ``math.dist`` on random and lattice inputs, so a CPython that changes
+the algorithm is caught there.
+
+Array layout (N envs, lattice ``(nx, ny, nz)``): ``index`` int64 ``(N, 3)`` waypoint
+indices; ``plus`` bool ``(N, nx, ny, nz, 3)`` forward edge tables
+(:func:`sim.planning.forward_edges`); ``blocked`` bool ``(N, nx, ny, nz, 6)``
+(:func:`sim.envs.uav_grid.blocked_table`, or ``(N, 1, 1, 1, 6)`` unused); ``goal``
+float64 ``(N, 3)`` (m); ``boxes`` float64 ``(N, n_boxes, 2, 3)`` centre and half
+extents (m); ``cylinders`` float64 ``(N, n_cylinders, 3)`` centre x, y and radius (m).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from sim.envs.uav_grid import _ACTIONS, ObsMode, RewardMode, UavGridConfig
+
+#: ``_ACTIONS`` of the single env as an array: per action (axis, sign, edge column).
+ACTIONS = np.array(_ACTIONS, dtype=np.int64)
+
+# indices of step_batch's ``params`` and ``flags``
+P_DELTA, P_SIGMA, P_SIDE, P_GOAL, P_STEP, P_DIST, P_PROG_STEP, P_CRASH = range(8)
+F_RELATIVE, F_PROGRESS, F_BLOCKED, F_MAX_STEPS = range(4)
+#: columns of the reward-terms output, in ``info`` order
+TERMS = ("reward_step", "reward_distance", "reward_progress", "reward_collision", "reward_goal")
+
+
+def kernel_constants(config: UavGridConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``(params float64 (8,), flags int64 (4,))`` of ``config`` for :func:`step_batch`."""
+    params = np.array(
+        [
+            config.delta,
+            config.tolerance,
+            config.side,
+            config.goal_reward,
+            config.step_penalty,
+            config.distance_weight,
+            config.progress_step_cost,
+            config.collision_penalty,
+        ],
+        dtype=np.float64,
+    )
+    flags = np.array(
+        [
+            config.obs_mode is ObsMode.RELATIVE,
+            config.reward_mode is RewardMode.PROGRESS,
+            config.observe_blocked,
+            config.max_steps,
+        ],
+        dtype=np.int64,
+    )
+    return params, flags
+
+
+@numba.njit(cache=True, inline="always")
+def _split(x: float) -> tuple[float, float]:
+    """Veltkamp split ``x = hi + lo`` into two 26-bit halves."""
+    t = x * 134217729.0  # 2**27 + 1
+    hi = t - (t - x)
+    return hi, x - hi
+
+
+@numba.njit(cache=True, inline="always")
+def _add(csum: float, frac: float, x: float) -> tuple[float, float]:
+    """Neumaier step ``csum += x`` with the lost low part added to ``frac``
+    (``|csum| >= |x|`` holds by construction: csum starts at 1)."""
+    old = csum
+    csum += x
+    return csum, frac + ((old - csum) + x)
+
+
+@numba.njit(cache=True)
+def vector_norm(v: np.ndarray) -> float:
+    """``sqrt(sum(v**2))`` exactly as CPython 3.11's ``math.hypot(*v)`` / ``math.dist``.
+
+    ``v`` float64 ``(n,)``, finite, not subnormal; its entries' signs are ignored.
+    CPython 3.12 changed the squaring (``fma``) and the accumulators; the test against
+    ``math.dist`` is what tells.
+    """
+    n = v.shape[0]
+    big = 0.0
+    for i in range(n):
+        big = max(big, abs(v[i]))
+    if big == 0.0 or n <= 1:
+        return big
+    _, max_e = math.frexp(big)
+    scale = math.ldexp(1.0, -max_e)
+    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
+    for i in range(n):
+        hi, lo = _split(abs(v[i]) * scale)
+        csum, frac1 = _add(csum, frac1, hi * hi)
+        csum, frac2 = _add(csum, frac2, 2.0 * hi * lo)
+        frac3 += lo * lo
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+    hi, lo = _split(h)
+    csum, frac1 = _add(csum, frac1, -hi * hi)
+    csum, frac2 = _add(csum, frac2, -2.0 * hi * lo)
+    csum, frac3 = _add(csum, frac3, -lo * lo)
+    x = csum - 1.0 + (frac1 + frac2 + frac3)
+    return (h + x / (2.0 * h)) / scale
+
+
+@numba.njit(cache=True)
+def observe(n, index, goal, boxes, cylinders, blocked, params, flags, out) -> float:
+    """Write env ``n``'s observation into ``out[n]``; returns its goal distance (m)."""
+    d = params[P_DELTA]
+    ax, ay, az = d * index[n, 0], d * index[n, 1], d * index[n, 2]
+    gx, gy, gz = goal[n, 0], goal[n, 1], goal[n, 2]
+    diff = np.empty(3)
+    diff[0], diff[1], diff[2] = ax - gx, ay - gy, az - gz
+    distance = vector_norm(diff)
+    relative = flags[F_RELATIVE] != 0
+    lam = params[P_SIDE] if relative else 1.0
+    row = out[n]
+    row[0], row[1], row[2] = ax / lam, ay / lam, az / lam
+    if relative:
+        row[3], row[4], row[5] = (gx - ax) / lam, (gy - ay) / lam, (gz - az) / lam
+    else:
+        row[3], row[4], row[5] = gx, gy, gz
+    j = 6
+    for b in range(boxes.shape[1]):
+        for c in range(3):  # low corner, then high corner (the thesis' O_i, O_f)
+            low = boxes[n, b, 0, c] - boxes[n, b, 1, c]
+            row[j + c] = (low - (ax, ay, az)[c]) / lam if relative else low
+        for c in range(3):
+            high = boxes[n, b, 0, c] + boxes[n, b, 1, c]
+            row[j + 3 + c] = (high - (ax, ay, az)[c]) / lam if relative else high
+        j += 6
+    flat = np.empty(2)
+    for k in range(cylinders.shape[1]):
+        ox, oy, r = cylinders[n, k, 0], cylinders[n, k, 1], cylinders[n, k, 2]
+        flat[0], flat[1] = ax - ox, ay - oy
+        edge = vector_norm(flat) - r
+        if relative:
+            row[j], row[j + 1], row[j + 2] = (ox - ax) / lam, (oy - ay) / lam, edge / lam
+        else:
+            row[j], row[j + 1], row[j + 2] = ox, oy, edge
+        j += 3
+    if flags[F_BLOCKED]:
+        i0, i1, i2 = index[n, 0], index[n, 1], index[n, 2]
+        for a in range(6):
+            row[j + a] = 1.0 if blocked[n, i0, i1, i2, a] else 0.0
+    return distance
+
+
+@numba.njit(cache=True)
+def step_batch(
+    actions, active, index, plus, goal, boxes, cylinders, blocked, steps, collisions, moves,
+    distance, params, flags, obs, reward, terms, terminated, truncated, collision, out_of_bounds,
+) -> None:  # fmt: skip
+    """One thesis action for every env ``n`` with ``active[n]`` (others untouched).
+
+    Updates ``index``, ``steps``, ``collisions``, ``moves`` and ``distance`` (m) in
+    place and writes ``obs``, ``reward``, ``terms`` ``(N, 5)`` (:data:`TERMS`),
+    ``terminated``, ``truncated``, ``collision`` and ``out_of_bounds`` -- the step rule
+    and reward of :meth:`sim.envs.uav_grid.UavGridEnv.step`, in its order of operations.
+    """
+    shape = plus.shape[1:4]
+    delta = params[P_DELTA]
+    for n in range(actions.shape[0]):
+        if not active[n]:
+            continue
+        axis, sign, column = ACTIONS[actions[n], 0], ACTIONS[actions[n], 1], ACTIONS[actions[n], 2]
+        target = index[n, axis] + sign
+        crash = oob = False
+        if target < 0 or target >= shape[axis]:
+            oob = True
+        else:
+            i, j, k = index[n, 0], index[n, 1], index[n, 2]
+            if sign < 0:  # the same segment, seen from its low end
+                if axis == 0:
+                    i -= 1
+                elif axis == 1:
+                    j -= 1
+                else:
+                    k -= 1
+            if plus[n, i, j, k, column]:
+                index[n, axis] = target
+                moves[n] += 1
+            else:
+                crash = True
+                collisions[n] += 1
+        steps[n] += 1
+        previous = distance[n]
+        d = observe(n, index, goal, boxes, cylinders, blocked, params, flags, obs)
+        distance[n] = d
+        success = d <= params[P_SIGMA]
+        t_step = t_dist = t_prog = t_crash = t_goal = 0.0
+        if flags[F_PROGRESS] == 0:
+            if success:
+                t_goal = params[P_GOAL]
+            else:
+                t_step = -params[P_STEP]
+                t_dist = -params[P_DIST] * d
+        else:
+            t_prog = (previous - d) / delta
+            t_step = -params[P_PROG_STEP]
+            t_crash = -params[P_CRASH] if crash else 0.0
+            t_goal = params[P_GOAL] if success else 0.0
+        reward[n] = t_step + t_dist + t_prog + t_crash + t_goal
+        terms[n, 0], terms[n, 1], terms[n, 2] = t_step, t_dist, t_prog
+        terms[n, 3], terms[n, 4] = t_crash, t_goal
+        terminated[n] = success
+        truncated[n] = (not success) and steps[n] >= flags[F_MAX_STEPS]
+        collision[n], out_of_bounds[n] = crash, oob

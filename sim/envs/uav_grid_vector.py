@@ -1,0 +1,331 @@
+"""``gymnasium.vector.VectorEnv`` of the UavGrid task: N agents stepped in one numba call.
+
+``gymnasium.make_vec("mjpath/UavGrid-D4-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+(any UavGrid id, with the single env's keyword arguments) returns a
+:class:`UavGridVectorEnv`. It behaves like ``SyncVectorEnv`` over N
+:class:`sim.envs.uav_grid.UavGridEnv` (the spec: actions, observations, reward,
+``info``, episode end, ``layout_episodes``) reset with the same seeds -- same
+observations, rewards, flags and ``info`` keys, bit for bit
+(``tests/test_uav_grid_vector.py``) -- but a step is one call of
+:func:`sim.envs.uav_grid_batch.step_batch` over N per-env edge tables instead of N
+Python steps.
+
+What it keeps per env: its ``np.random.Generator`` (seeded exactly as
+``UavGridEnv.reset(seed=)`` seeds ``np_random``), its layout's forward edge table and
+refused-move table, component labels (for ``layout_episodes`` > 1), waypoint, goal,
+obstacle parameters and counters. Resets run the single env's own layout rules
+(:func:`sim.layouts.random_layout`, :func:`sim.layouts.draw_endpoints`,
+:func:`sim.planning.forward_edges`, :func:`sim.envs.uav_grid.keeps_layout`), one env
+at a time, on one shared :class:`sim.world.World` (MuJoCo answers depend only on the
+obstacles placed, so sharing changes no answer and saves N-1 compiled models). A kept
+layout (``layout_episodes`` > 1) costs only a :func:`draw_endpoints`.
+
+Seeds (as ``SyncVectorEnv``): ``reset(seed=s)`` seeds env i with ``s + i``; a list
+seeds env by env (None: keep that env's generator); ``options={"reset_mask": m}``
+resets only the envs where the bool array ``m`` is True. Autoresets are unseeded.
+
+Autoreset (gymnasium 1.x, https://farama.org/Vector-Autoreset-Mode;
+``metadata["autoreset_mode"]``), argument ``autoreset_mode``:
+
+* ``next_step`` (default, as ``SyncVectorEnv``): the step after an episode ends
+  resets that env and ignores its action (reward 0, not terminated nor truncated,
+  reset ``info`` keys only).
+* ``same_step``: an ending env is reset in the same step; its last observation and
+  step ``info`` are in ``info["final_obs"]`` / ``info["final_info"]`` (masks
+  ``_final_obs`` / ``_final_info``), the returned observation starts the next episode.
+* ``disabled``: no autoreset; reset ended envs with ``reset(options={"reset_mask": m})``.
+
+``info`` follows gymnasium's vector convention: a dict of ``(N,)`` arrays with a
+bool mask ``_key`` of the envs that reported ``key``; ``optimal_steps`` and
+``optimal_length`` only where an episode ended.
+
+Not supported (clear ``ValueError``): ``mode="dynamic"``, ``obs_mode="sensor"``
+(``UavSensor-v0``: its rays are per-env MuJoCo calls), ``options["scene"]`` and
+rendering. Use :class:`UavGridEnv` for those.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from sim.envs import uav_grid_batch as kernel
+from sim.envs.uav_grid import (
+    ObsMode,
+    StepMode,
+    UavGridConfig,
+    UavGridEnv,
+    blocked_table,
+    keeps_layout,
+)
+from sim.layouts import Layout, draw_endpoints, random_layout
+from sim.planning import forward_edges, lattice_steps
+
+
+class UavGridVectorEnv(VectorEnv):
+    """See the module docstring (the spec); single-env behaviour: :mod:`sim.envs.uav_grid`.
+
+    Args:
+        num_envs: N, the agents stepped together.
+        preset, config, overrides: as :class:`UavGridEnv` (e.g. ``delta=0.1``,
+            ``layout_episodes=4``).
+        autoreset_mode: ``next_step``, ``same_step`` or ``disabled`` (or the enum).
+        render_mode: must be None.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": None}
+
+    def __init__(
+        self,
+        num_envs: int,
+        preset: str = "D4",
+        config: UavGridConfig | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode: the vector env does not render, got {render_mode!r}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            mode = None
+        if mode is None:
+            names = {m.name.lower(): m for m in AutoresetMode}
+            mode = names.get(str(autoreset_mode).lower())
+        if mode is None:
+            raise ValueError(
+                f"autoreset_mode: expected one of {sorted(m.name.lower() for m in AutoresetMode)}, "
+                f"got {autoreset_mode!r}"
+            )
+        # the single env validates every argument and owns the World all resets share
+        self._single = UavGridEnv(preset, config=config, **overrides)
+        cfg = self.config = self._single.config
+        if cfg.mode is not StepMode.KINEMATIC:
+            raise ValueError("mode: the vector env steps kinematic moves only; use UavGridEnv")
+        if cfg.obs_mode is ObsMode.SENSOR:
+            raise ValueError("obs_mode: 'sensor' is not batched; use UavGridEnv / UavSensor-v0")
+        self.num_envs = n = int(num_envs)
+        self.autoreset_mode = mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.render_mode = None
+        self.single_observation_space = self._single.observation_space
+        self.single_action_space = self._single.action_space
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self._world = self._single.task.world
+        self._layout_config = self._single.task.layout_config
+        shape = self._world.lattice.shape
+        n_boxes, n_cylinders = {
+            Layout.EMPTY: (0, 0),
+            Layout.D3: (1, 0),
+            Layout.D4: (0, cfg.n_cylinders),
+        }[cfg.layout]
+        self._params, self._flags = kernel.kernel_constants(cfg)
+        self._plus = np.zeros((n, *shape, 3), bool)
+        self._blocked = np.zeros((n, *(shape if cfg.observe_blocked else (1, 1, 1)), 6), bool)
+        self._boxes = np.zeros((n, n_boxes, 2, 3))
+        self._cylinders = np.zeros((n, n_cylinders, 3))
+        self._index = np.zeros((n, 3), np.int64)
+        self._start = np.zeros((n, 3), np.int64)
+        self._goal_index = np.zeros((n, 3), np.int64)
+        self._goal = np.zeros((n, 3))
+        self._steps = np.zeros(n, np.int64)
+        self._collisions = np.zeros(n, np.int64)
+        self._moves = np.zeros(n, np.int64)
+        self._distance = np.zeros(n)
+        self._layout_uses = np.zeros(n, np.int64)
+        self._labels: list[np.ndarray | None] = [None] * n
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
+        self._done = np.zeros(n, bool)  # episode ended, reset pending (next_step / disabled)
+        self._ready = np.zeros(n, bool)  # reset at least once
+        # step outputs, preallocated (copied out on return)
+        self._reward = np.zeros(n)
+        self._terms = np.zeros((n, len(kernel.TERMS)))
+        self._terminated = np.zeros(n, bool)
+        self._truncated = np.zeros(n, bool)
+        self._collision = np.zeros(n, bool)
+        self._out_of_bounds = np.zeros(n, bool)
+
+    # -- per-env state ---------------------------------------------------------------
+    @property
+    def np_random(self) -> tuple[np.random.Generator | None, ...]:
+        """Each env's generator (None before its first reset), as ``SyncVectorEnv``."""
+        return tuple(self._rngs)
+
+    def _reset_env(self, e: int, seed: int | None) -> None:
+        """Env ``e``'s next episode, by :meth:`sim.envs.uav_grid.UavGridTask.reset`'s rules."""
+        if seed is not None:
+            self._rngs[e] = seeding.np_random(seed)[0]
+        elif self._rngs[e] is None:
+            self._rngs[e] = seeding.np_random()[0]
+        rng, cfg = self._rngs[e], self.config
+        endpoints = None
+        if keeps_layout(
+            int(self._layout_uses[e]), cfg.layout_episodes, new_layout=seed is not None
+        ):
+            endpoints = draw_endpoints(self._labels[e], self._layout_config, rng)
+        if endpoints is not None:
+            start, goal = endpoints
+            self._layout_uses[e] += 1
+        else:
+            scene, self._labels[e] = random_layout(
+                cfg.layout, rng, self._layout_config, world=self._world
+            )
+            start, goal = scene.start, scene.goal
+            self._layout_uses[e] = 1
+            plus = forward_edges(self._world)
+            self._plus[e] = plus
+            if cfg.observe_blocked:
+                self._blocked[e] = blocked_table(plus) > 0
+            for b, box in enumerate(scene.boxes):
+                self._boxes[e, b] = box.center, box.half_extents
+            for c, cyl in enumerate(scene.cylinders):
+                self._cylinders[e, c] = cyl.center[0], cyl.center[1], cyl.radius
+        d = cfg.delta
+        self._index[e] = self._start[e] = [round(c / d) for c in start]
+        self._goal_index[e] = [round(c / d) for c in goal]
+        self._goal[e] = goal
+        self._steps[e] = self._collisions[e] = self._moves[e] = 0
+        self._distance[e] = kernel.observe(
+            e, self._index, self._goal, self._boxes, self._cylinders, self._blocked,
+            self._params, self._flags, self._obs,
+        )  # fmt: skip
+        self._done[e], self._ready[e] = False, True
+
+    # -- gymnasium API ---------------------------------------------------------------
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if options:
+            raise ValueError(
+                f"options: only 'reset_mask' is supported, got {sorted(options)} "
+                "(a given scene needs UavGridEnv)"
+            )
+        if mask is None:
+            mask = np.ones(n, bool)
+        elif (
+            not isinstance(mask, np.ndarray)
+            or mask.dtype != np.bool_
+            or mask.shape != (n,)
+            or not mask.any()
+        ):
+            raise ValueError(f"options['reset_mask']: expected a bool array ({n},) with a True")
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed: a list needs {n} entries (num_envs), got {len(seeds)}")
+        for e in np.flatnonzero(mask):
+            self._reset_env(int(e), seeds[e])
+        info: dict[str, Any] = {}
+        self._merge_reset_info(info, mask)
+        return self._obs.copy(), info
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        actions = np.asarray(actions)
+        if actions.shape != (n,) or not np.issubdtype(actions.dtype, np.integer):
+            raise ValueError(f"actions: expected {n} integers, got {actions!r}")
+        if ((actions < 0) | (actions >= 6)).any():
+            raise ValueError(f"actions: expected 0..5, got {actions!r}")
+        if not self._ready.all():
+            raise RuntimeError("step() before reset(): call reset() first")
+        resetting = self._done.copy()
+        if self.autoreset_mode is AutoresetMode.DISABLED and resetting.any():
+            raise RuntimeError(
+                f"autoreset_mode disabled: envs {np.flatnonzero(resetting).tolist()} ended; "
+                "reset them with options={'reset_mask': ...} first"
+            )
+        active = ~resetting
+        kernel.step_batch(
+            actions.astype(np.int64), active, self._index, self._plus, self._goal, self._boxes,
+            self._cylinders, self._blocked, self._steps, self._collisions, self._moves,
+            self._distance, self._params, self._flags, self._obs, self._reward, self._terms,
+            self._terminated, self._truncated, self._collision, self._out_of_bounds,
+        )  # fmt: skip
+        reward = np.where(active, self._reward, 0.0)
+        terminated = self._terminated & active
+        truncated = self._truncated & active
+        ended = terminated | truncated
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            info = self._step_info(active & ~ended, np.zeros(n, bool))
+            if ended.any():
+                info["final_obs"] = np.full(n, None, dtype=object)
+                for e in np.flatnonzero(ended):
+                    info["final_obs"][e] = self._obs[e].copy()
+                info["_final_obs"] = ended.copy()
+                info["final_info"], info["_final_info"] = (
+                    self._step_info(ended, ended),
+                    ended.copy(),
+                )
+            resetting = ended
+        else:
+            info = self._step_info(active, ended)
+            self._done = ended
+        for e in np.flatnonzero(resetting):
+            self._reset_env(int(e), None)
+        if resetting.any():
+            self._merge_reset_info(info, resetting)
+        return self._obs.copy(), reward, terminated, truncated, info
+
+    def _merge_reset_info(self, info: dict[str, Any], envs: np.ndarray) -> None:
+        """Put the reset ``info`` of the bool mask ``envs`` into ``info`` (their step keys
+        stay absent, as when SyncVectorEnv merges a sub-env's reset info)."""
+        n = self.num_envs
+        distance = info.setdefault("distance", np.zeros(n))
+        collisions = info.setdefault("collisions", np.zeros(n, np.int64))
+        distance[envs] = self._distance[envs]
+        collisions[envs] = 0
+        info["_distance"] = info.get("_distance", np.zeros(n, bool)) | envs
+        info["_collisions"] = info.get("_collisions", np.zeros(n, bool)) | envs
+
+    def _step_info(self, stepped: np.ndarray, ended: np.ndarray) -> dict[str, Any]:
+        """The step ``info`` of the envs in ``stepped`` (zeros and False mask elsewhere)."""
+        info: dict[str, Any] = {}
+        if not stepped.any():
+            return info
+        values = {
+            "distance": self._distance,
+            "collision": self._collision,
+            "out_of_bounds": self._out_of_bounds,
+            "collisions": self._collisions,
+            "path_length": self._moves * self.config.delta,
+            "is_success": self._terminated,
+            **{name: self._terms[:, j] for j, name in enumerate(kernel.TERMS)},
+        }
+        for key, value in values.items():
+            info[key] = np.where(stepped, value, np.zeros((), value.dtype))
+            info[f"_{key}"] = stepped.copy()
+        if ended.any():
+            optimal = np.zeros(self.num_envs, np.int64)
+            for e in np.flatnonzero(ended):
+                optimal[e] = lattice_steps(
+                    self._plus[e], tuple(self._start[e]), tuple(self._goal_index[e])
+                )
+            info["optimal_steps"], info["_optimal_steps"] = optimal, ended.copy()
+            info["optimal_length"] = np.where(ended, optimal * self.config.delta, 0.0)
+            info["_optimal_length"] = ended.copy()
+        return info
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._single.close()
