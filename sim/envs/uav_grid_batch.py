@@ -17,8 +17,9 @@ without fast-math, so no FMA contraction reorders it); ``tests/test_uav_grid_vec
 compares it with ``math.dist`` on random and lattice inputs, so a CPython that changes
 the algorithm is caught there.
 
-Array layout (N envs, lattice ``(nx, ny, nz)``): ``index`` int64 ``(N, 3)`` waypoint
-indices; ``plus`` bool ``(N, nx, ny, nz, 3)`` forward edge tables
+Array layout (N envs, lattice ``(nx, ny, nz)``): ``state`` int64 ``(N, 13)``
+(columns ``S_*``: waypoint, start and goal indices, steps, collisions, moves, reset
+pending); ``plus`` bool ``(N, nx, ny, nz, 3)`` forward edge tables
 (:func:`sim.planning.forward_edges`); ``blocked`` bool ``(N, nx, ny, nz, 6)``
 (:func:`sim.envs.uav_grid.blocked_table`, or ``(N, 1, 1, 1, 6)`` unused); ``goal``
 float64 ``(N, 3)`` (m); ``boxes`` float64 ``(N, n_boxes, 2, 3)`` centre and half
@@ -40,7 +41,14 @@ ACTIONS = np.array(_ACTIONS, dtype=np.int64)
 # indices of step_batch's ``params`` and ``flags``
 P_DELTA, P_SIGMA, P_SIDE, P_GOAL, P_STEP, P_DIST, P_PROG_STEP, P_CRASH = range(8)
 F_RELATIVE, F_PROGRESS, F_BLOCKED, F_MAX_STEPS = range(4)
-#: columns of the reward-terms output, in ``info`` order
+# columns of step_batch's int64 ``state``: waypoint, start and goal indices, counters, and
+# whether the episode has ended (its reset is due)
+S_INDEX, S_START, S_GOAL, S_STEPS, S_COLLISIONS, S_MOVES, S_PENDING = 0, 3, 6, 9, 10, 11, 12
+STATE_COLUMNS = 13
+# rows of step_batch's float64 and bool outputs
+O_DISTANCE, O_PATH, O_TERMS, O_REWARD = 0, 1, 2, 7
+B_TERMINATED, B_TRUNCATED, B_COLLISION, B_OUT_OF_BOUNDS, B_SUCCESS = range(5)
+#: the reward terms (rows O_TERMS..O_TERMS + 4), in ``info`` order
 TERMS = ("reward_step", "reward_distance", "reward_progress", "reward_collision", "reward_goal")
 
 
@@ -89,24 +97,28 @@ def _add(csum: float, frac: float, x: float) -> tuple[float, float]:
 
 
 @numba.njit(cache=True)
-def vector_norm(v: np.ndarray) -> float:
-    """``sqrt(sum(v**2))`` exactly as CPython 3.11's ``math.hypot(*v)`` / ``math.dist``.
-
-    ``v`` float64 ``(n,)``, finite, not subnormal; its entries' signs are ignored.
-    CPython 3.12 changed the squaring (``fma``) and the accumulators; the test against
-    ``math.dist`` is what tells.
-    """
-    n = v.shape[0]
-    big = 0.0
-    for i in range(n):
-        big = max(big, abs(v[i]))
-    if big == 0.0 or n <= 1:
+def _norm(x0: float, x1: float, x2: float, n: int) -> float:
+    """CPython 3.11's ``vector_norm`` of the first ``n`` (2 or 3) of ``|x0|, |x1|, |x2|``
+    (scalars, so that the step kernel allocates nothing)."""
+    x0, x1 = abs(x0), abs(x1)
+    x2 = abs(x2) if n == 3 else 0.0
+    big = max(x0, x1, x2)
+    if big == 0.0:
         return big
     _, max_e = math.frexp(big)
     scale = math.ldexp(1.0, -max_e)
     csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
-    for i in range(n):
-        hi, lo = _split(abs(v[i]) * scale)
+    # the loop over entries, unrolled (numba's tuple indexing in a loop is slow)
+    hi, lo = _split(x0 * scale)
+    csum, frac1 = _add(csum, frac1, hi * hi)
+    csum, frac2 = _add(csum, frac2, 2.0 * hi * lo)
+    frac3 += lo * lo
+    hi, lo = _split(x1 * scale)
+    csum, frac1 = _add(csum, frac1, hi * hi)
+    csum, frac2 = _add(csum, frac2, 2.0 * hi * lo)
+    frac3 += lo * lo
+    if n == 3:
+        hi, lo = _split(x2 * scale)
         csum, frac1 = _add(csum, frac1, hi * hi)
         csum, frac2 = _add(csum, frac2, 2.0 * hi * lo)
         frac3 += lo * lo
@@ -119,15 +131,26 @@ def vector_norm(v: np.ndarray) -> float:
     return (h + x / (2.0 * h)) / scale
 
 
+def vector_norm(v: np.ndarray) -> float:
+    """``sqrt(sum(v**2))`` exactly as CPython 3.11's ``math.hypot(*v)`` / ``math.dist``.
+
+    ``v``: 2 or 3 finite, not subnormal floats; signs are ignored. CPython 3.12 changed
+    the squaring (``fma``) and the accumulators; the test against ``math.dist`` is what
+    tells.
+    """
+    v = [float(x) for x in v]
+    if len(v) not in (2, 3):
+        raise ValueError(f"vector_norm: 2 or 3 entries, got {len(v)}")
+    return _norm(v[0], v[1], v[2] if len(v) == 3 else 0.0, len(v))
+
+
 @numba.njit(cache=True)
-def observe(n, index, goal, boxes, cylinders, blocked, params, flags, out) -> float:
+def observe(n, state, goal, boxes, cylinders, blocked, params, flags, out) -> float:
     """Write env ``n``'s observation into ``out[n]``; returns its goal distance (m)."""
     d = params[P_DELTA]
-    ax, ay, az = d * index[n, 0], d * index[n, 1], d * index[n, 2]
+    ax, ay, az = d * state[n, S_INDEX], d * state[n, S_INDEX + 1], d * state[n, S_INDEX + 2]
     gx, gy, gz = goal[n, 0], goal[n, 1], goal[n, 2]
-    diff = np.empty(3)
-    diff[0], diff[1], diff[2] = ax - gx, ay - gy, az - gz
-    distance = vector_norm(diff)
+    distance = _norm(ax - gx, ay - gy, az - gz, 3)
     relative = flags[F_RELATIVE] != 0
     lam = params[P_SIDE] if relative else 1.0
     row = out[n]
@@ -145,18 +168,16 @@ def observe(n, index, goal, boxes, cylinders, blocked, params, flags, out) -> fl
             high = boxes[n, b, 0, c] + boxes[n, b, 1, c]
             row[j + 3 + c] = (high - (ax, ay, az)[c]) / lam if relative else high
         j += 6
-    flat = np.empty(2)
     for k in range(cylinders.shape[1]):
         ox, oy, r = cylinders[n, k, 0], cylinders[n, k, 1], cylinders[n, k, 2]
-        flat[0], flat[1] = ax - ox, ay - oy
-        edge = vector_norm(flat) - r
+        edge = _norm(ax - ox, ay - oy, 0.0, 2) - r
         if relative:
             row[j], row[j + 1], row[j + 2] = (ox - ax) / lam, (oy - ay) / lam, edge / lam
         else:
             row[j], row[j + 1], row[j + 2] = ox, oy, edge
         j += 3
     if flags[F_BLOCKED]:
-        i0, i1, i2 = index[n, 0], index[n, 1], index[n, 2]
+        i0, i1, i2 = state[n, S_INDEX], state[n, S_INDEX + 1], state[n, S_INDEX + 2]
         for a in range(6):
             row[j + a] = 1.0 if blocked[n, i0, i1, i2, a] else 0.0
     return distance
@@ -164,28 +185,41 @@ def observe(n, index, goal, boxes, cylinders, blocked, params, flags, out) -> fl
 
 @numba.njit(cache=True)
 def step_batch(
-    actions, active, index, plus, goal, boxes, cylinders, blocked, steps, collisions, moves,
-    distance, params, flags, obs, reward, terms, terminated, truncated, collision, out_of_bounds,
-) -> None:  # fmt: skip
-    """One thesis action for every env ``n`` with ``active[n]`` (others untouched).
+    actions, state, distance, goal, plus, blocked, boxes, cylinders, params, flags,
+    obs, out_f, out_b, out_collisions,
+) -> int:  # fmt: skip
+    """One thesis action for every env ``n`` whose ``state[n, S_PENDING]`` is 0.
 
-    Updates ``index``, ``steps``, ``collisions``, ``moves`` and ``distance`` (m) in
-    place and writes ``obs``, ``reward``, ``terms`` ``(N, 5)`` (:data:`TERMS`),
-    ``terminated``, ``truncated``, ``collision`` and ``out_of_bounds`` -- the step rule
-    and reward of :meth:`sim.envs.uav_grid.UavGridEnv.step`, in its order of operations.
+    ``state`` int64 ``(N, 13)`` (columns ``S_*``) and ``distance`` (m, the previous
+    one) are updated in place; ``obs`` gets the new observations; ``out_f`` float64
+    ``(8, N)`` rows ``O_*`` (distance, path length, the :data:`TERMS`, reward),
+    ``out_b`` bool ``(5, N)`` rows ``B_*`` (terminated, truncated, collision,
+    out_of_bounds, is_success) and ``out_collisions`` int64 ``(N,)`` the step's
+    ``info``; pending envs get zeros there. This is the step rule and reward of
+    :meth:`sim.envs.uav_grid.UavGridEnv.step`, in its order of operations. Returns -1
+    (and changes nothing) if an action is outside 0..5, else how many episodes ended
+    (their ``S_PENDING`` is set).
     """
+    n_envs = actions.shape[0]
+    for n in range(n_envs):
+        if state[n, S_PENDING] == 0 and (actions[n] < 0 or actions[n] >= 6):
+            return -1
     shape = plus.shape[1:4]
     delta = params[P_DELTA]
-    for n in range(actions.shape[0]):
-        if not active[n]:
+    ended = 0
+    for n in range(n_envs):
+        if state[n, S_PENDING]:
+            out_f[:, n] = 0.0
+            out_b[:, n] = False
+            out_collisions[n] = 0
             continue
         axis, sign, column = ACTIONS[actions[n], 0], ACTIONS[actions[n], 1], ACTIONS[actions[n], 2]
-        target = index[n, axis] + sign
+        target = state[n, S_INDEX + axis] + sign
         crash = oob = False
         if target < 0 or target >= shape[axis]:
             oob = True
         else:
-            i, j, k = index[n, 0], index[n, 1], index[n, 2]
+            i, j, k = state[n, S_INDEX], state[n, S_INDEX + 1], state[n, S_INDEX + 2]
             if sign < 0:  # the same segment, seen from its low end
                 if axis == 0:
                     i -= 1
@@ -194,14 +228,14 @@ def step_batch(
                 else:
                     k -= 1
             if plus[n, i, j, k, column]:
-                index[n, axis] = target
-                moves[n] += 1
+                state[n, S_INDEX + axis] = target
+                state[n, S_MOVES] += 1
             else:
                 crash = True
-                collisions[n] += 1
-        steps[n] += 1
+                state[n, S_COLLISIONS] += 1
+        state[n, S_STEPS] += 1
         previous = distance[n]
-        d = observe(n, index, goal, boxes, cylinders, blocked, params, flags, obs)
+        d = observe(n, state, goal, boxes, cylinders, blocked, params, flags, obs)
         distance[n] = d
         success = d <= params[P_SIGMA]
         t_step = t_dist = t_prog = t_crash = t_goal = 0.0
@@ -216,9 +250,17 @@ def step_batch(
             t_step = -params[P_PROG_STEP]
             t_crash = -params[P_CRASH] if crash else 0.0
             t_goal = params[P_GOAL] if success else 0.0
-        reward[n] = t_step + t_dist + t_prog + t_crash + t_goal
-        terms[n, 0], terms[n, 1], terms[n, 2] = t_step, t_dist, t_prog
-        terms[n, 3], terms[n, 4] = t_crash, t_goal
-        terminated[n] = success
-        truncated[n] = (not success) and steps[n] >= flags[F_MAX_STEPS]
-        collision[n], out_of_bounds[n] = crash, oob
+        out_f[O_DISTANCE, n] = d
+        out_f[O_PATH, n] = state[n, S_MOVES] * delta
+        out_f[O_TERMS, n], out_f[O_TERMS + 1, n], out_f[O_TERMS + 2, n] = t_step, t_dist, t_prog
+        out_f[O_TERMS + 3, n], out_f[O_TERMS + 4, n] = t_crash, t_goal
+        out_f[O_REWARD, n] = t_step + t_dist + t_prog + t_crash + t_goal
+        truncated = (not success) and state[n, S_STEPS] >= flags[F_MAX_STEPS]
+        out_b[B_TERMINATED, n], out_b[B_TRUNCATED, n] = success, truncated
+        out_b[B_COLLISION, n], out_b[B_OUT_OF_BOUNDS, n] = crash, oob
+        out_b[B_SUCCESS, n] = success
+        out_collisions[n] = state[n, S_COLLISIONS]
+        if success or truncated:
+            state[n, S_PENDING] = 1
+            ended += 1
+    return ended

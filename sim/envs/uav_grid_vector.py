@@ -133,27 +133,16 @@ class UavGridVectorEnv(VectorEnv):
         self._blocked = np.zeros((n, *(shape if cfg.observe_blocked else (1, 1, 1)), 6), bool)
         self._boxes = np.zeros((n, n_boxes, 2, 3))
         self._cylinders = np.zeros((n, n_cylinders, 3))
-        self._index = np.zeros((n, 3), np.int64)
-        self._start = np.zeros((n, 3), np.int64)
-        self._goal_index = np.zeros((n, 3), np.int64)
+        self._state = np.zeros((n, kernel.STATE_COLUMNS), np.int64)
+        self._state[:, kernel.S_PENDING] = 1  # nothing to step before the first reset
         self._goal = np.zeros((n, 3))
-        self._steps = np.zeros(n, np.int64)
-        self._collisions = np.zeros(n, np.int64)
-        self._moves = np.zeros(n, np.int64)
         self._distance = np.zeros(n)
         self._layout_uses = np.zeros(n, np.int64)
         self._labels: list[np.ndarray | None] = [None] * n
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
-        self._done = np.zeros(n, bool)  # episode ended, reset pending (next_step / disabled)
-        self._ready = np.zeros(n, bool)  # reset at least once
-        # step outputs, preallocated (copied out on return)
-        self._reward = np.zeros(n)
-        self._terms = np.zeros((n, len(kernel.TERMS)))
-        self._terminated = np.zeros(n, bool)
-        self._truncated = np.zeros(n, bool)
-        self._collision = np.zeros(n, bool)
-        self._out_of_bounds = np.zeros(n, bool)
+        self._ready = False  # every env reset at least once
+        self._n_pending = 0  # envs whose episode ended in the last step
 
     # -- per-env state ---------------------------------------------------------------
     @property
@@ -191,15 +180,25 @@ class UavGridVectorEnv(VectorEnv):
             for c, cyl in enumerate(scene.cylinders):
                 self._cylinders[e, c] = cyl.center[0], cyl.center[1], cyl.radius
         d = cfg.delta
-        self._index[e] = self._start[e] = [round(c / d) for c in start]
-        self._goal_index[e] = [round(c / d) for c in goal]
+        index = [round(c / d) for c in start]
+        self._state[e] = [*index, *index, *(round(c / d) for c in goal), 0, 0, 0, 0]
         self._goal[e] = goal
-        self._steps[e] = self._collisions[e] = self._moves[e] = 0
         self._distance[e] = kernel.observe(
-            e, self._index, self._goal, self._boxes, self._cylinders, self._blocked,
+            e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
             self._params, self._flags, self._obs,
         )  # fmt: skip
-        self._done[e], self._ready[e] = False, True
+
+    def _reset_envs(self, envs: np.ndarray, seeds: Sequence[int | None] | None = None) -> None:
+        for e in np.flatnonzero(envs):
+            self._reset_env(int(e), None if seeds is None else seeds[e])
+
+    def _optimal_steps(self, e: int) -> int:
+        """Fewest moves from env ``e``'s start to its goal (UavGridTask.optimal_steps)."""
+        row = self._state[e]
+        start, goal = kernel.S_START, kernel.S_GOAL
+        return lattice_steps(
+            self._plus[e], tuple(row[start : start + 3]), tuple(row[goal : goal + 3])
+        )
 
     # -- gymnasium API ---------------------------------------------------------------
     def reset(
@@ -233,8 +232,9 @@ class UavGridVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed: a list needs {n} entries (num_envs), got {len(seeds)}")
-        for e in np.flatnonzero(mask):
-            self._reset_env(int(e), seeds[e])
+        self._reset_envs(mask, seeds)
+        self._ready = all(rng is not None for rng in self._rngs)
+        self._n_pending = int(self._state[:, kernel.S_PENDING].sum())
         info: dict[str, Any] = {}
         self._merge_reset_info(info, mask)
         return self._obs.copy(), info
@@ -244,49 +244,90 @@ class UavGridVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         n = self.num_envs
         actions = np.asarray(actions)
-        if actions.shape != (n,) or not np.issubdtype(actions.dtype, np.integer):
+        if actions.shape != (n,) or actions.dtype.kind not in "iu":
             raise ValueError(f"actions: expected {n} integers, got {actions!r}")
-        if ((actions < 0) | (actions >= 6)).any():
-            raise ValueError(f"actions: expected 0..5, got {actions!r}")
-        if not self._ready.all():
+        if not self._ready:
             raise RuntimeError("step() before reset(): call reset() first")
-        resetting = self._done.copy()
-        if self.autoreset_mode is AutoresetMode.DISABLED and resetting.any():
+        # envs whose episode ended last step (next_step: reset due now)
+        pending = self._state[:, kernel.S_PENDING] != 0 if self._n_pending else None
+        if self.autoreset_mode is AutoresetMode.DISABLED and pending is not None:
             raise RuntimeError(
-                f"autoreset_mode disabled: envs {np.flatnonzero(resetting).tolist()} ended; "
+                f"autoreset_mode disabled: envs {np.flatnonzero(pending).tolist()} ended; "
                 "reset them with options={'reset_mask': ...} first"
             )
-        active = ~resetting
-        kernel.step_batch(
-            actions.astype(np.int64), active, self._index, self._plus, self._goal, self._boxes,
-            self._cylinders, self._blocked, self._steps, self._collisions, self._moves,
-            self._distance, self._params, self._flags, self._obs, self._reward, self._terms,
-            self._terminated, self._truncated, self._collision, self._out_of_bounds,
+        out_f = np.empty((8, n))
+        out_b = np.empty((5, n), bool)
+        collisions = np.empty(n, np.int64)
+        n_ended = kernel.step_batch(
+            actions.astype(np.int64, copy=False), self._state, self._distance, self._goal,
+            self._plus, self._blocked, self._boxes, self._cylinders, self._params, self._flags,
+            self._obs, out_f, out_b, collisions,
         )  # fmt: skip
-        reward = np.where(active, self._reward, 0.0)
-        terminated = self._terminated & active
-        truncated = self._truncated & active
-        ended = terminated | truncated
+        if n_ended < 0:
+            raise ValueError(f"actions: expected 0..5, got {actions!r}")
+        self._n_pending = n_ended
+        terminated, truncated = out_b[kernel.B_TERMINATED], out_b[kernel.B_TRUNCATED]
+        reward = out_f[kernel.O_REWARD].copy()
+        ended = (terminated | truncated) if n_ended else None
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
-            info = self._step_info(active & ~ended, np.zeros(n, bool))
-            if ended.any():
-                info["final_obs"] = np.full(n, None, dtype=object)
+            info = self._info(out_f, out_b, collisions, None if ended is None else ~ended)
+            if ended is not None:
+                final_obs = np.full(n, None, dtype=object)
                 for e in np.flatnonzero(ended):
-                    info["final_obs"][e] = self._obs[e].copy()
-                info["_final_obs"] = ended.copy()
-                info["final_info"], info["_final_info"] = (
-                    self._step_info(ended, ended),
-                    ended.copy(),
-                )
+                    final_obs[e] = self._obs[e].copy()
+                final_info = self._info(out_f, out_b, collisions, ended)
+                self._add_optimal(final_info, ended)
+                info.update(final_obs=final_obs, _final_obs=ended.copy())
+                info.update(final_info=final_info, _final_info=ended.copy())
             resetting = ended
         else:
-            info = self._step_info(active, ended)
-            self._done = ended
-        for e in np.flatnonzero(resetting):
-            self._reset_env(int(e), None)
-        if resetting.any():
+            info = self._info(out_f, out_b, collisions, None if pending is None else ~pending)
+            if ended is not None:
+                self._add_optimal(info, ended)
+            resetting = pending
+        terminated, truncated = terminated.copy(), truncated.copy()
+        if resetting is not None:
+            self._reset_envs(resetting)
             self._merge_reset_info(info, resetting)
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            self._n_pending = 0
         return self._obs.copy(), reward, terminated, truncated, info
+
+    def _info(
+        self,
+        out_f: np.ndarray,
+        out_b: np.ndarray,
+        collisions: np.ndarray,
+        stepped: np.ndarray | None,
+    ) -> dict[str, Any]:
+        """The step ``info`` of the envs in the bool mask ``stepped`` (None: all), zero
+        elsewhere; empty when no env stepped."""
+        n_keys = len(_F_KEYS) + len(_B_KEYS) + 1
+        if stepped is None:  # the common case: every env stepped
+            masks = np.ones((n_keys, self.num_envs), bool)
+        elif not stepped.any():
+            return {}
+        else:
+            masks = np.repeat(stepped[None], n_keys, axis=0)
+            out_f, out_b = np.where(stepped, out_f, 0.0), np.where(stepped, out_b, False)
+            collisions = np.where(stepped, collisions, 0)
+        info: dict[str, Any] = {"collisions": collisions, "_collisions": masks[-1]}
+        for m, (row, key) in enumerate(_F_KEYS.items()):
+            info[key], info[f"_{key}"] = out_f[row], masks[m]
+        for m, (row, key) in enumerate(_B_KEYS.items(), start=len(_F_KEYS)):
+            info[key], info[f"_{key}"] = out_b[row], masks[m]
+        return info
+
+    def _add_optimal(self, info: dict[str, Any], ended: np.ndarray) -> None:
+        """``optimal_steps`` / ``optimal_length`` of the envs whose episode ended."""
+        if not ended.any():
+            return
+        optimal = np.zeros(self.num_envs, np.int64)
+        for e in np.flatnonzero(ended):
+            optimal[e] = self._optimal_steps(int(e))
+        info["optimal_steps"], info["_optimal_steps"] = optimal, ended.copy()
+        info["optimal_length"] = np.where(ended, optimal * self.config.delta, 0.0)
+        info["_optimal_length"] = ended.copy()
 
     def _merge_reset_info(self, info: dict[str, Any], envs: np.ndarray) -> None:
         """Put the reset ``info`` of the bool mask ``envs`` into ``info`` (their step keys
@@ -299,33 +340,18 @@ class UavGridVectorEnv(VectorEnv):
         info["_distance"] = info.get("_distance", np.zeros(n, bool)) | envs
         info["_collisions"] = info.get("_collisions", np.zeros(n, bool)) | envs
 
-    def _step_info(self, stepped: np.ndarray, ended: np.ndarray) -> dict[str, Any]:
-        """The step ``info`` of the envs in ``stepped`` (zeros and False mask elsewhere)."""
-        info: dict[str, Any] = {}
-        if not stepped.any():
-            return info
-        values = {
-            "distance": self._distance,
-            "collision": self._collision,
-            "out_of_bounds": self._out_of_bounds,
-            "collisions": self._collisions,
-            "path_length": self._moves * self.config.delta,
-            "is_success": self._terminated,
-            **{name: self._terms[:, j] for j, name in enumerate(kernel.TERMS)},
-        }
-        for key, value in values.items():
-            info[key] = np.where(stepped, value, np.zeros((), value.dtype))
-            info[f"_{key}"] = stepped.copy()
-        if ended.any():
-            optimal = np.zeros(self.num_envs, np.int64)
-            for e in np.flatnonzero(ended):
-                optimal[e] = lattice_steps(
-                    self._plus[e], tuple(self._start[e]), tuple(self._goal_index[e])
-                )
-            info["optimal_steps"], info["_optimal_steps"] = optimal, ended.copy()
-            info["optimal_length"] = np.where(ended, optimal * self.config.delta, 0.0)
-            info["_optimal_length"] = ended.copy()
-        return info
-
     def close_extras(self, **kwargs: Any) -> None:
         self._single.close()
+
+
+#: info keys of step_batch's output rows (floats, bools)
+_F_KEYS = {
+    kernel.O_DISTANCE: "distance",
+    kernel.O_PATH: "path_length",
+    **{kernel.O_TERMS + j: name for j, name in enumerate(kernel.TERMS)},
+}
+_B_KEYS = {
+    kernel.B_COLLISION: "collision",
+    kernel.B_OUT_OF_BOUNDS: "out_of_bounds",
+    kernel.B_SUCCESS: "is_success",
+}
