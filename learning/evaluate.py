@@ -289,11 +289,14 @@ def evaluate(
     env_kwargs: Mapping[str, Any] | None = None,
     mode: str = "kinematic",
     batch: int = 32,
+    runner: Callable[..., list[TrialResult]] | None = None,
 ) -> EvalReport:
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
     ``mode="dynamic"`` also flies every found path in MuJoCo dynamics through
     :func:`sim.replay.evaluate_paths` and adds its figures under ``physics``.
+    ``runner`` runs one repeat's trials (default :func:`run_trials`; the batched
+    vector-env rollout is :func:`learning.evaluate_batched.run_trials_batched`).
 
     Raises:
         ValueError: bad counts or mode; RuntimeError: dynamic mode without sim.replay.
@@ -306,7 +309,7 @@ def evaluate(
     t0 = time.perf_counter()
     per_repeat, all_trials = [], []
     for r in range(repeats):
-        results = run_trials(
+        results = (runner or run_trials)(
             env_id, policy, trial_seeds(seed, r, trials), env_kwargs=env_kwargs, batch=batch,
             record_waypoints=mode == "dynamic",
         )  # fmt: skip
