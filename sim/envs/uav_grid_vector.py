@@ -46,6 +46,7 @@ rendering. Use :class:`UavGridEnv` for those.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -143,6 +144,8 @@ class UavGridVectorEnv(VectorEnv):
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
         self._ready = False  # every env reset at least once
         self._n_pending = 0  # envs whose episode ended in the last step
+        #: seconds spent in (auto)resets so far; what scripts/benchmarks/vector_env.py splits off
+        self.reset_seconds = 0.0
 
     # -- per-env state ---------------------------------------------------------------
     @property
@@ -189,8 +192,10 @@ class UavGridVectorEnv(VectorEnv):
         )  # fmt: skip
 
     def _reset_envs(self, envs: np.ndarray, seeds: Sequence[int | None] | None = None) -> None:
+        t0 = time.perf_counter()
         for e in np.flatnonzero(envs):
             self._reset_env(int(e), None if seeds is None else seeds[e])
+        self.reset_seconds += time.perf_counter() - t0
 
     def _optimal_steps(self, e: int) -> int:
         """Fewest moves from env ``e``'s start to its goal (UavGridTask.optimal_steps)."""
@@ -302,20 +307,18 @@ class UavGridVectorEnv(VectorEnv):
     ) -> dict[str, Any]:
         """The step ``info`` of the envs in the bool mask ``stepped`` (None: all), zero
         elsewhere; empty when no env stepped."""
-        n_keys = len(_F_KEYS) + len(_B_KEYS) + 1
         if stepped is None:  # the common case: every env stepped
-            masks = np.ones((n_keys, self.num_envs), bool)
+            masks = np.ones((len(_INFO_KEYS), self.num_envs), bool)
         elif not stepped.any():
             return {}
         else:
-            masks = np.repeat(stepped[None], n_keys, axis=0)
+            masks = np.repeat(stepped[None], len(_INFO_KEYS), axis=0)
             out_f, out_b = np.where(stepped, out_f, 0.0), np.where(stepped, out_b, False)
             collisions = np.where(stepped, collisions, 0)
-        info: dict[str, Any] = {"collisions": collisions, "_collisions": masks[-1]}
-        for m, (row, key) in enumerate(_F_KEYS.items()):
-            info[key], info[f"_{key}"] = out_f[row], masks[m]
-        for m, (row, key) in enumerate(_B_KEYS.items(), start=len(_F_KEYS)):
-            info[key], info[f"_{key}"] = out_b[row], masks[m]
+        # rows of fresh arrays: each key gets its own (N,) array, as SyncVectorEnv's info
+        values = [*out_f[: kernel.O_REWARD], *out_b[kernel.B_COLLISION :], collisions]
+        info = dict(zip(_INFO_KEYS, values, strict=True))
+        info.update(zip(_INFO_MASKS, masks, strict=True))
         return info
 
     def _add_optimal(self, info: dict[str, Any], ended: np.ndarray) -> None:
@@ -344,14 +347,15 @@ class UavGridVectorEnv(VectorEnv):
         self._single.close()
 
 
-#: info keys of step_batch's output rows (floats, bools)
-_F_KEYS = {
-    kernel.O_DISTANCE: "distance",
-    kernel.O_PATH: "path_length",
-    **{kernel.O_TERMS + j: name for j, name in enumerate(kernel.TERMS)},
-}
-_B_KEYS = {
-    kernel.B_COLLISION: "collision",
-    kernel.B_OUT_OF_BOUNDS: "out_of_bounds",
-    kernel.B_SUCCESS: "is_success",
-}
+#: info keys of step_batch's output rows: float rows O_DISTANCE..O_TERMS + 4, bool rows
+#: B_COLLISION..B_SUCCESS, then the collision count
+_INFO_KEYS = (
+    "distance",
+    "path_length",
+    *kernel.TERMS,
+    "collision",
+    "out_of_bounds",
+    "is_success",
+    "collisions",
+)
+_INFO_MASKS = tuple(f"_{key}" for key in _INFO_KEYS)

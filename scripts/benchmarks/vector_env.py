@@ -1,0 +1,145 @@
+"""The batched UavGrid vector env against a list of single envs and ``SyncVectorEnv``, in one run.
+
+Three ways to step N UavGrid envs with the same pre-drawn random actions, each started
+with ``reset(seed=...)`` on the same seeds and auto-reset on episode end:
+
+* ``list`` -- N ``gymnasium.make`` envs stepped in a Python loop and reset by hand
+  (what ``learning.dqn`` does today);
+* ``sync`` -- ``gymnasium.make_vec(..., vectorization_mode="sync")``;
+* ``vector`` -- ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``
+  (:class:`sim.envs.uav_grid_vector.UavGridVectorEnv`).
+
+At N = 1, 8, 24, 64; rounds are interleaved so that all three see the same machine load,
+and the median env steps/s of the rounds is reported with the ratios vector / list and
+vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
+a new layout every episode) and best-d4's env (the DQN preset's kwargs: relative
+observation, progress reward, bump sensor, 100 steps, ``layout_episodes`` 4). Random
+actions rarely reach the goal, so episodes mostly run to the step limit; a trained
+policy ends them sooner, which makes resets (per-env MuJoCo layout checks, not batched)
+a larger share. Target (issue 16): vector >= 10x list at N = 24.
+
+Also reported: the share of each round spent in resets (list: timed around
+``env.reset()``; vector: ``UavGridVectorEnv.reset_seconds``) and the ratio of the
+time outside resets, i.e. of the step paths alone.
+
+``python scripts/bench.py vector_env`` prints the table; ``run()`` returns the numbers.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import sim  # noqa: F401  (registers mjpath/ ids)
+
+ENV_ID = "mjpath/UavGrid-D4-v0"
+WORKLOADS: dict[str, dict[str, Any]] = {
+    "d4-default": {},
+    "best-d4-env": {
+        "obs_mode": "relative",
+        "reward_mode": "progress",
+        "collision_penalty": 1.0,
+        "max_steps": 100,
+        "observe_blocked": True,
+        "layout_episodes": 4,
+    },
+}
+SIZES = (1, 8, 24, 64)
+
+
+def _list_round(envs: list[gym.Env], actions: np.ndarray) -> tuple[float, float]:
+    """Seconds for the round, and of them in ``reset()``."""
+    resets = 0.0
+    t0 = time.perf_counter()
+    for row in actions:
+        for env, a in zip(envs, row.tolist(), strict=True):
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                t1 = time.perf_counter()
+                env.reset()
+                resets += time.perf_counter() - t1
+    return time.perf_counter() - t0, resets
+
+
+def _vector_round(env: gym.vector.VectorEnv, actions: np.ndarray) -> tuple[float, float]:
+    """Seconds for the round, and of them in the vector env's autoresets (0 if unknown)."""
+    base = env.unwrapped
+    clock = getattr(base, "reset_seconds", None)
+    before = 0.0 if clock is None else clock
+    t0 = time.perf_counter()
+    for row in actions:
+        env.step(row)
+    seconds = time.perf_counter() - t0
+    return seconds, (0.0 if clock is None else base.reset_seconds - before)
+
+
+def run(env_steps: int = 24_000, rounds: int = 5, sizes: tuple[int, ...] = SIZES) -> dict:
+    """Median env steps/s per workload and N for list, sync and vector, and the ratios."""
+    out: dict[str, Any] = {}
+    for name, kwargs in WORKLOADS.items():
+        out[name] = {}
+        for n in sizes:
+            envs = [gym.make(ENV_ID, **kwargs) for _ in range(n)]
+            sync = gym.make_vec(ENV_ID, n, vectorization_mode="sync", **kwargs)
+            vec = gym.make_vec(ENV_ID, n, vectorization_mode="vector_entry_point", **kwargs)
+            for e, env in enumerate(envs):
+                env.reset(seed=e)
+            sync.reset(seed=0)
+            vec.reset(seed=0)
+            actions = np.random.default_rng(n).integers(6, size=(max(1, env_steps // n), n))
+            warm = actions[: max(1, 1000 // n)]
+            _list_round(envs, warm)
+            _vector_round(sync, warm)
+            _vector_round(vec, warm)
+            rounds_: dict[str, list[tuple[float, float]]] = {"list": [], "sync": [], "vector": []}
+            for _ in range(rounds):
+                rounds_["list"].append(_list_round(envs, actions))
+                rounds_["sync"].append(_vector_round(sync, actions))
+                rounds_["vector"].append(_vector_round(vec, actions))
+            rate = {
+                k: actions.size / statistics.median(t for t, _ in v) for k, v in rounds_.items()
+            }
+            # time outside resets: the step paths alone (medians of the rounds)
+            step_s = {k: statistics.median(t - r for t, r in v) for k, v in rounds_.items()}
+            out[name][n] = {
+                **{f"{k}_steps_per_s": v for k, v in rate.items()},
+                "vector_over_list": rate["vector"] / rate["list"],
+                "vector_over_sync": rate["vector"] / rate["sync"],
+                "list_reset_share": statistics.median(r / t for t, r in rounds_["list"]),
+                "vector_reset_share": statistics.median(r / t for t, r in rounds_["vector"]),
+                "steps_only_vector_over_list": step_s["list"] / step_s["vector"],
+            }
+            for env in envs:
+                env.close()
+            sync.close()
+            vec.close()
+    out["config"] = {"env_id": ENV_ID, "env_steps": env_steps, "rounds": rounds}
+    return out
+
+
+def main() -> dict:
+    result = run()
+    for name in WORKLOADS:
+        print(f"{ENV_ID} {name}: env steps/s (median of {result['config']['rounds']} rounds)")
+        print(
+            f"  {'N':>3} {'list':>9} {'sync':>9} {'vector':>10} {'x list':>7} {'x sync':>7}"
+            f" {'resets: list':>13} {'vector':>7} {'x list w/o resets':>18}"
+        )
+        for n, r in result[name].items():
+            print(
+                f"  {n:>3} {r['list_steps_per_s']:>9.0f} {r['sync_steps_per_s']:>9.0f} "
+                f"{r['vector_steps_per_s']:>10.0f} {r['vector_over_list']:>6.1f}x "
+                f"{r['vector_over_sync']:>6.1f}x {r['list_reset_share']:>12.0%} "
+                f"{r['vector_reset_share']:>7.0%} {r['steps_only_vector_over_list']:>17.1f}x"
+            )
+    ok = result["best-d4-env"][24]["vector_over_list"] >= 10.0
+    print(f"target vector >= 10x list at N = 24 (best-d4 env): {'met' if ok else 'NOT met'}")
+    return result
+
+
+if __name__ == "__main__":
+    main()
