@@ -163,6 +163,31 @@ def test_reset_mask_and_disabled_autoreset():
     assert info["_distance"].tolist() == [False, True]
 
 
+def test_per_env_tables_are_the_single_envs_task_state():
+    """edge_tables / waypoint_index / goal_index / start_index equal each single env's task,
+    after steps and an autoreset (what a training-side shaper reads)."""
+    vec = UavGridVectorEnv(3, "D4", autoreset_mode="same_step", max_steps=5)
+    single = [gym.make("mjpath/UavGrid-D4-v0", max_steps=5) for _ in range(3)]
+    vec.reset(seed=20)
+    for e, env in enumerate(single):
+        env.reset(seed=20 + e)
+    rng = np.random.default_rng(1)
+    for _ in range(7):  # past one autoreset
+        actions = rng.integers(6, size=3)
+        vec.step(actions)
+        for env, a in zip(single, actions, strict=True):
+            if any(env.step(int(a))[2:4]):
+                env.reset()
+        for e, env in enumerate(single):
+            task = env.unwrapped.task
+            assert np.array_equal(vec.edge_tables[e], task.plus)
+            assert vec.waypoint_index[e].tolist() == list(task.index)
+            assert vec.goal_index[e].tolist() == list(task.goal_index)
+            assert vec.start_index[e].tolist() == list(task.start_index)
+    with pytest.raises(ValueError):
+        vec.waypoint_index[0, 0] = 1  # read-only: the env's state is not the caller's
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [

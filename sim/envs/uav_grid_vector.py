@@ -153,6 +153,34 @@ class UavGridVectorEnv(VectorEnv):
         """Each env's generator (None before its first reset), as ``SyncVectorEnv``."""
         return tuple(self._rngs)
 
+    @property
+    def edge_tables(self) -> np.ndarray:
+        """Each env's forward edge table, bool ``(N, nx, ny, nz, 3)`` (read-only view): the
+        single env's ``task.plus``, e.g. for a training-side geodesic shaper."""
+        view = self._plus.view()
+        view.flags.writeable = False
+        return view
+
+    def _state_view(self, column: int) -> np.ndarray:
+        view = self._state[:, column : column + 3].view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def waypoint_index(self) -> np.ndarray:
+        """Each env's current waypoint index, int64 ``(N, 3)`` (the single env's ``task.index``)."""
+        return self._state_view(kernel.S_INDEX)
+
+    @property
+    def goal_index(self) -> np.ndarray:
+        """Each env's goal waypoint index, int64 ``(N, 3)`` (``task.goal_index``)."""
+        return self._state_view(kernel.S_GOAL)
+
+    @property
+    def start_index(self) -> np.ndarray:
+        """Each env's episode start index, int64 ``(N, 3)`` (``task.start_index``)."""
+        return self._state_view(kernel.S_START)
+
     def _reset_env(self, e: int, seed: int | None) -> None:
         """Env ``e``'s next episode, by :meth:`sim.envs.uav_grid.UavGridTask.reset`'s rules."""
         if seed is not None:
