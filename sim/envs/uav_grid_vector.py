@@ -300,7 +300,8 @@ class UavGridVectorEnv(VectorEnv):
             raise ValueError(f"actions: expected 0..5, got {actions!r}")
         self._n_pending = n_ended
         terminated, truncated = out_b[kernel.B_TERMINATED], out_b[kernel.B_TRUNCATED]
-        reward = out_f[kernel.O_REWARD].copy()
+        # rows of this step's fresh blocks, and no info key shares a row with them
+        reward = out_f[kernel.O_REWARD]
         ended = (terminated | truncated) if n_ended else None
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
             info = self._info(out_f, out_b, collisions, None if ended is None else ~ended)
@@ -318,7 +319,6 @@ class UavGridVectorEnv(VectorEnv):
             if ended is not None:
                 self._add_optimal(info, ended)
             resetting = pending
-        terminated, truncated = terminated.copy(), truncated.copy()
         if resetting is not None:
             self._reset_envs(resetting)
             self._merge_reset_info(info, resetting)
