@@ -164,26 +164,35 @@ def test_reset_mask_and_disabled_autoreset():
 
 
 def test_per_env_tables_are_the_single_envs_task_state():
-    """edge_tables / waypoint_index / goal_index / start_index equal each single env's task,
-    after steps and an autoreset (what a training-side shaper reads)."""
+    """edge_tables / waypoint_index / goal_index / start_index / step_end_index equal each
+    single env's task, after steps and autoresets (what a training-side shaper reads)."""
     vec = UavGridVectorEnv(3, "D4", autoreset_mode="same_step", max_steps=5)
     single = [gym.make("mjpath/UavGrid-D4-v0", max_steps=5) for _ in range(3)]
     vec.reset(seed=20)
     for e, env in enumerate(single):
         env.reset(seed=20 + e)
     rng = np.random.default_rng(1)
-    for _ in range(7):  # past one autoreset
+    resets = 0
+    for _ in range(12):  # past two autoresets per env
         actions = rng.integers(6, size=3)
         vec.step(actions)
+        ends = []
         for env, a in zip(single, actions, strict=True):
+            ends.append(None)
             if any(env.step(int(a))[2:4]):
+                ends[-1] = list(env.unwrapped.task.index)
                 env.reset()
         for e, env in enumerate(single):
+            # where each episode ended, even when the same step reset it
+            expected = ends[e] if ends[e] is not None else list(env.unwrapped.task.index)
+            assert vec.step_end_index[e].tolist() == expected
+            resets += ends[e] is not None
             task = env.unwrapped.task
             assert np.array_equal(vec.edge_tables[e], task.plus)
             assert vec.waypoint_index[e].tolist() == list(task.index)
             assert vec.goal_index[e].tolist() == list(task.goal_index)
             assert vec.start_index[e].tolist() == list(task.start_index)
+    assert resets == 6  # max_steps 5: each env's episodes 1 and 2 ended within 12 steps
     with pytest.raises(ValueError):
         vec.waypoint_index[0, 0] = 1  # read-only: the env's state is not the caller's
 

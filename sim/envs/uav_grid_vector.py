@@ -144,6 +144,8 @@ class UavGridVectorEnv(VectorEnv):
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
         self._ready = False  # every env reset at least once
         self._n_pending = 0  # envs whose episode ended in the last step
+        self._end_index = np.zeros((n, 3), np.int64)  # waypoints of same-step autoresets
+        self._ended_at: np.ndarray | None = None
         #: seconds spent in (auto)resets so far; what scripts/benchmarks/vector_env.py splits off
         self.reset_seconds = 0.0
 
@@ -180,6 +182,16 @@ class UavGridVectorEnv(VectorEnv):
     def start_index(self) -> np.ndarray:
         """Each env's episode start index, int64 ``(N, 3)`` (``task.start_index``)."""
         return self._state_view(kernel.S_START)
+
+    @property
+    def step_end_index(self) -> np.ndarray:
+        """Each env's waypoint index at the end of the last ``step`` (int64 ``(N, 3)``),
+        before any same-step autoreset: for an env reset in that step, the waypoint its
+        episode ended on (which ``waypoint_index`` no longer shows)."""
+        out = self._state[:, kernel.S_INDEX : kernel.S_INDEX + 3].copy()
+        if self._ended_at is not None:
+            out[self._ended_at] = self._end_index[self._ended_at]
+        return out
 
     def _reset_env(self, e: int, seed: int | None) -> None:
         """Env ``e``'s next episode, by :meth:`sim.envs.uav_grid.UavGridTask.reset`'s rules."""
@@ -319,7 +331,12 @@ class UavGridVectorEnv(VectorEnv):
             if ended is not None:
                 self._add_optimal(info, ended)
             resetting = pending
+        self._ended_at = resetting if self.autoreset_mode is AutoresetMode.SAME_STEP else None
         if resetting is not None:
+            if self._ended_at is not None:
+                self._end_index[resetting] = self._state[
+                    resetting, kernel.S_INDEX : kernel.S_INDEX + 3
+                ]
             self._reset_envs(resetting)
             self._merge_reset_info(info, resetting)
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
