@@ -39,6 +39,12 @@ Autoreset (gymnasium 1.x, https://farama.org/Vector-Autoreset-Mode;
 bool mask ``_key`` of the envs that reported ``key``; ``optimal_steps`` and
 ``optimal_length`` only where an episode ended.
 
+Per-env task state for training-side code (read-only; e.g. a geodesic shaper as in
+:mod:`learning.shaping`): ``edge_tables`` ``(N, nx, ny, nz, 3)`` (``task.plus``),
+``waypoint_index``, ``start_index``, ``goal_index`` and ``step_end_index`` (the waypoint
+each episode ended on, before a same-step autoreset), int64 ``(N, 3)``;
+``reset_seconds`` (time spent in resets, for benchmarks).
+
 Not supported (clear ``ValueError``): ``mode="dynamic"``, ``obs_mode="sensor"``
 (``UavSensor-v0``: its rays are per-env MuJoCo calls), ``options["scene"]`` and
 rendering. Use :class:`UavGridEnv` for those.
@@ -69,7 +75,7 @@ from sim.planning import forward_edges, lattice_steps
 
 
 class UavGridVectorEnv(VectorEnv):
-    """See the module docstring (the spec); single-env behaviour: :mod:`sim.envs.uav_grid`.
+    """N UavGrid envs in one (the module docstring above is the spec).
 
     Args:
         num_envs: N, the agents stepped together.
@@ -77,6 +83,10 @@ class UavGridVectorEnv(VectorEnv):
             ``layout_episodes=4``).
         autoreset_mode: ``next_step``, ``same_step`` or ``disabled`` (or the enum).
         render_mode: must be None.
+
+    Version History:
+        v0: first version (issue 16): D1-D4 and T1, kinematic, thesis and relative
+        observations; bit-identical to ``SyncVectorEnv`` over :class:`UavGridEnv`.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": None}
@@ -404,3 +414,7 @@ _INFO_KEYS = (
     "collisions",
 )
 _INFO_MASKS = tuple(f"_{key}" for key in _INFO_KEYS)
+
+
+# gymnasium's habit: help(env) shows the spec
+UavGridVectorEnv.__doc__ = f"{__doc__}\n{UavGridVectorEnv.__doc__}"
