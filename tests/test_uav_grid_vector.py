@@ -132,14 +132,29 @@ def test_vector_norm_is_math_dist():
     assert (naive != cpython).sum() > 100
 
 
-def test_make_vec_and_metadata():
-    env = gym.make_vec("mjpath/UavGrid-D4-v0", 3, vectorization_mode="vector_entry_point")
+@pytest.mark.parametrize(
+    ("env_id", "obs_dim"),
+    [
+        ("mjpath/UavGrid-D1-v0", 6),
+        ("mjpath/UavGrid-D2-v0", 6),
+        ("mjpath/UavGrid-D3-v0", 12),
+        ("mjpath/UavGrid-D4-v0", 12),
+        ("mjpath/UavGrid-D4T1-v0", 12),
+    ],
+)
+def test_make_vec_and_metadata(env_id, obs_dim):
+    env = gym.make_vec(env_id, 3, vectorization_mode="vector_entry_point")
     assert isinstance(env.unwrapped, UavGridVectorEnv)
     assert env.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
-    assert env.observation_space.shape == (3, 12) and env.action_space.shape == (3,)
+    assert env.observation_space.shape == (3, obs_dim) and env.action_space.shape == (3,)
     obs, info = env.reset(seed=0)
     assert env.observation_space.contains(obs) and info["_distance"].all()
     env.close()
+
+
+def test_only_the_uav_grid_ids_have_a_vector_entry_point():
+    with pytest.raises(gym.error.Error, match="vector entry point"):
+        gym.make_vec("mjpath/UavSensor-v0", 2, vectorization_mode="vector_entry_point")
 
 
 def test_reset_mask_and_disabled_autoreset():
