@@ -99,14 +99,22 @@ def _add(csum: float, frac: float, x: float) -> tuple[float, float]:
 @numba.njit(cache=True)
 def _norm(x0: float, x1: float, x2: float, n: int) -> float:
     """CPython 3.11's ``vector_norm`` of the first ``n`` (2 or 3) of ``|x0|, |x1|, |x2|``
-    (scalars, so that the step kernel allocates nothing)."""
+    (scalars, so that the step kernel allocates nothing). Finite, normal inputs (the
+    scaling loop would not end on inf and take long on subnormals)."""
     x0, x1 = abs(x0), abs(x1)
     x2 = abs(x2) if n == 3 else 0.0
     big = max(x0, x1, x2)
-    if big == 0.0:
-        return big
-    _, max_e = math.frexp(big)
-    scale = math.ldexp(1.0, -max_e)
+    if big == 0.0 or not math.isfinite(big):
+        return big  # (CPython: inf for an inf, nan for a nan; neither occurs on a lattice)
+    # scale = 2**-e with big * scale in [0.5, 1): frexp's exponent, found by exact halving
+    # and doubling (a few steps for lattice distances; faster than frexp + ldexp here)
+    scale, m = 1.0, big
+    while m >= 1.0:
+        m *= 0.5
+        scale *= 0.5
+    while m < 0.5:
+        m *= 2.0
+        scale *= 2.0
     csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
     # the loop over entries, unrolled (numba's tuple indexing in a loop is slow)
     hi, lo = _split(x0 * scale)
@@ -144,7 +152,7 @@ def vector_norm(v: np.ndarray) -> float:
     return _norm(v[0], v[1], v[2] if len(v) == 3 else 0.0, len(v))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # inlined into step_batch: no per-env call
 def observe(n, state, goal, boxes, cylinders, blocked, params, flags, out) -> float:
     """Write env ``n``'s observation into ``out[n]``; returns its goal distance (m)."""
     d = params[P_DELTA]
