@@ -38,7 +38,11 @@ CASES = [
     ),
     ("mjpath/UavGrid-D4T1-v0", {"max_steps": 15, "observe_blocked": True}, 60),
 ]
-MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+MODES = {
+    "next_step": AutoresetMode.NEXT_STEP,
+    "same_step": AutoresetMode.SAME_STEP,
+    "disabled": AutoresetMode.DISABLED,  # ended envs reset by hand with options["reset_mask"]
+}
 
 
 def assert_same(a, b, where: str = "") -> None:
@@ -87,7 +91,12 @@ def run_both(env_id, kwargs, steps, mode, n=4, seed=7, vector_kwargs=None):
             for name, a, b in zip(("obs", "reward", "terminated", "truncated", "info"), out,
                                   expected, strict=True):  # fmt: skip
                 assert_same(a, b, f"step {t} {name}")
-            ended += int(out[2].sum() + out[3].sum())
+            done = out[2] | out[3]
+            ended += int(done.sum())
+            if mode == "disabled" and done.any():
+                # both pop the mask from their options dict: one each
+                got = vec.reset(options={"reset_mask": done.copy()})
+                assert_same(got, ref.reset(options={"reset_mask": done.copy()}), f"reset {t}")
         return ended
     finally:
         vec.close()
