@@ -9,8 +9,8 @@ with ``reset(seed=...)`` on the same seeds and auto-reset on episode end:
 * ``vector`` -- ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``
   (:class:`sim.envs.uav_grid_vector.UavGridVectorEnv`).
 
-At N = 1, 8, 24, 64; rounds are interleaved so that all three see the same machine load,
-and the median env steps/s of the rounds is reported with the ratios vector / list and
+At N = 1, 8, 24, 64; short rounds (8000 env steps) are interleaved so that all three see
+the same machine load, and the median env steps/s of 9 rounds is reported with the ratios vector / list and
 vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
 a new layout every episode) and best-d4's env (the DQN preset's kwargs: relative
 observation, progress reward, bump sensor, 100 steps, ``layout_episodes`` 4). Random
@@ -77,7 +77,7 @@ def _vector_round(env: gym.vector.VectorEnv, actions: np.ndarray) -> tuple[float
     return seconds, (0.0 if clock is None else base.reset_seconds - before)
 
 
-def run(env_steps: int = 24_000, rounds: int = 5, sizes: tuple[int, ...] = SIZES) -> dict:
+def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES) -> dict:
     """Median env steps/s per workload and N for list, sync and vector, and the ratios."""
     out: dict[str, Any] = {}
     for name, kwargs in WORKLOADS.items():
