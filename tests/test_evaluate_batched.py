@@ -105,7 +105,7 @@ def test_a_changed_trial_is_caught():
 
 
 def test_evaluate_batched_report_is_the_sequential_report():
-    kwargs = {"env_kwargs": BEST_D4_ENV, "trials": 60, "repeats": 2, "seed": 3, "batch": 32}
+    kwargs = {"env_kwargs": BEST_D4_ENV, "trials": 60, "repeats": 2, "seed": 3, "batch": 8}
     policy = q_policy(BEST_D4_ENV)
     a = evaluate(D4, policy, **kwargs).to_dict()
     b = evaluate_batched(D4, policy, **kwargs).to_dict()
