@@ -121,8 +121,37 @@ def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES)
     return out
 
 
+def reset_costs(resets: int = 1200) -> dict:
+    """Median reset time (us) of a new and of a kept layout, single env vs one vector env.
+
+    best-d4's env (``layout_episodes`` 4: every 4th unseeded reset draws a new layout),
+    alternating single and vector resets so that both see the same load.
+    """
+    kwargs = WORKLOADS["best-d4-env"]
+    env = gym.make(ENV_ID, **kwargs)
+    vec = gym.make_vec(ENV_ID, 1, vectorization_mode="vector_entry_point", **kwargs)
+    env.reset(seed=0)
+    vec.reset(seed=0)
+    times: dict[str, list[float]] = {"single new": [], "single kept": [], "vector new": [],
+                                     "vector kept": []}  # fmt: skip
+    for _ in range(resets):
+        t0 = time.perf_counter()
+        env.reset()
+        t1 = time.perf_counter()
+        vec.reset()
+        t2 = time.perf_counter()
+        kept = env.unwrapped.task.layout_uses > 1  # both follow the same layout schedule
+        times[f"single {'kept' if kept else 'new'}"].append(t1 - t0)
+        times[f"vector {'kept' if kept else 'new'}"].append(t2 - t1)
+    env.close()
+    vec.close()
+    return {f"{k}_us": 1e6 * statistics.median(v) for k, v in times.items()}
+
+
 def main() -> dict:
     result = run()
+    result["reset_costs"] = costs = reset_costs()
+    print("reset (median us, best-d4 env): " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items()))
     for name in WORKLOADS:
         print(f"{ENV_ID} {name}: env steps/s (median of {result['config']['rounds']} rounds)")
         print(
