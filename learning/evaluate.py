@@ -195,7 +195,7 @@ class TrialResult:
     collided: bool
     ret: float
     steps: int
-    moves: float  #: accepted moves (steps minus refused ones); planners: length / delta
+    moves: float  #: moves made (steps minus those refused by an obstacle or the wall); planners: length / delta
     optimal_steps: float  #: lattice-optimal moves from the start (nan if unknown)
     waypoints: list[list[float]] = field(default_factory=list)  #: visited positions (m)
 
@@ -283,9 +283,10 @@ def run_trials(
             t.ret += float(r)
             t.steps += 1
             refused = bool(info.get("collision", False))
+            stayed = refused or bool(info.get("out_of_bounds", False))  # a wall bump is no move
             t.collided |= refused
-            t.moves += not refused
-            if record_waypoints and not refused:
+            t.moves += not stayed
+            if record_waypoints and not stayed:
                 t.waypoints.append(_position(envs[slot], info) or [])
             obs[slot] = o
             if term or trunc:

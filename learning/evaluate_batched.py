@@ -148,10 +148,11 @@ def run_groups_batched(
                     actions[g.offset + local] = policy.act(obs[g.offset + local], local)
             obs, reward, terminated, truncated, info = env.step(actions)
             refused = info["collision"]
+            stayed = refused | info["out_of_bounds"]  # a wall bump is no move
             ret += reward  # elementwise float64 adds, as t.ret += float(r); idle slots unread
             steps += 1
             collided |= refused
-            moves += ~refused
+            moves += ~stayed
             ended = np.flatnonzero(terminated | truncated)
             for g in parts:
                 for slot in ended[(ended >= g.offset) & (ended < g.offset + g.size)]:

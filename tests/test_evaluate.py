@@ -79,6 +79,39 @@ def test_optimal_policy_is_optimal_and_never_collides():
     assert len(report.repeats) == 2 and report.trials == 60
 
 
+class _BumpThenOptimal(LatticePlannerPolicy):
+    """Presses on the start face's wall ``bumps`` times (the UAV stays), then plays optimal."""
+
+    def __init__(self, bumps: int) -> None:
+        super().__init__("optimal")
+        self.bumps, self.left = bumps, {}
+
+    def reset(self, slot, env, obs, info):
+        super().reset(slot, env, obs, info)
+        self.left[slot] = self.bumps
+
+    def act(self, obs, slots):
+        out = super().act(obs, slots)
+        for i, slot in enumerate(slots):
+            if self.left[slot] > 0:
+                self.left[slot] -= 1
+                out[i] = int(Move.BACKWARD)  # -x from the x = 0 face: out of bounds
+        return out
+
+
+def test_a_wall_bump_is_not_counted_as_a_move():
+    # the path ratio counts moves made: bumping the wall costs steps but moves nothing
+    seeds = trial_seeds(2, 0, 12)
+    trials = run_trials("mjpath/UavGrid-D4-v0", _BumpThenOptimal(3), seeds, batch=3)
+    assert all(t.found and not t.collided for t in trials)
+    assert all(t.steps == t.moves + 3 for t in trials)
+    assert all(t.moves == t.optimal_steps for t in trials)
+    # sibling: the same trials without bumps take 3 steps fewer, with the same moves
+    plain = run_trials("mjpath/UavGrid-D4-v0", _BumpThenOptimal(0), seeds, batch=3)
+    assert [t.moves for t in plain] == [t.moves for t in trials]
+    assert [t.steps + 3 for t in plain] == [t.steps for t in trials]
+
+
 def test_astar_baseline_is_the_grid_astar_and_can_be_refused():
     # issue 12: the "astar" row was the BFS the optimum is computed from (ratio 1.0 and
     # found 100 % by construction); now it is planners.astar on the occupancy lattice
