@@ -31,7 +31,7 @@ def _step_for(model: mujoco.MjModel, data: mujoco.MjData, seconds: float) -> Non
 
 
 def test_every_model_has_a_scene() -> None:
-    assert {"uav", "arm3", "cartpole", "cubli"} <= set(SCENES)
+    assert {"uav", "arm3", "cartpole", "cubli", "quadrotor"} <= set(SCENES)
 
 
 # ------------------------------------------------------------------ every scene
