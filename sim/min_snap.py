@@ -16,18 +16,23 @@ Time allocation (:func:`min_snap_through`), the rule:
 
 1. Collinear interior waypoints are merged (:func:`sim.control.simplify_polyline`).
 2. Segment ``i`` gets the rest-to-rest trapezoid time ``T_i`` of its length at
-   ``max_speed`` and ``max_accel`` -- relative times only.
-3. All times are scaled by one factor ``k`` (a uniform stretch keeps the path and
-   scales velocity by ``1/k`` and acceleration by ``1/k^2``). ``k`` is the smallest
-   value, found by bisection on the sampled reference (``samples_per_segment``
-   per segment), for which the reference is flyable:
-   speed <= ``max_speed``; commanded specific thrust ``|a + g e3|`` within
-   ``[min_thrust, thrust_fraction * f_max] / m``; tilt of ``a + g e3`` <=
-   ``max_tilt_deg``. ``thrust_fraction`` < 1 leaves the rest of the rotors' range
-   for feedback and attitude moments.
-4. With ``max_deviation`` set, a segment whose curve strays farther than that
+   ``max_speed`` and ``max_accel``, relative times only. The trapezoid makes a
+   corner slow, which keeps the curve close to the planned corner; a segment
+   split by step 5 hands half its time to each half, so a split adds no stop.
+3. The reference is *flyable* when, sampled ``samples_per_segment`` times per
+   segment, its speed is <= ``max_speed``, its specific thrust ``|a + g e3|`` lies in
+   ``[min_thrust * g, thrust_fraction * f_max / m]`` and the tilt of ``a + g e3`` is
+   <= ``max_tilt_deg``. ``thrust_fraction`` < 1 leaves the rest of the rotors'
+   range for feedback and attitude moments.
+4. All times are scaled by one factor ``k`` (a uniform stretch keeps the curve
+   and scales velocity by ``1/k``, acceleration by ``1/k^2``): the smallest ``k``
+   that keeps the reference flyable, found by bisection, so the limits hold and
+   one of them is met to 0.1 %. (Tried and dropped: cruise-time relative times,
+   30 % faster but 0.10 m corner cuts that refinement did not bring back to 2 cm;
+   lengthening only the segments that break a limit, which diverged.)
+5. With ``max_deviation`` set, a segment whose curve strays farther than that
    from its straight polyline segment (or, with an ``is_free`` callback, whose
-   curve leaves free space) is split at its midpoint and steps 2-3 repeat (the
+   curve leaves free space) is split at its midpoint and steps 2-4 repeat (the
    refinement of Richter, Bry and Roy, ISRR 2013), at most ``max_refinements`` times.
 
 ``time_scale`` < 1 skips nothing and squeezes the allocated times afterwards: the
@@ -41,7 +46,8 @@ from dataclasses import dataclass
 from math import factorial
 
 import numpy as np
-import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
 
 from sim.control import simplify_polyline
 
@@ -138,7 +144,8 @@ def solve_spline(waypoints: np.ndarray, durations: np.ndarray) -> np.ndarray:
             A[r, left] = _deriv_row(k, 1.0)
             A[r, right] = -_deriv_row(k, 0.0) * (T[i] / T[i + 1]) ** k
             r += 1
-    coeff = scipy.linalg.solve(A, b)
+    # ~8 non-zeros a row: a sparse LU is ~50x faster than a dense solve at n = 30
+    coeff = scipy.sparse.linalg.spsolve(scipy.sparse.csc_matrix(A), b)
     return coeff.reshape(n, N_COEFF, points.shape[1])
 
 
@@ -164,6 +171,9 @@ class MinSnapTrajectory:
     def duration(self) -> float:
         """Time (s) at which the reference arrives, at rest, at the last waypoint."""
         return float(self.t_knots[-1])
+
+    def _replace_factor(self, factor: float) -> MinSnapTrajectory:
+        return MinSnapTrajectory(self.waypoints, self.t_knots, self.coeff, factor, self.refinements)
 
     def derivatives(self, t: np.ndarray, order: int = 2) -> list[np.ndarray]:
         """Position and its first ``order`` time derivatives at ``t`` ``(T,)`` -> ``(T, 3)`` each.
@@ -201,6 +211,7 @@ class MinSnapTrajectory:
 
 
 def _trapezoid_times(points: np.ndarray, max_speed: float, max_accel: float) -> np.ndarray:
+    """Rest-to-rest trapezoid time (s) of each segment at ``max_speed``, ``max_accel``."""
     lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
     v_peak = np.minimum(max_speed, np.sqrt(lengths * max_accel))
     return 2 * v_peak / max_accel + np.maximum(lengths / v_peak - v_peak / max_accel, 0.0)
@@ -245,10 +256,16 @@ def _timed(points: np.ndarray, rel: np.ndarray, coeff: np.ndarray, k: float) -> 
 
 
 def _allocate(
-    points: np.ndarray, cfg: MinSnapConfig, gravity: float, max_specific_thrust: float
+    points: np.ndarray,
+    rel: np.ndarray,
+    cfg: MinSnapConfig,
+    gravity: float,
+    max_specific_thrust: float,
 ) -> MinSnapTrajectory:
-    rel = _trapezoid_times(points, cfg.max_speed, cfg.max_accel)
-    coeff = solve_spline(points, rel)  # uniform scaling leaves tau-coefficients unchanged
+    if cfg.thrust_fraction * max_specific_thrust <= gravity:
+        raise ValueError("min snap: no time allocation keeps the reference within the limits")
+    # uniform scaling leaves the tau-coefficients unchanged: one solve serves every k
+    coeff = solve_spline(points, rel)
     lo, hi = 0.05, 1.0
     while not _flyable(_timed(points, rel, coeff, hi), cfg, gravity, max_specific_thrust):
         lo, hi = hi, 2 * hi
@@ -262,7 +279,7 @@ def _allocate(
             hi = mid
         else:
             lo = mid
-    return _timed(points, rel, coeff, hi)
+    return _timed(points, rel * hi, coeff, 1.0)._replace_factor(hi)
 
 
 def _segment_deviation(traj: MinSnapTrajectory, samples: int) -> np.ndarray:
@@ -303,8 +320,9 @@ def min_snap_through(
     if len(points) < 2:
         return MinSnapTrajectory(points, np.zeros(1), np.zeros((0, N_COEFF, 3)))
     refinements = 0
+    rel = _trapezoid_times(points, cfg.max_speed, cfg.max_accel)
     for round_ in range(cfg.max_refinements + 1):
-        traj = _allocate(points, cfg, gravity, max_specific_thrust)
+        traj = _allocate(points, rel, cfg, gravity, max_specific_thrust)
         if cfg.max_deviation <= 0 and is_free is None:
             break
         bad = np.zeros(len(traj.coeff), dtype=bool)
@@ -320,12 +338,14 @@ def min_snap_through(
         if not bad.any() or round_ == cfg.max_refinements:
             break
         mids = 0.5 * (points[:-1] + points[1:])
-        out = [points[0]]
+        out, times = [points[0]], []
         for i in range(len(bad)):
-            if bad[i]:
+            if bad[i]:  # the halves share the parent's time: a split adds no stop
                 out.append(mids[i])
+                times.append(0.5 * rel[i])
             out.append(points[i + 1])
-        points = np.array(out)
+            times.append(0.5 * rel[i] if bad[i] else rel[i])
+        points, rel = np.array(out), np.array(times)
         refinements += int(bad.sum())
     if cfg.time_scale != 1.0:
         traj = MinSnapTrajectory(

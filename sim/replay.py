@@ -24,7 +24,7 @@ import math
 import os
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -40,6 +40,22 @@ from sim.world import CONTACT_TOLERANCE, World
 
 class ReplayError(ValueError):
     """A path cannot be flown as given (malformed, or not starting at the start)."""
+
+
+class Vehicle(StrEnum):
+    """What flies the path: the point mass (fast default) or the rotor-level quadrotor."""
+
+    POINT = "point"  # models/uav: ideal force control, trapezoid reference
+    QUADROTOR = "quadrotor"  # models/quadrotor: rotor thrusts, SE(3) control, min snap
+
+
+def as_vehicle(vehicle: str | Vehicle) -> Vehicle:
+    """``vehicle`` as a :class:`Vehicle`; ValueError naming the field otherwise."""
+    try:
+        return Vehicle(vehicle)
+    except ValueError:
+        choices = ", ".join(repr(v.value) for v in Vehicle)
+        raise ValueError(f"vehicle: expected one of {choices}, got {vehicle!r}") from None
 
 
 class OnWarning(StrEnum):
@@ -223,19 +239,31 @@ def replay(
     cfg: ReplayConfig = ReplayConfig(),
     *,
     world: World | None = None,
+    vehicle: str | Vehicle = Vehicle.POINT,
 ) -> ReplayReport:
     """Fly ``path`` ``(N, 3)`` (m) in ``scene`` with MuJoCo dynamics.
 
     Args:
         scene: obstacles, start and goal.
         path: waypoints, first one at ``scene.start``.
-        cfg: controller and replay settings.
+        cfg: controller and replay settings. For the quadrotor, a
+            :class:`sim.replay_quadrotor.QuadrotorReplayConfig`, or a ReplayConfig
+            whose shared settings (tolerances, extra time, warnings) it takes.
         world: a World to reuse (it is moved to ``scene``); saves a compile per call.
+        vehicle: ``"point"`` or ``"quadrotor"``
+            (:func:`sim.replay_quadrotor.replay_quadrotor`, whose report adds tilt,
+            saturation, tracking error, peak speed and thrust integral).
 
     Raises:
         ReplayError: malformed path, or its first waypoint is not the start.
         MujocoWarning: a MuJoCo warning fired and ``cfg.on_warning`` is RAISE.
     """
+    if as_vehicle(vehicle) is Vehicle.QUADROTOR:
+        from sim.replay_quadrotor import QuadrotorReplayConfig, replay_quadrotor
+
+        if not isinstance(cfg, QuadrotorReplayConfig):
+            cfg = QuadrotorReplayConfig.like(cfg)
+        return replay_quadrotor(scene, path, cfg, world=world)
     waypoints = _as_path(path)
     gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
     if gap > cfg.start_tolerance:
@@ -394,14 +422,17 @@ def evaluate_paths(
     cfg: ReplayConfig = ReplayConfig(),
     *,
     world: World | None = None,
+    vehicle: str | Vehicle = Vehicle.POINT,
 ) -> PhysicsReliability:
     """Fly each ``(scene, path)``; ``path`` None or empty means no path was found.
+
+    ``vehicle`` as :func:`replay`; ``cfg`` may be a quadrotor config then.
 
     One World is reused for the whole batch (:meth:`World.set_obstacles`).
     MuJoCo warnings are recorded per trial, never raised, so one bad trial does
     not end an evaluation.
     """
-    cfg = ReplayConfig(**{**cfg.__dict__, "on_warning": OnWarning.RECORD})
+    cfg = replace(cfg, on_warning=OnWarning.RECORD)
     summaries: list[dict[str, Any] | None] = []
     found = collided = reached = 0
     devs, clears = [], []
@@ -411,7 +442,7 @@ def evaluate_paths(
             continue
         if world is None:
             world = World(scene)
-        report = replay(scene, path, cfg, world=world)
+        report = replay(scene, path, cfg, world=world, vehicle=vehicle)
         s = report.summary()
         summaries.append(s)
         reached += report.reached_goal

@@ -41,10 +41,11 @@ class Se3Gains:
     """Gains and limits of :class:`Se3Controller` (defaults tuned for models/quadrotor).
 
     Attributes:
-        kx: position gain per unit mass (1/s^2); 25 is a 5 rad/s outer loop.
-        kv: velocity gain per unit mass (1/s); 8.5 gives a damping ratio of 0.85.
-        kR: attitude gain per unit inertia (1/s^2); 625 is a 25 rad/s inner loop.
-        kW: angular-rate gain per unit inertia (1/s); 45 gives a damping ratio of 0.9.
+        kx: position gain per unit mass (1/s^2); 49 is a 7 rad/s outer loop.
+        kv: velocity gain per unit mass (1/s); 14 is critical damping (a 1 m step
+            does not overshoot, even with the tilt limit active).
+        kR: attitude gain per unit inertia (1/s^2); 900 is a 30 rad/s inner loop.
+        kW: angular-rate gain per unit inertia (1/s); 54 gives a damping ratio of 0.9.
         kyaw: scale of the yaw component of kR and kW (yaw authority is small).
         max_tilt_deg: bound on the commanded tilt of b3d (deg).
         min_thrust: floor on collective thrust as a fraction of m g.
@@ -54,10 +55,10 @@ class Se3Gains:
         yaw: commanded heading psi_d (rad).
     """
 
-    kx: float = 25.0
-    kv: float = 8.5
-    kR: float = 625.0
-    kW: float = 45.0
+    kx: float = 49.0
+    kv: float = 14.0
+    kR: float = 900.0
+    kW: float = 54.0
     kyaw: float = 0.3
     max_tilt_deg: float = 45.0
     min_thrust: float = 0.2
@@ -107,6 +108,9 @@ class Se3Controller:
             ]
         )  # fmt: skip
         self._out = np.zeros(4)
+        # load (or compile) the kernel now, not inside a timed flight
+        hover = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+        self.step(np.zeros(3), np.zeros(3), np.zeros(3), hover, np.zeros(6))
 
     def wrench(
         self,

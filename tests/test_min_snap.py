@@ -39,11 +39,17 @@ def traj():
     return min_snap_through(PATH)
 
 
-def _one_sided_jumps(sample, knots: np.ndarray, order: int, eps: float = 1e-7) -> np.ndarray:
-    """``(len(knots), order + 1)`` |left - right| limit of each derivative at each knot."""
+def _one_sided_jumps(sample, knots: np.ndarray, order: int, eps: float = 1e-8) -> np.ndarray:
+    """``(len(knots), order + 1)`` |left - right| limit of each derivative at each knot,
+    relative to that derivative's largest value at the knots (a continuous function
+    moves by ~2 eps times its next derivative; a jump stays)."""
     left = sample(knots - eps, order)
     right = sample(knots + eps, order)
-    return np.array([np.abs(a - b).max(axis=1) for a, b in zip(left, right, strict=True)]).T
+    jumps = []
+    for a, b in zip(left, right, strict=True):
+        scale = max(1.0, float(np.abs(a).max()), float(np.abs(b).max()))
+        jumps.append(np.abs(a - b).max(axis=1) / scale)
+    return np.array(jumps).T
 
 
 def test_every_waypoint_is_passed(traj):
@@ -63,7 +69,6 @@ def test_starts_and_ends_at_rest(traj):
 def test_continuous_through_snap_at_interior_knots(traj):
     interior = traj.t_knots[1:-1]
     jumps = _one_sided_jumps(traj.derivatives, interior, 4)
-    # a smooth function moves by ~eps * next derivative over the 2 eps window
     assert jumps.max() < 1e-4
     # exactly, from the coefficients: segment i at tau=1 against i+1 at tau=0, up to the 6th
     T = np.diff(traj.t_knots)
@@ -84,7 +89,7 @@ def test_continuity_check_catches_the_trapezoid_acceleration_jumps():
         return list(trapezoid.sample_many(t))[: order + 1]
 
     jumps = _one_sided_jumps(sample, trapezoid.t_knots[1:-1], 2)
-    assert jumps[:, 2].max() > 1.0  # the acceleration flips sign at every corner
+    assert jumps[:, 2].max() > 0.5  # the acceleration flips sign at every corner
 
 
 def _mellinger_qp(points: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
