@@ -5,7 +5,7 @@
 Each golden .npz holds its own inputs (the scene JSON and the waypoints) and the
 replayed trajectory (every ``STRIDE``-th step of t, qpos, qvel, ctrl), so
 tests/test_replay.py replays exactly what was recorded. Run this only after a
-deliberate change to the controller, the replay or the UAV model, and say why in
+deliberate change to the controller, the replay, the UAV or quadrotor model, and say why in
 the commit. ``--check`` compares instead of writing (exit 1 on a difference).
 """
 
@@ -53,12 +53,25 @@ def d4_hand_case() -> tuple[Scene, np.ndarray]:
     return scene, path
 
 
-CASES = {"replay_d4.npz": d4_hand_case}
+def d4_quadrotor_case() -> tuple[Scene, np.ndarray]:
+    """The D4 hand case for the quadrotor: the same path, the quadrotor's radius."""
+    from sim.replay_quadrotor import for_quadrotor
+
+    scene, path = d4_hand_case()
+    return for_quadrotor(scene), path
 
 
-def record(scene: Scene, path: np.ndarray) -> dict[str, np.ndarray]:
+CASES = {"replay_d4.npz": d4_hand_case, "replay_quadrotor_d4.npz": d4_quadrotor_case}
+#: the vehicle of each case (default: the point mass)
+VEHICLES = {"replay_quadrotor_d4.npz": "quadrotor"}
+
+
+def record(scene: Scene, path: np.ndarray, vehicle: str = "point") -> dict[str, np.ndarray]:
     """The golden arrays of one case."""
-    report = replay(scene, path, ReplayConfig())
+    report = replay(scene, path, ReplayConfig(), vehicle=vehicle)
+    extra = (
+        {"quat": report.quat[::STRIDE], "vehicle": np.array(vehicle)} if vehicle != "point" else {}
+    )
     return {
         "scene_json": np.array(json.dumps(scene.to_dict(), sort_keys=True)),
         "path": path,
@@ -68,6 +81,7 @@ def record(scene: Scene, path: np.ndarray) -> dict[str, np.ndarray]:
         "qvel": report.qvel[::STRIDE],
         "ctrl": report.ctrl[::STRIDE],
         "n_steps": np.array(len(report.t)),
+        **extra,
     }
 
 
@@ -77,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     status = 0
     for name, case in CASES.items():
-        arrays = record(*case())
+        arrays = record(*case(), VEHICLES.get(name, "point"))
         target = GOLDEN_DIR / name
         if args.check:
             if not target.is_file():
@@ -85,11 +99,10 @@ def main(argv: list[str] | None = None) -> int:
                 status = 1
                 continue
             old = np.load(target)
-            same = all(
-                np.allclose(old[k], arrays[k], rtol=0, atol=1e-9)
-                for k in ("t", "qpos", "qvel", "ctrl")
-                if old[k].shape == arrays[k].shape
-            ) and all(old[k].shape == arrays[k].shape for k in ("t", "qpos", "qvel", "ctrl"))
+            keys = [k for k in ("t", "qpos", "qvel", "ctrl", "quat") if k in arrays]
+            same = all(k in old and old[k].shape == arrays[k].shape for k in keys) and all(
+                np.allclose(old[k], arrays[k], rtol=0, atol=1e-9) for k in keys
+            )
             print(f"{target}: {'same' if same else 'DIFFERENT'}")
             status |= 0 if same else 1
             continue

@@ -2,6 +2,11 @@
 
     python scripts/replay.py --scene s.json --path p.json --json report.json
         [--max-speed 1.0 --max-accel 2.0 --kp 40 --kd 6] [--trajectory]
+        [--vehicle point|quadrotor]
+
+``--vehicle quadrotor`` flies the rotor-level quadrotor (models/quadrotor: minimum-
+snap reference, SE(3) control; the speed/accel/gain flags are the point mass's) and
+adds max tilt, saturation, tracking error, peak speed and thrust integral.
 
 Prints one summary line. Exit status 0 when the flight was clean (goal reached,
 no contact); 3 when it was flown but reached no goal or touched an obstacle;
@@ -17,7 +22,7 @@ import sys
 from sim.atomic import write_json_atomic
 from sim.control import UavControlConfig
 from sim.mjutil import MujocoWarning
-from sim.replay import ReplayConfig, ReplayError, load_path_file, replay
+from sim.replay import ReplayConfig, ReplayError, Vehicle, load_path_file, replay
 from sim.scene import SceneError, load_scene
 from sim.world import check_scene
 
@@ -33,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-accel", type=float, default=defaults.max_accel, help="m/s^2")
     parser.add_argument("--kp", type=float, default=defaults.kp, help="N/m")
     parser.add_argument("--kd", type=float, default=defaults.kd, help="N s/m")
+    parser.add_argument(
+        "--vehicle", choices=[v.value for v in Vehicle], default="point", help="what flies"
+    )
     args = parser.parse_args(argv)
     try:
         scene = load_scene(args.scene)
@@ -41,7 +49,9 @@ def main(argv: list[str] | None = None) -> int:
         control = UavControlConfig(
             kp=args.kp, kd=args.kd, max_speed=args.max_speed, max_accel=args.max_accel
         )
-        report = replay(scene, plan.waypoints, ReplayConfig(control=control), world=world)
+        report = replay(
+            scene, plan.waypoints, ReplayConfig(control=control), world=world, vehicle=args.vehicle
+        )
     except (SceneError, ReplayError, MujocoWarning, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -63,6 +73,12 @@ def main(argv: list[str] | None = None) -> int:
         f"contacts={s['n_contacts']} rms_dev={s['rms_deviation'] * 1e3:.1f} mm "
         f"max_dev={s['max_deviation'] * 1e3:.1f} mm min_clearance={s['min_clearance']:.3f} m "
         f"({s['realtime_factor']:.0f}x real time)"
+        + (
+            f" max_tilt={s['max_tilt_deg']:.1f} deg saturated={s['saturation_fraction']:.1%} "
+            f"max_err={s['max_position_error'] * 1e3:.1f} mm peak_speed={s['peak_speed']:.2f} m/s"
+            if "max_tilt_deg" in s
+            else ""
+        )
     )
     return 0 if report.reached_goal and not report.collided else 3
 
