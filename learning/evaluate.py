@@ -289,11 +289,13 @@ def evaluate(
     env_kwargs: Mapping[str, Any] | None = None,
     mode: str = "kinematic",
     batch: int = 32,
+    vehicle: str = "point",
 ) -> EvalReport:
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
     ``mode="dynamic"`` also flies every found path in MuJoCo dynamics through
-    :func:`sim.replay.evaluate_paths` and adds its figures under ``physics``.
+    :func:`sim.replay.evaluate_paths` and adds its figures under ``physics``;
+    ``vehicle`` (``"point"`` or ``"quadrotor"``) says what flies them.
 
     Raises:
         ValueError: bad counts or mode; RuntimeError: dynamic mode without sim.replay.
@@ -302,6 +304,10 @@ def evaluate(
         raise ValueError(f"trials and repeats must be >= 1, got {trials}, {repeats}")
     if mode not in ("kinematic", "dynamic"):
         raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
+    if vehicle not in ("point", "quadrotor"):
+        raise ValueError(f"vehicle must be 'point' or 'quadrotor', got {vehicle!r}")
+    if vehicle != "point" and mode != "dynamic":
+        raise ValueError("vehicle: only --mode dynamic flies a vehicle")
     evaluate_paths = _physics_batch() if mode == "dynamic" else None
     t0 = time.perf_counter()
     per_repeat, all_trials = [], []
@@ -317,7 +323,7 @@ def evaluate(
     overall = _summary(all_trials)
     physics = None
     if evaluate_paths is not None:
-        physics = _physics(env_id, env_kwargs, all_trials, evaluate_paths)
+        physics = _physics(env_id, env_kwargs, all_trials, evaluate_paths, vehicle)
     return EvalReport(
         env_id=env_id,
         env_kwargs=dict(env_kwargs or {}),
@@ -362,8 +368,14 @@ def _physics(
     env_kwargs: Mapping[str, Any] | None,
     results: list[TrialResult],
     evaluate_paths: Callable[..., Any],
+    vehicle: str = "point",
 ) -> dict[str, Any]:
-    """Fly the found paths: rebuild each trial's scene from its seed (same layout)."""
+    """Fly the found paths: rebuild each trial's scene from its seed (same layout).
+
+    Besides :class:`sim.replay.PhysicsReliability`'s figures: the vehicle, the mean
+    time to goal of the physics-found trials, and for the quadrotor the mean and
+    largest max tilt (deg) and the mean fraction of time at thrust saturation.
+    """
     env = make_env(env_id, env_kwargs)
     task = getattr(env.unwrapped, "task", None)
     if not hasattr(task, "scene"):
@@ -376,7 +388,18 @@ def _physics(
         path = np.asarray(t.waypoints, np.float64) if t.found and len(t.waypoints) > 1 else None
         pairs.append((task.scene, path))
     env.close()
-    report = evaluate_paths(pairs)
+    report = evaluate_paths(pairs) if vehicle == "point" else evaluate_paths(pairs, vehicle=vehicle)
     out = report.to_dict()
-    out.pop("summaries", None)
+    flown = [s for s in out.pop("summaries", []) if s is not None]
+    clean = [s for s in flown if s["reached_goal"] and not s["collided"]]
+    out["vehicle"] = vehicle
+    out["mean_time_to_goal"] = (
+        float(np.mean([s["time_to_goal"] for s in clean])) if clean else math.nan
+    )
+    if flown and "max_tilt_deg" in flown[0]:
+        tilt = [s["max_tilt_deg"] for s in flown]
+        out["mean_max_tilt_deg"] = float(np.mean(tilt))
+        out["max_max_tilt_deg"] = float(np.max(tilt))
+        out["mean_saturation_fraction"] = float(np.mean([s["saturation_fraction"] for s in flown]))
+        out["max_position_error"] = float(np.max([s["max_position_error"] for s in flown]))
     return out

@@ -3,6 +3,8 @@
     python scripts/evaluate.py --checkpoint runs/X/checkpoint.pt --trials 1000 --repeats 3 --json out.json
     python scripts/evaluate.py --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
     python scripts/evaluate.py --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
+    python scripts/evaluate.py --checkpoint C --mode dynamic --vehicle quadrotor \
+        --set-env robot_radius=0.065    # the rotor-level quadrotor, planned for its radius
 
 Trials are drawn from ``--seed``: the same seed gives every policy the same layouts,
 starts and goals (see learning/evaluate.py). A checkpoint brings its env id and
@@ -39,6 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mode", choices=["kinematic", "dynamic"], default="kinematic")
+    parser.add_argument("--vehicle", choices=["point", "quadrotor"], default="point",
+                        help="what flies the paths in --mode dynamic")  # fmt: skip
     parser.add_argument("--json", type=Path, help="write the report here")
     args = parser.parse_args(argv)
     try:
@@ -64,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             env.close()
         report = evaluate(env_id, policy, trials=args.trials, repeats=args.repeats, seed=args.seed,
-                          env_kwargs=env_kwargs, mode=args.mode)  # fmt: skip
+                          env_kwargs=env_kwargs, mode=args.mode, vehicle=args.vehicle)  # fmt: skip
     except (ValueError, RuntimeError, runs.CheckpointError, gym.error.Error) as exc:
         print(f"evaluate.py: error: {exc}", file=sys.stderr)
         return 1
@@ -80,8 +84,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     if report.physics is not None:
         p = report.physics
+        extra = (
+            f", max tilt {p['max_max_tilt_deg']:.1f} deg, saturated {p['mean_saturation_fraction']:.2%}"
+            if "max_max_tilt_deg" in p
+            else ""
+        )
         print(
-            f"physics: found {p['physics_found_path_rate']:.1%}, collisions {p['physics_collision_rate']:.1%}"
+            f"physics ({p['vehicle']}): found {p['physics_found_path_rate']:.1%}, "
+            f"collisions {p['physics_collision_rate']:.1%}, "
+            f"time to goal {p['mean_time_to_goal']:.2f} s{extra}"
         )
     return 0
 
