@@ -5,6 +5,11 @@
          --quality fast|high --speed 1.0 --label NAME]
     python scripts/render.py --scene s.json --compare astar,rrt_connect --out cmp.mp4
     python scripts/render.py --checkpoint C [--env ID] [--episodes N] [--seed S] --out v.mp4
+    ... [--vehicle point|quadrotor|both]
+
+``--vehicle quadrotor`` flies the rotor-level quadrotor (models/quadrotor) instead of
+the point mass, with a closer chase camera; ``both`` puts the point mass and the
+quadrotor side by side (with ``--path`` or ``--compare``).
 
 The path is flown in MuJoCo dynamics first (sim.replay) and the video shows the
 planned path, the flown trail, start/goal and a caption. ``--compare`` plans the
@@ -68,7 +73,7 @@ def record_policy(args: argparse.Namespace) -> int:
             path = np.asarray(trial.waypoints, dtype=float)
             if len(path) < 2:
                 path = np.vstack([path, path])  # never moved: hover at the start
-            report = replay(scene, path, ReplayConfig(), world=world)
+            report = replay(scene, path, ReplayConfig(), world=world, vehicle=args.vehicle)
             verdict = "reached goal" if trial.found else "no goal"
             episodes.append((f"{policy.name} ep {k} ({verdict})", scene, report))
         env.close()
@@ -98,12 +103,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fps", type=int, default=30)
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
-    parser.add_argument("--camera", choices=[c.value for c in CameraMode], default="three_quarter")
+    parser.add_argument("--camera", choices=[c.value for c in CameraMode], default=None,
+                        help="default: three_quarter; chase for the quadrotor")  # fmt: skip
     parser.add_argument("--quality", choices=[q.value for q in Quality], default="fast")
     parser.add_argument("--speed", type=float, default=1.0, help="sim seconds per video second")
     parser.add_argument("--label", help="caption label (default: the path's planner)")
+    parser.add_argument("--vehicle", choices=["point", "quadrotor", "both"], default="point",
+                        help="what flies the path (both: side by side)")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.camera is None:
+        args.camera = "three_quarter" if args.vehicle == "point" else "chase"
     if args.checkpoint:
+        if args.vehicle == "both":
+            parser.error("--vehicle both needs --path or --compare")
         return record_policy(args)
     if not args.scene or bool(args.path) == bool(args.compare):
         parser.error("give --scene and exactly one of --path or --compare")
@@ -121,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         scene = load_scene(args.scene)
         world = check_scene(scene)
-        if args.path:
+        vehicles = ["point", "quadrotor"] if args.vehicle == "both" else [args.vehicle]
+        if args.path and len(vehicles) == 1:
             plan = load_path_file(args.path, scene)
             info = render_path_video(
                 scene,
@@ -130,12 +143,21 @@ def main(argv: list[str] | None = None) -> int:
                 cfg,
                 label=args.label or plan.planner,
                 world=world,
+                vehicle=args.vehicle,
             )
         else:
+            if args.path:
+                plan = load_path_file(args.path, scene)
+                paths = [(args.label or plan.planner or "path", plan.waypoints)]
+            else:
+                names = [n.strip() for n in args.compare.split(",") if n.strip()]
+                paths = [(name, plan_for_compare(name, scene, world)) for name in names]
             runs = []
-            for name in [n.strip() for n in args.compare.split(",") if n.strip()]:
-                path = plan_for_compare(name, scene, world)
-                runs.append((name, replay(scene, path, ReplayConfig(), world=world)))
+            for name, path in paths:
+                for vehicle in vehicles:
+                    label = f"{name} ({vehicle})" if len(vehicles) > 1 else name
+                    flown = replay(scene, path, ReplayConfig(), world=world, vehicle=vehicle)
+                    runs.append((label, flown))
             info = render_compare_video(scene, runs, args.out, cfg, world=world)
     except (SceneError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)

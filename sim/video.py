@@ -166,10 +166,16 @@ def replay_frames(
     is given, and freed when the generator finishes.
     """
     data = mujoco.MjData(world_model)
-    qadr = np.array([world_model.jnt_qposadr[world_model.joint(n).id] for n in ("x", "y", "z")])
+    quat = getattr(report, "quat", None)  # a quadrotor flight: a free joint, and attitude
+    if quat is None:
+        qadr = np.array([world_model.jnt_qposadr[world_model.joint(n).id] for n in "xyz"])
+    else:
+        root = int(world_model.jnt_qposadr[world_model.joint("root").id])
+        qadr, qadr_quat = np.arange(root, root + 3), np.arange(root + 3, root + 7)
     own = renderer is None
     renderer = renderer or FrameRenderer(world_model, cfg.width, cfg.height, cfg.quality)
-    chase = ChaseCamera()
+    # the 0.13 m quadrotor needs the camera closer than the point mass's 1.4 m
+    chase = ChaseCamera() if quat is None else ChaseCamera(distance=0.6, elevation=-20.0)
     fixed = three_quarter_camera(scene.workspace)
     sim_end = float(report.t[-1])
     n_frames = math.floor((sim_end / cfg.speed + cfg.tail_s) * cfg.fps) + 1
@@ -180,6 +186,8 @@ def replay_frames(
             i = min(int(np.searchsorted(report.t, t, side="right")) - 1, len(report.t) - 1)
             i = max(i, 0)
             data.qpos[qadr] = report.qpos[i]
+            if quat is not None:
+                data.qpos[qadr_quat] = quat[i]
             mujoco.mj_kinematics(world_model, data)
             mujoco.mj_camlight(world_model, data)
             trail.append(report.qpos[i])
@@ -201,6 +209,20 @@ def replay_frames(
             renderer.close()
 
 
+def model_for(world, scene, report) -> mujoco.MjModel:
+    """The model that draws ``report``: the World's for the point mass, and for a
+    quadrotor flight the World's quadrotor twin (:func:`sim.replay_quadrotor.physics_for`)
+    with ``scene``'s obstacles placed."""
+    if getattr(report, "quat", None) is None:
+        return world.model
+    from sim.quadrotor import QuadrotorModelConfig
+    from sim.replay_quadrotor import physics_for
+
+    phys = physics_for(world, QuadrotorModelConfig())
+    phys.place(scene)
+    return phys.model
+
+
 def render_path_video(
     scene,
     path: np.ndarray,
@@ -211,6 +233,7 @@ def render_path_video(
     report=None,
     replay_cfg=None,
     world=None,
+    vehicle: str = "point",
 ) -> VideoInfo:
     """Fly ``path`` (m) in ``scene`` (unless ``report`` is given) and write the video.
 
@@ -223,6 +246,7 @@ def render_path_video(
         report: a :class:`~sim.replay.ReplayReport` already flown for this path.
         replay_cfg: :class:`~sim.replay.ReplayConfig` when flying here.
         world: a :class:`~sim.world.World` to reuse.
+        vehicle: ``"point"`` or ``"quadrotor"`` when flying here.
     """
     from sim.replay import ReplayConfig, replay
     from sim.world import World
@@ -231,8 +255,9 @@ def render_path_video(
     if world.scene is not scene:
         world.set_obstacles(scene)
     if report is None:
-        report = replay(scene, path, replay_cfg or ReplayConfig(), world=world)
-    return _write_video(out, cfg, replay_frames(world.model, scene, report, cfg, label=label))
+        report = replay(scene, path, replay_cfg or ReplayConfig(), world=world, vehicle=vehicle)
+    model = model_for(world, scene, report)
+    return _write_video(out, cfg, replay_frames(model, scene, report, cfg, label=label))
 
 
 def render_compare_video(
@@ -257,11 +282,12 @@ def render_compare_video(
         world.set_obstacles(scene)
     longest = max(float(r.t[-1]) for _, r in runs)
     t0 = time.perf_counter()
-    renderers = [FrameRenderer(world.model, cfg.width, cfg.height, cfg.quality) for _ in runs]
+    models = [model_for(world, scene, r) for _, r in runs]  # point mass or quadrotor
+    renderers = [FrameRenderer(m, cfg.width, cfg.height, cfg.quality) for m in models]
     try:
         streams = [
-            iter(replay_frames(world.model, scene, r, cfg, label=name, renderer=rd))
-            for (name, r), rd in zip(runs, renderers, strict=True)
+            iter(replay_frames(m, scene, r, cfg, label=name, renderer=rd))
+            for (name, r), rd, m in zip(runs, renderers, models, strict=True)
         ]
         n_frames = math.floor((longest / cfg.speed + cfg.tail_s) * cfg.fps) + 1
         last: list[np.ndarray | None] = [None] * len(runs)
@@ -306,7 +332,8 @@ def render_episodes_video(
     def frames() -> Iterable[np.ndarray]:
         for label, scene, report in episodes:
             world.set_obstacles(scene)
-            yield from replay_frames(world.model, scene, report, cfg, label=label)
+            model = model_for(world, scene, report)
+            yield from replay_frames(model, scene, report, cfg, label=label)
 
     return _write_video(out, cfg, frames())
 
