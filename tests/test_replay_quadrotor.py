@@ -216,3 +216,22 @@ def test_replay_cli_flies_the_quadrotor(tmp_path, skim, capsys):
     with pytest.raises(SystemExit) as exc:
         main([*argv, "--vehicle", "blimp"])
     assert exc.value.code == 2
+
+
+def test_evaluate_dynamic_reports_the_quadrotor_figures():
+    from learning.evaluate import LatticePlannerPolicy, evaluate
+
+    kwargs = {"robot_radius": quadrotor_radius()}
+    report = evaluate(
+        "mjpath/UavGrid-D4-v0", LatticePlannerPolicy("astar"), trials=3, repeats=1,
+        env_kwargs=kwargs, mode="dynamic", vehicle="quadrotor",
+    )  # fmt: skip
+    p = report.physics
+    assert p["vehicle"] == "quadrotor" and p["n_trials"] == 3
+    assert p["physics_found_path_rate"] == 1.0 and p["physics_collision_rate"] == 0.0
+    assert p["mean_time_to_goal"] > 0 and 0 < p["max_max_tilt_deg"] < 60
+    assert p["mean_saturation_fraction"] >= 0 and p["max_position_error"] < 0.05
+    with pytest.raises(ValueError, match="vehicle"):
+        evaluate(
+            "mjpath/UavGrid-D4-v0", LatticePlannerPolicy("astar"), trials=1, vehicle="quadrotor"
+        )

@@ -85,7 +85,10 @@ charged, ``info["collision"]`` is True for an obstacle (counted in
 forward) flies to the waypoint for ``flight_time`` s with ``mj_step``; any contact
 of the UAV geom is a collision, and then the UAV is put back at rest at the
 waypoint it left. The observation keeps the waypoint; ``info["position"]`` is the
-flown one.
+flown one. ``vehicle="quadrotor"`` (dynamic mode only) flies each move with the
+rotor-level quadrotor instead (:mod:`sim.envs.uav_grid_quadrotor`: a min-snap hop
+and SE(3) control for at least ``flight_time``; a contact refuses the move); give it
+``robot_radius=0.065``, the quadrotor's own, so the lattice is checked for it.
 
 Start distribution: ``reset(options={"scene": Scene})`` uses that scene (same
 lambda, delta and robot radius; start and goal free waypoints; obstacles that fit
@@ -181,6 +184,7 @@ class UavGridConfig:
         mode: ``kinematic`` or ``dynamic``.
         flight_time: ``dynamic`` mode: seconds flown per action.
         kp: ``dynamic`` mode: PD stiffness (N/m); damping is critical for the UAV mass.
+        vehicle: ``dynamic`` mode: ``point`` (the PD above) or ``quadrotor``.
         ray_range: ``sensor`` mode: rangefinder range.
         observe_blocked: append the six refused-move flags to the observation.
         max_tries: layouts drawn per reset before giving up (:class:`LayoutError`).
@@ -209,6 +213,7 @@ class UavGridConfig:
     mode: StepMode = StepMode.KINEMATIC
     flight_time: float = 1.0
     kp: float = 30.0
+    vehicle: str = "point"
     ray_range: float = 1.0
     observe_blocked: bool = False
     max_tries: int = 200
@@ -233,6 +238,10 @@ class UavGridConfig:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
         if self.max_steps < 1:
             raise ValueError(f"max_steps: must be >= 1, got {self.max_steps}")
+        if self.vehicle not in ("point", "quadrotor"):
+            raise ValueError(f"vehicle: expected 'point' or 'quadrotor', got {self.vehicle!r}")
+        if self.vehicle == "quadrotor" and self.mode is not StepMode.DYNAMIC:
+            raise ValueError("vehicle: 'quadrotor' flies moves only in mode='dynamic'")
         episodes = self.layout_episodes
         if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
             raise ValueError(f"layout_episodes: must be an integer >= 1, got {episodes!r}")
@@ -335,6 +344,11 @@ class UavGridTask:
         self._qadr = tuple(int(model.joint(n).qposadr[0]) for n in ("x", "y", "z"))
         self._dadr = tuple(int(model.joint(n).dofadr[0]) for n in ("x", "y", "z"))
         self._act = tuple(model.actuator(n).id for n in ("fx", "fy", "fz"))
+        self._hop = None
+        if config.vehicle == "quadrotor":
+            from sim.envs.uav_grid_quadrotor import QuadrotorHop
+
+            self._hop = QuadrotorHop(self.world, config.flight_time)
 
     def reset(
         self, rng: np.random.Generator, scene: Scene | None = None, *, new_layout: bool = False
@@ -381,7 +395,9 @@ class UavGridTask:
         self.collisions = 0
         self.moves = 0
         self._optimal: int | None = None
-        if self.config.mode is StepMode.DYNAMIC:
+        if self._hop is not None:
+            self._hop.reset(self.scene, self.scene.start)
+        elif self.config.mode is StepMode.DYNAMIC:
             self.world.reset_physics(self.scene.start)
             self.world.data.ctrl[:] = 0.0
             self.world.data.ctrl[self._act[2]] = self._hover
@@ -440,6 +456,11 @@ class UavGridTask:
             flat -= self._strides[axis]  # the same segment, seen from its low end
         if self.config.mode is StepMode.KINEMATIC:
             free = self._edges[3 * flat + column]
+        elif self._hop is not None:
+            d = self.config.delta
+            new = list(index)
+            new[axis] = target
+            free = self._hop.fly(self.position, (d * new[0], d * new[1], d * new[2]))
         else:
             new = list(index)
             new[axis] = target
@@ -450,6 +471,12 @@ class UavGridTask:
         index[axis] = target
         self.moves += 1
         return False, False
+
+    def flown_position(self) -> np.ndarray:
+        """Dynamic mode: where the vehicle really is (m), ``(3,)``."""
+        if self._hop is not None:
+            return self._hop.position
+        return self.world.data.qpos[list(self._qadr)].copy()
 
     def _fly(self, target_index: list[int]) -> bool:
         """Fly to a waypoint with the PD; False (and back at rest) on any UAV contact."""
@@ -633,7 +660,7 @@ class UavGridEnv(gym.Env):
             "reward_goal": goal,
         }
         if cfg.mode is StepMode.DYNAMIC:
-            info["position"] = task.world.data.qpos[list(task._qadr)].copy()
+            info["position"] = task.flown_position()
         if success or truncated:
             info["optimal_steps"] = task.optimal_steps()
             info["optimal_length"] = info["optimal_steps"] * cfg.delta
