@@ -6,7 +6,9 @@
    vs RRT-Connect (OMPL) -- lattice figures on ``--trials`` trials, physics
    figures (every found path flown in MuJoCo dynamics) on ``--physics-trials``.
 3. One random D4 scene planned by each, flown, and filmed side by side; a 3-D
-   plot of the paths; one replay report per path.
+   plot of the paths; one replay report per path; and the DQN's path (A*'s if the
+   DQN found none) flown by the point mass beside the rotor-level quadrotor
+   (``point_vs_quadrotor.mp4``, chase cameras, and ``replay_<name>_quadrotor.json``).
 
 Everything goes to ``--out`` (default runs/demo/); the script prints where.
 Exit 0 on success, 1 with one line on stderr when a step cannot run (e.g. no GL
@@ -174,6 +176,24 @@ def main(argv: list[str] | None = None) -> int:
                 scene, paths[name], out / f"{name}.mp4", label=name, report=report, world=world
             )
             print(f"   {name} video: {info.path}")
+        if reports:
+            name = "dqn" if "dqn" in reports else next(iter(reports))
+            quad = replay(scene, paths[name], ReplayConfig(), world=world, vehicle="quadrotor")
+            write_json_atomic(out / f"replay_{name}_quadrotor.json", quad.summary())
+            s = quad.summary()
+            print(
+                f"   {name} by the quadrotor: reached goal {s['reached_goal']}, "
+                f"{s['n_contacts']} contacts, max tilt {s['max_tilt_deg']:.1f} deg, "
+                f"max tracking error {1e3 * s['max_position_error']:.1f} mm"
+            )
+            video = render_compare_video(
+                scene,
+                [(f"{name} (point mass)", reports[name]), (f"{name} (quadrotor)", quad)],
+                out / "point_vs_quadrotor.mp4",
+                RenderConfig(width=480, height=360, camera="chase"),
+                world=world,
+            )
+            print(f"   point mass vs quadrotor video: {video.path} ({video.frames} frames)")
     except RenderError as exc:
         print(f"error: videos not written: {exc}", file=sys.stderr)
         status = 1

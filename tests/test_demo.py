@@ -29,6 +29,7 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
     if gl:
         assert (out / "compare.mp4").stat().st_size > 10_000
         assert (out / "astar.mp4").exists()
+        assert (out / "point_vs_quadrotor.mp4").stat().st_size > 10_000
     assert "everything is in" in done.stdout
 
 
