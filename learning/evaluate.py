@@ -137,8 +137,12 @@ class ContinuousPlanner:
     lattice-optimal length, so it can be below 1 (no snapping to lattice moves).
     """
 
-    def __init__(self, planner: str = "rrt_connect", max_iterations: int = 20_000) -> None:
-        self.planner, self.name, self.max_iterations = planner, planner, max_iterations
+    def __init__(
+        self, planner: str = "rrt_connect", max_iterations: int = 20_000, smoothed: bool = False
+    ) -> None:
+        self.planner, self.max_iterations, self.smoothed = planner, max_iterations, smoothed
+        # smoothed: shortcut + re-checked by sim.planning.smooth (a vehicle flies fewer corners)
+        self.name = f"{planner}_smoothed" if smoothed else planner
 
     def trial(self, env: gym.Env, seed: int) -> TrialResult:
         env.reset(seed=seed)
@@ -149,7 +153,10 @@ class ContinuousPlanner:
         world, delta = task.world, float(base.config.delta)
         optimal = float(base.optimal_steps())
         try:
-            result = plan_uav(world, self.planner, seed=seed, max_iterations=self.max_iterations)
+            result = plan_uav(
+                world, self.planner, seed=seed, smoothed=self.smoothed,
+                max_iterations=self.max_iterations,
+            )  # fmt: skip
         except PlanningError:  # start or goal grazes an obstacle: no room to sample
             return TrialResult(seed, False, False, math.nan, 0, 0.0, optimal, [])
         moves = result.cost / delta if result.success else 0.0

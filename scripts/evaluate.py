@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", type=Path, help="checkpoint.pt of a trained DQN")
-    source.add_argument("--planner", choices=["astar", "rrt_connect", "rrt", "prm"],
+    source.add_argument("--planner", choices=["astar", "rrt_connect", "rrt_connect_smoothed", "rrt", "prm"],
                         help="baseline: astar follows the lattice-optimal path; the sampling planners "
                         "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip
     parser.add_argument("--env", help="gymnasium id (default: the checkpoint's)")
@@ -53,8 +53,13 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if args.env is None:
                 raise ValueError("--planner needs --env")
-            planner = LatticePlannerPolicy if args.planner == "astar" else ContinuousPlanner
-            policy, payload, env_id, env_kwargs = planner(args.planner), None, args.env, {}
+            if args.planner == "astar":
+                policy = LatticePlannerPolicy("astar")
+            elif args.planner.endswith("_smoothed"):
+                policy = ContinuousPlanner(args.planner.removesuffix("_smoothed"), smoothed=True)
+            else:
+                policy = ContinuousPlanner(args.planner)
+            payload, env_id, env_kwargs = None, args.env, {}
         for item in args.set_env:
             key, _, value = item.partition("=")
             try:
