@@ -63,6 +63,8 @@ class QuadrotorReplayConfig:
         model: motor lag.
         refine_free: split reference segments whose curve leaves free space for the
             quadrotor's sphere (World queries), not only the deviation tube.
+        feedforward: feed the reference's jerk to the controller (its desired
+            angular velocity); False flies Lee's law with zero desired rate.
         goal_tolerance, settle_speed, extra_time, start_tolerance, clearance_every,
         on_warning: as :class:`sim.replay.ReplayConfig`.
     """
@@ -71,6 +73,7 @@ class QuadrotorReplayConfig:
     trajectory: MinSnapConfig = field(default_factory=MinSnapConfig)
     model: QuadrotorModelConfig = field(default_factory=QuadrotorModelConfig)
     refine_free: bool = True
+    feedforward: bool = True
     goal_tolerance: float = 0.05
     settle_speed: float = 0.05
     extra_time: float = 3.0
@@ -246,7 +249,9 @@ def replay_quadrotor(
 
     dt = float(model.opt.timestep)
     max_steps = math.ceil((reference.duration + cfg.extra_time) / dt)
-    ref_p, ref_v, ref_a = reference.sample_many(np.arange(max_steps + 1) * dt)
+    ref_p, ref_v, ref_a, ref_j = reference.derivatives(np.arange(max_steps + 1) * dt, 3)
+    if not cfg.feedforward:
+        ref_j = np.zeros_like(ref_j)
     t_rec = np.empty(max_steps + 1)
     q_rec = np.empty((max_steps + 1, 7))
     v_rec = np.empty((max_steps + 1, 6))
@@ -266,7 +271,7 @@ def replay_quadrotor(
     wall0 = time.perf_counter()
     n = 0
     for step in range(max_steps + 1):
-        thrusts, sat = step_control(ref_p[step], ref_v[step], ref_a[step], qpos, qvel)
+        thrusts, sat = step_control(ref_p[step], ref_v[step], ref_a[step], qpos, qvel, ref_j[step])
         t = data.time
         t_rec[n], q_rec[n], v_rec[n], u_rec[n], sat_rec[n] = t, qpos, qvel, thrusts, sat
         n += 1

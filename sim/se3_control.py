@@ -7,15 +7,19 @@ UAV on SE(3)", IEEE CDC 2010, written for z up (thrust along the body +z axis)::
     F   = m (-kx e_x - kv e_v + g e3 + a_d)                   desired force (N)
     f   = F . R e3                                            collective thrust (N)
     b3d = F / |F|,  b1d from the yaw heading psi_d,  R_d = [b1d, b2d, b3d]
-    e_R = 1/2 vee(R_d^T R - R^T R_d),  e_W = W
+    e_R = 1/2 vee(R_d^T R - R^T R_d),  e_W = W - R^T w_d
     M   = J (-kR e_R - kW e_W) + W x J W                      body moment (N m)
 
 Gains are per unit mass and inertia (1/s^2, 1/s), so they read as natural
-frequencies: kx = w_x^2, kv = 2 zeta w_x. The desired angular velocity and its
-derivative are taken as zero (the paper's attitude-tracking terms without
-feed-forward): at the accelerations our time allocation allows, the reference's
-attitude changes slowly next to the 20 rad/s attitude loop, and the feedback
-absorbs it.
+frequencies: kx = w_x^2, kv = 2 zeta w_x. The desired angular velocity comes from
+the reference's jerk ``j_d`` (differential flatness, Mellinger & Kumar 2011):
+b3d turns at ``w_d = b3d x j_d / |F / m|`` (world frame; the heading is held, so
+no yaw rate). Its derivative, the paper's remaining feed-forward term, is left
+out: next to the 30 rad/s attitude loop it is small at the accelerations our time
+allocation allows. Without ``j_ref`` (zeros) this is Lee's law with w_d = 0, and
+so it is while the tilt limit below reshapes F: b3d then no longer follows the
+reference, and its jerk would ask for the wrong turn (flights squeezed to a third
+of their time flipped past 90 deg with it).
 
 Two practical additions, both config: the horizontal part of F is scaled so the
 commanded tilt stays below ``max_tilt_deg`` (a commanded flip never helps a path),
@@ -108,6 +112,7 @@ class Se3Controller:
             ]
         )  # fmt: skip
         self._out = np.zeros(4)
+        self._zero = np.zeros(3)
         # load (or compile) the kernel now, not inside a timed flight
         hover = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         self.step(np.zeros(3), np.zeros(3), np.zeros(3), hover, np.zeros(6))
@@ -121,6 +126,7 @@ class Se3Controller:
         quat: np.ndarray,
         vel: np.ndarray,
         omega: np.ndarray,
+        j_ref: np.ndarray | None = None,
     ) -> tuple[float, np.ndarray]:
         """Collective thrust (N) and body moment ``(3,)`` (N m) before mixing.
 
@@ -129,6 +135,7 @@ class Se3Controller:
             pos, vel: world position (m) and velocity (m/s).
             quat: attitude quaternion ``(w, x, y, z)`` (MuJoCo's order).
             omega: body-frame angular velocity (rad/s), MuJoCo's free-joint qvel[3:6].
+            j_ref: reference jerk (m/s^3) for the angular-velocity feed-forward.
         """
         g = self.gains
         acc = g.kx * (p_ref - pos) + g.kv * (v_ref - vel) + a_ref
@@ -136,7 +143,8 @@ class Se3Controller:
         # tilt limit: keep the vertical demand, shrink the horizontal one
         horiz = math.hypot(acc[0], acc[1])
         vert = max(acc[2], 1e-3)
-        if horiz > self._tan_tilt * vert:
+        clamped = horiz > self._tan_tilt * vert
+        if clamped:
             k = self._tan_tilt * vert / horiz
             acc[0] *= k
             acc[1] *= k
@@ -154,9 +162,13 @@ class Se3Controller:
         E = Rd.T @ R
         # e_R = 1/2 vee(Rd^T R - R^T Rd); E - E^T is skew, read its vee directly
         e_R = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+        e_W = omega.copy()
+        if j_ref is not None and not clamped:
+            w_d = np.cross(b3d, j_ref) / math.sqrt(float(acc @ acc))
+            e_W -= R.T @ w_d
         J = self._J
         Jw = J * omega
-        moment = J * (-self._kR * e_R - self._kW * omega) + np.cross(omega, Jw)
+        moment = J * (-self._kR * e_R - self._kW * e_W) + np.cross(omega, Jw)
         return thrust, moment
 
     def step(
@@ -166,6 +178,7 @@ class Se3Controller:
         a_ref: np.ndarray,
         qpos: np.ndarray,
         qvel: np.ndarray,
+        j_ref: np.ndarray | None = None,
     ) -> tuple[np.ndarray, bool]:
         """:meth:`thrusts` from a free joint's ``qpos`` ``(7,)`` and ``qvel`` ``(6,)``.
 
@@ -173,8 +186,9 @@ class Se3Controller:
         against 200 us for the NumPy version, which the tests hold it to). The
         returned array is reused by the next call.
         """
+        jerk = self._zero if j_ref is None else j_ref
         sat = _control_kernel(
-            p_ref, v_ref, a_ref, qpos, qvel, self._prm, self.mixer.inverse, self._out
+            p_ref, v_ref, a_ref, jerk, qpos, qvel, self._prm, self.mixer.inverse, self._out
         )
         return self._out, sat
 
@@ -187,9 +201,10 @@ class Se3Controller:
         quat: np.ndarray,
         vel: np.ndarray,
         omega: np.ndarray,
+        j_ref: np.ndarray | None = None,
     ) -> tuple[np.ndarray, bool]:
         """Rotor thrusts ``(4,)`` (N) and whether the mixer saturated; args as :meth:`wrench`."""
-        thrust, moment = self.wrench(p_ref, v_ref, a_ref, pos, quat, vel, omega)
+        thrust, moment = self.wrench(p_ref, v_ref, a_ref, pos, quat, vel, omega, j_ref)
         return self.mixer.mix(thrust, moment)
 
 
@@ -205,7 +220,7 @@ def _max_step(b: np.ndarray, d: np.ndarray, lo: float, hi: float) -> float:
 
 
 @numba.njit(cache=True)
-def _control_kernel(p_ref, v_ref, a_ref, qpos, qvel, prm, inv, out):
+def _control_kernel(p_ref, v_ref, a_ref, j_ref, qpos, qvel, prm, inv, out):
     """Scalar form of :meth:`Se3Controller.wrench` + :meth:`Mixer.mix`; writes ``out``."""
     mass, g, kx, kv = prm[0], prm[1], prm[2], prm[3]
     ax = kx * (p_ref[0] - qpos[0]) + kv * (v_ref[0] - qvel[0]) + a_ref[0]
@@ -214,7 +229,8 @@ def _control_kernel(p_ref, v_ref, a_ref, qpos, qvel, prm, inv, out):
     tan_tilt = prm[13]
     horiz = math.sqrt(ax * ax + ay * ay)
     vert = max(az, 1e-3)
-    if horiz > tan_tilt * vert:
+    clamped = horiz > tan_tilt * vert
+    if clamped:
         k = tan_tilt * vert / horiz
         ax *= k
         ay *= k
@@ -253,10 +269,19 @@ def _control_kernel(p_ref, v_ref, a_ref, qpos, qvel, prm, inv, out):
     e12 = b2x * r02 + b2y * r12 + b2z * r22
     ex, ey, ez = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)
     wx, wy, wz = qvel[3], qvel[4], qvel[5]
+    # w_d = b3d x j_ref / |a| (world), compared in the body frame: R^T w_d
+    dx = dy = dz = 0.0
+    if not clamped:
+        dx = (b3y * j_ref[2] - b3z * j_ref[1]) / na
+        dy = (b3z * j_ref[0] - b3x * j_ref[2]) / na
+        dz = (b3x * j_ref[1] - b3y * j_ref[0]) / na
+    ux = wx - (r00 * dx + r10 * dy + r20 * dz)
+    uy = wy - (r01 * dx + r11 * dy + r21 * dz)
+    uz = wz - (r02 * dx + r12 * dy + r22 * dz)
     jx, jy, jz = prm[10], prm[11], prm[12]
-    mx = jx * (-prm[4] * ex - prm[7] * wx) + (wy * jz * wz - wz * jy * wy)
-    my = jy * (-prm[5] * ey - prm[8] * wy) + (wz * jx * wx - wx * jz * wz)
-    mz = jz * (-prm[6] * ez - prm[9] * wz) + (wx * jy * wy - wy * jx * wx)
+    mx = jx * (-prm[4] * ex - prm[7] * ux) + (wy * jz * wz - wz * jy * wy)
+    my = jy * (-prm[5] * ey - prm[8] * uy) + (wz * jx * wx - wx * jz * wz)
+    mz = jz * (-prm[6] * ez - prm[9] * uz) + (wx * jy * wy - wy * jx * wx)
     lo, hi = prm[18], prm[19]
     f = min(max(thrust, 4 * lo), 4 * hi)
     d = np.empty(4)

@@ -200,11 +200,28 @@ def test_compiled_controller_matches_the_numpy_law(quad):
         qpos, qvel = rng.normal(size=7), rng.normal(size=6) * 3
         qpos[3:] /= np.linalg.norm(qpos[3:])
         ref = rng.normal(size=(3, 3)) * [[0.3], [1.0], [3.0]]
-        slow, sat_slow = ctl.thrusts(*ref, qpos[:3], qpos[3:], qvel[:3], qvel[3:])
+        jerk = rng.normal(size=3) * 10
+        slow, sat_slow = ctl.thrusts(*ref, qpos[:3], qpos[3:], qvel[:3], qvel[3:], jerk)
         slow = slow.copy()
-        fast, sat_fast = ctl.step(*ref, qpos, qvel)
+        fast, sat_fast = ctl.step(*ref, qpos, qvel, jerk)
         np.testing.assert_allclose(fast, slow, atol=1e-15)
         assert sat_fast == sat_slow
+
+
+def test_jerk_feedforward_commands_the_turn_rate_of_b3d(quad):
+    # hovering level, a reference jerk j along +y tilts b3d towards +y at |j| / g rad/s:
+    # w_d = b3d x j / g = (-j / g, 0, 0), so the feed-forward asks a roll moment
+    # J kW j / g about -x; with no jerk the same state asks none
+    _, p = quad
+    ctl = Se3Controller(p)
+    hover = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    zero = np.zeros(3)
+    _, still = ctl.wrench(zero, zero, zero, zero, hover[3:], zero, zero)
+    _, turning = ctl.wrench(zero, zero, zero, zero, hover[3:], zero, zero, np.array([0, 2.0, 0]))
+    assert np.abs(still).max() < 1e-15
+    expected = -p.inertia[0] * ctl.gains.kW * 2.0 / p.gravity
+    assert turning[0] == pytest.approx(expected, rel=1e-9)
+    assert abs(turning[1]) < 1e-15 and abs(turning[2]) < 1e-15
 
 
 def _fly(model, ctl, qpos0, ref, seconds):

@@ -42,9 +42,9 @@ def _load_script(name: str):
 
 D4_QUAD = _load_script("regen_goldens").d4_quadrotor_case
 
-#: reference times squeezed to 30 % of the allocation: ~11x the accelerations the
-#: thrust and tilt limits allow (the rule of sim.min_snap skipped on purpose)
-TOO_FAST = QuadrotorReplayConfig(trajectory=MinSnapConfig(time_scale=0.3))
+#: reference times squeezed to a quarter of the allocation: 16x the accelerations
+#: the thrust and tilt limits allow (the rule of sim.min_snap skipped on purpose)
+TOO_FAST = QuadrotorReplayConfig(trajectory=MinSnapConfig(time_scale=0.25))
 
 
 def skim_case() -> tuple[Scene, np.ndarray]:
@@ -90,19 +90,21 @@ def test_d4_lattice_path_reaches_goal_without_contact(seed):
 
 
 #: Stated bounds: flown as allocated, the gap is passed with max tracking error
-#: < 3 cm and no contact; squeezed to 30 % of the time, the error exceeds 20 cm and
-#: the vehicle hits a cylinder.
+#: < 1 cm and no contact; squeezed to 22-27 % of the time, the error exceeds 20 cm
+#: and the vehicle hits a cylinder.
 def test_skimming_path_is_clean_as_allocated(skim):
     scene, path, world = skim
     report = replay_quadrotor(scene, path, world=world)
     assert report.reached_goal and not report.collided
-    assert report.max_position_error < 0.03
+    assert report.max_position_error < 0.01
     assert 0 < report.min_clearance < 0.03
 
 
-def test_skimming_path_flown_too_fast_collides_and_loses_tracking(skim):
+@pytest.mark.parametrize("scale", [0.27, 0.25, 0.22])
+def test_skimming_path_flown_too_fast_collides_and_loses_tracking(skim, scale):
     scene, path, world = skim
-    report = replay_quadrotor(scene, path, TOO_FAST, world=world)
+    cfg = QuadrotorReplayConfig(trajectory=MinSnapConfig(time_scale=scale))
+    report = replay_quadrotor(scene, path, cfg, world=world)
     assert report.collided
     assert report.min_clearance < 0
     assert report.max_position_error > 0.2
