@@ -2,11 +2,12 @@
 
     python scripts/replay.py --scene s.json --path p.json --json report.json
         [--max-speed 1.0 --max-accel 2.0 --kp 40 --kd 6] [--trajectory]
-        [--vehicle point|quadrotor]
+        [--vehicle point|quadrotor [--takeoff]]
 
 ``--vehicle quadrotor`` flies the rotor-level quadrotor (models/quadrotor: minimum-
 snap reference, SE(3) control; the speed/accel/gain flags are the point mass's) and
-adds max tilt, saturation, tracking error, peak speed and thrust integral.
+adds max tilt, saturation, tracking error, peak speed and thrust integral; it starts
+hovering at the start, or with ``--takeoff`` at rest on the floor below it.
 
 Prints one summary line. Exit status 0 when the flight was clean (goal reached,
 no contact); 3 when it was flown but reached no goal or touched an obstacle;
@@ -41,7 +42,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--vehicle", choices=[v.value for v in Vehicle], default="point", help="what flies"
     )
+    parser.add_argument("--takeoff", action="store_true", help="quadrotor: start on the floor")
     args = parser.parse_args(argv)
+    if args.takeoff and args.vehicle != "quadrotor":
+        parser.error("--takeoff needs --vehicle quadrotor")
     try:
         scene = load_scene(args.scene)
         world = check_scene(scene)
@@ -49,9 +53,14 @@ def main(argv: list[str] | None = None) -> int:
         control = UavControlConfig(
             kp=args.kp, kd=args.kd, max_speed=args.max_speed, max_accel=args.max_accel
         )
-        report = replay(
-            scene, plan.waypoints, ReplayConfig(control=control), world=world, vehicle=args.vehicle
-        )
+        cfg = ReplayConfig(control=control)
+        if args.takeoff:
+            from dataclasses import replace
+
+            from sim.replay_quadrotor import QuadrotorReplayConfig
+
+            cfg = replace(QuadrotorReplayConfig.like(cfg), takeoff=True)
+        report = replay(scene, plan.waypoints, cfg, world=world, vehicle=args.vehicle)
     except (SceneError, ReplayError, MujocoWarning, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

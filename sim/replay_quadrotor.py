@@ -65,6 +65,9 @@ class QuadrotorReplayConfig:
             quadrotor's sphere (World queries), not only the deviation tube.
         feedforward: feed the reference's jerk to the controller (its desired
             angular velocity); False flies Lee's law with zero desired rate.
+        takeoff: start at rest on the floor below the start (the floor collides
+            for this flight) and climb to the start first; the default starts
+            hovering at the start, as the thesis' flights did after take-off.
         goal_tolerance, settle_speed, extra_time, start_tolerance, clearance_every,
         on_warning: as :class:`sim.replay.ReplayConfig`.
     """
@@ -74,6 +77,7 @@ class QuadrotorReplayConfig:
     model: QuadrotorModelConfig = field(default_factory=QuadrotorModelConfig)
     refine_free: bool = True
     feedforward: bool = True
+    takeoff: bool = False
     goal_tolerance: float = 0.05
     settle_speed: float = 0.05
     extra_time: float = 3.0
@@ -243,7 +247,13 @@ def replay_quadrotor(
     geom_name = {g: model.geom(g).name for g in (*obstacle_ids, phys.geom)}
     quad_geom = phys.geom
     radius_shift = scene.robot_radius - params.radius  # world.clearance is for robot_radius
-    reference = quadrotor_reference(scene, waypoints, cfg, world, params)
+    flown = waypoints
+    floor = model.geom("floor").id
+    model.geom_conaffinity[floor] = 1 if cfg.takeoff else 0
+    if cfg.takeoff and waypoints[0][2] > params.radius:
+        ground = np.array([waypoints[0][0], waypoints[0][1], params.radius])
+        flown = np.vstack([ground, waypoints])
+    reference = quadrotor_reference(scene, flown, cfg, world, params)
     controller = Se3Controller(params, cfg.gains)
     goal = np.asarray(scene.goal, dtype=np.float64)
 
@@ -264,7 +274,11 @@ def replay_quadrotor(
     thrust_integral = 0.0
 
     mujoco.mj_resetDataKeyframe(model, data, model.key("hover").id)
-    data.qpos[:3] = waypoints[0]
+    data.qpos[:3] = flown[0]
+    if flown is not waypoints:
+        data.ctrl[:] = 0.0  # on the ground, rotors idle
+        if data.act.size:
+            data.act[:] = 0.0
     mujoco.mj_forward(model, data)
     qpos, qvel = data.qpos, data.qvel
     step_control = controller.step
@@ -323,7 +337,7 @@ def replay_quadrotor(
     quat = q_rec[:n, 3:7].copy()
     vel = v_rec[:n, :3].copy()
     ref = ref_p[:n].copy()
-    dev = polyline_distance(pos, waypoints)
+    dev = polyline_distance(pos, flown)
     err = np.linalg.norm(pos - ref, axis=1)
     cos_tilt = 1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2) / np.sum(quat**2, axis=1)
     final = pos[-1] - goal
@@ -333,7 +347,7 @@ def replay_quadrotor(
         qvel=vel,
         ctrl=u_rec[:n].copy(),
         reference=ref,
-        planned=waypoints,
+        planned=flown,
         reached_goal=bool(float(final @ final) <= tol2),
         time_to_goal=time_to_goal,
         rms_deviation=float(np.sqrt(np.mean(dev**2))),

@@ -125,6 +125,20 @@ def test_hover_thrust_integral_is_m_g_t_and_transit_costs_more():
     assert move.max_tilt_deg > 1 and move.peak_speed > 0.5
 
 
+def test_takeoff_starts_on_the_floor_and_the_floor_is_no_obstacle():
+    scene = Scene((3.0, 3.0, 3.0), 0.1, (1.0, 1.0, 1.5), (2.0, 1.0, 1.5), (), 0.065)
+    path = np.array([scene.start, scene.goal])
+    up = replay_quadrotor(scene, path, QuadrotorReplayConfig(takeoff=True))
+    assert up.qpos[0] == pytest.approx([1.0, 1.0, quadrotor_radius()])
+    assert up.reached_goal and not up.collided and up.max_position_error < 0.01
+    hover = replay_quadrotor(scene, path)
+    assert hover.qpos[0] == pytest.approx(scene.start) and up.sim_time > hover.sim_time + 1
+    # without take-off the floor does not collide: a path along z = 0 flies as planned
+    low = Scene((3.0, 3.0, 3.0), 0.1, (1.0, 1.0, 0.0), (2.0, 1.0, 0.0), (), 0.065)
+    flat = replay_quadrotor(low, np.array([low.start, low.goal]))
+    assert flat.reached_goal and np.abs(flat.qpos[:, 2]).max() < 0.01
+
+
 def test_summary_has_every_point_mass_key_plus_the_rotorcraft_figures(skim):
     scene, path, world = skim
     point = replay(scene, path, world=world).summary()
@@ -218,6 +232,12 @@ def test_replay_cli_flies_the_quadrotor(tmp_path, skim, capsys):
     with pytest.raises(SystemExit) as exc:
         main([*argv, "--vehicle", "blimp"])
     assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--takeoff"])  # the point mass has no floor to start from
+    assert exc.value.code == 2
+    assert main([*argv, "--vehicle", "quadrotor", "--takeoff", "--trajectory"]) == 0
+    flown = json.loads(out.read_text())["trajectory"]["qpos"]
+    assert flown[0][2] == pytest.approx(quadrotor_radius())
 
 
 def test_evaluate_dynamic_reports_the_quadrotor_figures():

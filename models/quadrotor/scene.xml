@@ -1,7 +1,10 @@
 <!--
   The Crazyflie-class quadrotor (quadrotor.xml) in an empty 3 m workspace, the
   quadrotor's twin of models/uav/scene.xml: sim.quadrotor builds task scenes from
-  this file and adds a Scene's obstacles through MjSpec. The floor is visual only.
+  this file and adds a Scene's obstacles through MjSpec. The floor is visual only
+  (conaffinity 0) unless a flight takes off from it: sim.replay_quadrotor sets its
+  conaffinity to 1 for those (compiled with the world body's bits already set by
+  the obstacle slots, so the broadphase sees the change).
   `hover` keyframe: at rest at the workspace centre, each rotor at m g / 4
   = 0.027 * 9.81 / 4 = 0.0662175 N (a known answer for the tests).
 -->

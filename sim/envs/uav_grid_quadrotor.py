@@ -60,6 +60,7 @@ class QuadrotorHop:
     def reset(self, scene: Scene, position: np.ndarray | tuple[float, float, float]) -> None:
         """Place ``scene``'s obstacles and hover at rest at ``position`` (m)."""
         self._obstacles = {int(g) for g in self.phys.place(scene)}
+        self.phys.model.geom_conaffinity[self.phys.model.geom("floor").id] = 0  # no take-off
         self._hover_at(position)
 
     def _hover_at(self, position) -> None:
