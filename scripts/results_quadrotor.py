@@ -100,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         env_id = ENVS[env_key]
         kwargs = {**payload["env_kwargs"], "robot_radius": quadrotor_radius()}
         if env_key == "d4t1":
-            kwargs["delta"] = 0.1  # the checkpoint's kwargs are D4's (delta 0.5)
+            # the checkpoint's kwargs are D4's: delta 0.5 and 100 steps; T1's preset has 300
+            kwargs.update(delta=0.1, max_steps=300)
         policies = {
             "dqn best-d4": dqn,
             "astar": LatticePlannerPolicy("astar"),
