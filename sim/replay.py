@@ -13,6 +13,9 @@ with an obstacle. Contacts here are real: the UAV bounces off, it is not refused
 figures (``physics_found_path_rate``, ``physics_collision_rate``) reported
 beside the lattice figures by ``scripts/evaluate.py --mode dynamic``.
 
+``replay(..., vehicle="quadrotor")`` flies the rotor-level quadrotor instead
+(:mod:`sim.replay_quadrotor`); its report holds every key of this one and more.
+
 Everything is deterministic: same scene, path and config, same bytes.
 """
 
