@@ -165,8 +165,12 @@ class ContinuousPlanner:
     lattice-optimal length, so it can be below 1 (no snapping to lattice moves).
     """
 
-    def __init__(self, planner: str = "rrt_connect", max_iterations: int = 20_000) -> None:
-        self.planner, self.name, self.max_iterations = planner, planner, max_iterations
+    def __init__(
+        self, planner: str = "rrt_connect", max_iterations: int = 20_000, smoothed: bool = False
+    ) -> None:
+        self.planner, self.max_iterations, self.smoothed = planner, max_iterations, smoothed
+        # smoothed: shortcut + re-checked by sim.planning.smooth (a vehicle flies fewer corners)
+        self.name = f"{planner}_smoothed" if smoothed else planner
 
     def trial(self, env: gym.Env, seed: int) -> TrialResult:
         env.reset(seed=seed)
@@ -177,7 +181,10 @@ class ContinuousPlanner:
         world, delta = task.world, float(base.config.delta)
         optimal = float(base.optimal_steps())
         try:
-            result = plan_uav(world, self.planner, seed=seed, max_iterations=self.max_iterations)
+            result = plan_uav(
+                world, self.planner, seed=seed, smoothed=self.smoothed,
+                max_iterations=self.max_iterations,
+            )  # fmt: skip
         except PlanningError:  # start or goal grazes an obstacle: no room to sample
             return TrialResult(seed, False, False, math.nan, 0, 0.0, optimal, [])
         moves = result.cost / delta if result.success else 0.0
@@ -319,6 +326,7 @@ def evaluate(
     mode: str = "kinematic",
     batch: int = 32,
     runner: Callable[..., list[TrialResult]] | None = None,
+    vehicle: str = "point",
 ) -> EvalReport:
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
@@ -326,6 +334,7 @@ def evaluate(
     :func:`sim.reliability.evaluate_paths` and adds its figures under ``physics``.
     ``runner`` runs one repeat's trials (default :func:`run_trials`; the batched
     vector-env rollout is :func:`learning.evaluate_batched.run_trials_batched`).
+    ``vehicle`` (``"point"`` or ``"quadrotor"``) says what flies them.
 
     Raises:
         ValueError: bad counts or mode; RuntimeError: dynamic mode on a non-UAV env.
@@ -334,6 +343,10 @@ def evaluate(
         raise ValueError(f"trials and repeats must be >= 1, got {trials}, {repeats}")
     if mode not in ("kinematic", "dynamic"):
         raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
+    if vehicle not in ("point", "quadrotor"):
+        raise ValueError(f"vehicle must be 'point' or 'quadrotor', got {vehicle!r}")
+    if vehicle != "point" and mode != "dynamic":
+        raise ValueError("vehicle: only --mode dynamic flies a vehicle")
     t0 = time.perf_counter()
     per_repeat, all_trials = [], []
     for r in range(repeats):
@@ -348,7 +361,7 @@ def evaluate(
     overall = _summary(all_trials)
     physics = None
     if mode == "dynamic":
-        physics = _physics(env_id, env_kwargs, all_trials)
+        physics = _physics(env_id, env_kwargs, all_trials, vehicle)
     return EvalReport(
         env_id=env_id,
         env_kwargs=dict(env_kwargs or {}),
@@ -384,8 +397,14 @@ def _physics(
     env_id: str,
     env_kwargs: Mapping[str, Any] | None,
     results: list[TrialResult],
+    vehicle: str = "point",
 ) -> dict[str, Any]:
-    """Fly the found paths: rebuild each trial's scene from its seed (same layout)."""
+    """Fly the found paths: rebuild each trial's scene from its seed (same layout).
+
+    Besides :class:`sim.replay.PhysicsReliability`'s figures: the vehicle, the mean
+    time to goal of the physics-found trials, and for the quadrotor the mean and
+    largest max tilt (deg) and the mean fraction of time at thrust saturation.
+    """
     env = make_env(env_id, env_kwargs)
     task = getattr(env.unwrapped, "task", None)
     if not hasattr(task, "scene"):
@@ -398,7 +417,18 @@ def _physics(
         path = np.asarray(t.waypoints, np.float64) if t.found and len(t.waypoints) > 1 else None
         pairs.append((task.scene, path))
     env.close()
-    report = evaluate_paths(pairs)
+    report = evaluate_paths(pairs) if vehicle == "point" else evaluate_paths(pairs, vehicle=vehicle)
     out = report.to_dict()
-    out.pop("summaries", None)
+    flown = [s for s in out.pop("summaries", []) if s is not None]
+    clean = [s for s in flown if s["reached_goal"] and not s["collided"]]
+    out["vehicle"] = vehicle
+    out["mean_time_to_goal"] = (
+        float(np.mean([s["time_to_goal"] for s in clean])) if clean else math.nan
+    )
+    if flown and "max_tilt_deg" in flown[0]:
+        tilt = [s["max_tilt_deg"] for s in flown]
+        out["mean_max_tilt_deg"] = float(np.mean(tilt))
+        out["max_max_tilt_deg"] = float(np.max(tilt))
+        out["mean_saturation_fraction"] = float(np.mean([s["saturation_fraction"] for s in flown]))
+        out["max_position_error"] = float(np.max([s["max_position_error"] for s in flown]))
     return out

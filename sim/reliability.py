@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from sim.replay import OnWarning, ReplayConfig, replay
+from sim.replay import OnWarning, ReplayConfig, Vehicle, replay
 from sim.scene import Scene
 from sim.world import World
 
@@ -59,14 +59,17 @@ def evaluate_paths(
     cfg: ReplayConfig = _DEFAULT,
     *,
     world: World | None = None,
+    vehicle: str | Vehicle = Vehicle.POINT,
 ) -> PhysicsReliability:
     """Fly each ``(scene, path)``; ``path`` None or empty means no path was found.
+
+    ``vehicle`` as :func:`sim.replay.replay`; ``cfg`` may be a quadrotor config then.
 
     One World is reused for the whole batch (:meth:`World.set_obstacles`).
     MuJoCo warnings are recorded per trial, never raised, so one bad trial does
     not end an evaluation.
     """
-    cfg = ReplayConfig(**{**cfg.__dict__, "on_warning": OnWarning.RECORD})
+    cfg = replace(cfg, on_warning=OnWarning.RECORD)
     summaries: list[dict[str, Any] | None] = []
     found = collided = reached = 0
     devs, clears = [], []
@@ -76,7 +79,7 @@ def evaluate_paths(
             continue
         if world is None:
             world = World(scene)
-        report = replay(scene, path, cfg, world=world)
+        report = replay(scene, path, cfg, world=world, vehicle=vehicle)
         s = report.summary()
         summaries.append(s)
         reached += report.reached_goal

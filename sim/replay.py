@@ -12,6 +12,9 @@ with an obstacle. Contacts here are real: the UAV bounces off, it is not refused
 A batch of flights and its physics-validated reliability figures are
 :mod:`sim.reliability`'s; the path file is :mod:`sim.pathfile`'s.
 
+``replay(..., vehicle="quadrotor")`` flies the rotor-level quadrotor instead
+(:mod:`sim.replay_quadrotor`); its report holds every key of this one and more.
+
 Everything is deterministic: same scene, path and config, same bytes.
 """
 
@@ -36,6 +39,22 @@ from sim.world import CONTACT_TOLERANCE, World
 
 class ReplayError(ValueError):
     """A path cannot be flown as given (malformed, or not starting at the start)."""
+
+
+class Vehicle(StrEnum):
+    """What flies the path: the point mass (fast default) or the rotor-level quadrotor."""
+
+    POINT = "point"  # models/uav: ideal force control, trapezoid reference
+    QUADROTOR = "quadrotor"  # models/quadrotor: rotor thrusts, SE(3) control, min snap
+
+
+def as_vehicle(vehicle: str | Vehicle) -> Vehicle:
+    """``vehicle`` as a :class:`Vehicle`; ValueError naming the field otherwise."""
+    try:
+        return Vehicle(vehicle)
+    except ValueError:
+        choices = ", ".join(repr(v.value) for v in Vehicle)
+        raise ValueError(f"vehicle: expected one of {choices}, got {vehicle!r}") from None
 
 
 class OnWarning(StrEnum):
@@ -214,19 +233,31 @@ def replay(
     cfg: ReplayConfig = ReplayConfig(),
     *,
     world: World | None = None,
+    vehicle: str | Vehicle = Vehicle.POINT,
 ) -> ReplayReport:
     """Fly ``path`` ``(N, 3)`` (m) in ``scene`` with MuJoCo dynamics.
 
     Args:
         scene: obstacles, start and goal.
         path: waypoints, first one at ``scene.start``.
-        cfg: controller and replay settings.
+        cfg: controller and replay settings. For the quadrotor, a
+            :class:`sim.replay_quadrotor.QuadrotorReplayConfig`, or a ReplayConfig
+            whose shared settings (tolerances, extra time, warnings) it takes.
         world: a World to reuse (it is moved to ``scene``); saves a compile per call.
+        vehicle: ``"point"`` or ``"quadrotor"``
+            (:func:`sim.replay_quadrotor.replay_quadrotor`, whose report adds tilt,
+            saturation, tracking error, peak speed and thrust integral).
 
     Raises:
         ReplayError: malformed path, or its first waypoint is not the start.
         MujocoWarning: a MuJoCo warning fired and ``cfg.on_warning`` is RAISE.
     """
+    if as_vehicle(vehicle) is Vehicle.QUADROTOR:
+        from sim.replay_quadrotor import QuadrotorReplayConfig, replay_quadrotor
+
+        if not isinstance(cfg, QuadrotorReplayConfig):
+            cfg = QuadrotorReplayConfig.like(cfg)
+        return replay_quadrotor(scene, path, cfg, world=world)
     waypoints = _as_path(path)
     gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
     if gap > cfg.start_tolerance:

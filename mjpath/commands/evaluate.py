@@ -3,6 +3,8 @@
     mjpath evaluate --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
     mjpath evaluate --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
     mjpath evaluate --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
+    mjpath evaluate --checkpoint C --mode dynamic --vehicle quadrotor \
+        --set-env robot_radius=0.065    # the rotor-level quadrotor, planned for its radius
 
 Trials are drawn from ``--seed``: the same seed gives every policy the same layouts,
 starts and goals (see learning/evaluate.py). A checkpoint of any learner -- DQN,
@@ -36,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of any learner")
-    source.add_argument("--planner", choices=["astar", "optimal", "rrt_connect", "rrt", "prm"],
+    source.add_argument("--planner", choices=["astar", "optimal", "rrt_connect", "rrt_connect_smoothed", "rrt", "prm"],
                         help="baseline: astar = planners.astar on the occupancy lattice, optimal = the "
                         "exact lattice optimum (the path ratio's yardstick); the sampling planners "
                         "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip
@@ -47,6 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=bounded_int(MAX_REPEATS), default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mode", choices=["kinematic", "dynamic"], default="kinematic")
+    parser.add_argument("--vehicle", choices=["point", "quadrotor"], default="point",
+                        help="what flies the paths in --mode dynamic")  # fmt: skip
     parser.add_argument("--json", type=Path, help="write the report here")
     args = parser.parse_args(argv)
     try:
@@ -57,11 +61,15 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if args.env is None:
                 raise ValueError("--planner needs --env")
-            lattice = args.planner in LatticePlannerPolicy.PLANNERS
-            planner = LatticePlannerPolicy if lattice else ContinuousPlanner
             if args.env == GRIDNAV_ID:  # the grid is the geometry: its own A* expert
-                planner = _gridnav_planner(args.planner)
-            policy, payload, env_id, env_kwargs = planner(args.planner), None, args.env, {}
+                policy = _gridnav_planner(args.planner)(args.planner)
+            elif args.planner in LatticePlannerPolicy.PLANNERS:
+                policy = LatticePlannerPolicy(args.planner)
+            elif args.planner.endswith("_smoothed"):
+                policy = ContinuousPlanner(args.planner.removesuffix("_smoothed"), smoothed=True)
+            else:
+                policy = ContinuousPlanner(args.planner)
+            payload, env_id, env_kwargs = None, args.env, {}
         for item in args.set_env:
             key, _, value = item.partition("=")
             try:
@@ -75,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             finally:
                 env.close()
         report = evaluate(env_id, policy, trials=args.trials, repeats=args.repeats, seed=args.seed,
-                          env_kwargs=env_kwargs, mode=args.mode)  # fmt: skip
+                          env_kwargs=env_kwargs, mode=args.mode, vehicle=args.vehicle)  # fmt: skip
     except (ValueError, RuntimeError, runs.CheckpointError, gym.error.Error) as exc:
         print(f"mjpath evaluate: error: {exc}", file=sys.stderr)
         return 1
@@ -91,8 +99,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     if report.physics is not None:
         p = report.physics
+        extra = (
+            f", max tilt {p['max_max_tilt_deg']:.1f} deg, saturated {p['mean_saturation_fraction']:.2%}"
+            if "max_max_tilt_deg" in p
+            else ""
+        )
         print(
-            f"physics: found {p['physics_found_path_rate']:.1%}, collisions {p['physics_collision_rate']:.1%}"
+            f"physics ({p['vehicle']}): found {p['physics_found_path_rate']:.1%}, "
+            f"collisions {p['physics_collision_rate']:.1%}, "
+            f"time to goal {p['mean_time_to_goal']:.2f} s{extra}"
         )
     return 0
 

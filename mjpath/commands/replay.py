@@ -2,6 +2,12 @@
 
     mjpath replay --scene s.json --path p.json --json report.json
         [--max-speed 1.0 --max-accel 2.0 --kp 40 --kd 6] [--trajectory]
+        [--vehicle point|quadrotor [--takeoff]]
+
+``--vehicle quadrotor`` flies the rotor-level quadrotor (models/quadrotor: minimum-
+snap reference, SE(3) control; the speed/accel/gain flags are the point mass's) and
+adds max tilt, saturation, tracking error, peak speed and thrust integral; it starts
+hovering at the start, or with ``--takeoff`` at rest on the floor below it.
 
 Prints one summary line. Exit status 0 when the flight was clean (goal reached,
 no contact); 3 when it was flown but reached no goal or touched an obstacle;
@@ -18,7 +24,7 @@ from sim.atomic import write_json_atomic
 from sim.control import UavControlConfig
 from sim.mjutil import MujocoWarning
 from sim.pathfile import load_path_file
-from sim.replay import ReplayConfig, ReplayError, replay
+from sim.replay import ReplayConfig, ReplayError, Vehicle, replay
 from sim.scene import SceneError, load_scene
 from sim.world import check_scene
 
@@ -34,7 +40,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-accel", type=float, default=defaults.max_accel, help="m/s^2")
     parser.add_argument("--kp", type=float, default=defaults.kp, help="N/m")
     parser.add_argument("--kd", type=float, default=defaults.kd, help="N s/m")
+    parser.add_argument(
+        "--vehicle", choices=[v.value for v in Vehicle], default="point", help="what flies"
+    )
+    parser.add_argument("--takeoff", action="store_true", help="quadrotor: start on the floor")
     args = parser.parse_args(argv)
+    if args.takeoff and args.vehicle != "quadrotor":
+        parser.error("--takeoff needs --vehicle quadrotor")
     try:
         scene = load_scene(args.scene)
         world = check_scene(scene)
@@ -42,7 +54,14 @@ def main(argv: list[str] | None = None) -> int:
         control = UavControlConfig(
             kp=args.kp, kd=args.kd, max_speed=args.max_speed, max_accel=args.max_accel
         )
-        report = replay(scene, plan.waypoints, ReplayConfig(control=control), world=world)
+        cfg = ReplayConfig(control=control)
+        if args.takeoff:
+            from dataclasses import replace
+
+            from sim.replay_quadrotor import QuadrotorReplayConfig
+
+            cfg = replace(QuadrotorReplayConfig.like(cfg), takeoff=True)
+        report = replay(scene, plan.waypoints, cfg, world=world, vehicle=args.vehicle)
     except (SceneError, ReplayError, MujocoWarning, ValueError, OSError) as exc:
         print(f"mjpath replay: error: {exc}", file=sys.stderr)
         return 1
@@ -64,6 +83,12 @@ def main(argv: list[str] | None = None) -> int:
         f"contacts={s['n_contacts']} rms_dev={s['rms_deviation'] * 1e3:.1f} mm "
         f"max_dev={s['max_deviation'] * 1e3:.1f} mm min_clearance={s['min_clearance']:.3f} m "
         f"({s['realtime_factor']:.0f}x real time)"
+        + (
+            f" max_tilt={s['max_tilt_deg']:.1f} deg saturated={s['saturation_fraction']:.1%} "
+            f"max_err={s['max_position_error'] * 1e3:.1f} mm peak_speed={s['peak_speed']:.2f} m/s"
+            if "max_tilt_deg" in s
+            else ""
+        )
     )
     return 0 if report.reached_goal and not report.collided else 3
 

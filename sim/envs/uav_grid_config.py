@@ -74,6 +74,9 @@ class UavGridConfig:
             its damping is critical for the UAV mass (:attr:`UavGridTask.control`).
         ray_range: ``sensor`` mode: rangefinder range.
         observe_blocked: append the six refused-move flags to the observation.
+        vehicle: ``dynamic`` mode: ``point`` (the PD point mass) or ``quadrotor`` (the
+            rotor-level quadrotor, :mod:`sim.envs.uav_grid_quadrotor`; give it
+            ``robot_radius=0.065``, its own, so the lattice is checked for it).
         max_tries: layouts drawn per reset before giving up (:class:`LayoutError`).
         layout_episodes: episodes one drawn layout serves (a training-speed option;
             1 = a new layout every reset). Unseeded resets keep the obstacles for up
@@ -104,6 +107,7 @@ class UavGridConfig:
     observe_blocked: bool = False
     max_tries: int = 200
     layout_episodes: int = 1
+    vehicle: str = "point"
 
     def __post_init__(self) -> None:
         for name, enum in (
@@ -122,6 +126,10 @@ class UavGridConfig:
         for name in ("side", "delta", "robot_radius", "flight_time", "kp", "ray_range"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+        if self.vehicle not in ("point", "quadrotor"):
+            raise ValueError(f"vehicle: expected 'point' or 'quadrotor', got {self.vehicle!r}")
+        if self.vehicle == "quadrotor" and self.mode is not StepMode.DYNAMIC:
+            raise ValueError("vehicle: 'quadrotor' flies moves only in mode='dynamic'")
         if self.max_steps < 1:
             raise ValueError(f"max_steps: must be >= 1, got {self.max_steps}")
         episodes = self.layout_episodes

@@ -154,6 +154,11 @@ class UavGridTask:
             max_force=math.inf,
         )
         self._n_substeps = max(1, round(config.flight_time / model.opt.timestep))
+        self._hop = None  # the quadrotor's move, when it flies (sim.envs.uav_grid_quadrotor)
+        if config.vehicle == "quadrotor":
+            from sim.envs.uav_grid_quadrotor import QuadrotorHop
+
+            self._hop = QuadrotorHop(self.world, config.flight_time)
         self._uav_geom = model.geom("uav_collision").id
         self.qpos_adr = tuple(int(model.joint(n).qposadr[0]) for n in ("x", "y", "z"))
         self.qvel_adr = tuple(int(model.joint(n).dofadr[0]) for n in ("x", "y", "z"))
@@ -209,7 +214,9 @@ class UavGridTask:
         self.steps = 0
         self.distance = math.dist(self.position, self.scene.goal)
         self._optimal: int | None = None
-        if self.config.mode is StepMode.DYNAMIC:
+        if self._hop is not None:
+            self._hop.reset(self.scene, self.scene.start)
+        elif self.config.mode is StepMode.DYNAMIC:
             self.world.reset_physics(self.scene.start)
             self._hold()
 
@@ -249,6 +256,8 @@ class UavGridTask:
 
     def flown_position(self) -> np.ndarray:
         """``(3,)`` the UAV's position (m) in ``world.data`` (the flown one in dynamic mode)."""
+        if self._hop is not None:
+            return self._hop.position
         return self.world.data.qpos[list(self.qpos_adr)].copy()
 
     def blocked(self) -> np.ndarray:
@@ -290,7 +299,11 @@ class UavGridTask:
         else:
             new = list(index)
             new[axis] = target
-            free = self._fly(new)
+            if self._hop is not None:
+                d = self.config.delta
+                free = self._hop.fly(self.position, (d * new[0], d * new[1], d * new[2]))
+            else:
+                free = self._fly(new)
         if not free:
             self.collisions += 1
             return True, False
