@@ -1,0 +1,176 @@
+"""The Cubli yardstick (issue 18): the scripted controllers tip the cube, a face turn is one
+edge, the env's reward is the thesis' weighted eq. 3.2 recomputed from MuJoCo state, and the
+margin figures of the env spec hold. Every check has a sibling that shows it can fail."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import sim.envs  # noqa: F401  (registers the mjpath/ ids)
+from sim.cubli_scripted import (
+    PeriodicController,
+    ThresholdController,
+    face_turns,
+    rollout,
+)
+from sim.envs.cubli import BRAKE
+from sim.paths import model_path
+
+
+def _edge(env: gym.Env) -> float:
+    """The cube's edge (m), from the collision geom of the env's compiled model."""
+    return 2.0 * float(env.unwrapped.model.geom("cube_collision").size[0])
+
+
+def _tips_forward(env: gym.Env, controller, seed: int, settle_steps: int = 10) -> bool:
+    """One try: run ``controller`` until it first brakes (at most 60 steps), then
+    ``settle_steps`` more of its steps; True if the cube then rests one face forward."""
+    obs, _ = env.reset(seed=seed)
+    controller.reset()
+    phis, braked, after = [obs[3]], False, 0
+    for _ in range(60 + settle_steps):
+        a = controller(obs)
+        braked |= a == BRAKE
+        obs, *_ = env.step(a)
+        phis.append(obs[3])
+        after += braked
+        if after >= settle_steps:
+            break
+    one_face = face_turns(np.array(phis))[-1] == 1
+    return bool(one_face and abs(obs[1] - _edge(env)) < 0.01 and abs(obs[2]) < 0.05)
+
+
+def _tip_rate(controller, tries: int = 100, reset_noise: float = 50.0) -> float:
+    # by default the wheel starts anywhere in +-50 rad/s, so the tries differ in their spin-up
+    env = gym.make("mjpath/Cubli-v0", reset_noise=reset_noise)
+    return float(np.mean([_tips_forward(env, controller, seed) for seed in range(tries)]))
+
+
+# --- the controller tips the cube forward ------------------------------------------
+def test_threshold_controller_tips_forward_in_95_percent_of_100_seeded_tries():
+    assert _tip_rate(ThresholdController()) >= 0.95
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [ThresholdController(brake=False), ThresholdController(brake_speed=150.0)],
+    ids=["never-brakes", "brakes-too-slow"],
+)
+def test_tip_check_fails_for_a_controller_that_cannot_tip(controller):
+    assert _tip_rate(controller, tries=20) == 0.0
+
+
+def test_open_loop_cycle_tips_from_rest_but_not_from_any_wheel_speed():
+    # the open-loop cycle tips from the env's default start (wheel within +-1 rad/s) ...
+    cycle = PeriodicController(spin_steps=16, brake_steps=2)
+    assert _tip_rate(cycle, tries=20, reset_noise=1.0) == 1.0
+    # ... but a wheel starting at up to +50 rad/s (ccw) is not fast enough cw after 16
+    # steps: the closed-loop controller, which brakes on the observed speed, is the yardstick
+    assert _tip_rate(cycle, tries=20) < 0.95
+
+
+# --- a face turn moves the cube by its edge ----------------------------------------
+def _distance_per_settled_face(env: gym.Env) -> np.ndarray:
+    """y / faces turned (m) at every control step where the cube rests on a face."""
+    r = rollout(env, ThresholdController(), seed=0)
+    faces = face_turns(r.obs[:, 3])
+    resting = (np.abs(r.obs[:, 2]) < 1e-3) & (faces > 0)
+    assert resting.sum() >= 20 and faces[-1] >= 5  # the check has something to look at
+    return (r.obs[resting, 1] - r.obs[0, 1]) / faces[resting]
+
+
+def test_a_face_turn_moves_the_cube_by_its_edge_length():
+    env = gym.make("mjpath/Cubli-v0", y_goal=1.0)
+    assert _edge(env) == pytest.approx(0.15)
+    assert np.allclose(_distance_per_settled_face(env), _edge(env), atol=2e-3)
+
+
+def test_face_turn_distance_follows_the_model_geometry():
+    # the sibling: a 12 cm cube (collision geom only) rolls 12 cm per face, so the
+    # check above measures the model, not a number written into the env
+    env = gym.make("mjpath/Cubli-v0", y_goal=1.0)
+    env.unwrapped.model.geom("cube_collision").size[:] = 0.06
+    per_face = _distance_per_settled_face(env)
+    assert np.allclose(per_face, 0.12, atol=3e-3)
+    assert not np.allclose(per_face, 0.15, atol=2e-3)
+
+
+# --- the reward is the thesis' weighted eq. 3.2 --------------------------------------
+def _independent_rewards(env: gym.Env, weights: tuple[float, float, float]) -> np.ndarray:
+    """Run the scripted controller from a 0.05 rad yaw; return ``(T, 2)``: the env's reward
+    and ``w1 dY + w2 V_Y - w3 |sin psi|`` from a separate MjData of a separately loaded
+    model (sensors ``cube_pos`` and ``cube_vel``, yaw from the body's rotation matrix)."""
+    base = env.unwrapped
+    model = mujoco.MjModel.from_xml_path(str(model_path("cubli/scene.xml")))
+    data = mujoco.MjData(model)
+
+    def measure() -> tuple[float, float, float]:
+        data.qpos[:], data.qvel[:] = base.data.qpos, base.data.qvel
+        mujoco.mj_forward(model, data)
+        rot = data.body("cube").xmat.reshape(3, 3)
+        return (
+            data.sensor("cube_pos").data[1],
+            data.sensor("cube_vel").data[1],
+            math.atan2(rot[1, 0], rot[0, 0]),
+        )
+
+    obs, _ = env.reset(seed=3)
+    yaw = 0.05  # psi enters the reward; start the cube slightly turned about z
+    base.data.qpos[base._quat] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    mujoco.mj_forward(base.model, base.data)
+    controller, rows = ThresholdController(), []
+    y_prev = measure()[0]
+    for _ in range(120):
+        obs, reward, terminated, truncated, info = env.step(controller(obs))
+        y, vy, psi = measure()
+        w1, w2, w3 = weights
+        rows.append((reward, w1 * (y - y_prev) + w2 * vy - w3 * abs(math.sin(psi))))
+        assert reward == pytest.approx(info["reward_dy"] + info["reward_vy"] + info["reward_psi"])
+        y_prev = y
+        if terminated or truncated:
+            break
+    out = np.array(rows)
+    assert np.abs(out[:, 0]).max() > 0.3  # tips happened: the terms are not all ~0
+    return out
+
+
+def test_reward_terms_match_the_thesis_weighted_reward():
+    env = gym.make("mjpath/Cubli-v0")
+    r = _independent_rewards(env, (2.0, 1.0, 0.5))
+    np.testing.assert_allclose(r[:, 0], r[:, 1], atol=1e-6)
+
+
+def test_reward_check_tells_the_weights_apart():
+    # the sibling: eq. 3.2 before the thesis weighted it (1, 1, 1) is not what the env pays...
+    env = gym.make("mjpath/Cubli-v0")
+    r = _independent_rewards(env, (1.0, 1.0, 1.0))
+    assert np.abs(r[:, 0] - r[:, 1]).max() > 0.01
+    # ... unless the env is built with those weights
+    env = gym.make("mjpath/Cubli-v0", w_dy=1.0, w_vy=1.0, w_psi=1.0)
+    r = _independent_rewards(env, (1.0, 1.0, 1.0))
+    np.testing.assert_allclose(r[:, 0], r[:, 1], atol=1e-6)
+
+
+# --- the margin figures in the env spec --------------------------------------------
+def test_scripted_controller_margin_figures():
+    env = gym.make("mjpath/Cubli-v0")
+    for seed in range(3):
+        r = rollout(env, ThresholdController(), seed=seed)
+        assert r.success and 224 <= r.steps <= 228  # y_goal 2 m at ~11.3 s
+        brakes = np.flatnonzero(r.actions == BRAKE)
+        assert set(np.diff(brakes)) == {16}  # one face per 16 control steps (0.8 s)
+    r = rollout(gym.make("mjpath/Cubli-v0", y_goal=100.0), ThresholdController(), seed=0)
+    assert r.steps == 400 and r.faces == 24  # 3.6 m within the 400-step limit
+
+
+@pytest.mark.parametrize(
+    ("spin", "brake", "reaches"), [(14, 2, True), (13, 2, False), (13, 4, False)]
+)
+def test_fastest_reliable_open_loop_period_is_16_steps(spin, brake, reaches):
+    r = rollout(gym.make("mjpath/Cubli-v0"), PeriodicController(spin, brake), seed=0)
+    assert r.success == reaches
