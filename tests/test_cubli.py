@@ -174,3 +174,28 @@ def test_scripted_controller_margin_figures():
 def test_fastest_reliable_open_loop_period_is_16_steps(spin, brake, reaches):
     r = rollout(gym.make("mjpath/Cubli-v0"), PeriodicController(spin, brake), seed=0)
     assert r.success == reaches
+
+
+# --- the learned-policy yardstick (learning.cubli_yardstick) ------------------------
+def test_yardstick_rates_the_scripted_controller_as_fast_as_itself():
+    from learning.cubli_yardstick import ControllerPolicy, compare_to_scripted
+
+    out = compare_to_scripted(ControllerPolicy(), trials=4, repeats=1)
+    assert out["policy"]["reach_rate"] == 1.0 and out["speed_ratio"] == pytest.approx(1.0)
+    assert 11.0 < out["scripted"]["mean_time_s"] < 11.5
+
+
+def test_yardstick_sees_a_slower_and_a_failing_policy():
+    from learning.cubli_yardstick import ControllerPolicy, compare_to_scripted, roll
+
+    # braking later (340 rad/s) costs 4 steps per face: 281 steps to y_goal instead of 225
+    slow = compare_to_scripted(
+        ControllerPolicy(lambda: ThresholdController(340.0)), trials=2, repeats=1
+    )
+    assert slow["policy"]["reach_rate"] == 1.0
+    assert slow["speed_ratio"] == pytest.approx(225.5 / 281, abs=0.01)
+    # a coarser control period is counted in seconds, not steps
+    coarse = roll(ControllerPolicy(), {"control_dt": 0.1, "max_steps": 200}, trials=2, repeats=1)
+    assert coarse.control_dt == pytest.approx(0.1) and coarse.mean_time_s > 11.5
+    never = roll(ControllerPolicy(lambda: ThresholdController(brake=False)), trials=2, repeats=1)
+    assert never.reach_rate == 0.0 and math.isnan(never.mean_time_s)
