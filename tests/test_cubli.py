@@ -199,3 +199,33 @@ def test_yardstick_sees_a_slower_and_a_failing_policy():
     assert coarse.control_dt == pytest.approx(0.1) and coarse.mean_time_s > 11.5
     never = roll(ControllerPolicy(lambda: ThresholdController(brake=False)), trials=2, repeats=1)
     assert never.reach_rate == 0.0 and math.isnan(never.mean_time_s)
+
+
+# --- observe_set_point (our option; the thesis observation is the default) ---------
+def test_observe_set_point_appends_the_servo_set_point_and_changes_nothing_else():
+    plain, seen = gym.make("mjpath/Cubli-v0"), gym.make("mjpath/Cubli-v0", observe_set_point=True)
+    assert plain.observation_space.shape == (6,) and seen.observation_space.shape == (7,)
+    a, _ = plain.reset(seed=5)
+    b, _ = seen.reset(seed=5)
+    set_points = []
+    for action in [3, 3, 1, 3, 0, 3, 2, 4, 3]:
+        a, *_ = plain.step(action)
+        b, *_ = seen.step(action)
+        np.testing.assert_array_equal(a, b[:6])
+        assert seen.observation_space.contains(b)
+        set_points.append(float(b[6]))
+    # cw 50, 100; ccw flips the sign; brake zeroes the speed; slow-down stays at 0
+    assert set_points == [-50.0, -100.0, 100.0, 150.0, -150.0, -200.0, 0.0, -0.0, -50.0]
+
+
+def test_observe_tip_folds_phi_onto_one_face():
+    env = gym.make("mjpath/Cubli-v0", observe_set_point=True, observe_tip=True)
+    assert env.observation_space.shape == (8,)
+    r = rollout(env, ThresholdController(), seed=0)
+    phi, tip = r.obs[:, 3], r.obs[:, 7]
+    assert np.all(np.abs(tip) <= math.pi / 4 + 1e-6)
+    k = np.rint((phi - tip) / (math.pi / 2))
+    np.testing.assert_allclose(phi - tip, k * math.pi / 2, atol=1e-5)  # off phi by whole faces
+    # the first tip: negative (towards +y) until the apex, then the next face's positive side
+    first = r.obs[17:24, 7]
+    assert first[0] < -0.1 and first.min() > -math.pi / 4 - 1e-6 and first.max() > 0.1

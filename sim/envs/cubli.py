@@ -33,7 +33,19 @@ index  name                 unit   range in the space
 3      phi (roll, about x)  rad    [0, 2 pi), wrapped; a tip towards +y is -pi/2
 4      theta (pitch, y)     rad    [-pi/2, pi/2]
 5      psi (yaw, z)         rad    [-pi, pi]
+6      set point            rad/s  [-350, 350], ``direction * speed``; only with
+                                   ``observe_set_point=True``
+6|7    tip angle            rad    [-pi/4, pi/4], phi from the nearest face (a tip
+                                   towards +y makes it negative); only with
+                                   ``observe_tip=True`` (index 7 when both are on)
 =====  ===================  =====  ==================================================
+
+The thesis' observation (indices 0-5) does not say which way the next ``SPEED_UP``
+turns the wheel nor how far the set point is from the wheel speed: after a ``CCW``
+the same observation asks for another action than after a ``CW``. ``observe_set_point``
+(our option, off by default) appends the servo's set point so that the state is Markov.
+``observe_tip`` (also ours, off by default) appends phi folded onto one face, so that
+"past the apex" is one threshold instead of four angles of the wrapped phi.
 
 Euler angles are z-y-x (yaw psi, pitch theta, roll phi) of the cube's orientation.
 Table 3.2's ranges (y in [0, 2] m, theta in [0, 0.2], psi in [0, 0.1] rad) are the
@@ -67,7 +79,8 @@ The thesis task therefore stays as it is (y_goal 2 m, 400 steps).
 
 Arguments: ``speed_step`` (50 rad/s), ``control_dt`` (0.05 s = 50 physics steps),
 ``w_dy``, ``w_vy``, ``w_psi``, ``y_goal``, ``y_min``, ``theta_limit``, ``psi_limit``,
-``max_steps``, ``reset_noise``, ``render_mode`` (None or ``"rgb_array"``).
+``max_steps``, ``reset_noise``, ``observe_set_point`` (False), ``observe_tip`` (False), ``render_mode`` (None or
+``"rgb_array"``).
 """
 
 from __future__ import annotations
@@ -119,6 +132,8 @@ class CubliEnv(gym.Env):
         psi_limit: float = 0.1,
         max_steps: int = 400,
         reset_noise: float = 1.0,
+        observe_set_point: bool = False,
+        observe_tip: bool = False,
         render_mode: str | None = None,
     ) -> None:
         m = self.model = mujoco.MjModel.from_xml_path(str(model_path("cubli/scene.xml")))
@@ -133,6 +148,7 @@ class CubliEnv(gym.Env):
         self.y_goal, self.y_min = y_goal, y_min
         self.theta_limit, self.psi_limit = theta_limit, psi_limit
         self.max_steps, self.reset_noise = max_steps, reset_noise
+        self.observe_set_point, self.observe_tip = bool(observe_set_point), bool(observe_tip)
         self._speed_act = m.actuator("wheel_speed").id
         self._brake_act = m.actuator("brake").id
         self._wheel_dof = m.joint("wheel").dofadr[0]
@@ -142,15 +158,14 @@ class CubliEnv(gym.Env):
         self._vel = free.dofadr[0]
         self.action_space = gym.spaces.Discrete(5)
         w_max, margin = self.max_speed + WHEEL_MARGIN, CUBE_EDGE
+        low = [-w_max, y_min - margin, -VY_MAX, 0.0, -math.pi / 2, -math.pi]
+        high = [w_max, y_goal + margin, VY_MAX, 2 * math.pi, math.pi / 2, math.pi]
+        if self.observe_set_point:
+            low, high = [*low, -self.max_speed], [*high, self.max_speed]
+        if self.observe_tip:
+            low, high = [*low, -math.pi / 4], [*high, math.pi / 4]
         self.observation_space = gym.spaces.Box(
-            np.array(
-                [-w_max, y_min - margin, -VY_MAX, 0.0, -math.pi / 2, -math.pi], dtype=np.float32
-            ),
-            np.array(
-                [w_max, y_goal + margin, VY_MAX, 2 * math.pi, math.pi / 2, math.pi],
-                dtype=np.float32,
-            ),
-            dtype=np.float32,
+            np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32
         )
         self.render_mode = render_mode
         self._render = RenderHook(render_mode, camera="side")
@@ -168,6 +183,10 @@ class CubliEnv(gym.Env):
         return self.wheel_speed, y, vy, phi % (2 * math.pi), theta, psi
 
     def _obs(self, state: tuple[float, ...]) -> np.ndarray:
+        if self.observe_set_point:
+            state = (*state, self.direction * self.speed)
+        if self.observe_tip:
+            state = (*state, (state[3] + math.pi / 4) % (math.pi / 2) - math.pi / 4)
         obs = np.array(state, dtype=np.float32)
         # phi % 2pi can round up to 2pi in float32; the space is [0, 2pi]
         obs[3] = min(obs[3], np.float32(2 * math.pi))
