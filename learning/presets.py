@@ -273,6 +273,38 @@ PRESETS: dict[str, Preset] = {
             "ours",
         ),
         Preset(
+            "best-b",
+            DQNConfig(
+                env_id="mjpath/Cubli-v0",
+                # the thesis task and reward; the policy also sees the servo set point and phi
+                # folded onto one face (env options). Seed 0, 100 greedy episodes, time to
+                # y_goal (the scripted controller: 11.3 s): thesis obs 14.2 s, + set point
+                # 14.5 s, + folded phi 12.0 s (RESULTS.md, B)
+                env_kwargs={"observe_set_point": True, "observe_tip": True},
+                total_steps=150_000,
+                hidden=(128, 128),
+                dueling=True,
+                double_dqn=True,
+                n_step=3,
+                gamma=0.97,
+                learning_rate=5e-4,
+                batch_size=128,
+                buffer_size=100_000,
+                learning_starts=5_000,
+                num_envs=8,
+                train_freq=1,
+                gradient_steps=1,
+                target_update_interval=2_000,
+                epsilon_schedule=EpsilonSchedule.LINEAR,
+                epsilon_start=1.0,
+                epsilon_end=0.02,
+                exploration_fraction=0.3,
+                checkpoint_interval=1_000_000,
+                torch_threads=1,
+            ),
+            "ours",
+        ),
+        Preset(
             "best-c",
             DQNConfig(
                 env_id="mjpath/ArmReach-v0",

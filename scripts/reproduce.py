@@ -79,8 +79,11 @@ EXPERIMENTS = (
     Experiment("A", "CartPole (thesis 3.1)", ("thesis-a", "best-a"), "avg reward 195 after ~100 episodes",
                "greedy mean >= 195 over 100 episodes after <= 150 training episodes", navigation=False,
                min_return=195.0, max_path_ratio=None, trials=100),
-    Experiment("B", "Cubli (thesis 3.2)", ("thesis-b",), "reward rises; some complete turns after ~2000 ep.",
-               "(no target)", navigation=False, max_path_ratio=None),
+    # found = reached y_goal; the speed half of the target (>= 80 % of the scripted controller's)
+    # is measured by scripts/cubli_margin.py --checkpoint (RESULTS.md, section B)
+    Experiment("B", "Cubli (thesis 3.2)", ("thesis-b", "best-b"), "reward rises; some complete turns after ~2000 ep.",
+               ">= 90 % of 3 x 100 greedy episodes reach y_goal, at >= 80 % of the scripted speed",
+               navigation=False, min_found=0.9, max_path_ratio=None, trials=100),
     Experiment("C", "ArmReach (thesis 3.3)", ("thesis-c-t3", "best-c"), "reaches sigma in each episode",
                ">= 99 % success on 1000 random goals", min_found=0.99, max_path_ratio=None),
     Experiment("D1", "UAV D.1 (0.5 m, no obstacles)", ("thesis-d1", "best-d1"), "path found", ">= 99.9 % found",

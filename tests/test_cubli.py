@@ -229,3 +229,34 @@ def test_observe_tip_folds_phi_onto_one_face():
     # the first tip: negative (towards +y) until the apex, then the next face's positive side
     first = r.obs[17:24, 7]
     assert first[0] < -0.1 and first.min() > -math.pi / 4 - 1e-6 and first.max() > 0.1
+
+
+# --- best-b (learning.presets) -------------------------------------------------------
+def test_best_b_keeps_the_thesis_task_and_only_adds_observations():
+    from learning.dqn import max_episode_steps, validate_config
+    from learning.presets import get_preset
+
+    cfg = get_preset("best-b").config
+    assert cfg.env_id == "mjpath/Cubli-v0"
+    assert set(cfg.env_kwargs) == {
+        "observe_set_point",
+        "observe_tip",
+    }  # reward, goal, limit: thesis
+    env = gym.make(cfg.env_id, **cfg.env_kwargs)
+    assert (env.unwrapped.y_goal, env.unwrapped.max_steps) == (2.0, 400)
+    validate_config(cfg, max_episode_steps(env))
+
+
+@pytest.mark.slow
+def test_best_b_learns_to_roll_forward_at_80_percent_of_the_scripted_speed():
+    # ~2 minutes on a quiet core (seed 0 of RESULTS.md's B rows)
+    from learning.cubli_yardstick import compare_to_scripted
+    from learning.dqn import train
+    from learning.evaluate import QPolicy
+    from learning.presets import get_preset
+
+    cfg = get_preset("best-b").config
+    result = train(cfg)
+    out = compare_to_scripted(QPolicy(result.q_network, result.normaliser), cfg.env_kwargs,
+                              trials=20, repeats=1, seed=2024)  # fmt: skip
+    assert out["policy"]["reach_rate"] >= 0.9 and out["speed_ratio"] >= 0.8
