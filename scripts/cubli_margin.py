@@ -6,8 +6,8 @@
 Without ``--checkpoint``: the closed-loop :class:`sim.cubli_scripted.ThresholdController`
 on ``--seeds`` seeded episodes (reach rate, steps and seconds to y_goal, the period
 between brakes, faces per second, distance at the step limit) and the open-loop cycle
-swept over spin/brake lengths (which periods reach y_goal on every seed). With
-``--checkpoint``: the greedy policy and the scripted controller on the same
+swept over spin/brake lengths (which periods reach y_goal on each of ``--sweep-seeds``
+episodes). With ``--checkpoint``: the greedy policy and the scripted controller on the same
 ``--repeats`` x ``--trials`` episodes (:func:`learning.cubli_yardstick.compare_to_scripted`).
 ``--json`` writes the figures. Exit 0; 1 with one line on stderr for an unusable
 checkpoint or a checkpoint of another env; 2 for bad arguments.
@@ -30,7 +30,7 @@ from sim.cubli_scripted import PeriodicController, ThresholdController, rollout
 from sim.envs.cubli import BRAKE
 
 
-def margin(seeds: int, spins: range, brakes: range) -> dict:
+def margin(seeds: int, sweep_seeds: int, spins: range, brakes: range) -> dict:
     """The scripted figures on the thesis task (see the module docstring)."""
     env = gym.make(CUBLI)
     rolls = [rollout(env, ThresholdController(), seed=s) for s in range(seeds)]
@@ -42,14 +42,15 @@ def margin(seeds: int, spins: range, brakes: range) -> dict:
     sweep = []
     for spin in spins:
         for brake in brakes:
-            rs = [rollout(env, PeriodicController(spin, brake), seed=s) for s in range(seeds)]
+            rs = [rollout(env, PeriodicController(spin, brake), seed=s) for s in range(sweep_seeds)]
             ok = [r.steps for r in rs if r.success]
             sweep.append({"spin": spin, "brake": brake, "period": spin + brake,
-                          "reach_rate": len(ok) / seeds, "max_steps": max(ok) if ok else None})  # fmt: skip
+                          "reach_rate": len(ok) / sweep_seeds, "max_steps": max(ok) if ok else None})  # fmt: skip
     reliable = [row for row in sweep if row["reach_rate"] == 1.0]
     fastest = min(reliable, key=lambda row: (row["max_steps"], row["period"])) if reliable else None
     return {
         "seeds": seeds,
+        "sweep_seeds": sweep_seeds,
         "control_dt_s": dt,
         "reach_rate": len(reached) / seeds,
         "steps_to_goal": [min(steps), float(np.mean(steps)), max(steps)] if steps else None,
@@ -65,16 +66,17 @@ def margin(seeds: int, spins: range, brakes: range) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, help="checkpoint.pt of a Cubli DQN")
-    parser.add_argument("--seeds", type=int, default=20, help="scripted: seeded episodes")
+    parser.add_argument("--seeds", type=int, default=100, help="scripted: seeded episodes")
+    parser.add_argument("--sweep-seeds", type=int, default=5, help="open-loop sweep: episodes each")
     parser.add_argument("--trials", type=int, default=100)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0, help="trial seed of the comparison")
     parser.add_argument("--json", type=Path, help="write the figures here")
     args = parser.parse_args(argv)
-    if min(args.seeds, args.trials, args.repeats) < 1:
-        parser.error("--seeds, --trials and --repeats must be >= 1")
+    if min(args.seeds, args.sweep_seeds, args.trials, args.repeats) < 1:
+        parser.error("--seeds, --sweep-seeds, --trials and --repeats must be >= 1")
     if args.checkpoint is None:
-        out = margin(args.seeds, range(12, 19), range(1, 7))
+        out = margin(args.seeds, args.sweep_seeds, range(12, 19), range(1, 7))
         print(json.dumps({k: v for k, v in out.items() if k != "open_loop_sweep"}, indent=1))
     else:
         try:
