@@ -93,13 +93,19 @@ def compare_to_scripted(
     trials: int = 100,
     repeats: int = 3,
     seed: int = 0,
+    scripted: RollReport | None = None,
 ) -> dict[str, Any]:
     """``policy`` on its env and the scripted controller on the thesis env, same trials.
 
-    Returns a JSON-ready dict: both :class:`RollReport` s and ``speed_ratio``.
+    ``scripted``: the controller's report from an earlier call with the same trials
+    (it is rolled again when None). Returns a JSON-ready dict: both
+    :class:`RollReport` s and ``speed_ratio``.
     """
     learned = roll(policy, env_kwargs, trials=trials, repeats=repeats, seed=seed)
-    scripted = roll(ControllerPolicy(), None, trials=trials, repeats=repeats, seed=seed)
+    if scripted is None:
+        scripted = roll(ControllerPolicy(), None, trials=trials, repeats=repeats, seed=seed)
+    elif scripted.episodes != trials * repeats:
+        raise ValueError(f"scripted: {scripted.episodes} episodes, not {trials} x {repeats}")
     return {
         "policy": asdict(learned),
         "scripted": asdict(scripted),

@@ -1,13 +1,13 @@
 """The Cubli margin (issue 18): what the scripted controller achieves, and a checkpoint against it.
 
     python scripts/cubli_margin.py                         # the figures of the env spec
-    python scripts/cubli_margin.py --checkpoint runs/X/checkpoint.pt --trials 100 --repeats 3
+    python scripts/cubli_margin.py --checkpoint runs/X/checkpoint.pt runs/Y/checkpoint.pt --seed 2024
 
 Without ``--checkpoint``: the closed-loop :class:`sim.cubli_scripted.ThresholdController`
 on ``--seeds`` seeded episodes (reach rate, steps and seconds to y_goal, the period
 between brakes, faces per second, distance at the step limit) and the open-loop cycle
 swept over spin/brake lengths (which periods reach y_goal on each of ``--sweep-seeds``
-episodes). With ``--checkpoint``: the greedy policy and the scripted controller on the same
+episodes). With ``--checkpoint``: each greedy policy and the scripted controller on the same
 ``--repeats`` x ``--trials`` episodes (:func:`learning.cubli_yardstick.compare_to_scripted`).
 ``--json`` writes the figures. Exit 0; 1 with one line on stderr for an unusable
 checkpoint or a checkpoint of another env; 2 for bad arguments.
@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 from learning import runs
-from learning.cubli_yardstick import CUBLI, compare_to_scripted
+from learning.cubli_yardstick import CUBLI, ControllerPolicy, compare_to_scripted, roll
 from learning.evaluate import QPolicy
 from sim.cubli_scripted import PeriodicController, ThresholdController, rollout
 from sim.envs.cubli import BRAKE
@@ -65,7 +65,7 @@ def margin(seeds: int, sweep_seeds: int, spins: range, brakes: range) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--checkpoint", type=Path, help="checkpoint.pt of a Cubli DQN")
+    parser.add_argument("--checkpoint", type=Path, nargs="+", help="checkpoint.pt of Cubli DQNs")
     parser.add_argument("--seeds", type=int, default=100, help="scripted: seeded episodes")
     parser.add_argument("--sweep-seeds", type=int, default=5, help="open-loop sweep: episodes each")
     parser.add_argument("--trials", type=int, default=100)
@@ -79,23 +79,29 @@ def main(argv: list[str] | None = None) -> int:
         out = margin(args.seeds, args.sweep_seeds, range(12, 19), range(1, 7))
         print(json.dumps({k: v for k, v in out.items() if k != "open_loop_sweep"}, indent=1))
     else:
-        try:
-            policy, payload = QPolicy.from_checkpoint(str(args.checkpoint))
-            if payload["env_id"] != CUBLI:
-                raise runs.CheckpointError(
-                    f"{args.checkpoint} is a {payload['env_id']} policy, not {CUBLI}"
-                )
-        except (runs.CheckpointError, ValueError, KeyError) as exc:
-            print(f"cubli_margin.py: error: {exc}", file=sys.stderr)
-            return 1
-        out = compare_to_scripted(policy, payload["env_kwargs"], trials=args.trials,
-                                  repeats=args.repeats, seed=args.seed)  # fmt: skip
-        out["checkpoint"] = str(args.checkpoint)
-        p, s = out["policy"], out["scripted"]
-        print(f"policy: reaches y_goal in {p['reach_rate']:.1%} of {p['episodes']} episodes "
-              f"(per repeat {', '.join(f'{x:.0%}' for x in p['reach_rate_per_repeat'])}), "
-              f"{p['mean_time_s']:.2f} s; scripted: {s['reach_rate']:.1%}, {s['mean_time_s']:.2f} s; "
-              f"speed ratio {out['speed_ratio']:.3f}")  # fmt: skip
+        policies = []
+        for path in args.checkpoint:  # all of them first: a bad one fails before any rollout
+            try:
+                policy, payload = QPolicy.from_checkpoint(str(path))
+                if payload["env_id"] != CUBLI:
+                    raise runs.CheckpointError(
+                        f"{path} is a {payload['env_id']} policy, not {CUBLI}"
+                    )
+            except (runs.CheckpointError, ValueError, KeyError) as exc:
+                print(f"cubli_margin.py: error: {exc}", file=sys.stderr)
+                return 1
+            policies.append((path, policy, payload["env_kwargs"]))
+        trials = {"trials": args.trials, "repeats": args.repeats, "seed": args.seed}
+        scripted = roll(ControllerPolicy(), None, **trials)
+        out = {"checkpoints": []}
+        for path, policy, env_kwargs in policies:
+            row = compare_to_scripted(policy, env_kwargs, **trials, scripted=scripted)
+            out["checkpoints"].append({"checkpoint": str(path), **row})
+            p, s = row["policy"], row["scripted"]
+            print(f"{path}: reaches y_goal in {p['reach_rate']:.1%} of {p['episodes']} episodes "
+                  f"(per repeat {', '.join(f'{x:.0%}' for x in p['reach_rate_per_repeat'])}), "
+                  f"{p['mean_time_s']:.2f} s; scripted: {s['reach_rate']:.1%}, {s['mean_time_s']:.2f} s; "
+                  f"speed ratio {row['speed_ratio']:.3f}")  # fmt: skip
     if args.json is not None:
         runs.write_json_atomic(args.json, out)
     return 0
