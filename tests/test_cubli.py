@@ -274,3 +274,42 @@ def test_cubli_margin_cli_refuses_a_missing_checkpoint(tmp_path, capsys):
     assert cli.main(["--checkpoint", str(tmp_path / "nope.pt"), "--json", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nope.pt" in err[0] and not out.exists()
+
+
+# --- wheel shaping (our option; off by default) ---------------------------------------
+def _shaping_terms(**kwargs) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step ``reward_wheel`` and observed wheel speeds ``(T + 1,)`` of one scripted episode."""
+    env = gym.make("mjpath/Cubli-v0", y_goal=0.5, **kwargs)
+    obs, _ = env.reset(seed=0)
+    controller, terms, wheel = ThresholdController(), [], [obs[0]]
+    while True:
+        obs, reward, terminated, truncated, info = env.step(controller(obs))
+        terms.append(info["reward_wheel"])
+        wheel.append(obs[0])
+        assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
+        if terminated or truncated:
+            assert terminated  # reached y_goal: the last potential is 0
+            return np.array(terms), np.array(wheel, np.float64)
+
+
+def test_wheel_shaping_is_off_by_default():
+    terms, _ = _shaping_terms()
+    assert np.all(terms == 0.0)
+
+
+def test_wheel_shaping_telescopes_with_its_discount():
+    gamma = 0.97
+    terms, wheel = _shaping_terms(w_wheel=1.0, shaping_gamma=gamma)
+    phi = np.maximum(0.0, -wheel) / 350.0
+    phi[-1] = 0.0  # terminal
+    np.testing.assert_allclose(terms, gamma * phi[1:] - phi[:-1], atol=1e-5)
+    assert terms.max() > 0.03 and terms.min() < -0.5  # paid while spinning up, charged at the brake
+    discounted = np.sum(terms * gamma ** np.arange(len(terms)))
+    assert discounted == pytest.approx(-phi[0], abs=1e-5)  # = gamma^T Phi_T - Phi_0, Phi_T = 0
+
+
+def test_wheel_shaping_check_sees_a_mismatched_discount():
+    # the sibling: undiscounted shaping (gamma 1) seen by a 0.97 learner does not telescope
+    terms, wheel = _shaping_terms(w_wheel=1.0, shaping_gamma=1.0)
+    discounted = np.sum(terms * 0.97 ** np.arange(len(terms)))
+    assert abs(discounted + max(0.0, -wheel[0]) / 350.0) > 0.05

@@ -55,6 +55,15 @@ Reward (eq. 3.2 with the thesis' final weights, ``info`` terms ``reward_dy``,
 ``reward_vy``, ``reward_psi``): ``w_dy * (y_t - y_{t-1}) + w_vy * v_y - w_psi * |sin psi|``
 with w = (2.0, 1.0, 0.5).
 
+Wheel shaping (our option, ``w_wheel`` > 0; off by default, ``info`` term
+``reward_wheel``, 0 when off): potential-based shaping (Ng et al. 1999)
+``shaping_gamma * Phi(s') - Phi(s)`` with ``Phi = w_wheel * max(0, -omega) / 350 rad/s``,
+the cw wheel speed that a brake turns into a forward tip, and ``Phi = 0`` after a
+terminating step. With ``shaping_gamma`` equal to the learner's discount it leaves the
+optimal policy unchanged; it pays for spinning up cw at once instead of only at the
+tip, which random exploration (a brake in one step of five) never reaches, and it
+pays nothing for the ccw rocking that the thesis saw its agent settle into.
+
 Start: the cube at rest on a face at the origin (keyframe ``rest``), the wheel at
 a speed uniform in [-``reset_noise``, ``reset_noise``] rad/s (1), from
 ``self.np_random``.
@@ -79,7 +88,8 @@ The thesis task therefore stays as it is (y_goal 2 m, 400 steps).
 
 Arguments: ``speed_step`` (50 rad/s), ``control_dt`` (0.05 s = 50 physics steps),
 ``w_dy``, ``w_vy``, ``w_psi``, ``y_goal``, ``y_min``, ``theta_limit``, ``psi_limit``,
-``max_steps``, ``reset_noise``, ``observe_set_point`` (False), ``observe_tip`` (False), ``render_mode`` (None or
+``max_steps``, ``reset_noise``, ``w_wheel`` (0), ``shaping_gamma`` (0.97),
+``observe_set_point`` (False), ``observe_tip`` (False), ``render_mode`` (None or
 ``"rgb_array"``).
 """
 
@@ -132,6 +142,8 @@ class CubliEnv(gym.Env):
         psi_limit: float = 0.1,
         max_steps: int = 400,
         reset_noise: float = 1.0,
+        w_wheel: float = 0.0,
+        shaping_gamma: float = 0.97,
         observe_set_point: bool = False,
         observe_tip: bool = False,
         render_mode: str | None = None,
@@ -149,6 +161,11 @@ class CubliEnv(gym.Env):
         self.theta_limit, self.psi_limit = theta_limit, psi_limit
         self.max_steps, self.reset_noise = max_steps, reset_noise
         self.observe_set_point, self.observe_tip = bool(observe_set_point), bool(observe_tip)
+        if w_wheel < 0 or not 0.0 < shaping_gamma <= 1.0:
+            raise ValueError(
+                f"w_wheel >= 0 and shaping_gamma in (0, 1], got {w_wheel}, {shaping_gamma}"
+            )
+        self.w_wheel, self.shaping_gamma = float(w_wheel), float(shaping_gamma)
         self._speed_act = m.actuator("wheel_speed").id
         self._brake_act = m.actuator("brake").id
         self._wheel_dof = m.joint("wheel").dofadr[0]
@@ -182,6 +199,10 @@ class CubliEnv(gym.Env):
         y, vy = float(qpos[self._pos + 1]), float(qvel[self._vel + 1])
         return self.wheel_speed, y, vy, phi % (2 * math.pi), theta, psi
 
+    def _potential(self, wheel: float) -> float:
+        """The shaping potential of a wheel speed (rad/s); see the module docstring."""
+        return self.w_wheel * max(0.0, -wheel) / self.max_speed
+
     def _obs(self, state: tuple[float, ...]) -> np.ndarray:
         if self.observe_set_point:
             state = (*state, self.direction * self.speed)
@@ -203,7 +224,7 @@ class CubliEnv(gym.Env):
         mujoco.mj_forward(self.model, self.data)
         self.direction, self.speed, self._steps = -1, 0.0, 0
         state = self._state()
-        self._y = state[1]
+        self._y, self._phi = state[1], self._potential(state[0])
         return self._obs(state), {"y": state[1]}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -229,15 +250,18 @@ class CubliEnv(gym.Env):
         state = self._state()
         _, y, vy, _, theta, psi = state
         dy, self._y = y - self._y, y
+        success = y >= self.y_goal
+        failed = abs(theta) > self.theta_limit or abs(psi) > self.psi_limit or y < self.y_min
+        terminated = success or failed
+        potential = 0.0 if terminated else self._potential(state[0])
         terms = {
             "reward_dy": self.w_dy * dy,
             "reward_vy": self.w_vy * vy,
             "reward_psi": -self.w_psi * abs(math.sin(psi)),
+            "reward_wheel": self.shaping_gamma * potential - self._phi,
         }
-        reward = terms["reward_dy"] + terms["reward_vy"] + terms["reward_psi"]
-        success = y >= self.y_goal
-        failed = abs(theta) > self.theta_limit or abs(psi) > self.psi_limit or y < self.y_min
-        terminated = success or failed
+        self._phi = potential
+        reward = sum(terms.values())
         truncated = not terminated and self._steps >= self.max_steps
         info = {"y": y, "is_success": success, "set_point": self.direction * self.speed, **terms}
         return self._obs(state), reward, terminated, truncated, info
