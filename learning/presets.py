@@ -279,8 +279,16 @@ PRESETS: dict[str, Preset] = {
                 # the thesis task and reward; the policy also sees the servo set point and phi
                 # folded onto one face (env options). Seed 0, 100 greedy episodes, time to
                 # y_goal (the scripted controller: 11.3 s): thesis obs 14.2 s, + set point
-                # 14.5 s, + folded phi 12.0 s (RESULTS.md, B)
-                env_kwargs={"observe_set_point": True, "observe_tip": True},
+                # 14.5 s, + folded phi 12.0 s. Seed 1 of that never tipped (it rocked ccw, as
+                # the thesis' agent did); the wheel potential (shaping_gamma = gamma) fixed it
+                # (RESULTS.md, B)
+                env_kwargs={
+                    "observe_set_point": True,
+                    "observe_tip": True,
+                    "observe_y": False,
+                    "w_wheel": 1.0,
+                    "shaping_gamma": 0.97,
+                },
                 total_steps=150_000,
                 hidden=(128, 128),
                 dueling=True,

@@ -238,10 +238,12 @@ def test_best_b_keeps_the_thesis_task_and_only_adds_observations():
 
     cfg = get_preset("best-b").config
     assert cfg.env_id == "mjpath/Cubli-v0"
+    # goal, limit and the thesis reward terms as the thesis has them; the shaping term's
+    # discount is the learner's, so that it leaves the optimal policy alone
     assert set(cfg.env_kwargs) == {
-        "observe_set_point",
-        "observe_tip",
-    }  # reward, goal, limit: thesis
+        "observe_set_point", "observe_tip", "observe_y", "w_wheel", "shaping_gamma"
+    }  # fmt: skip
+    assert cfg.env_kwargs["shaping_gamma"] == cfg.gamma
     env = gym.make(cfg.env_id, **cfg.env_kwargs)
     assert (env.unwrapped.y_goal, env.unwrapped.max_steps) == (2.0, 400)
     validate_config(cfg, max_episode_steps(env))
@@ -313,3 +315,19 @@ def test_wheel_shaping_check_sees_a_mismatched_discount():
     terms, wheel = _shaping_terms(w_wheel=1.0, shaping_gamma=1.0)
     discounted = np.sum(terms * 0.97 ** np.arange(len(terms)))
     assert abs(discounted + max(0.0, -wheel[0]) / 350.0) > 0.05
+
+
+def test_observe_y_false_drops_only_the_distance():
+    plain = gym.make("mjpath/Cubli-v0", observe_tip=True)
+    blind = gym.make("mjpath/Cubli-v0", observe_tip=True, observe_y=False)
+    assert blind.observation_space.shape == (6,)
+    np.testing.assert_array_equal(
+        blind.observation_space.low, np.delete(plain.observation_space.low, 1)
+    )
+    a, _ = plain.reset(seed=2)
+    b, _ = blind.reset(seed=2)
+    for action in [3] * 16 + [2] * 8:
+        a, *_ = plain.step(action)
+        b, *_ = blind.step(action)
+        np.testing.assert_array_equal(np.delete(a, 1), b)
+    assert a[1] > 0.1  # the cube tipped, so the dropped index did change

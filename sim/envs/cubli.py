@@ -46,6 +46,10 @@ the same observation asks for another action than after a ``CW``. ``observe_set_
 (our option, off by default) appends the servo's set point so that the state is Markov.
 ``observe_tip`` (also ours, off by default) appends phi folded onto one face, so that
 "past the apex" is one threshold instead of four angles of the wrapped phi.
+``observe_y=False`` (ours; the thesis observes y) drops index 1, so that every later
+index moves down by one: rolling is the same at every y, and a policy that sees y
+meets values near y_goal only at the end of the episodes it already solves (a greedy
+best-b policy that observed y stopped at 1.95 m, one face short).
 
 Euler angles are z-y-x (yaw psi, pitch theta, roll phi) of the cube's orientation.
 Table 3.2's ranges (y in [0, 2] m, theta in [0, 0.2], psi in [0, 0.1] rad) are the
@@ -89,7 +93,7 @@ The thesis task therefore stays as it is (y_goal 2 m, 400 steps).
 Arguments: ``speed_step`` (50 rad/s), ``control_dt`` (0.05 s = 50 physics steps),
 ``w_dy``, ``w_vy``, ``w_psi``, ``y_goal``, ``y_min``, ``theta_limit``, ``psi_limit``,
 ``max_steps``, ``reset_noise``, ``w_wheel`` (0), ``shaping_gamma`` (0.97),
-``observe_set_point`` (False), ``observe_tip`` (False), ``render_mode`` (None or
+``observe_set_point`` (False), ``observe_tip`` (False), ``observe_y`` (True), ``render_mode`` (None or
 ``"rgb_array"``).
 """
 
@@ -146,6 +150,7 @@ class CubliEnv(gym.Env):
         shaping_gamma: float = 0.97,
         observe_set_point: bool = False,
         observe_tip: bool = False,
+        observe_y: bool = True,
         render_mode: str | None = None,
     ) -> None:
         m = self.model = mujoco.MjModel.from_xml_path(str(model_path("cubli/scene.xml")))
@@ -161,6 +166,7 @@ class CubliEnv(gym.Env):
         self.theta_limit, self.psi_limit = theta_limit, psi_limit
         self.max_steps, self.reset_noise = max_steps, reset_noise
         self.observe_set_point, self.observe_tip = bool(observe_set_point), bool(observe_tip)
+        self.observe_y = bool(observe_y)
         if w_wheel < 0 or not 0.0 < shaping_gamma <= 1.0:
             raise ValueError(
                 f"w_wheel >= 0 and shaping_gamma in (0, 1], got {w_wheel}, {shaping_gamma}"
@@ -181,6 +187,8 @@ class CubliEnv(gym.Env):
             low, high = [*low, -self.max_speed], [*high, self.max_speed]
         if self.observe_tip:
             low, high = [*low, -math.pi / 4], [*high, math.pi / 4]
+        if not self.observe_y:
+            low, high = [low[0], *low[2:]], [high[0], *high[2:]]
         self.observation_space = gym.spaces.Box(
             np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32
         )
@@ -211,6 +219,8 @@ class CubliEnv(gym.Env):
         obs = np.array(state, dtype=np.float32)
         # phi % 2pi can round up to 2pi in float32; the space is [0, 2pi]
         obs[3] = min(obs[3], np.float32(2 * math.pi))
+        if not self.observe_y:
+            obs = np.delete(obs, 1)
         return obs
 
     def reset(
