@@ -82,12 +82,14 @@ The closed-loop ``ThresholdController`` (``SPEED_UP`` until the wheel turns >= 2
 cw, then one ``BRAKE``) tips one face every 16 control steps (0.8 s, 1.25 faces/s,
 0.19 m/s): the servo's torque cap makes the spin-up to ~270 rad/s take 15 steps, and
 that, not the tip (~7 steps, overlapping the next spin-up), sets the pace. It reaches
-y_goal = 2 m in 224-228 steps (11.3 s) on every seed, and 24 faces (3.6 m) within the
+y_goal = 2 m in 226 steps (11.3 s) on each of 100 seeds (224-228 from a wheel start in
++-50 rad/s), and 24 faces (3.6 m) within the
 400-step limit, so the limit leaves 43 % slack: a policy may average up to 28 steps per
 face. The open-loop cycle (``n`` x ``SPEED_UP``, ``b`` x ``BRAKE``) reaches y_goal from
-the default start at periods of 16 steps and more (14 + 2: 225 steps; 13 + b for b <= 4
-and every shorter period do not tip), but it is not robust: from a wheel speed in
-+-50 rad/s a 16 + 2 cycle tips in only 78 % of tries, the threshold controller in 100 %.
+the default start on every seed only with n >= 14 spin steps, so at periods of 16 steps
+and more (14 + 2 and 15 + 1: 225 steps; n <= 13 with any b <= 6 fails on some seed),
+and it is not robust: from a wheel speed in +-50 rad/s a 16 + 2 cycle tips in only
+78 % of tries, the threshold controller in 100 %.
 The thesis task therefore stays as it is (y_goal 2 m, 400 steps).
 
 Arguments: ``speed_step`` (50 rad/s), ``control_dt`` (0.05 s = 50 physics steps),
