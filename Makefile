@@ -28,8 +28,9 @@ browser:
 	    echo "make browser: no chromium, and no root apt-get to install it; the report's browser tests will skip" >&2; \
 	  fi; }
 
+# loadgroup: tests marked xdist_group("ray") share one worker, so one local Ray serves them
 test: setup
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -n 2
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 test-slow: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q -m slow

@@ -115,10 +115,15 @@ def available(env_id: str) -> str | None:
 
 
 def run_cell(
-    cfg: DQNConfig, run_dir: Path, trials: int, repeats: int, eval_seed: int
-) -> dict[str, Any]:
-    """Train ``cfg`` into ``run_dir``, evaluate greedily; the row (also ``run_dir/eval.json``)."""
-    result = train(cfg, run_dir)
+    cfg: DQNConfig, run_dir: Path, trials: int, repeats: int, eval_seed: int,
+    *, resume: bool = False,
+) -> dict[str, Any]:  # fmt: skip
+    """Train ``cfg`` into ``run_dir``, evaluate greedily; the row (also ``run_dir/eval.json``).
+
+    ``resume`` continues from ``run_dir``'s last sync point (a retried sweep task); the
+    row's ``train_wall_time_s`` is then the time of this call only.
+    """
+    result = train(cfg, run_dir, resume=resume)
     load = os.getloadavg()[0]  # 1-min load average at the end of training (2 cores here)
     report = evaluate(cfg.env_id, QPolicy(result.q_network, result.normaliser), trials=trials,
                       repeats=repeats, seed=eval_seed, env_kwargs=cfg.env_kwargs)  # fmt: skip

@@ -4,6 +4,7 @@
     mjpath reproduce                  # full budgets, 3 seeds, 3 x 1000 trials
     mjpath reproduce --only D4-T2 --seeds 0 1 2
     mjpath reproduce --only D1 --publish   # also merge the rows into RESULTS.md
+    mjpath reproduce --ray auto       # the cells as Ray tasks on a cluster (learning.sweep)
 
 For every experiment and preset (thesis and ours) and every seed: train
 (:func:`learning.dqn.train`, run folder under ``--runs``), then the reliability test
@@ -32,9 +33,10 @@ from pathlib import Path
 from typing import Any
 
 from learning import runs
-from learning.experiments import EXPERIMENTS, available, path_figure, quick_config, run_cell
+from learning.experiments import EXPERIMENTS, available, path_figure, quick_config
 from learning.presets import get_preset
 from learning.results_table import publish_section, render_section
+from learning.sweep import Cell, SweepError, progress_printer, run_on_ray, run_serial
 from mjpath.parser import ArgumentParser
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
@@ -66,6 +68,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--merge", action="store_true",
                         help="keep the other experiments of <runs>/reproduce.json (runs in parts)")  # fmt: skip
     parser.add_argument("--presets", nargs="+", help="run only these presets of the experiments")
+    parser.add_argument("--ray", nargs="?", const="local", metavar="auto|ADDRESS",
+                        help="run the cells as Ray tasks: no value = a local Ray on this machine's "
+                             "cores ($RAY_ADDRESS if set), auto/ADDRESS = a cluster's head")  # fmt: skip
+    parser.add_argument("--max-retries", type=bounded_int(100, minimum=0), default=3,
+                        help="with --ray: retries of a cell whose worker died (resumed exactly)")  # fmt: skip
     args = parser.parse_args(argv)
     seeds = args.seeds or ([0] if args.quick else [0, 1, 2])
     trials = args.trials or (100 if args.quick else 1000)
@@ -76,6 +83,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.merge and previous.is_file():
         results = json.loads(previous.read_text())["results"]
     figures = args.runs / "figures"
+    # plan every cell first, so --ray can run them all at once; the table is built after
+    cells: list[Cell] = []
+    planned: list[tuple[Any, str, list[int]]] = []  # (experiment, preset, indices into cells)
     for exp in EXPERIMENTS:
         if args.only and exp.key not in args.only:
             continue
@@ -91,29 +101,40 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 print(f"[{exp.key}] {name}: skipped, {why.splitlines()[0]}", file=sys.stderr)
                 continue
-            rows = []
+            planned.append((exp, name, []))
             for seed in seeds:
                 run_cfg = dataclasses.replace(quick_config(cfg) if args.quick else cfg, seed=seed)
                 if name.startswith("thesis") and args.thesis_fraction != 1.0 and not args.quick:
                     episodes = max(1, round(cfg.total_episodes * args.thesis_fraction))
                     run_cfg = dataclasses.replace(run_cfg, total_episodes=episodes)
-                run_dir = args.runs / f"{exp.key}__{name}__{seed}"
                 exp_trials = min(trials, exp.trials) if exp.trials else trials
-                row = run_cell(run_cfg, run_dir, exp_trials, repeats, args.eval_seed)
-                rows.append(row)
-                print(f"[{exp.key}] {name} seed {seed}: found {row['found_path_rate']:.1%} collisions "
-                      f"{row['collision_rate']:.1%} return {row['mean_return']:.2f} "
-                      f"({row['train_wall_time_s']:.0f} s)", file=sys.stderr)  # fmt: skip
-            results[exp.key][name] = rows
-            figures.mkdir(parents=True, exist_ok=True)
-            seed0 = args.runs / f"{exp.key}__{name}__{seeds[0]}"
-            reward_png = figures / f"{exp.key}__{name}__reward.png"
-            shutil.copyfile(seed0 / "reward.png", reward_png)
-            _add_figure(results[exp.key], reward_png.name)
-            if exp.navigation and name == exp.presets[-1]:
-                path_png = figures / f"{exp.key}__{name}__path.png"
-                if path_figure(cfg, seed0, path_png, args.eval_seed):
-                    _add_figure(results[exp.key], path_png.name)
+                planned[-1][2].append(len(cells))
+                cells.append(Cell(exp.key, name, seed, run_cfg, args.runs / f"{exp.key}__{name}__{seed}",
+                                  exp_trials, repeats, args.eval_seed))  # fmt: skip
+    on_row = progress_printer(cells, "reproduce")
+    try:
+        if args.ray is None:
+            rows = run_serial(cells, on_row)
+        else:
+            rows = (
+                run_on_ray(cells, args.ray, max_retries=args.max_retries, on_row=on_row)
+                if cells
+                else []
+            )
+    except SweepError as exc:
+        print(f"mjpath reproduce: error: {exc}", file=sys.stderr)
+        return 1
+    for exp, name, indices in planned:
+        results[exp.key][name] = [rows[i] for i in indices]
+        figures.mkdir(parents=True, exist_ok=True)
+        seed0 = cells[indices[0]].run_dir
+        reward_png = figures / f"{exp.key}__{name}__reward.png"
+        shutil.copyfile(seed0 / "reward.png", reward_png)
+        _add_figure(results[exp.key], reward_png.name)
+        if exp.navigation and name == exp.presets[-1]:
+            path_png = figures / f"{exp.key}__{name}__path.png"
+            if path_figure(get_preset(name).config, seed0, path_png, args.eval_seed):
+                _add_figure(results[exp.key], path_png.name)
     seconds = time.perf_counter() - t0
     header = {"quick": args.quick, "date": time.strftime("%Y-%m-%d"), "seconds": seconds, "seeds": seeds,
               "trials": trials, "repeats": repeats, "eval_seed": args.eval_seed,

@@ -3,6 +3,7 @@
     mjpath train --env mjpath/UavGrid-D4-v0 --preset best-d4 --seed 0
     mjpath train --preset thesis-d1 --episodes 500 --set learning_rate=5e-4
     mjpath train --out runs/x --resume        # continue a killed run
+    mjpath train --preset-file runs/tune/best.json   # a preset file (mjpath tune)
 
 The run folder (``runs/<env>__dqn__<seed>__<time>/`` or ``--out``) gets
 config.json, metrics.csv, checkpoint.safetensors, resume.safetensors, reward.png and, at the end,
@@ -25,6 +26,7 @@ from learning import runs
 from learning.dqn import train
 from learning.dqn_config import DQNConfig, config_from_dict
 from learning.evaluate import QPolicy, evaluate
+from learning.preset_file import load_preset_file
 from learning.presets import PRESETS, apply_overrides, get_preset
 from mjpath.parser import ArgumentParser
 from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_STEPS, MAX_TRIALS, bounded_int
@@ -32,7 +34,9 @@ from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_STEPS, MAX_TRIALS, bounded
 
 def build_config(args: argparse.Namespace) -> DQNConfig:
     """The config a command line asks for (preset, then --env/--seed/budget, then --set)."""
-    cfg = get_preset(args.preset).config
+    cfg = (
+        load_preset_file(args.preset_file) if args.preset_file else get_preset(args.preset)
+    ).config
     if args.env and args.env != cfg.env_id:
         # a preset's env kwargs belong to its env; another env starts from its defaults
         if cfg.env_kwargs:
@@ -53,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", help="gymnasium id (default: the preset's)")
     parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
+    parser.add_argument("--preset-file", type=Path, help="a preset JSON (mjpath tune's best.json)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--out", type=Path, help="run folder (default runs/<env>__dqn__<seed>__<time>)"

@@ -1,0 +1,174 @@
+"""Grids on Ray: the same bytes as the serial path, a killed worker resumed exactly, a Tune
+search whose best configuration trains from its preset file, bad grids refused up front.
+
+One local Ray with 2 CPUs serves the module (``xdist_group``: one worker runs it all, so
+the ~10-20 s start-up is paid once). Cells are tiny D1/D2 trainings (1200 env steps, a
+sync point every 300).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from learning import runs  # noqa: E402
+from learning.preset_file import load_preset_file  # noqa: E402
+from learning.sweep import SweepError, grid_cells, init_ray, load_grid, run_on_ray, run_serial  # noqa: E402
+from learning.tune import Search, run_search, write_best  # noqa: E402
+from mjpath.cli import main as mjpath  # noqa: E402
+
+pytestmark = pytest.mark.xdist_group("ray")
+
+TINY = {"total_steps": 1200, "total_episodes": None, "learning_starts": 100, "checkpoint_interval": 300,
+        "buffer_size": 2000, "batch_size": 32, "hidden": [32, 32], "torch_threads": 1}  # fmt: skip
+GRID = {"presets": ["best-d1", "best-d2"], "seeds": [0, 1], "variants": [TINY], "trials": 5}
+#: row fields that depend on the machine or the attempt, not on the training
+CLOCK = {
+    "train_wall_time_s",
+    "load_average",
+    "run_dir",
+    "seconds",
+    "attempts",
+    "worker_pid",
+    "resumed",
+}
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    if ray.is_initialized():
+        ray.shutdown()
+    init_ray(None, num_cpus=2)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    """The grid run in this process, one cell after another: the reference."""
+    root = tmp_path_factory.mktemp("serial")
+    cells = grid_cells(GRID, root)
+    return cells, run_serial(cells)
+
+
+def _same(row: dict) -> str:
+    """The row without clock fields, as JSON text (NaN == NaN there)."""
+    return json.dumps({k: v for k, v in row.items() if k not in CLOCK}, sort_keys=True)
+
+
+def _files(run_dir: Path) -> tuple[bytes, bytes]:
+    return (run_dir / "metrics.csv").read_bytes(), (run_dir / runs.CHECKPOINT_NAME).read_bytes()
+
+
+def test_a_grid_on_ray_returns_what_the_serial_run_measured(local_ray, serial, tmp_path):
+    cells, reference = serial
+    on_ray = grid_cells(GRID, tmp_path)
+    seen: list[int] = []
+    rows = run_on_ray(on_ray, max_retries=0, on_row=lambda i, row: seen.append(i))
+    assert sorted(seen) == [0, 1, 2, 3]  # progress over every finished task
+    assert [_same(r) for r in rows] == [_same(r) for r in reference]
+    for a, b in zip(cells, on_ray, strict=True):
+        assert _files(a.run_dir) == _files(b.run_dir), a.label
+    assert {r["worker_pid"] for r in rows} != {os.getpid()}  # they ran in Ray workers
+    # the comparison can fail: another seed gives other bytes
+    assert _files(cells[0].run_dir) != _files(cells[1].run_dir)
+    assert _same(reference[0]) != _same(reference[1])
+
+
+def test_a_killed_worker_is_retried_and_resumes_to_the_same_bytes(local_ray, serial, tmp_path):
+    cells, reference = serial
+    cell = grid_cells({**GRID, "presets": ["best-d1"], "seeds": [0]}, tmp_path)[0]
+    out: dict = {}
+    thread = threading.Thread(target=lambda: out.update(rows=run_on_ray([cell], max_retries=2)))
+    thread.start()
+    attempts, resume = cell.run_dir / "attempts.json", cell.run_dir / runs.RESUME_NAME
+    deadline = time.monotonic() + 120
+    while not (attempts.is_file() and resume.is_file()) and time.monotonic() < deadline:
+        time.sleep(0.02)  # past the first sync point
+    assert resume.is_file(), "the cell never reached a sync point"
+    killed = json.loads(attempts.read_text())["pids"][0]  # the pid the task reported
+    os.kill(killed, signal.SIGKILL)
+    steps_at_kill = runs.load_policy_checkpoint(cell.run_dir / runs.CHECKPOINT_NAME)[2]["steps"]
+    thread.join(timeout=180)
+    row = out["rows"][0]
+    assert row["attempts"] == 2 and row["resumed"] and row["worker_pid"] != killed
+    assert json.loads(attempts.read_text())["pids"] == [killed, row["worker_pid"]]
+    assert 0 < steps_at_kill < row["train_steps"]  # killed mid-training, after a sync point
+    assert _files(cell.run_dir) == _files(cells[0].run_dir)  # == the uninterrupted run
+    assert _same(row) == _same(reference[0])
+
+
+def test_a_tune_search_writes_a_preset_file_that_train_reproduces(local_ray, tmp_path):
+    space = {"learning_rate": ("loguniform", [1e-4, 3e-3]), "gamma": ("uniform", [0.5, 0.95])}
+    fixed = tuple(
+        f"{k}={json.dumps(v)}"
+        for k, v in TINY.items()
+        if k not in ("total_steps", "checkpoint_interval")
+    )
+    search = Search("best-d1", space, samples=4, out=tmp_path / "tune", steps=600, eval_every=200,
+                    eval_trials=3, overrides=fixed)  # fmt: skip
+    summary = run_search(search)
+    assert len(summary["trials"]) == 4 and all(t["error"] is None for t in summary["trials"])
+    assert len({t["params"]["learning_rate"] for t in summary["trials"]}) == 4  # drawn per trial
+    best = tmp_path / "best.json"
+    write_best(search, summary, best)
+    preset = load_preset_file(best)
+    assert preset.config.learning_rate == summary["best"]["params"]["learning_rate"]
+    run = tmp_path / "train"
+    argv = [
+        "train",
+        "--preset-file",
+        str(best),
+        "--out",
+        str(run),
+        "--eval-trials",
+        "0",
+        "--no-progress",
+    ]
+    assert mjpath(argv) == 0
+    # the preset file is the whole trial: training from it gives the trial's final checkpoint
+    trial = Path(summary["best"]["checkpoint"])
+    assert (run / runs.CHECKPOINT_NAME).read_bytes() == (trial / runs.CHECKPOINT_NAME).read_bytes()
+    assert tune_restorable(tmp_path / "tune" / "tune")
+
+
+def tune_restorable(path: Path) -> bool:
+    from ray import tune
+
+    return tune.Tuner.can_restore(str(path))
+
+
+@pytest.mark.parametrize(
+    ("grid", "word"),
+    [
+        ({"presets": ["best-zz"]}, "best-zz"),
+        ({"presets": ["best-d1"], "variants": [{"learning_rat": 1e-3}]}, "learning_rat"),
+        ({"presets": ["best-d1"], "variants": [{"gamma": 2.0}]}, "gamma"),
+        ({"presets": ["best-d1"], "variants": [{"env_id": "mjpath/Nope-v0"}]}, "Nope"),
+        ({"presets": ["best-d1"], "seed": [0]}, "seed"),
+        ({"experiments": ["D9"]}, "D9"),
+        ({"presets": ["best-d1"], "seeds": [0.5]}, "seeds"),
+    ],
+    ids=["preset", "field", "value", "env", "grid-key", "experiment", "seeds"],
+)
+def test_a_bad_grid_fails_in_one_line_before_ray_starts(grid, word, tmp_path, monkeypatch):
+    import learning.sweep
+
+    def no_ray(*_a, **_k):
+        raise AssertionError("Ray was started for a bad grid")
+
+    monkeypatch.setattr(learning.sweep, "init_ray", no_ray)
+    path = tmp_path / "grid.json"
+    path.write_text(json.dumps(grid))
+    with pytest.raises(SweepError, match=word) as info:
+        load_grid(path, tmp_path / "runs")
+    assert str(path) in str(info.value) and "\n" not in str(info.value)
+    assert not (tmp_path / "runs").exists()
