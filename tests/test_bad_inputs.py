@@ -329,6 +329,49 @@ CASES = [
         "trials",
     ),
     ("convert-without-trust", ["convert", "{bad}", "{out}"], {"bad": "evil"}, "trust"),
+    # sweeps and searches: refused before Ray starts or any cell trains
+    (
+        "sweep-unknown-preset",
+        ["sweep", "--grid", "{bad}", "--runs", "{out}"],
+        {"bad": '{"presets": ["best-zz"]}'},
+        "best-zz",
+    ),
+    (
+        "sweep-unknown-field",
+        ["sweep", "--grid", "{bad}", "--runs", "{out}"],
+        {"bad": '{"presets": ["best-d1"], "variants": [{"learning_rat": 0.1}]}'},
+        "learning_rat",
+    ),
+    (
+        "sweep-unknown-env",
+        ["sweep", "--grid", "{bad}", "--runs", "{out}"],
+        {"bad": '{"presets": ["best-d1"], "variants": [{"env_id": "mjpath/Nope-v0"}]}'},
+        "Nope",
+    ),
+    (
+        "sweep-random-bytes",
+        ["sweep", "--grid", "{bad}", "--runs", "{out}"],
+        {"bad": os.urandom(64)},
+        "bad",
+    ),
+    (
+        "tune-unknown-kind",
+        ["tune", "--preset", "best-d1", "--space", "{bad}", "--out", "{out}"],
+        {"bad": '{"gamma": {"normal": [0, 1]}}'},
+        "gamma",
+    ),
+    (
+        "tune-impossible-value",
+        ["tune", "--preset", "best-d1", "--space", "{bad}", "--out", "{out}"],
+        {"bad": '{"tau": {"uniform": [0.5, 2.0]}}'},
+        "tau",
+    ),
+    (
+        "train-bad-preset-file",
+        ["train", "--preset-file", "{bad}", "--out", "{out}"],
+        {"bad": '{"format": "mjpath-preset-v1", "config": {"gamma": "high"}}'},
+        "gamma",
+    ),
     ("unknown-verb", ["fly"], {}, "fly"),
 ]
 
@@ -439,5 +482,5 @@ def test_bad_environment_variables(env, argv, word, files, tmp_path):
 def test_the_cases_cover_every_cli():
     verbs = {c[1][0] for c in CASES}
     assert {"scene", "plan", "replay", "render", "train", "evaluate", "movingai", "imitate", "imitate-uav",
-            "reproduce", "convert"} <= verbs  # fmt: skip
+            "reproduce", "convert", "sweep", "tune"} <= verbs  # fmt: skip
     assert len(CASES) >= 30
