@@ -146,6 +146,25 @@ def tune_restorable(path: Path) -> bool:
     return tune.Tuner.can_restore(str(path))
 
 
+def test_reproduce_on_ray_writes_the_serial_reproduce_json_and_table(local_ray, tmp_path):
+    from mjpath.commands import reproduce
+
+    args = ["--quick", "--only", "D1", "--presets", "best-d1", "--seeds", "11", "--trials", "5"]
+    out = {}
+    for name, extra in (("serial", []), ("ray", ["--ray"])):
+        assert reproduce.main([*args, *extra, "--runs", str(tmp_path / name)]) == 0
+        out[name] = json.loads((tmp_path / name / "reproduce.json").read_text())
+        table = (tmp_path / name / "RESULTS.md").read_text()
+        out[name + "_rows"] = [x for x in table.splitlines() if x.startswith("| D1 |")]
+    rows = {k: out[k]["results"]["D1"]["best-d1"] for k in ("serial", "ray")}
+    assert [_same(r) for r in rows["ray"]] == [_same(r) for r in rows["serial"]]
+    assert out["ray"]["results"]["D1"]["_figures"] == out["serial"]["results"]["D1"]["_figures"]
+    # the table's measured columns agree; only the wall time and load columns may differ
+    strip = lambda row: row.split(" | ")[:9]  # noqa: E731
+    assert [strip(r) for r in out["ray_rows"]] == [strip(r) for r in out["serial_rows"]]
+    assert rows["ray"][0]["worker_pid"] != os.getpid()
+
+
 @pytest.mark.parametrize(
     ("grid", "word"),
     [
