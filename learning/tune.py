@@ -46,6 +46,10 @@ KINDS = {"uniform": 2, "loguniform": 2, "randint": 2, "choice": None}
 METRIC = "found_rate"
 
 
+class TuneInterrupted(SweepError):
+    """The search was stopped (Ctrl-C) before every trial ended; ``Tuner.restore`` resumes it."""
+
+
 @dataclass(frozen=True)
 class Search:
     """One search: the preset, what is drawn, the evaluation, the budgets."""
@@ -159,7 +163,8 @@ def _run_trial(cfg, run_dir: Path, eval_trials: int, eval_seed: int) -> None:
         ev = evaluate(cfg.env_id, policy, trials=eval_trials, repeats=1, seed=eval_seed,
                       env_kwargs=cfg.env_kwargs)  # fmt: skip
         metrics = {METRIC: ev.found_path_rate, "collision_rate": ev.collision_rate,
-                   "mean_return": ev.mean_return, "env_steps": step, "final": final}  # fmt: skip
+                   "mean_return": ev.mean_return, "env_steps": step, "final": final,
+                   "pid": os.getpid(), "resumed": checkpoint is not None}  # fmt: skip
         tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(run_dir)))
 
     result = train(cfg, run_dir, resume=checkpoint is not None, on_sync=report)
@@ -178,6 +183,8 @@ def run_search(
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.basic_variant import BasicVariantGenerator
+
+    from learning.tune_callbacks import ENDED_NAME, EndedTrials, ended_trials
 
     base = search.base_config()
     cfg = config_from_dict(base)
@@ -205,11 +212,16 @@ def run_search(
                 name=search.name, storage_path=str(search.out.resolve()), verbose=0,
                 failure_config=tune.FailureConfig(max_failures=search.max_failures),
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=1),
+                callbacks=[EndedTrials(str(path / ENDED_NAME))],
             ),
         )  # fmt: skip
     # one snapshot per report is what we ask for (num_to_keep=1); Tune's advice is noise here
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     grid = tuner.fit()
+    ended = ended_trials(path / ENDED_NAME)
+    started = [r.metrics.get("trial_id") for r in grid if r.metrics]
+    if len(grid) < search.samples or any(t not in ended for t in started):  # Tune caught a SIGINT
+        raise TuneInterrupted(f"search interrupted; its state is in {path}: resume with --resume")
     trials = []
     for result in grid:
         m = result.metrics or {}

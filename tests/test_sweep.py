@@ -191,3 +191,43 @@ def test_a_bad_grid_fails_in_one_line_before_ray_starts(grid, word, tmp_path, mo
         load_grid(path, tmp_path / "runs")
     assert str(path) in str(info.value) and "\n" not in str(info.value)
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.slow
+def test_a_killed_tune_trial_restarts_from_its_checkpoint_to_the_same_bytes(local_ray, tmp_path):
+    """FailureConfig: the trial's actor is killed mid-run (the pid it reports); Tune restarts
+    it from its last checkpoint and it ends where an uninterrupted run ends, byte for byte."""
+    from learning.dqn import train
+    from learning.tune import trial_config
+
+    fixed = tuple(
+        f"{k}={json.dumps(v)}"
+        for k, v in TINY.items()
+        if k not in ("total_steps", "checkpoint_interval")
+    )
+    search = Search("best-d1", {"learning_rate": ("loguniform", [1e-4, 3e-3])}, samples=2,
+                    out=tmp_path / "tune", steps=2400, eval_every=300, eval_trials=3, overrides=fixed)  # fmt: skip
+    out: dict = {}
+    thread = threading.Thread(target=lambda: out.update(summary=run_search(search)))
+    thread.start()
+    killed, deadline = None, time.monotonic() + 300
+    while killed is None and time.monotonic() < deadline:
+        for path in (tmp_path / "tune" / "tune").glob("*/result.json"):
+            reports = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+            if reports and 0 < reports[-1]["env_steps"] < 1200:
+                killed = reports[-1]["pid"]
+                os.kill(killed, signal.SIGKILL)
+                break
+        time.sleep(0.05)
+    thread.join(timeout=300)
+    assert killed is not None, "no trial reported in time"
+    summary = out["summary"]
+    assert all(t["final"] and t["error"] is None for t in summary["trials"])
+    resumed = 0
+    for path in (tmp_path / "tune" / "tune").glob("*/result.json"):
+        reports = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+        resumed += any(r["resumed"] for r in reports)
+    assert resumed == 1  # the killed trial, and only it, came back from a checkpoint
+    for trial in summary["trials"]:
+        train(trial_config(search.base_config(), trial["params"]), tmp_path / "ref")
+        assert _files(tmp_path / "ref") == _files(Path(trial["checkpoint"]))

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from learning.presets import PRESETS
 from learning.sweep import SweepError
-from learning.tune import Search, load_space, run_search, write_best
+from learning.tune import Search, TuneInterrupted, load_space, run_search, write_best
 from mjpath.parser import ArgumentParser
 from sim.limits import MAX_STEPS, MAX_TRIALS, bounded_int
 
@@ -58,6 +58,9 @@ def main(argv: list[str] | None = None) -> int:
         summary = run_search(search, args.ray, resume=args.resume)
         best_path = args.best or args.out / "best.json"
         preset = write_best(search, summary, best_path)
+    except TuneInterrupted as exc:
+        print(f"mjpath tune: {exc}", file=sys.stderr)
+        return 130
     except SweepError as exc:
         print(f"mjpath tune: error: {exc}", file=sys.stderr)
         return 1
