@@ -231,3 +231,34 @@ def test_a_killed_tune_trial_restarts_from_its_checkpoint_to_the_same_bytes(loca
     for trial in summary["trials"]:
         train(trial_config(search.base_config(), trial["params"]), tmp_path / "ref")
         assert _files(tmp_path / "ref") == _files(Path(trial["checkpoint"]))
+
+
+@pytest.mark.slow
+def test_an_interrupted_search_says_so_and_resumes_with_tuner_restore(tmp_path):
+    """Ctrl-C (SIGINT) after the first reports: exit 130, no best.json; ``--resume``
+    (``Tuner.restore``) finishes every trial from where it stopped."""
+    import subprocess
+    import sys
+
+    space = tmp_path / "space.json"
+    space.write_text('{"learning_rate": {"loguniform": [1e-4, 3e-3]}}')
+    fixed = [x for k, v in TINY.items() if k not in ("total_steps", "checkpoint_interval")
+             for x in ("--set", f"{k}={json.dumps(v)}")]  # fmt: skip
+    argv = [sys.executable, "-m", "mjpath", "tune", "--preset", "best-d1", "--space", str(space),
+            "--samples", "3", "--steps", "2400", "--eval-every", "300", "--eval-trials", "3",
+            "--out", str(tmp_path / "tune"), "--ray", *fixed]  # fmt: skip
+    first = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not any(
+        p.stat().st_size for p in (tmp_path / "tune" / "tune").glob("*/result.json")
+    ):
+        time.sleep(0.1)
+    first.send_signal(signal.SIGINT)
+    _, err = first.communicate(timeout=120)
+    assert first.returncode == 130 and "resume with --resume" in err
+    assert not (tmp_path / "tune" / "best.json").exists()
+    second = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=600)
+    assert second.returncode == 0, second.stderr[-2000:]
+    summary = json.loads((tmp_path / "tune" / "tune" / "search.json").read_text())
+    assert len(summary["trials"]) == 3 and all(t["final"] for t in summary["trials"])
+    assert load_preset_file(tmp_path / "tune" / "best.json").config.total_steps == 2400
