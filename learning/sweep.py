@@ -231,7 +231,8 @@ def init_ray(address: str | None, num_cpus: int | None = None) -> Any:
         return ray
     kwargs: dict[str, Any] = {"include_dashboard": False, "logging_level": "WARNING"}
     if address in (None, "local") and not os.environ.get("RAY_ADDRESS"):
-        kwargs["num_cpus"] = num_cpus
+        # "local": a new instance even when `ray start` left one running on this machine
+        kwargs.update(address="local", num_cpus=num_cpus)
     else:
         kwargs["address"] = None if address in (None, "local") else address
     try:
