@@ -5,6 +5,7 @@
     mjpath train --out runs/x --resume        # continue a killed run
     mjpath train --algo bc|dagger|dqn --env mjpath/GridNav-v0 [...]       # train_gridnav.py
     mjpath train --algo bc|dagger --env mjpath/UavSensor-v0|mjpath/UavGrid-D4-v0 [...]  # train_uav.py
+    mjpath train --preset-file runs/tune/best.json   # a preset file (mjpath tune)
 
 ``--algo dqn`` (the default) on any env but GridNav is the preset path below.
 ``--env mjpath/GridNav-v0`` (any algo) and ``--algo bc|dagger`` on the UAV go to
@@ -34,6 +35,7 @@ from learning import runs
 from learning.dqn import train
 from learning.dqn_config import DQNConfig, config_from_dict
 from learning.evaluate import QPolicy, evaluate
+from learning.preset_file import load_preset_file
 from learning.presets import PRESETS, apply_overrides, get_preset
 from mjpath.parser import ArgumentParser
 from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_STEPS, MAX_TRIALS, bounded_int
@@ -41,7 +43,9 @@ from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_STEPS, MAX_TRIALS, bounded
 
 def build_config(args: argparse.Namespace) -> DQNConfig:
     """The config a command line asks for (preset, then --env/--seed/budget, then --set)."""
-    cfg = get_preset(args.preset).config
+    cfg = (
+        load_preset_file(args.preset_file) if args.preset_file else get_preset(args.preset)
+    ).config
     if args.env and args.env != cfg.env_id:
         # a preset's env kwargs belong to its env; another env starts from its defaults
         if cfg.env_kwargs:
@@ -103,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="bc/dagger: on mjpath/GridNav-v0 or the UAV envs (see above)")  # fmt: skip
     parser.add_argument("--env", help="gymnasium id (default: the preset's)")
     parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
+    parser.add_argument("--preset-file", type=Path, help="a preset JSON (mjpath tune's best.json)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--out", type=Path, help="run folder (default runs/<env>__dqn__<seed>__<time>)"
