@@ -224,3 +224,21 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
     for ok, message in checks:
         if not ok:
             raise ValueError(message)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named configuration with where it comes from.
+
+    Attributes:
+        name: preset id (``thesis-d1``, ``best-d4``, ...).
+        config: the full DQN configuration (env id and kwargs included).
+        source: "thesis table 3.9", "ours", ...
+        thesis_result: the figure the thesis reports for this setting (for RESULTS.md).
+    """
+
+    name: str
+    config: DQNConfig
+    source: str
+    thesis_result: str = ""
+    notes: str = ""
