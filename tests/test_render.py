@@ -218,3 +218,30 @@ def test_plot_path_3d_writes_png(tmp_path, case):
     scene, path, _ = case
     out = plot_path_3d(scene, {"hand": path}, tmp_path / "plot.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@needs_gl
+def test_render_cli_films_a_policy_of_an_env_without_a_uav_scene(tmp_path, capsys):
+    # the Cubli, the arm, the cart-pole: a checkpoint is filmed through the env's own render()
+    import dataclasses
+
+    import imageio.v2 as iio
+
+    from learning.dqn import train
+    from learning.presets import get_preset
+    from mjpath.commands import render as cli
+
+    cfg = dataclasses.replace(get_preset("thesis-a").config, total_steps=300, total_episodes=None,
+                              learning_starts=100, checkpoint_interval=300, hidden=(8,))  # fmt: skip
+    train(cfg, tmp_path / "run")
+    out = tmp_path / "cartpole.mp4"
+    argv = ["--checkpoint", str(tmp_path / "run" / "checkpoint.safetensors"), "--episodes", "2",
+            "--fps", "10", "--out", str(out)]  # fmt: skip
+    assert cli.main(argv) == 0
+    steps = [
+        int(x.split()[2]) for x in capsys.readouterr().err.splitlines() if x.startswith("episode ")
+    ]
+    assert len(steps) == 2 and all(s > 0 for s in steps)
+    frames = [f for f in iio.get_reader(out)]  # (list() asks the reader for an infinite length)
+    assert len(frames) == sum(steps)  # one frame per step of each episode
+    assert frames[0].ndim == 3 and frames[0].std() > 1.0  # not blank

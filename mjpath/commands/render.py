@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -53,6 +54,42 @@ def plan_for_compare(name: str, scene: Scene, world: World, seed: int = 0) -> np
     return result.path
 
 
+def record_env_frames(policy: Any, env_id: str, env_kwargs: dict, args: argparse.Namespace) -> str:
+    """Greedy episodes of ``policy`` filmed through the env's own ``render()`` (rgb_array).
+
+    For envs without a UAV scene: the Cubli rolling, the arm reaching, the cart-pole.
+    Frames come at the env's own render size and camera (``--width``/``--height``
+    apply to UAV flights). One caption per frame names the episode, step and return.
+    Returns a summary line.
+    """
+    from learning.dqn import make_env
+    from learning.evaluate import trial_seeds
+    from sim.captions import draw_caption
+    from sim.video import VideoWriter
+
+    env = make_env(env_id, {**env_kwargs, "render_mode": "rgb_array"})
+    writer = VideoWriter(args.out, args.fps)
+    try:
+        for k, seed in enumerate(trial_seeds(args.seed, 0, args.episodes)):
+            obs, info = env.reset(seed=int(seed))
+            policy.reset(0, env, obs, info)
+            done, step, ret = False, 0, 0.0
+            while not done:
+                frame = np.ascontiguousarray(env.render())
+                draw_caption(frame, f"{policy.name} ep {k}  step {step}  return {ret:.1f}")
+                writer.append(frame)
+                action = int(policy.act(np.asarray(obs, np.float32)[None], np.array([0]))[0])
+                obs, reward, terminated, truncated, info = env.step(action)
+                ret += float(reward)
+                done, step = terminated or truncated, step + 1
+            verdict = "success" if info.get("is_success") else "no success"
+            print(f"episode {k}: {step} steps, return {ret:.1f}, {verdict}", file=sys.stderr)
+    finally:
+        env.close()
+    out = writer.close()
+    return f"{out}: {writer.frames} frames @ {args.fps} fps"
+
+
 def record_policy(args: argparse.Namespace) -> int:
     """``--checkpoint``: fly ``--episodes`` greedy episodes of a trained policy into one video."""
     import gymnasium as gym
@@ -70,8 +107,10 @@ def record_policy(args: argparse.Namespace) -> int:
         env = make_env(env_id, env_kwargs)
         check_fits(payload, env, env_id)
         if not hasattr(getattr(env.unwrapped, "task", None), "scene"):
-            env.close()
-            raise ValueError(f"--checkpoint recording needs a UAV env, not {env_id}")
+            env.close()  # not a UAV scene to fly: film the env's own frames (Cubli, arm, cart-pole)
+            info = record_env_frames(policy, env_id, env_kwargs, args)
+            print(f"wrote {info}")
+            return 0
         seeds = trial_seeds(args.seed, 0, args.episodes)
         trials = run_trials(env_id, policy, seeds, env_kwargs=env_kwargs, record_waypoints=True)
         episodes, world = [], None
