@@ -239,6 +239,37 @@ class ArmWorld:
             best = min(best, dist)
         return float(best)
 
+    @property
+    def arm_geoms(self) -> np.ndarray:
+        """Geom ids of the arm's collision geoms."""
+        return self._arm_geoms.copy()
+
+    @property
+    def box_geoms(self) -> np.ndarray:
+        """Geom ids holding :attr:`boxes`, in order."""
+        return self._slots.boxes[: len(self._boxes)].copy()
+
+    def clearance_boxes(
+        self, q: np.ndarray, distmax: float, pairs: list[tuple[int, int]] | None = None
+    ) -> float:
+        """Smallest signed distance (m) from the arm to the boxes at ``q`` (rad), capped at ``distmax``.
+
+        ``pairs``: (arm geom, box geom) ids to look at (:meth:`box_pairs` when None). ``mj_geomDistance``, negative in penetration.
+        """
+        self._set_q(q)
+        if pairs is None:
+            pairs = self.box_pairs()
+        m, d, best = self._model, self._data, float(distmax)
+        for a, b in pairs:
+            dist = mujoco.mj_geomDistance(m, d, a, b, best, None)
+            if dist < best:
+                best = dist
+        return best
+
+    def box_pairs(self) -> list[tuple[int, int]]:
+        """(arm geom, box geom) id pairs, as plain ints (a tight loop iterates them)."""
+        return [(int(a), int(b)) for a in self._arm_geoms for b in self.box_geoms]
+
     # ------------------------------------------------------------------ sampling and IK
     def sample_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """``(3,)`` collision-free joint angles (rad), uniform within the limits.

@@ -19,6 +19,15 @@ to the set of points within ``sigma`` of a goal (a compiled multi-source breadth
 search, ~14 ms on the full lattice): the yardstick of ArmReach's optimal path
 length (:meth:`ArmLattice.steps_to_goal`, ``ArmReachEnv.optimal_steps``) and the
 geodesic potential of :class:`learning.shaping.ArmGeodesicProgress`.
+
+**Among boxes** (an :class:`ArmWorld` holding boxes; issue 14) the yaw no longer
+drops out. The floor and self contacts still come from the yaw-0 plane; the boxes are
+answered per point and per edge by :mod:`sim.arm_sweep`: a point is free when its
+MuJoCo clearance to the boxes is positive, and an edge (a move) is legal only when
+its whole swept motion is certified free (clearance certificate with a displacement
+bound, never sampled). :attr:`ArmLattice.legal` holds the legal moves and the search
+follows it. Building it costs ~1-3 s at delta 0.05 with three boxes (most points
+are settled by a NumPy lower bound; MuJoCo answers the ones near a box).
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from sim import arm_sweep
 from sim.arm import ArmWorld
 
 #: Joint increments of the eight ArmReach actions, in units of delta (thesis table 3.3).
@@ -36,23 +46,30 @@ MOVES = np.array(
 
 
 class ArmLattice:
-    """Lattice ``home + delta * k`` within the limits of an obstacle-free :class:`ArmWorld`.
+    """Lattice ``origin + delta * k`` within the limits of an :class:`ArmWorld`.
+
+    Args:
+        arm: the geometry; its boxes (if any) are modelled, see the module doc.
+        delta: joint increment (rad).
+        origin: ``(3,)`` joint angles (rad) of offset 0; the ``home`` keyframe when None.
 
     Attributes:
-        home: ``(3,)`` joint angles (rad) of lattice offset 0.
+        home: ``(3,)`` joint angles (rad) of lattice offset 0 (the origin).
         delta: joint increment (rad).
         low: ``(3,)`` integer offset of index 0 on each axis (negative).
         shape: points per axis (yaw, shoulder, elbow).
         free: bool ``shape``, no contact at the point.
         ee: float ``(*shape, 3)`` end-effector positions (m).
+        legal: bool ``(*shape, 8)`` the :data:`MOVES` allowed from each point (the
+            target free and, among boxes, the swept motion certified free); None
+            without boxes, where a move is legal exactly when its target is free.
     """
 
-    def __init__(self, arm: ArmWorld, delta: float) -> None:
-        if arm.boxes:
-            raise ValueError("ArmLattice assumes no obstacles (its contacts ignore the base yaw)")
+    def __init__(self, arm: ArmWorld, delta: float, origin: np.ndarray | None = None) -> None:
         if not delta > 0:
             raise ValueError(f"delta must be > 0, got {delta}")
-        self.home, self.delta = arm.home, float(delta)
+        self.home = arm.home if origin is None else np.asarray(origin, dtype=float).copy()
+        self.delta = float(delta)
         limits = arm.joint_limits
         # offsets k with home + delta * k inside [low, high] (the env's own test, q < low / q > high)
         self.low = np.ceil((limits[:, 0] - self.home) / delta - 1e-9).astype(np.int64)
@@ -60,20 +77,90 @@ class ArmLattice:
         self.shape = tuple(int(n) for n in high - self.low + 1)
         yaw, shoulder, elbow = (self.home[a] + delta * (self.low[a] + np.arange(self.shape[a]))
                                 for a in range(3))  # fmt: skip
-        plane_free = np.empty(self.shape[1:], dtype=bool)
-        radius = np.empty(self.shape[1:])
-        height = np.empty(self.shape[1:])
-        for j, s in enumerate(shoulder):
-            for k, e in enumerate(elbow):
-                q = np.array([0.0, s, e])
-                plane_free[j, k] = not arm.collides_arm(q)
-                radius[j, k], _, height[j, k] = arm.ee_position(q)
+        self.axes = (yaw, shoulder, elbow)
+        boxes = arm.boxes
+        if boxes:
+            arm.set_boxes(())  # the plane pass sees the floor and self contacts only
+        try:
+            plane_free = np.empty(self.shape[1:], dtype=bool)
+            radius = np.empty(self.shape[1:])
+            height = np.empty(self.shape[1:])
+            for j, s in enumerate(shoulder):
+                for k, e in enumerate(elbow):
+                    q = np.array([0.0, s, e])
+                    plane_free[j, k] = not arm.collides_arm(q)
+                    radius[j, k], _, height[j, k] = arm.ee_position(q)
+        finally:
+            if boxes:
+                arm.set_boxes(boxes)
         self.free = np.broadcast_to(plane_free, self.shape).copy()
         self.ee = np.empty((*self.shape, 3))
         self.ee[..., 0] = np.cos(yaw)[:, None, None] * radius
         self.ee[..., 1] = np.sin(yaw)[:, None, None] * radius
         self.ee[..., 2] = height
+        self.legal: np.ndarray | None = None
+        self.box_clearance: np.ndarray | None = None
+        if boxes:
+            self._model_boxes(arm)
         self._pad()
+
+    def _model_boxes(self, arm: ArmWorld) -> None:
+        """Box-aware ``free`` and ``legal`` (see :mod:`sim.arm_sweep`)."""
+        yaw, shoulder, elbow = self.axes
+        reach = arm_sweep.joint_reach(arm)
+        bounds = np.array([arm_sweep.displacement(reach, self.delta * m) for m in MOVES[0::2]])
+        margin = float(bounds.max())  # MuJoCo's clearance is capped here: no edge needs more
+        ends, radius = arm_sweep.plane_capsules(arm, shoulder, elbow)
+        centres = np.array([b.center for b in arm.boxes], dtype=float)
+        halves = np.array([b.half_extents for b in arm.boxes], dtype=float)
+        clear, upper = arm_sweep.box_clearance_bounds(ends, radius, yaw, centres, halves)
+        self.free &= upper >= 0  # upper < 0: a capsule ball reaches into a box
+        exact = np.zeros(self.shape, dtype=bool)
+        pairs = arm.box_pairs()
+
+        def settle(idx: np.ndarray) -> None:
+            """MuJoCo's clearance at the points ``idx`` (K, 3) not yet asked."""
+            for i, j, k in idx:
+                if not exact[i, j, k]:
+                    q = np.array([yaw[i], shoulder[j], elbow[k]])
+                    clear[i, j, k] = arm.clearance_boxes(q, margin, pairs)
+                    exact[i, j, k] = True
+
+        settle(np.argwhere(self.free & (clear <= 0)))
+        self.free &= clear > 0
+        legal = np.zeros((*self.shape, 8), dtype=bool)
+        for f, move in enumerate(MOVES[0::2]):  # +yaw, +shoulder, +elbow, +all
+            lo = tuple(slice(0, n - int(m)) for n, m in zip(self.shape, move, strict=True))
+            hi = tuple(slice(int(m), n) for n, m in zip(self.shape, move, strict=True))
+            both = self.free[lo] & self.free[hi]
+            hard = np.argwhere(both & (clear[lo] + clear[hi] <= bounds[f]))
+            settle(hard)  # exact clearances at both ends before any halving
+            settle(hard + move)
+            easy = both & (clear[lo] + clear[hi] > bounds[f])
+            ok = easy.copy()
+            for idx in np.argwhere(both & ~easy):
+                a = tuple(idx)
+                b = tuple(idx + move)
+                qa = np.array([self.axes[d][a[d]] for d in range(3)])
+                ok[a] = arm_sweep.motion_free(
+                    arm, qa, qa + self.delta * move, clear[a], clear[b], bounds[f], pairs=pairs
+                )
+            legal[(*lo, 2 * f)] = ok  # the forward move from the low end
+            legal[(*hi, 2 * f + 1)] = ok  # and its reverse from the high end
+        self.legal = legal
+
+    def move_legal(self, index: tuple[int, int, int], action: int) -> bool:
+        """Whether move ``action`` (a :data:`MOVES` row) from lattice ``index`` is legal."""
+        target = np.array(index) + MOVES[action]
+        if np.any(target < 0) or np.any(target >= self.shape):
+            return False
+        if self.legal is not None:
+            return bool(self.legal[(*index, action)])
+        return bool(self.free[tuple(target)])
+
+    def q_of(self, index: tuple[int, int, int]) -> np.ndarray:
+        """``(3,)`` joint angles (rad) of a lattice index."""
+        return self.home + self.delta * (self.low + np.asarray(index))
 
     def index(self, q: np.ndarray) -> tuple[int, int, int]:
         """Lattice index of joint angles ``q`` (rad); ValueError off the lattice."""
@@ -100,9 +187,36 @@ class ArmLattice:
 
     def _search(self, goal: np.ndarray, sigma: float, stop: int) -> np.ndarray:
         goal = np.asarray(goal, dtype=np.float64)
+        if self._padded_legal is not None:
+            return _multi_source_bfs_edges(
+                self._padded_free, self._padded_legal, self._padded_ee, self._offsets, goal,
+                sigma**2, stop,
+            )  # fmt: skip
         return _multi_source_bfs(
             self._padded_free, self._padded_ee, self._offsets, goal, sigma**2, stop
         )
+
+    def path_to_goal(self, q: np.ndarray, goal: np.ndarray, sigma: float) -> np.ndarray | None:
+        """Fewest-move joint path ``(N, 3)`` (rad) from ``q`` to within ``sigma`` of ``goal``.
+
+        Descends the distance field, taking the first :data:`MOVES` row that lowers it
+        (deterministic). None when no goal point can be reached.
+        """
+        dist = self.goal_distances(goal, sigma)
+        index = self.index(q)
+        if dist[index] < 0:
+            return None
+        out = [self.q_of(index)]
+        while dist[index] > 0:
+            for action, move in enumerate(MOVES):
+                nxt = tuple(int(v) for v in np.array(index) + move)
+                if self.move_legal(index, action) and dist[nxt] == dist[index] - 1:
+                    index = nxt
+                    break
+            else:  # pragma: no cover - a BFS field always has a lower neighbour
+                raise RuntimeError("distance field without a descent")
+            out.append(self.q_of(index))
+        return np.array(out)
 
     def _pad(self) -> None:
         """Copies with a one-point border of blocked points, so the search needs no bounds checks."""
@@ -112,6 +226,11 @@ class ArmLattice:
         ee = np.full((*self._padded_shape, 3), np.inf)
         ee[1:-1, 1:-1, 1:-1] = self.ee
         self._padded_free, self._padded_ee = free.reshape(-1), ee.reshape(-1, 3)
+        self._padded_legal = None
+        if self.legal is not None:
+            legal = np.zeros((*self._padded_shape, 8), dtype=bool)
+            legal[1:-1, 1:-1, 1:-1] = self.legal
+            self._padded_legal = legal.reshape(-1, 8)
         _, ny, nz = self._padded_shape
         self._offsets = MOVES @ np.array([ny * nz, nz, 1], dtype=np.int64)
 
@@ -122,6 +241,8 @@ _CACHE: dict[tuple, ArmLattice] = {}
 def lattice_for(arm: ArmWorld, delta: float) -> ArmLattice:
     """The :class:`ArmLattice` of an obstacle-free ``arm`` and ``delta``, built once per process
     (~40 MB, 0.15 s) and shared by every env of that geometry."""
+    if arm.boxes:
+        raise ValueError("lattice_for caches obstacle-free lattices; build ArmLattice(arm, delta)")
     key = (float(delta), arm.home.tobytes(), arm.joint_limits.tobytes(), arm.config.model)
     if key not in _CACHE:
         _CACHE[key] = ArmLattice(arm, delta)
@@ -156,6 +277,40 @@ def _multi_source_bfs(free, ee, offsets, goal, sigma2, stop):  # pragma: no cove
         for offset in offsets:
             v = u + offset
             if free[v] and dist[v] < 0:
+                dist[v] = dist[u] + 1
+                queue[tail] = v
+                tail += 1
+    return dist
+
+
+@numba.njit(cache=True)
+def _multi_source_bfs_edges(free, legal, ee, offsets, goal, sigma2, stop):  # pragma: no cover
+    """:func:`_multi_source_bfs` over the legal moves ``legal`` ``(n, 8)`` only.
+
+    The search runs from the goal set outwards, so it enters ``v = u + offsets[a]``
+    through the reverse move of ``a`` from ``v`` (row ``a ^ 1`` of :data:`MOVES`),
+    which is legal exactly when the forward one from ``u`` is.
+    """
+    n = free.shape[0]
+    dist = np.full(n, -1, np.int32)
+    queue = np.empty(n, np.int64)
+    tail = 0
+    for u in range(n):
+        if free[u]:
+            d2 = (ee[u, 0] - goal[0]) ** 2 + (ee[u, 1] - goal[1]) ** 2 + (ee[u, 2] - goal[2]) ** 2
+            if d2 < sigma2:
+                dist[u] = 0
+                queue[tail] = u
+                tail += 1
+    head = 0
+    while head < tail:
+        u = queue[head]
+        head += 1
+        if stop >= 0 and dist[stop] >= 0:
+            break
+        for a in range(offsets.shape[0]):
+            v = u + offsets[a]
+            if legal[u, a] and dist[v] < 0:
                 dist[v] = dist[u] + 1
                 queue[tail] = v
                 tail += 1

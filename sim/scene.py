@@ -270,6 +270,7 @@ def _require(raw: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
 
 _SCENE_KEYS = (
     "version",
+    "robot",
     "name",
     "workspace",
     "delta",
@@ -284,6 +285,12 @@ def scene_from_dict(raw: Any) -> Scene:
     """Build and validate a Scene from parsed JSON; raises :class:`SceneError`."""
     if not isinstance(raw, dict):
         raise SceneError(f"scene: expected a JSON object, got {type(raw).__name__}")
+    robot = raw.get("robot", "uav")
+    if robot != "uav":  # "robot" is issue 14's; a file without it is a UAV scene
+        raise SceneError(
+            f"robot: {_short(robot)} is not a UAV scene (this reads 'uav'; arm scenes are "
+            "read by sim.arm_scene)"
+        )
     unknown = sorted(set(raw) - set(_SCENE_KEYS))
     if unknown:
         raise SceneError(f"scene: unknown field(s) {_short(unknown)}")
@@ -313,7 +320,16 @@ def scene_from_dict(raw: Any) -> Scene:
 
 
 def load_scene(path: str | os.PathLike[str]) -> Scene:
-    """Read a scene JSON file; any problem raises :class:`SceneError` naming it."""
+    """Read a UAV scene JSON file; any problem raises :class:`SceneError` naming it.
+
+    An arm scene (``"robot": "arm3"``) is refused here; :func:`sim.arm_scene.load_any_scene`
+    reads both kinds.
+    """
+    return scene_from_dict(read_scene_json(path))
+
+
+def read_scene_json(path: str | os.PathLike[str]) -> Any:
+    """The decoded JSON of a scene file (any robot); raises :class:`SceneError` naming the file."""
     path = Path(path)
     try:
         with path.open("rb") as f:
@@ -329,7 +345,7 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
         raise SceneError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
     except RecursionError:
         raise SceneError(f"{path}: JSON nested too deeply") from None
-    return scene_from_dict(raw)
+    return raw
 
 
 def save_scene(scene: Scene, path: str | os.PathLike[str]) -> None:

@@ -17,9 +17,14 @@
   the elbow limit keeps the forearm from folding onto the upper arm.
 
   Actuators: position servos with ctrlrange = joint range (inheritrange) and
-  critical damping (dampratio 1). The links have gravcomp 1, i.e. the servo
-  behaves like a controller with gravity feed-forward, so a position command is
-  tracked without a steady-state gravity sag.
+  critical damping (dampratio 1, computed by MuJoCo from the reflected inertia at
+  qpos0, i.e. the arm pointing straight up). The links have gravcomp 1 and the
+  joints actuatorgravcomp, so the gravity compensation is part of the actuation
+  (qfrc_actuator), as a controller's gravity feed-forward would be: a position
+  command is tracked without a steady-state gravity sag, and at rest the joint
+  actuation equals the gravity torque. actuatorfrcrange caps the total joint
+  actuation (servo + gravity feed-forward) at 10 / 20 / 10 N m (yaw, shoulder,
+  elbow); the shoulder's largest gravity torque (arm horizontal) is about 4 N m.
 
   Collision bits (obstacles added by sim.arm have contype 0, conaffinity 3):
     base column     contype 1 (bit 1: obstacles only; it stands on the floor)
@@ -37,7 +42,8 @@
 <mujocoinclude>
   <default>
     <default class="arm3">
-      <joint type="hinge" armature="0.01" damping="0" limited="true"/>
+      <joint type="hinge" armature="0.01" damping="0" limited="true" actuatorgravcomp="true"
+             actuatorfrclimited="true" actuatorfrcrange="-10 10"/>
       <position kp="100" dampratio="1" inheritrange="1"/>
       <default class="arm3_collision">
         <geom contype="3" conaffinity="0" group="3" condim="3"/>
@@ -62,7 +68,7 @@
       <geom name="base_visual" class="arm3_visual" type="cylinder" fromto="0 0 0 0 0 0.2" size="0.04"/>
       <body name="upper_arm" pos="0 0 0.2" gravcomp="1">
         <inertial pos="0 0 0.15" mass="1.0" diaginertia="0.0077 0.0077 0.00045"/>
-        <joint name="shoulder" axis="0 1 0" range="-1.57079633 1.57079633"/>
+        <joint name="shoulder" axis="0 1 0" range="-1.57079633 1.57079633" actuatorfrcrange="-20 20"/>
         <geom name="shoulder_visual" class="arm3_joint_visual"/>
         <geom name="upper_arm_collision" class="arm3_collision" type="capsule" fromto="0 0 0 0 0 0.3" size="0.03"/>
         <geom name="upper_arm_visual" class="arm3_visual" type="capsule" fromto="0 0 0 0 0 0.3" size="0.03"/>
