@@ -4,9 +4,9 @@
 
 Each golden .npz holds its own inputs (the scene JSON and the waypoints) and the
 replayed trajectory (every ``STRIDE``-th step of t, qpos, qvel, ctrl), so
-tests/test_replay.py replays exactly what was recorded. Run this only after a
-deliberate change to the controller, the replay or the UAV model, and say why in
-the commit. ``--check`` compares instead of writing (exit 1 on a difference).
+tests/test_replay.py (UAV) and tests/test_arm_replay.py (arm) replay exactly what was
+recorded. Run this only after a deliberate change to the controller, the replay or
+the UAV/arm model, and say why in the commit. ``--check`` compares instead of writing (exit 1 on a difference).
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.arm_replay import replay_arm
+from sim.arm_scene import ArmScene
 from sim.replay import ReplayConfig, replay
-from sim.scene import Cylinder, Scene
+from sim.scene import Box, Cylinder, Scene
 
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "tests" / "golden"
 STRIDE = 10
@@ -53,12 +55,30 @@ def d4_hand_case() -> tuple[Scene, np.ndarray]:
     return scene, path
 
 
-CASES = {"replay_d4.npz": d4_hand_case}
+def arm_hand_case() -> tuple[ArmScene, np.ndarray]:
+    """The arm with one box in the way of a yaw sweep, and a hand-made joint path
+    (rad) over it: lift, turn, lower. Also tests/test_arm_replay.py's scene."""
+    q0 = np.array([0.0, 0.6, 1.2])
+    q1 = np.array([1.5, 0.6, 1.2])
+    r = 0.3 * np.sin(q0[1]) + 0.25 * np.sin(q0[1] + q0[2])  # ee radius, models/arm3 FK
+    z = 0.2 + 0.3 * np.cos(q0[1]) + 0.25 * np.cos(q0[1] + q0[2])
+    box = Box((r * np.cos(0.75), r * np.sin(0.75), z), (0.08, 0.08, 0.08))
+    target = (r * np.cos(1.5), r * np.sin(1.5), z)
+    scene = ArmScene((box,), tuple(float(v) for v in target), tuple(q0), name="arm-hand")
+    path = np.array([q0, [0.0, 0.1, 0.5], [1.5, 0.1, 0.5], q1])
+    return scene, path
 
 
-def record(scene: Scene, path: np.ndarray) -> dict[str, np.ndarray]:
+CASES = {"replay_d4.npz": d4_hand_case, "replay_arm.npz": arm_hand_case}
+
+
+def record(scene: Scene | ArmScene, path: np.ndarray) -> dict[str, np.ndarray]:
     """The golden arrays of one case."""
-    report = replay(scene, path, ReplayConfig())
+    report = (
+        replay_arm(scene, path)
+        if isinstance(scene, ArmScene)
+        else replay(scene, path, ReplayConfig())
+    )
     return {
         "scene_json": np.array(json.dumps(scene.to_dict(), sort_keys=True)),
         "path": path,

@@ -63,6 +63,9 @@ class ArmLattice:
         legal: bool ``(*shape, 8)`` the :data:`MOVES` allowed from each point (the
             target free and, among boxes, the swept motion certified free); None
             without boxes, where a move is legal exactly when its target is free.
+        box_clearance: float ``shape`` (m) lower bound on the clearance to the boxes
+            (MuJoCo's, capped at the largest move's displacement, where it was asked);
+            None without boxes.
     """
 
     def __init__(self, arm: ArmWorld, delta: float, origin: np.ndarray | None = None) -> None:
@@ -128,6 +131,7 @@ class ArmLattice:
 
         settle(np.argwhere(self.free & (clear <= 0)))
         self.free &= clear > 0
+        self.box_clearance = clear  # m: MuJoCo's (capped) where asked, else the lower bound
         legal = np.zeros((*self.shape, 8), dtype=bool)
         for f, move in enumerate(MOVES[0::2]):  # +yaw, +shoulder, +elbow, +all
             lo = tuple(slice(0, n - int(m)) for n, m in zip(self.shape, move, strict=True))
@@ -148,6 +152,7 @@ class ArmLattice:
             legal[(*lo, 2 * f)] = ok  # the forward move from the low end
             legal[(*hi, 2 * f + 1)] = ok  # and its reverse from the high end
         self.legal = legal
+        self.box_clearance = clear
 
     def move_legal(self, index: tuple[int, int, int], action: int) -> bool:
         """Whether move ``action`` (a :data:`MOVES` row) from lattice ``index`` is legal."""

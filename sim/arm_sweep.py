@@ -24,8 +24,9 @@ the links' capsules (segment and radius of each arm collision geom, read from th
 model and placed by MuJoCo's kinematics in the yaw-0 plane, then turned by the yaw)
 against each box, the axis sampled every ``h`` m. ``lower`` = nearest sample minus
 ``h/2`` minus the radius is a true lower bound (every axis point is within ``h/2``
-of a sample); ``upper`` = nearest sample minus the radius is a true upper bound (the
-capsule holds the ball about that sample). MuJoCo (``mj_geomDistance``) answers the
+of a sample); ``upper`` = nearest sample minus the radius is a true upper bound while
+positive, and proves a contact when negative (the capsule holds the ball about that
+sample). MuJoCo (``mj_geomDistance``) answers the
 points whose bracket straddles 0 and the edges the bounds cannot certify. This is
 the same geometry as the model's (the capsules are read from it), used as a cached
 lattice is, and ``tests/test_arm_lattice_boxes.py`` checks it against MuJoCo.
@@ -123,8 +124,9 @@ def box_clearance_bounds(
     Returns:
         ``(lower, upper)``, each ``(ny, ns, ne)``. ``lower``: every sample of a capsule
         axis minus half the sample spacing and the radius (so ``lower > 0`` proves the
-        point free). ``upper``: the nearest axis sample minus the radius (so
-        ``upper < 0`` proves a contact: a ball of the capsule reaches into a box).
+        point free). ``upper``: the nearest axis sample minus the radius, an upper
+        bound on the clearance where it is >= 0; ``upper < 0`` proves a contact (a ball
+        of the capsule reaches into a box), though not its depth.
         ``inf`` without boxes.
     """
     return _bounds(
