@@ -269,7 +269,10 @@ def random_arm_scene(
         if lattice.steps_to_goal(home, target, sigma) < 0:
             continue
         return ArmScene(
-            boxes=tuple(boxes),
+            boxes=tuple(
+                Box(tuple(float(v) for v in b.center), tuple(float(v) for v in b.size))
+                for b in boxes
+            ),
             target=tuple(float(v) for v in target),
             start_q=tuple(float(v) for v in home),
             sigma=sigma,
@@ -291,6 +294,7 @@ def describe_arm(scene: ArmScene, arm: ArmWorld) -> list[str]:
     ]
     for i, b in enumerate(scene.boxes):
         lines.append(
-            f"obstacles[{i}]: box centre {list(np.round(b.center, 4))} size {list(np.round(b.size, 4))}"
+            f"obstacles[{i}]: box centre {[round(float(v), 4) for v in b.center]} m, "
+            f"size {[round(float(v), 4) for v in b.size]} m"
         )
     return lines

@@ -16,7 +16,13 @@ field existed)::
      "time_s": 0.004,                 # planning wall time (s)
      "expanded": 120,                 # nodes expanded / samples drawn
      "settings": {...},               # the planner's settings (free object)
-     "scene_sha256": "..."}           # Scene.digest() of the scene it was planned on
+     "scene_sha256": "...",           # Scene.digest() of the scene it was planned on
+     "robot": "uav",                  # "uav" or "arm3"; absent = uav (issue 14)
+     "ee_path": null}                 # arm only: (M, 3) end-effector polyline (m)
+
+For ``"robot": "arm3"`` the waypoints are joint angles (rad, base yaw, shoulder,
+elbow) and ``ee_path`` the end-effector curve they draw. A path is refused on a
+scene of the other robot.
 
 Only ``waypoints`` is required. Unknown fields are refused (a misspelt field
 would otherwise be silently ignored). Every error is a :class:`PathFileError`
@@ -40,6 +46,7 @@ from sim.limits import check_count
 from sim.scene import Scene
 
 SCHEMA_VERSION = 1
+ROBOTS = ("uav", "arm3")
 
 #: Bytes in a path file (read whole before parsing): ~300k waypoints.
 MAX_PATH_FILE_BYTES = 16 * 2**20
@@ -145,7 +152,23 @@ FIELDS: tuple[Field, ...] = (
     Field("expanded", _optional_int, None, "nodes expanded / samples drawn"),
     Field("settings", _object, {}, "the planner's settings"),
     Field("scene_sha256", _optional_string, None, "Scene.digest() of the scene planned on"),
+    Field("robot", lambda v, w: _robot(v, w), "uav", "uav or arm3"),
+    Field(
+        "ee_path", lambda v, w: _optional_path(v, w), None, "arm: (M, 3) end-effector polyline (m)"
+    ),
 )
+
+
+def _robot(value: Any, where: str) -> str:
+    if value not in ROBOTS:
+        raise PathFileError(f"{where}: expected one of {list(ROBOTS)}, got {_short(value)}")
+    return value
+
+
+def _optional_path(value: Any, where: str) -> np.ndarray | None:
+    return None if value is None else as_waypoints(value, where)
+
+
 _NAMES = tuple(f.name for f in FIELDS)
 
 
@@ -166,11 +189,15 @@ class PathFile:
     expanded: int | None = None
     settings: dict[str, Any] = field(default_factory=dict)
     scene_sha256: str | None = None
+    robot: str = "uav"
+    ee_path: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON payload, every schema field in :data:`FIELDS` order."""
         values = {"version": SCHEMA_VERSION, **self.__dict__}
         values["waypoints"] = np.asarray(self.waypoints, dtype=np.float64).tolist()
+        if self.ee_path is not None:
+            values["ee_path"] = np.asarray(self.ee_path, dtype=np.float64).tolist()
         return {name: values[name] for name in _NAMES}
 
 
@@ -202,7 +229,7 @@ def path_from_dict(raw: Any, where: str = "path file") -> PathFile:
     return PathFile(**values)
 
 
-def path_file(scene: Scene, result: PlanResult) -> dict[str, Any]:
+def path_file(scene: Any, result: PlanResult, ee_path: np.ndarray | None = None) -> dict[str, Any]:
     """The ``path.json`` payload of a plan of ``scene`` (the writer's side).
 
     The payload is parsed back through :func:`path_from_dict` before it is
@@ -217,6 +244,8 @@ def path_file(scene: Scene, result: PlanResult) -> dict[str, Any]:
         expanded=int(result.expanded),
         settings=dict(result.settings),
         scene_sha256=scene.digest(),
+        robot=getattr(scene, "robot", "uav"),
+        ee_path=ee_path,
     )
     payload = record.to_dict()
     path_from_dict(payload, "path_file()")
@@ -252,16 +281,22 @@ def load_path_file(path: str | os.PathLike[str], scene: Scene | None = None) -> 
     if not plan.success:
         raise PathFileError(f"{path}: success: false: the planner found no path, no path to fly")
     if scene is not None:
+        robot = getattr(scene, "robot", "uav")  # sim.arm_scene.ArmScene says "arm3"
+        if plan.robot != robot:
+            raise PathFileError(
+                f"{path}: robot: a {plan.robot!r} path cannot run on a {robot!r} scene"
+            )
         sha = plan.scene_sha256
         if sha is not None and sha != scene.digest():
             raise PathFileError(
                 f"{path}: scene_sha256: {sha[:12]}... does not match the scene "
                 f"({scene.digest()[:12]}...): this path was planned on another scene"
             )
-        gap = float(np.linalg.norm(plan.waypoints[0] - np.asarray(scene.start)))
+        start, name = (scene.start_q, "start_q") if robot == "arm3" else (scene.start, "start")
+        gap = float(np.linalg.norm(plan.waypoints[0] - np.asarray(start)))
         if gap > 1e-6:
             raise PathFileError(
                 f"{path}: waypoints: first waypoint {plan.waypoints[0].tolist()} is not the "
-                f"scene's start {list(scene.start)}"
+                f"scene's {name} {list(start)}"
             )
     return plan

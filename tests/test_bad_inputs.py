@@ -61,7 +61,23 @@ def files(tmp_path_factory) -> dict[str, Path]:
                               checkpoint_interval=300, hidden=(8,), buffer_size=1000, batch_size=8)  # fmt: skip
     train(cfg, d / "run")
     return {"scene": d / "s.json", "other_scene": d / "s1.json", "path": d / "p.json",
-            "ckpt": d / "run" / "checkpoint.safetensors", "run": d / "run"}  # fmt: skip
+            "ckpt": d / "run" / "checkpoint.safetensors", "run": d / "run",
+            **_arm_files(d)}  # fmt: skip
+
+
+def _arm_files(d: Path) -> dict[str, Path]:
+    """An arm scene (the golden's hand case) and a joint path file on it (issue 14)."""
+    from planners.base import PlanResult
+    from sim.arm_scene import save_arm_scene
+    from sim.atomic import write_json_atomic
+    from sim.pathfile import path_file
+    from tests.conftest import load_script
+
+    scene, q_path = load_script("regen_goldens").arm_hand_case()
+    save_arm_scene(scene, d / "arm.json")
+    result = PlanResult(q_path, True, 1.0, 0, 0.0, "hand")
+    write_json_atomic(d / "arm_p.json", path_file(scene, result))
+    return {"arm_scene": d / "arm.json", "arm_path": d / "arm_p.json"}
 
 
 def _write(tmp: Path, name: str, content: bytes | str | object) -> Path:
@@ -332,6 +348,78 @@ CASES = [
     ("unknown-verb", ["fly"], {}, "fly"),
 ]
 
+# -- the arm (issue 14): "{arm_scene}", "{arm_path}"; "armscene:k=v" / "armpath:k=v" edit them
+ARM_CASES = [
+    (
+        "arm-uav-path-on-arm-scene",
+        ["replay", "--scene", "{arm_scene}", "--path", "{path}", "--json", "{out}"],
+        {},
+        "robot",
+    ),
+    (
+        "arm-arm-path-on-uav-scene",
+        ["replay", "--scene", "{scene}", "--path", "{arm_path}", "--json", "{out}"],
+        {},
+        "robot",
+    ),
+    (
+        "arm-path-joint-outside-limit",
+        ["replay", "--scene", "{arm_scene}", "--path", "{bad}", "--json", "{out}"],
+        {"bad": "armpath:waypoints=[[0.0, 0.6, 1.2], [0.0, 3.0, 0.0]]"},
+        "shoulder limit",
+    ),
+    (
+        "arm-start-outside-limit",
+        ["scene", "validate", "{bad}"],
+        {"bad": "armscene:start_q=[0.0, 0.6, 2.7]"},
+        "start_q[2]",
+    ),
+    (
+        "arm-target-out-of-reach",
+        ["plan", "--scene", "{bad}", "--planner", "lattice", "--out", "{out}"],
+        {"bad": "armscene:target=[1.5, 0.0, 0.4]"},
+        "target",
+    ),
+    (
+        "arm-target-unreachable-ik",
+        ["plan", "--scene", "{bad}", "--planner", "rrt_connect", "--out", "{out}"],
+        {"bad": "armscene:target=[0.0, 0.0, -0.2]"},
+        "target",
+    ),
+    (
+        "arm-uav-planner",
+        ["plan", "--scene", "{arm_scene}", "--planner", "astar", "--out", "{out}"],
+        {},
+        "planner",
+    ),
+    (
+        "arm-cylinder",
+        ["scene", "info", "{bad}"],
+        {
+            "bad": 'armscene:obstacles=[{"type": "cylinder", "center": [0.3, 0, 0.3], "radius": 0.1, "height": 0.2}]'
+        },
+        "obstacles[0].type",
+    ),
+    (
+        "arm-random-negative-boxes",
+        [
+            "scene",
+            "random",
+            "--layout",
+            "arm-boxes",
+            "--seed",
+            "0",
+            "--boxes",
+            "-1",
+            "--out",
+            "{out}",
+        ],
+        {},
+        "boxes",
+    ),
+]
+CASES += ARM_CASES
+
 
 def _materialise(tmp: Path, files: dict[str, Path], spec: str | bytes, marker: Path) -> bytes | str:
     """The bad file's bytes from its short description in CASES."""
@@ -356,6 +444,11 @@ def _materialise(tmp: Path, files: dict[str, Path], spec: str | bytes, marker: P
         raw = _path(files)
         raw["waypoints"][1][0] = float("nan")
         return json.dumps(raw)
+    if spec.startswith(("armscene:", "armpath:")):
+        kind, rest = spec.split(":", 1)
+        key, value = rest.split("=", 1)
+        raw = json.loads(files["arm_scene" if kind == "armscene" else "arm_path"].read_text())
+        return json.dumps({**raw, key: json.loads(value)})
     if spec.startswith("path:"):
         key, value = spec[5:].split("=", 1)
         return json.dumps({**_path(files), key: json.loads(value)})

@@ -3,6 +3,11 @@
     mjpath plan --scene s.json --planner astar|astar26|rrt|rrt_connect|rrt_star|
                            informed_rrt_star|bit_star|prm|prm_star [--seed N] [--smooth]
                            [--resolution R] [--max-iterations N] --out path.json
+    mjpath plan --scene arm.json --planner lattice|rrt_connect|rrt_star|prm|... --out p.json
+
+On an arm scene ("robot": "arm3") the waypoints are joint angles (rad) and the file
+also holds the end-effector polyline (ee_path, m); sampling planners plan in joint
+space to a collision-free IK goal.
 
 path.json: waypoints (m), planner, success, cost (m), time_s, expanded, settings,
 scene_sha256 -- what mjpath replay and mjpath render read. Exit 0 on a
@@ -14,11 +19,13 @@ from __future__ import annotations
 
 import sys
 
+from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
+from sim.arm_scene import ArmScene, load_any_scene
 from sim.atomic import write_json_atomic
 from sim.pathfile import path_file
 from sim.planning import PlanningError, UavPlanner, plan_uav
-from sim.scene import SceneError, load_scene
+from sim.scene import SceneError
 from sim.world import check_scene
 
 
@@ -33,13 +40,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
     try:
-        scene = load_scene(args.scene)
-        world = check_scene(scene)
+        scene = load_any_scene(args.scene)
         extra = {}
         if args.resolution is not None:
             extra["resolution"] = args.resolution
         if args.max_iterations is not None:
             extra["max_iterations"] = args.max_iterations
+        if isinstance(scene, ArmScene):
+            payload, line = arm_commands.plan(scene, args, extra)
+            write_json_atomic(args.out, payload)
+            print(line)
+            return 0
+        world = check_scene(scene)
         if extra and args.planner in (UavPlanner.ASTAR, UavPlanner.ASTAR26):
             raise PlanningError("--resolution/--max-iterations apply to sampling planners only")
         result = plan_uav(world, args.planner, seed=args.seed, smoothed=args.smooth, **extra)

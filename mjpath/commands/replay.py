@@ -2,6 +2,7 @@
 
     mjpath replay --scene s.json --path p.json --json report.json
         [--max-speed 1.0 --max-accel 2.0 --kp 40 --kd 6] [--trajectory]
+    mjpath replay --scene arm.json --path p.json [--max-joint-speed 1 --max-joint-accel 4]
 
 Prints one summary line. Exit status 0 when the flight was clean (goal reached,
 no contact); 3 when it was flown but reached no goal or touched an obstacle;
@@ -13,13 +14,16 @@ from __future__ import annotations
 
 import sys
 
+from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
+from sim.arm_replay import ArmReplayConfig
+from sim.arm_scene import ArmScene, load_any_scene
 from sim.atomic import write_json_atomic
 from sim.control import UavControlConfig
 from sim.mjutil import MujocoWarning
 from sim.pathfile import load_path_file
 from sim.replay import ReplayConfig, ReplayError, replay
-from sim.scene import SceneError, load_scene
+from sim.scene import SceneError
 from sim.world import check_scene
 
 
@@ -34,9 +38,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-accel", type=float, default=defaults.max_accel, help="m/s^2")
     parser.add_argument("--kp", type=float, default=defaults.kp, help="N/m")
     parser.add_argument("--kd", type=float, default=defaults.kd, help="N s/m")
+    arm = ArmReplayConfig()
+    parser.add_argument(
+        "--max-joint-speed", type=float, default=arm.max_joint_speed, help="arm: rad/s"
+    )
+    parser.add_argument(
+        "--max-joint-accel", type=float, default=arm.max_joint_accel, help="arm: rad/s^2"
+    )
     args = parser.parse_args(argv)
     try:
-        scene = load_scene(args.scene)
+        scene = load_any_scene(args.scene)
+        if isinstance(scene, ArmScene):
+            return arm_commands.replay(scene, args)
         world = check_scene(scene)
         plan = load_path_file(args.path, scene)
         control = UavControlConfig(

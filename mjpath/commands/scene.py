@@ -1,6 +1,7 @@
 """Make, check and describe scene files.
 
     mjpath scene random --layout d4 --seed 3 [--delta 0.5] --out s.json
+    mjpath scene random --layout arm-boxes --seed 3 [--boxes 3] --out arm.json
     mjpath scene validate s.json
     mjpath scene info s.json
 
@@ -14,9 +15,11 @@ import sys
 
 import numpy as np
 
+from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
+from sim.arm_scene import ArmScene, load_any_scene
 from sim.layouts import Layout, LayoutConfig, LayoutError, describe, random_scene, solvable
-from sim.scene import SceneError, load_scene, save_scene
+from sim.scene import SceneError, save_scene
 from sim.world import check_scene
 
 
@@ -24,17 +27,24 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     rnd = sub.add_parser("random", help="write a seeded random solvable scene")
-    rnd.add_argument("--layout", choices=[x.value for x in Layout], required=True)
+    rnd.add_argument("--layout", choices=[*(x.value for x in Layout), "arm-boxes"], required=True)
     rnd.add_argument("--seed", type=int, required=True)
     rnd.add_argument("--side", type=float, default=3.0, help="workspace edge lambda (m)")
     rnd.add_argument("--delta", type=float, default=0.1, help="lattice step (m)")
     rnd.add_argument("--density", type=float, default=0.1, help="clutter volume fraction")
     rnd.add_argument("--out", required=True)
+    arm = rnd.add_argument_group("arm-boxes (issue 14)")
+    arm.add_argument("--boxes", type=int, default=3, help="boxes among which the arm reaches")
+    arm.add_argument("--arm-delta", type=float, default=0.1, help="joint lattice step (rad)")
+    arm.add_argument("--sigma", type=float, default=0.05, help="reach tolerance (m)")
     for name in ("validate", "info"):
         cmd = sub.add_parser(name, help=f"{name} a scene file")
         cmd.add_argument("scene")
     args = parser.parse_args(argv)
     try:
+        if args.command == "random" and args.layout == "arm-boxes":
+            print(arm_commands.scene_random(args))
+            return 0
         if args.command == "random":
             cfg = LayoutConfig(side=args.side, delta=args.delta, density=args.density)
             scene = random_scene(args.layout, np.random.default_rng(args.seed), cfg)
@@ -43,7 +53,10 @@ def main(argv: list[str] | None = None) -> int:
                 f"wrote {args.out}: {args.layout}, {len(scene.obstacles)} obstacles, seed {args.seed}"
             )
             return 0
-        scene = load_scene(args.scene)
+        scene = load_any_scene(args.scene)
+        if isinstance(scene, ArmScene):
+            print(arm_commands.scene_check(scene, args.command, args.scene))
+            return 0
         world = check_scene(scene)
         if args.command == "validate":
             if not solvable(world, scene.start, scene.goal):

@@ -1,0 +1,92 @@
+"""The arm's side of ``mjpath scene | plan | replay`` (issue 14), kept out of the UAV verbs.
+
+Each verb module reads its arguments, sees an arm scene (``"robot": "arm3"``) and calls
+one function here. Errors a user can cause raise :class:`ArmInputError` (or the
+library's own SceneError/PathFileError/ReplayError/PlanningError), which the verb
+prints as one line, exit 1, with no output file written.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from sim.arm_planning import plan_arm_scene
+from sim.arm_replay import ArmReplayConfig, ee_polyline, replay_arm
+from sim.arm_scene import (
+    ArmScene,
+    check_arm_scene,
+    describe_arm,
+    random_arm_scene,
+    save_arm_scene,
+)
+from sim.atomic import write_json_atomic
+from sim.pathfile import load_path_file, path_file
+from sim.planning import PlanningError
+from sim.scene import SceneError
+
+
+def scene_random(args: argparse.Namespace) -> str:
+    """``mjpath scene random --layout arm-boxes``: write the scene, return the summary line."""
+    scene = random_arm_scene(
+        np.random.default_rng(args.seed), args.boxes, delta=args.arm_delta, sigma=args.sigma
+    )
+    save_arm_scene(scene, args.out)
+    return f"wrote {args.out}: arm-boxes, {len(scene.boxes)} boxes, seed {args.seed}"
+
+
+def scene_check(scene: ArmScene, command: str, name: str) -> str:
+    """``validate`` / ``info`` of an arm scene."""
+    arm = check_arm_scene(scene)
+    if command == "validate":
+        from sim.arm_lattice import ArmLattice
+
+        lattice = ArmLattice(arm, scene.delta, origin=np.asarray(scene.start_q))
+        start, target = np.asarray(scene.start_q), np.asarray(scene.target)
+        if lattice.steps_to_goal(start, target, scene.sigma) < 0:
+            raise SceneError("target: not reachable from start_q by legal joint-lattice moves")
+        return f"{name}: valid"
+    return "\n".join(describe_arm(scene, arm))
+
+
+def plan(scene: ArmScene, args: argparse.Namespace, extra: dict) -> tuple[dict, str]:
+    """``mjpath plan`` on an arm scene: (path-file payload, summary line)."""
+    arm = check_arm_scene(scene)
+    result = plan_arm_scene(scene, arm, args.planner, seed=args.seed, smoothed=args.smooth, **extra)
+    if not result.success:
+        raise PlanningError(f"{args.planner} found no path from start_q to the target")
+    ee = ee_polyline(arm, result.path)
+    line = (
+        f"{result.planner}: {len(result.path)} joint waypoints, {result.cost:.3f} rad, "
+        f"end-effector path {float(np.linalg.norm(np.diff(ee, axis=0), axis=1).sum()):.3f} m, "
+        f"{1e3 * result.time_s:.1f} ms -> {args.out}"
+    )
+    return path_file(scene, result, ee_path=ee), line
+
+
+def replay(scene: ArmScene, args: argparse.Namespace) -> int:
+    """``mjpath replay`` on an arm scene; returns the exit status (0 clean, 3 not)."""
+    arm = check_arm_scene(scene)
+    record = load_path_file(args.path, scene)
+    cfg = ArmReplayConfig(
+        max_joint_speed=args.max_joint_speed, max_joint_accel=args.max_joint_accel
+    )
+    report = replay_arm(scene, record.waypoints, cfg, arm=arm)
+    payload = report.to_dict() if args.trajectory else {**report.summary()}
+    payload["contacts"] = [c.to_dict() for c in report.contacts]
+    payload.update(
+        planner=record.planner, scene=str(args.scene), path=str(args.path), settings=record.settings
+    )
+    if args.json:
+        write_json_atomic(args.json, payload)
+    s = report.summary()
+    ttg = "never" if s["time_to_goal"] is None else f"{s['time_to_goal']:.2f} s"
+    print(
+        f"{record.planner or 'path'}: reached_goal={s['reached_goal']} time_to_goal={ttg} "
+        f"contacts={s['n_contacts']} tracking_rms={s['tracking_rms'] * 1e3:.1f} mrad "
+        f"tracking_max={s['tracking_max'] * 1e3:.1f} mrad ee_dev_max={s['max_deviation'] * 1e3:.1f} mm "
+        f"min_clearance={s['min_clearance']:.3f} m force_limited={100 * s['force_limited_fraction']:.1f} % "
+        f"({s['realtime_factor']:.0f}x real time)"
+    )
+    return 0 if report.reached_goal and not report.collided else 3
