@@ -43,6 +43,9 @@ from learning import runs
 from learning.dqn import make_env
 from learning.networks import ObsNormaliser, QNetwork
 from planners.astar import astar
+from sim.arm_reliability import evaluate_arm_paths
+from sim.arm_scene import ArmScene
+from sim.envs.arm_reach_task import ArmReachTask
 from sim.lattice import THESIS_MOVES
 from sim.planning import PlanningError, lattice_distance_field, plan_uav, thesis_action_towards
 from sim.reliability import evaluate_paths
@@ -233,7 +236,8 @@ def trial_seeds(seed: int, repeat: int, trials: int) -> np.ndarray:
 def _position(env: gym.Env, info: Mapping[str, Any]) -> list[float] | None:
     pos = info.get("position", info.get("pos"))
     if pos is None:
-        pos = getattr(getattr(env.unwrapped, "task", None), "position", None)
+        task = getattr(env.unwrapped, "task", None)
+        pos = getattr(task, "position", getattr(task, "q", None))  # the arm: joint angles, rad
     return None if pos is None else [float(x) for x in np.asarray(pos).reshape(-1)]
 
 
@@ -384,6 +388,8 @@ def _physics(
     """Fly the found paths: rebuild each trial's scene from its seed (same layout)."""
     env = make_env(env_id, env_kwargs)
     task = getattr(env.unwrapped, "task", None)
+    if isinstance(task, ArmReachTask):
+        return _arm_physics(env, task, results)
     if not hasattr(task, "scene"):
         raise RuntimeError(
             f"--mode dynamic needs a UavGrid env (with task.scene); {env_id} is not one"
@@ -396,5 +402,23 @@ def _physics(
     env.close()
     report = evaluate_paths(pairs)
     out = report.to_dict()
+    out.pop("summaries", None)
+    return out
+
+
+def _arm_physics(env: gym.Env, task: ArmReachTask, results: list[TrialResult]) -> dict[str, Any]:
+    """The arm's physics figures (issue 14): each found joint path (the accepted lattice
+    moves) executed by the servos among the trial's boxes (:mod:`sim.arm_reliability`)."""
+    pairs = []
+    for t in results:
+        env.reset(seed=t.seed)
+        scene = ArmScene(
+            task.arm.boxes, tuple(float(v) for v in task.goal), tuple(float(v) for v in task.home),
+            sigma=task.config.sigma, delta=task.config.delta,
+        )  # fmt: skip
+        path = np.asarray(t.waypoints, np.float64) if t.found and len(t.waypoints) > 1 else None
+        pairs.append((scene, path))
+    env.close()
+    out = evaluate_arm_paths(pairs).to_dict()
     out.pop("summaries", None)
     return out

@@ -20,6 +20,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from learning import runs
+from learning.arm_baselines import ArmLatticePolicy
 from learning.dqn import make_env
 from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
 from mjpath.parser import ArgumentParser
@@ -54,6 +55,10 @@ def main(argv: list[str] | None = None) -> int:
             lattice = args.planner in LatticePlannerPolicy.PLANNERS
             planner = LatticePlannerPolicy if lattice else ContinuousPlanner
             policy, payload, env_id, env_kwargs = planner(args.planner), None, args.env, {}
+            if args.env.startswith("mjpath/ArmReach"):  # the arm's baseline (issue 14)
+                if args.planner != "optimal":
+                    raise ValueError("on the arm envs --planner is 'optimal' (the joint lattice)")
+                policy = ArmLatticePolicy()
         for item in args.set_env:
             key, _, value = item.partition("=")
             try:

@@ -123,11 +123,15 @@ class ArmReachEnv(gym.Env):
     0.05, the thesis gives none), ``max_steps`` (300), ``n_boxes`` (0 for
     ArmReach-v0, 3 for ArmReachObstacles-v0), ``observe_joints`` (False),
     ``observe_offset`` (False), ``reward_mode`` (``"thesis"`` or ``"progress"``),
-    ``render_mode`` (None or ``"rgb_array"``); the fields of
+    ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
+    ``"dynamic"``: each increment executed by the position servos in MuJoCo dynamics
+    for ``step_time`` s, any contact a collision), ``step_time``; the fields of
     :class:`sim.envs.arm_reach_task.ArmReachConfig`.
 
     Version History
     ---------------
+    * v0 (issue 14): ``mode="dynamic"`` (off by default): the servos execute each
+      increment in MuJoCo dynamics; kinematic episodes are unchanged.
     * v0 (issue 13): the spec moved onto this class and the rules into
       :class:`sim.envs.arm_reach_task.ArmReachTask` (shared with ``sim.suite``);
       observations, rewards and episodes are unchanged.
@@ -161,10 +165,13 @@ class ArmReachEnv(gym.Env):
         observe_offset: bool = False,
         reward_mode: str = "thesis",
         render_mode: str | None = None,
+        mode: str = "kinematic",
+        step_time: float = 0.3,
     ) -> None:
         self.config = ArmReachConfig(
-            delta, sigma, max_steps, n_boxes, observe_joints, observe_offset, reward_mode
-        )
+            delta, sigma, max_steps, n_boxes, observe_joints, observe_offset, reward_mode,
+            mode, step_time,
+        )  # fmt: skip
         self.task = ArmReachTask(self.config)
         self.action_space = gym.spaces.Discrete(8)
         self.observation_space = gym.spaces.Box(*self.task.bounds(), dtype=np.float32)
@@ -207,7 +214,8 @@ class ArmReachEnv(gym.Env):
         if self.render_mode is None:
             return None
         m = self.task.arm.model
-        for name, value in zip(ARM_JOINTS, self.task.q, strict=True):
+        q = self.task.stepper.q if self.task.stepper is not None else self.task.q
+        for name, value in zip(ARM_JOINTS, q, strict=True):
             self._data.joint(name).qpos[0] = value
         mujoco.mj_forward(m, self._data)
         return self._render.frame(m, self._data)

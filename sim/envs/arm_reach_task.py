@@ -6,7 +6,8 @@ or on a contact), the reward (eq. 3.3, or ``progress``), the episode end and the
 observation vector. :class:`sim.envs.arm_reach.ArmReachEnv` (gymnasium; its class
 docstring is the spec) and :mod:`sim.suite` (dm_control) are thin adapters over
 :class:`ArmReachTask`. Geometry is :class:`sim.arm.ArmWorld` (MuJoCo kinematics
-and contacts); the joints move kinematically, no dynamics are stepped.
+and contacts); the joints move kinematically (``mode="kinematic"``) or through the
+servos in MuJoCo dynamics (``mode="dynamic"``, :mod:`sim.arm_dynamics`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ BOX_RADIUS = (0.15, 0.5)  # m, horizontal distance of a box centre from the base
 BOX_TOP = 0.6  # m, highest box centre
 OFFSET_CLIP = 4.0  # observe_offset: steps of the largest end-effector move
 REWARD_MODES = ("thesis", "progress")
+STEP_MODES = ("kinematic", "dynamic")
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,11 @@ class ArmReachConfig:
         observe_joints: append the joint angles to the observation.
         observe_offset: append the clipped goal offset in units of one step.
         reward_mode: ``thesis`` (eq. 3.3) or ``progress``.
+        mode: ``kinematic`` (place the arm at the new configuration if it is free) or
+            ``dynamic`` (the servos execute the increment in MuJoCo dynamics for
+            ``step_time`` s, :class:`sim.arm_dynamics.ArmServoStepper`; any contact is
+            a collision, the command then returns to the previous configuration).
+        step_time: ``dynamic``: simulated seconds per increment.
     """
 
     delta: float = 0.05
@@ -50,8 +57,14 @@ class ArmReachConfig:
     observe_joints: bool = False
     observe_offset: bool = False
     reward_mode: str = "thesis"
+    mode: str = "kinematic"
+    step_time: float = 0.3
 
     def __post_init__(self) -> None:
+        if self.mode not in STEP_MODES:
+            raise ValueError(f"mode: expected 'kinematic' or 'dynamic', got {self.mode!r}")
+        if not self.step_time > 0:
+            raise ValueError(f"step_time: must be > 0, got {self.step_time}")
         if not self.delta > 0 or not self.sigma > 0:
             raise ValueError(
                 f"delta and sigma must be > 0, got delta={self.delta}, sigma={self.sigma}"
@@ -121,6 +134,11 @@ class ArmReachTask:
         self.steps = self.collisions = 0
         self._box_obs: list[float] = []
         self._optimal: int | None = None
+        self.stepper = None  # dynamic mode (issue 14): the servos execute every increment
+        if config.mode == "dynamic":
+            from sim.arm_dynamics import ArmServoStepper
+
+            self.stepper = ArmServoStepper(self.arm, config.step_time)
 
     # -- observation --------------------------------------------------------------
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -190,6 +208,8 @@ class ArmReachTask:
         self.goal = self.arm.ee_position(self.goal_q)
         self.q = self.home.copy()
         self.ee = self.arm.ee_position(self.q)
+        if self.stepper is not None:
+            self.stepper.reset(self.q)
         self.distance = float(np.linalg.norm(self.ee - self.goal))
         self.steps, self.collisions = 0, 0
         self._optimal = None
@@ -201,8 +221,16 @@ class ArmReachTask:
         cfg = self.config
         q = self.q + cfg.delta * ARM_MOVES[action]
         out_of_limits = bool(np.any(q < self.limits[:, 0]) or np.any(q > self.limits[:, 1]))
-        collision = not out_of_limits and self.arm.collides_arm(q)
-        if not (out_of_limits or collision):
+        if self.stepper is not None:  # dynamic: q is the command, ee where the physics is
+            collision = not out_of_limits and self.stepper.move(q)
+            if collision:
+                self.stepper.move(self.q)  # the increment is refused: command back
+            elif not out_of_limits:
+                self.q = q
+            self.ee = self.stepper.ee
+        else:
+            collision = not out_of_limits and self.arm.collides_arm(q)
+        if self.stepper is None and not (out_of_limits or collision):
             self.q = q
             self.ee = self.arm.ee_position(q)
         self.collisions += collision
