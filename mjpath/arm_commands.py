@@ -9,6 +9,7 @@ prints as one line, exit 1, with no output file written.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -90,3 +91,83 @@ def replay(scene: ArmScene, args: argparse.Namespace) -> int:
         f"({s['realtime_factor']:.0f}x real time)"
     )
     return 0 if report.reached_goal and not report.collided else 3
+
+
+# -- render -------------------------------------------------------------------------
+def _compare_run(name: str, scene: ArmScene, arm, cfg_replay: ArmReplayConfig):
+    """(label, joint path) of one ``--compare`` entry: a planner, or ``dqn:CKPT``."""
+    if name.startswith("dqn:"):
+        return f"dqn {Path(name[4:]).parent.name or name[4:]}", policy_path(name[4:], scene)
+    result = plan_arm_scene(scene, arm, name)
+    if not result.success:
+        raise PlanningError(f"--compare: {name} found no path on this scene")
+    return name, result.path
+
+
+def policy_path(checkpoint: str, scene: ArmScene) -> np.ndarray:
+    """The greedy joint path (rad) of an arm DQN checkpoint on ``scene`` (kinematic steps)."""
+    from learning.dqn import make_env
+    from learning.evaluate import QPolicy
+
+    policy, payload = QPolicy.from_checkpoint(checkpoint)
+    if not str(payload["env_id"]).startswith("mjpath/ArmReach"):
+        raise ValueError(f"{checkpoint}: env_id {payload['env_id']!r} is not an arm env")
+    env = make_env(payload["env_id"], dict(payload["env_kwargs"]))
+    task = env.unwrapped.task
+    if not np.allclose(task.home, scene.start_q):
+        raise SceneError("start_q: a policy starts at the home keyframe; this scene does not")
+    env.reset(seed=0)
+    task.set_scene(scene.boxes, np.asarray(scene.target))
+    path = [task.q.copy()]
+    for _ in range(task.config.max_steps):
+        obs = task.observation()[None]
+        out = task.step(int(policy.act(obs, np.array([0]))[0]))
+        if not np.array_equal(task.q, path[-1]):
+            path.append(task.q.copy())
+        if out.success:
+            break
+    env.close()
+    return np.array(path if len(path) > 1 else [path[0], path[0]])
+
+
+def render(scene: ArmScene, args: argparse.Namespace, cfg) -> object:
+    """``mjpath render`` on an arm scene (``--path`` or ``--compare``): the VideoInfo."""
+    from sim.arm_video import render_arm_video
+
+    arm = check_arm_scene(scene)
+    replay_cfg = ArmReplayConfig()
+    if args.path:
+        record = load_path_file(args.path, scene)
+        report = replay_arm(scene, record.waypoints, replay_cfg, arm=arm)
+        runs = [(args.label or record.planner, scene, report)]
+        return render_arm_video(arm, runs, args.out, cfg)
+    runs = []
+    for name in [n.strip() for n in args.compare.split(",") if n.strip()]:
+        label, path = _compare_run(name, scene, arm, replay_cfg)
+        runs.append((label, scene, replay_arm(scene, path, replay_cfg, arm=arm)))
+    return render_arm_video(arm, runs, args.out, cfg, side_by_side=True)
+
+
+def record_policy(args: argparse.Namespace, policy, trials, env_id: str, env_kwargs: dict, cfg):
+    """``mjpath render --checkpoint`` for an arm policy: each greedy episode's joint path
+    executed by the servos among its boxes, one episode after another."""
+    from learning.dqn import make_env
+    from sim.arm_video import render_arm_video
+
+    env = make_env(env_id, env_kwargs)
+    task = env.unwrapped.task
+    runs = []
+    for k, trial in enumerate(trials):
+        env.reset(seed=int(trial.seed))
+        scene = ArmScene(task.arm.boxes, tuple(float(v) for v in task.goal),
+                         tuple(float(v) for v in task.home), sigma=task.config.sigma,
+                         delta=task.config.delta)  # fmt: skip
+        path = np.asarray(trial.waypoints, dtype=float)
+        if len(path) < 2:
+            path = np.vstack([task.home, task.home])
+        report = replay_arm(scene, path, arm=task.arm)
+        verdict = "reached target" if trial.found else "no target"
+        runs.append((f"{policy.name} ep {k} ({verdict})", scene, report))
+    info = render_arm_video(task.arm, runs, args.out, cfg)
+    env.close()
+    return info

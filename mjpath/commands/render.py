@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from mjpath.parser import ArgumentParser
+from sim.arm_scene import ArmScene, load_any_scene
 from sim.cameras import CameraMode
 from sim.gl import RenderError
 from sim.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
@@ -30,7 +31,7 @@ from sim.mjutil import MujocoWarning
 from sim.pathfile import load_path_file
 from sim.render import Quality
 from sim.replay import ReplayConfig, ReplayError, replay
-from sim.scene import Scene, SceneError, load_scene
+from sim.scene import Scene, SceneError
 from sim.video import RenderConfig
 from sim.world import World, check_scene
 
@@ -61,6 +62,15 @@ def record_policy(args: argparse.Namespace) -> int:
         env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
         seeds = trial_seeds(args.seed, 0, args.episodes)
         trials = run_trials(env_id, policy, seeds, env_kwargs=env_kwargs, record_waypoints=True)
+        if env_id.startswith("mjpath/ArmReach"):  # issue 14: the arm's episodes
+            from mjpath import arm_commands
+
+            cfg = RenderConfig(width=args.width, height=args.height, fps=args.fps, speed=args.speed,
+                               camera=CameraMode(args.camera), quality=Quality(args.quality))  # fmt: skip
+            info = arm_commands.record_policy(args, policy, trials, env_id, env_kwargs, cfg)
+            print(f"wrote {info.path}: {len(trials)} episodes "
+                  f"({sum(t.found for t in trials)} reached the target), {info.frames} frames")  # fmt: skip
+            return 0
         env = make_env(env_id, env_kwargs)
         if not hasattr(getattr(env.unwrapped, "task", None), "scene"):
             raise ValueError(f"--checkpoint recording needs a UAV env, not {env_id}")
@@ -126,9 +136,13 @@ def main(argv: list[str] | None = None) -> int:
             camera=CameraMode(args.camera),
             quality=Quality(args.quality),
         )
-        scene = load_scene(args.scene)
-        world = check_scene(scene)
-        if args.path:
+        scene = load_any_scene(args.scene)
+        if isinstance(scene, ArmScene):  # issue 14: the arm's film
+            from mjpath import arm_commands
+
+            info = arm_commands.render(scene, args, cfg)
+        elif args.path:
+            world = check_scene(scene)
             plan = load_path_file(args.path, scene)
             info = render_path_video(
                 scene,
@@ -139,12 +153,14 @@ def main(argv: list[str] | None = None) -> int:
                 world=world,
             )
         else:
+            world = check_scene(scene)
             runs = []
             for name in [n.strip() for n in args.compare.split(",") if n.strip()]:
                 path = plan_for_compare(name, scene, world)
                 runs.append((name, replay(scene, path, ReplayConfig(), world=world)))
             info = render_compare_video(scene, runs, args.out, cfg, world=world)
-    except (SceneError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
+    except (SceneError, ReplayError, RenderError, MujocoWarning, ValueError, OSError,
+            RuntimeError) as exc:  # fmt: skip
         print(f"mjpath render: error: {exc}", file=sys.stderr)
         return 1
     print(

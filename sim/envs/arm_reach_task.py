@@ -214,6 +214,26 @@ class ArmReachTask:
         self.steps, self.collisions = 0, 0
         self._optimal = None
 
+    def set_scene(self, boxes: tuple[Box, ...], target: np.ndarray) -> None:
+        """Start an episode of a scene file (issue 14) instead of a random one: these
+        boxes (``config.n_boxes`` of them) and end-effector target, the arm at home."""
+        if len(boxes) != self.config.n_boxes:
+            raise ValueError(
+                f"obstacles: the policy was trained with {self.config.n_boxes} boxes, "
+                f"the scene has {len(boxes)}"
+            )
+        self.arm.set_boxes(boxes)
+        self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
+        self.goal = np.asarray(target, dtype=float).copy()
+        self.goal_q = np.full(3, np.nan)  # not drawn: a scene names the target only
+        self.q = self.home.copy()
+        self.ee = self.arm.ee_position(self.q)
+        if self.stepper is not None:
+            self.stepper.reset(self.q)
+        self.distance = float(np.linalg.norm(self.ee - self.goal))
+        self.steps, self.collisions = 0, 0
+        self._optimal = None
+
     def step(self, action: int) -> ArmStep:
         """Apply one joint increment (0..7) and score it: the whole rule of one env step."""
         if not 0 <= action < 8:
