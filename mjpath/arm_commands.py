@@ -171,3 +171,59 @@ def record_policy(args: argparse.Namespace, policy, trials, env_id: str, env_kwa
     info = render_arm_video(task.arm, runs, args.out, cfg)
     env.close()
     return info
+
+
+# -- the demo's arm part (scripts/demo.py) --------------------------------------------
+def demo(out: Path, seed: int) -> int:
+    """One random arm-boxes scene planned by the lattice and RRT-Connect, executed in
+    dynamics, filmed side by side, its table printed; returns the exit status."""
+    import imageio.v3 as iio
+
+    from sim.arm_video import arm_replay_frames, render_arm_video
+    from sim.gl import RenderError
+    from sim.video import RenderConfig
+
+    scene = random_arm_scene(np.random.default_rng(seed))
+    save_arm_scene(scene, out / "arm_scene.json")
+    arm = check_arm_scene(scene)
+    print("\n".join(f"   {line}" for line in describe_arm(scene, arm)))
+    rows, runs = [], []
+    for planner in ("lattice", "rrt_connect"):
+        result = plan_arm_scene(scene, arm, planner, seed=seed)
+        if not result.success:
+            print(f"   {planner}: no path on this scene")
+            continue
+        report = replay_arm(scene, result.path, arm=arm)
+        write_json_atomic(out / f"arm_replay_{planner}.json", report.summary())
+        runs.append((planner, scene, report))
+        s = report.summary()
+        rows.append(
+            f"| {planner:<11} | {len(result.path):>4} | {1e3 * result.time_s:>8.0f} | "
+            f"{'yes' if s['reached_goal'] else 'no':>7} | {s['n_contacts']:>8} | "
+            f"{s['time_to_goal'] or float('nan'):>6.2f} | {1e3 * s['tracking_max']:>8.1f} | "
+            f"{1e3 * s['max_deviation']:>8.1f} | {s['min_clearance']:>9.3f} | "
+            f"{s['realtime_factor']:>6.0f} |"
+        )
+    header = (
+        "| planner     | wpts | plan ms | reached | contacts | t_goal | track mrad | "
+        "ee dev mm | clear m | x real |\n|---|---|---|---|---|---|---|---|---|---|"
+    )
+    table = "\n".join([header, *rows])
+    (out / "arm_table.md").write_text(table + "\n")
+    print(table)
+    print(
+        "   a learned arm policy is filmed with: mjpath render --checkpoint "
+        "runs/<arm run>/checkpoint.safetensors --episodes 3 --out arm_dqn.mp4"
+    )
+    if not runs:
+        return 1
+    cfg = RenderConfig(width=480, height=360)
+    try:
+        info = render_arm_video(arm, runs, out / "arm_compare.mp4", cfg, side_by_side=True)
+        frames = list(arm_replay_frames(arm, *runs[0][1:], cfg, label=runs[0][0]))
+        iio.imwrite(out / "arm_frame.png", frames[len(frames) // 2])
+    except RenderError as exc:
+        print(f"error: arm video not written: {exc}")
+        return 1
+    print(f"   arm side-by-side video: {info.path} ({info.frames} frames); frame: arm_frame.png")
+    return 0

@@ -10,7 +10,10 @@
    lattice optimum of the step rule's own edges.
 3. One random D4 scene planned by each, flown, and filmed side by side; a 3-D
    plot of the paths; one replay report per path.
-4. ``index.html`` beside it all (:mod:`learning.report`): the table, the plots,
+4. The arm (issue 14): one random arm-boxes scene planned on the box-aware joint
+   lattice and by RRT-Connect, executed by the servos in MuJoCo, filmed side by
+   side (``arm_compare.mp4``, a frame in ``arm_frame.png``), its table printed.
+5. ``index.html`` beside it all (:mod:`learning.report`): the table, the plots,
    the reward curve and the videos on one page, relative links only.
 
 Everything goes to ``--out`` (default runs/demo/); the script prints where.
@@ -39,6 +42,7 @@ from learning.evaluate import (
 )
 from learning.presets import get_preset
 from learning.report import ReportError, write_report
+from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 from sim.gl import RenderError
@@ -184,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
     except RenderError as exc:
         print(f"error: videos not written: {exc}", file=sys.stderr)
         status = 1
+    print("== 4. the arm: one random arm-boxes scene, lattice vs RRT-Connect, executed, filmed ==")
+    status |= arm_commands.demo(out, args.seed)
     try:
         print(f"   report: {write_report(out)}")
     except ReportError as exc:

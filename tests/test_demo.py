@@ -37,6 +37,12 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
         assert (out / "compare.mp4").stat().st_size > 10_000
         assert (out / "astar.mp4").exists()
     assert "everything is in" in done.stdout
+    # the arm part (issue 14): its table, one execution report per planner, the film
+    assert "| lattice " in (out / "arm_table.md").read_text()
+    assert json.loads((out / "arm_replay_lattice.json").read_text())["n_contacts"] == 0
+    if gl:
+        assert (out / "arm_compare.mp4").stat().st_size > 10_000
+        assert (out / "arm_frame.png").exists()
     page = out / "index.html"  # the report: every file it links is there
     assert check_report(page) == [] and '<table id="reliability">' in page.read_text()
     assert 'src="train/reward.png"' in page.read_text()
