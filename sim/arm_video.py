@@ -44,7 +44,7 @@ def arm_three_quarter_camera(azimuth: float = 135.0, elevation: float = -25.0) -
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.lookat[:] = (0.0, 0.0, 0.3)
-    cam.distance, cam.azimuth, cam.elevation = 1.9, azimuth, elevation
+    cam.distance, cam.azimuth, cam.elevation = 1.5, azimuth, elevation
     return cam
 
 
