@@ -1,10 +1,9 @@
 """Planner baselines on the arm envs (issue 14): the joint lattice's optimum, scored as a policy.
 
-:class:`ArmLatticePolicy` plans at reset on the episode's joint lattice (origin
-``home``, step ``delta``): :func:`sim.arm_lattice.lattice_for` without boxes (cached,
-~0.15 s once), a box-aware :class:`sim.arm_lattice.ArmLattice` with them (every swept
-move certified free; seconds per episode at delta 0.05, so use few trials), and plays
-its fewest-move path. Scored by :func:`learning.evaluate.evaluate` like any policy, so
+:class:`ArmLatticePolicy` plans at reset on the episode's joint lattice
+(``ArmReachTask.lattice``: the cached obstacle-free one, or a box-aware one with every
+swept move certified free -- seconds per episode at delta 0.05, so use few trials),
+and plays its fewest-move path. Scored by :func:`learning.evaluate.evaluate` like any policy, so
 ``--mode dynamic`` executes its joint paths in MuJoCo as it does a network's.
 """
 
@@ -16,7 +15,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from sim.arm_lattice import MOVES, ArmLattice, lattice_for
+from sim.arm_lattice import MOVES
 
 
 class ArmLatticePolicy:
@@ -28,8 +27,8 @@ class ArmLatticePolicy:
 
     def reset(self, slot: int, env: gym.Env, obs: np.ndarray, info: dict[str, Any]) -> None:
         task = env.unwrapped.task
-        arm, cfg = task.arm, task.config
-        lattice = ArmLattice(arm, cfg.delta) if arm.boxes else lattice_for(arm, cfg.delta)
+        cfg = task.config
+        lattice = task.lattice()  # shared with optimal_steps(): built once per episode
         path = lattice.path_to_goal(task.q, task.goal, cfg.sigma)
         actions = []
         if path is not None:

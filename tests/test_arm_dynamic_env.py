@@ -84,3 +84,21 @@ def test_evaluate_dynamic_reports_physics_keys_for_the_arm():
     physics = report.physics
     assert physics["n_trials"] == 4
     assert physics["physics_found_path_rate"] == 1.0 and physics["physics_collision_rate"] == 0.0
+
+
+def test_optimal_steps_among_boxes_is_the_lattice_policy_length():
+    """The path-ratio yardstick works among boxes: the box-aware lattice's fewest moves,
+    which the lattice policy plays without a refused move."""
+    env = gym.make("mjpath/ArmReachObstacles-v0", delta=0.1).unwrapped
+    env.reset(seed=2)
+    optimal = env.optimal_steps()
+    assert optimal > 0
+    policy = ArmLatticePolicy()
+    policy.reset(0, env, None, {})
+    steps, info = 0, {}
+    while True:
+        _, _, term, trunc, info = env.step(int(policy.act(None, np.array([0]))[0]))
+        steps += 1
+        if term or trunc:
+            break
+    assert info["is_success"] and info["collisions"] == 0 and steps == optimal

@@ -110,7 +110,11 @@ class ArmReachEnv(gym.Env):
     [0.15, 0.5] m and height in [half edge, 0.6] m, redrawn until the home
     configuration is free; the goal is free of them too, but a collision-free path is
     not guaranteed. :meth:`optimal_steps` is the fewest moves from the start to within
-    sigma of the goal (breadth-first search on the joint lattice, on demand).
+    sigma of the goal (breadth-first search on the joint lattice, on demand; among boxes
+    on the box-aware lattice whose moves are certified free over their whole swept
+    motion, built once per episode in seconds, :mod:`sim.arm_lattice`). The kinematic
+    step rule checks the new configuration only, as before; ``mode="dynamic"`` and
+    ``mjpath evaluate --mode dynamic`` see what happens between configurations.
 
     Episode End
     -----------
@@ -207,7 +211,8 @@ class ArmReachEnv(gym.Env):
         return task.observation(), out.reward, out.success, out.truncated, info
 
     def optimal_steps(self) -> int | None:
-        """Fewest moves from home to within sigma of the goal (-1: none; None with boxes)."""
+        """Fewest moves from home to within sigma of the goal (-1: none); among boxes on the
+        box-aware lattice (swept moves certified free), which costs seconds per episode."""
         return self.task.optimal_steps()
 
     def render(self) -> np.ndarray | None:

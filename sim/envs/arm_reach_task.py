@@ -134,6 +134,7 @@ class ArmReachTask:
         self.steps = self.collisions = 0
         self._box_obs: list[float] = []
         self._optimal: int | None = None
+        self._lattice = None  # the episode's box-aware lattice, built on demand
         self.stepper = None  # dynamic mode (issue 14): the servos execute every increment
         if config.mode == "dynamic":
             from sim.arm_dynamics import ArmServoStepper
@@ -213,6 +214,7 @@ class ArmReachTask:
         self.distance = float(np.linalg.norm(self.ee - self.goal))
         self.steps, self.collisions = 0, 0
         self._optimal = None
+        self._lattice = None
 
     def set_scene(self, boxes: tuple[Box, ...], target: np.ndarray) -> None:
         """Start an episode of a scene file (issue 14) instead of a random one: these
@@ -233,6 +235,7 @@ class ArmReachTask:
         self.distance = float(np.linalg.norm(self.ee - self.goal))
         self.steps, self.collisions = 0, 0
         self._optimal = None
+        self._lattice = None
 
     def step(self, action: int) -> ArmStep:
         """Apply one joint increment (0..7) and score it: the whole rule of one env step."""
@@ -270,13 +273,22 @@ class ArmReachTask:
             collision, out_of_limits, d, success, truncated, reach, progress, refused, goal
         )
 
+    def lattice(self):
+        """The episode's joint lattice (:class:`sim.arm_lattice.ArmLattice`, origin home):
+        the shared obstacle-free one, or among boxes a box-aware one (swept moves certified
+        free; built on first use each episode, ~1-3 s at delta 0.05 on an idle machine)."""
+        if not self.config.n_boxes:
+            return lattice_for(self.arm, self.config.delta)
+        if self._lattice is None:
+            from sim.arm_lattice import ArmLattice
+
+            self._lattice = ArmLattice(self.arm, self.config.delta)
+        return self._lattice
+
     def optimal_steps(self) -> int | None:
         """Fewest moves from home to within sigma of the goal on the joint lattice
-        (:mod:`sim.arm_lattice`; -1 if none); None with obstacles, which the lattice
-        does not model. Computed on demand (~10 ms), once per episode."""
-        if self.config.n_boxes:
-            return None
+        (:meth:`lattice`; -1 if none). Computed on demand, once per episode (~10 ms
+        without boxes; among boxes the box-aware lattice is built first)."""
         if self._optimal is None:
-            lattice = lattice_for(self.arm, self.config.delta)
-            self._optimal = lattice.steps_to_goal(self.home, self.goal, self.config.sigma)
+            self._optimal = self.lattice().steps_to_goal(self.home, self.goal, self.config.sigma)
         return self._optimal
