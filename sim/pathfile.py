@@ -130,6 +130,16 @@ def _version(value: Any, where: str) -> int:
     return SCHEMA_VERSION
 
 
+def _robot(value: Any, where: str) -> str:
+    if value not in ROBOTS:
+        raise PathFileError(f"{where}: expected one of {list(ROBOTS)}, got {_short(value)}")
+    return value
+
+
+def _optional_path(value: Any, where: str) -> np.ndarray | None:
+    return None if value is None else as_waypoints(value, where)
+
+
 @dataclass(frozen=True)
 class Field:
     """One field of the schema: its parser and its value when the file leaves it out."""
@@ -152,21 +162,9 @@ FIELDS: tuple[Field, ...] = (
     Field("expanded", _optional_int, None, "nodes expanded / samples drawn"),
     Field("settings", _object, {}, "the planner's settings"),
     Field("scene_sha256", _optional_string, None, "Scene.digest() of the scene planned on"),
-    Field("robot", lambda v, w: _robot(v, w), "uav", "uav or arm3"),
-    Field(
-        "ee_path", lambda v, w: _optional_path(v, w), None, "arm: (M, 3) end-effector polyline (m)"
-    ),
+    Field("robot", _robot, "uav", "uav or arm3"),
+    Field("ee_path", _optional_path, None, "arm: (M, 3) end-effector polyline (m)"),
 )
-
-
-def _robot(value: Any, where: str) -> str:
-    if value not in ROBOTS:
-        raise PathFileError(f"{where}: expected one of {list(ROBOTS)}, got {_short(value)}")
-    return value
-
-
-def _optional_path(value: Any, where: str) -> np.ndarray | None:
-    return None if value is None else as_waypoints(value, where)
 
 
 _NAMES = tuple(f.name for f in FIELDS)
