@@ -100,7 +100,8 @@ def test_the_env_reports_the_optimal_steps_that_the_descent_takes(lattice):
     env.reset(seed=7)
     dist = lattice.goal_distances(env.goal, env.sigma)
     assert env.optimal_steps() == dist[lattice.index(env.home)] > 0
-    assert gym.make("mjpath/ArmReachObstacles-v0").unwrapped.optimal_steps() is None
+    # among boxes it is the box-aware lattice's (issue 14): see
+    # tests/test_arm_dynamic_env.py::test_optimal_steps_among_boxes_is_the_lattice_policy_length
 
 
 class _Descent:
