@@ -198,7 +198,7 @@ class TrialResult:
     collided: bool
     ret: float
     steps: int
-    moves: float  #: accepted moves (steps minus refused ones); planners: length / delta
+    moves: float  #: moves made (steps minus those refused by an obstacle or the wall); planners: length / delta
     optimal_steps: float  #: lattice-optimal moves from the start (nan if unknown)
     waypoints: list[list[float]] = field(default_factory=list)  #: visited positions (m)
 
@@ -287,9 +287,10 @@ def run_trials(
             t.ret += float(r)
             t.steps += 1
             refused = bool(info.get("collision", False))
+            stayed = refused or bool(info.get("out_of_bounds", False))  # a wall bump is no move
             t.collided |= refused
-            t.moves += not refused
-            if record_waypoints and not refused:
+            t.moves += not stayed
+            if record_waypoints and not stayed:
                 t.waypoints.append(_position(envs[slot], info) or [])
             obs[slot] = o
             if term or trunc:
@@ -321,11 +322,14 @@ def evaluate(
     env_kwargs: Mapping[str, Any] | None = None,
     mode: str = "kinematic",
     batch: int = 32,
+    runner: Callable[..., list[TrialResult]] | None = None,
 ) -> EvalReport:
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
     ``mode="dynamic"`` also flies every found path in MuJoCo dynamics through
     :func:`sim.reliability.evaluate_paths` and adds its figures under ``physics``.
+    ``runner`` runs one repeat's trials (default :func:`run_trials`; the batched
+    vector-env rollout is :func:`learning.evaluate_batched.run_trials_batched`).
 
     Raises:
         ValueError: bad counts or mode; RuntimeError: dynamic mode on a non-UAV env.
@@ -337,7 +341,7 @@ def evaluate(
     t0 = time.perf_counter()
     per_repeat, all_trials = [], []
     for r in range(repeats):
-        results = run_trials(
+        results = (runner or run_trials)(
             env_id, policy, trial_seeds(seed, r, trials), env_kwargs=env_kwargs, batch=batch,
             record_waypoints=mode == "dynamic",
         )  # fmt: skip

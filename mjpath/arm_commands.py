@@ -105,11 +105,11 @@ def _compare_run(name: str, scene: ArmScene, arm, cfg_replay: ArmReplayConfig):
 
 
 def policy_path(checkpoint: str, scene: ArmScene) -> np.ndarray:
-    """The greedy joint path (rad) of an arm DQN checkpoint on ``scene`` (kinematic steps)."""
+    """The greedy joint path (rad) of an arm policy checkpoint on ``scene`` (kinematic steps)."""
     from learning.dqn import make_env
-    from learning.evaluate import QPolicy
+    from learning.policies import load_policy
 
-    policy, payload = QPolicy.from_checkpoint(checkpoint)
+    policy, payload = load_policy(checkpoint)  # any learner's checkpoint
     if not str(payload["env_id"]).startswith("mjpath/ArmReach"):
         raise ValueError(f"{checkpoint}: env_id {payload['env_id']!r} is not an arm env")
     env = make_env(payload["env_id"], dict(payload["env_kwargs"]))
@@ -118,6 +118,7 @@ def policy_path(checkpoint: str, scene: ArmScene) -> np.ndarray:
         raise SceneError("start_q: a policy starts at the home keyframe; this scene does not")
     env.reset(seed=0)
     task.set_scene(scene.boxes, np.asarray(scene.target))
+    policy.reset(0, env, task.observation(), {})
     path = [task.q.copy()]
     for _ in range(task.config.max_steps):
         obs = task.observation()[None]

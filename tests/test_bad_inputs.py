@@ -327,13 +327,37 @@ CASES = [
     ),
     (
         "imitate-random-ckpt",
-        ["imitate", "--checkpoint", "{bad}", "--eval-maps", "2", "--out", "{out}"],
+        [
+            "train",
+            "--env",
+            "mjpath/GridNav-v0",
+            "--algo",
+            "bc",
+            "--checkpoint",
+            "{bad}",
+            "--eval-maps",
+            "2",
+            "--out",
+            "{out}",
+        ],
         {"bad": os.urandom(64)},
         "bad",
     ),
     (
         "imitate-uav-dqn-ckpt",
-        ["imitate-uav", "--checkpoint", "{ckpt}", "--eval-trials", "2", "--out", "{out}"],
+        [
+            "train",
+            "--env",
+            "mjpath/UavSensor-v0",
+            "--algo",
+            "bc",
+            "--checkpoint",
+            "{ckpt}",
+            "--eval-trials",
+            "2",
+            "--out",
+            "{out}",
+        ],
         {},
         "checkpoint",
     ),
@@ -531,6 +555,6 @@ def test_bad_environment_variables(env, argv, word, files, tmp_path):
 
 def test_the_cases_cover_every_cli():
     verbs = {c[1][0] for c in CASES}
-    assert {"scene", "plan", "replay", "render", "train", "evaluate", "movingai", "imitate", "imitate-uav",
+    assert {"scene", "plan", "replay", "render", "train", "evaluate", "movingai",
             "reproduce", "convert"} <= verbs  # fmt: skip
     assert len(CASES) >= 30

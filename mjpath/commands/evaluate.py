@@ -1,12 +1,15 @@
-"""The thesis' reliability test for a trained policy or a planner, on the same random trials.
+"""The thesis' reliability test for any trained policy or a planner, on the same random trials.
 
     mjpath evaluate --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
     mjpath evaluate --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
     mjpath evaluate --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
 
 Trials are drawn from ``--seed``: the same seed gives every policy the same layouts,
-starts and goals (see learning/evaluate.py). A checkpoint brings its env id and
-kwargs; ``--env`` may name another env with the same spaces (e.g. the T1 variant).
+starts and goals (see learning/evaluate.py). A checkpoint of any learner -- DQN,
+GridNav or UAV imitation, memory policies included -- loads through
+``learning.policies.load_policy`` and brings its env id and kwargs; ``--env`` may
+name another env with the same spaces (e.g. the T1 variant). Every report has the
+same keys, for planners and learners alike (``learning.evaluate.EvalReport``).
 Exit 0 on success; 1 with one line on stderr for a corrupt or mismatched checkpoint,
 an unknown env or an unavailable mode; 2 for bad arguments.
 """
@@ -22,7 +25,10 @@ import gymnasium as gym
 from learning import runs
 from learning.arm_baselines import ArmLatticePolicy
 from learning.dqn import make_env
-from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
+from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, evaluate
+from learning.imitation.gridnav.data import ExpertPolicy
+from learning.imitation.gridnav.policy import ENV_ID as GRIDNAV_ID
+from learning.policies import check_fits, load_policy
 from mjpath.parser import ArgumentParser
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
@@ -30,7 +36,7 @@ from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of a trained DQN")
+    source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of any learner")
     source.add_argument("--planner", choices=["astar", "optimal", "rrt_connect", "rrt", "prm"],
                         help="baseline: astar = planners.astar on the occupancy lattice, optimal = the "
                         "exact lattice optimum (the path ratio's yardstick); the sampling planners "
@@ -46,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.checkpoint is not None:
-            policy, payload = QPolicy.from_checkpoint(str(args.checkpoint))
+            policy, payload = load_policy(args.checkpoint)
             env_id = args.env or payload["env_id"]
             env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
         else:
@@ -54,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError("--planner needs --env")
             lattice = args.planner in LatticePlannerPolicy.PLANNERS
             planner = LatticePlannerPolicy if lattice else ContinuousPlanner
+            if args.env == GRIDNAV_ID:  # the grid is the geometry: its own A* expert
+                planner = _gridnav_planner(args.planner)
             policy, payload, env_id, env_kwargs = planner(args.planner), None, args.env, {}
             if args.env.startswith("mjpath/ArmReach"):  # the arm's baseline (issue 14)
                 if args.planner != "optimal":
@@ -67,10 +75,10 @@ def main(argv: list[str] | None = None) -> int:
                 env_kwargs[key] = value
         if payload is not None:
             env = make_env(env_id, env_kwargs)
-            runs.check_checkpoint_fits(
-                payload, int(env.observation_space.shape[0]), int(env.action_space.n), env_id
-            )
-            env.close()
+            try:
+                check_fits(payload, env, env_id)
+            finally:
+                env.close()
         report = evaluate(env_id, policy, trials=args.trials, repeats=args.repeats, seed=args.seed,
                           env_kwargs=env_kwargs, mode=args.mode)  # fmt: skip
     except (ValueError, RuntimeError, runs.CheckpointError, gym.error.Error) as exc:
@@ -92,6 +100,12 @@ def main(argv: list[str] | None = None) -> int:
             f"physics: found {p['physics_found_path_rate']:.1%}, collisions {p['physics_collision_rate']:.1%}"
         )
     return 0
+
+
+def _gridnav_planner(name: str):
+    if name != "astar":
+        raise ValueError(f"--planner {name}: mjpath/GridNav-v0 has only the astar baseline")
+    return lambda _name: ExpertPolicy()
 
 
 if __name__ == "__main__":

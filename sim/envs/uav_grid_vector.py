@@ -1,0 +1,415 @@
+"""``gymnasium.vector.VectorEnv`` of the UavGrid task: N agents stepped in one numba call.
+
+``gymnasium.make_vec("mjpath/UavGrid-D4-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+(any UavGrid id, with the single env's keyword arguments) returns a
+:class:`UavGridVectorEnv`. It behaves like ``SyncVectorEnv`` over N
+:class:`sim.envs.uav_grid.UavGridEnv` (the spec: actions, observations, reward,
+``info``, episode end, ``layout_episodes``) reset with the same seeds -- same
+observations, rewards, flags and ``info`` keys, bit for bit
+(``tests/test_uav_grid_vector.py``) -- but a step is one call of
+:func:`sim.envs.uav_grid_batch.step_batch` over N per-env edge tables instead of N
+Python steps.
+
+What it keeps per env: its ``np.random.Generator`` (seeded exactly as
+``UavGridEnv.reset(seed=)`` seeds ``np_random``), its layout's forward edge table and
+refused-move table, component labels (for ``layout_episodes`` > 1), waypoint, goal,
+obstacle parameters and counters. Resets run the single env's own layout rules
+(:func:`sim.layouts.random_layout`, :func:`sim.layouts.draw_endpoints`,
+:func:`sim.planning.forward_edges`, :func:`sim.envs.uav_grid.keeps_layout`), one env
+at a time, on one shared :class:`sim.world.World` (MuJoCo answers depend only on the
+obstacles placed, so sharing changes no answer and saves N-1 compiled models). A kept
+layout (``layout_episodes`` > 1) costs only a :func:`draw_endpoints`.
+
+Seeds (as ``SyncVectorEnv``): ``reset(seed=s)`` seeds env i with ``s + i``; a list
+seeds env by env (None: keep that env's generator); ``options={"reset_mask": m}``
+resets only the envs where the bool array ``m`` is True. Autoresets are unseeded.
+
+Autoreset (gymnasium 1.x, https://farama.org/Vector-Autoreset-Mode;
+``metadata["autoreset_mode"]``), argument ``autoreset_mode``:
+
+* ``next_step`` (default, as ``SyncVectorEnv``): the step after an episode ends
+  resets that env and ignores its action (reward 0, not terminated nor truncated,
+  reset ``info`` keys only).
+* ``same_step``: an ending env is reset in the same step; its last observation and
+  step ``info`` are in ``info["final_obs"]`` / ``info["final_info"]`` (masks
+  ``_final_obs`` / ``_final_info``), the returned observation starts the next episode.
+* ``disabled``: no autoreset; reset ended envs with ``reset(options={"reset_mask": m})``.
+
+``info`` follows gymnasium's vector convention: a dict of ``(N,)`` arrays with a
+bool mask ``_key`` of the envs that reported ``key``; ``optimal_steps`` and
+``optimal_length`` only where an episode ended.
+
+Per-env task state for training-side code (read-only; e.g. a geodesic shaper as in
+:mod:`learning.shaping`): ``edge_tables`` ``(N, nx, ny, nz, 3)`` (``task.plus``),
+``waypoint_index``, ``start_index``, ``goal_index`` and ``step_end_index`` (the waypoint
+each episode ended on, before a same-step autoreset), int64 ``(N, 3)``;
+``reset_seconds`` (time spent in resets, for benchmarks).
+
+Not supported (clear ``ValueError``): ``mode="dynamic"``, ``obs_mode="sensor"``
+(``UavSensor-v0``: its rays are per-env MuJoCo calls), ``options["scene"]`` and
+rendering. Use :class:`UavGridEnv` for those.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from sim.envs import uav_grid_batch as kernel
+from sim.envs.uav_grid import UavGridEnv
+from sim.envs.uav_grid_config import ObsMode, StepMode, UavGridConfig
+from sim.envs.uav_grid_task import blocked_table, keeps_layout
+from sim.layouts import Layout, draw_endpoints, random_layout
+from sim.planning import forward_edges, lattice_steps
+
+
+class UavGridVectorEnv(VectorEnv):
+    """N UavGrid envs in one (the module docstring above is the spec).
+
+    Args:
+        num_envs: N, the agents stepped together.
+        preset, config, overrides: as :class:`UavGridEnv` (e.g. ``delta=0.1``,
+            ``layout_episodes=4``).
+        autoreset_mode: ``next_step``, ``same_step`` or ``disabled`` (or the enum).
+        render_mode: must be None.
+
+    Version History:
+        v0: first version (issue 16): D1-D4 and T1, kinematic, thesis and relative
+        observations; bit-identical to ``SyncVectorEnv`` over :class:`UavGridEnv`.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": None}
+
+    def __init__(
+        self,
+        num_envs: int,
+        preset: str = "D4",
+        config: UavGridConfig | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode: the vector env does not render, got {render_mode!r}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            mode = None
+        if mode is None:
+            names = {m.name.lower(): m for m in AutoresetMode}
+            mode = names.get(str(autoreset_mode).lower())
+        if mode is None:
+            raise ValueError(
+                f"autoreset_mode: expected one of {sorted(m.name.lower() for m in AutoresetMode)}, "
+                f"got {autoreset_mode!r}"
+            )
+        # the single env validates every argument and owns the World all resets share
+        self._single = UavGridEnv(preset, config=config, **overrides)
+        cfg = self.config = self._single.config
+        if cfg.mode is not StepMode.KINEMATIC:
+            raise ValueError("mode: the vector env steps kinematic moves only; use UavGridEnv")
+        if cfg.obs_mode is ObsMode.SENSOR:
+            raise ValueError("obs_mode: 'sensor' is not batched; use UavGridEnv / UavSensor-v0")
+        self.num_envs = n = int(num_envs)
+        self.autoreset_mode = mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.render_mode = None
+        self.single_observation_space = self._single.observation_space
+        self.single_action_space = self._single.action_space
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self._world = self._single.task.world
+        self._layout_config = self._single.task.layout_config
+        shape = self._world.lattice.shape
+        n_boxes, n_cylinders = {
+            Layout.EMPTY: (0, 0),
+            Layout.D3: (1, 0),
+            Layout.D4: (0, cfg.n_cylinders),
+        }[cfg.layout]
+        self._params, self._flags = kernel.kernel_constants(cfg)
+        self._plus = np.zeros((n, *shape, 3), bool)
+        self._blocked = np.zeros((n, *(shape if cfg.observe_blocked else (1, 1, 1)), 6), bool)
+        self._boxes = np.zeros((n, n_boxes, 2, 3))
+        self._cylinders = np.zeros((n, n_cylinders, 3))
+        self._state = np.zeros((n, kernel.STATE_COLUMNS), np.int64)
+        self._state[:, kernel.S_PENDING] = 1  # nothing to step before the first reset
+        self._goal = np.zeros((n, 3))
+        self._distance = np.zeros(n)
+        self._layout_uses = np.zeros(n, np.int64)
+        self._labels: list[np.ndarray | None] = [None] * n
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
+        self._ready = False  # every env reset at least once
+        self._n_pending = 0  # envs whose episode ended in the last step
+        self._end_index = np.zeros((n, 3), np.int64)  # waypoints of same-step autoresets
+        self._ended_at: np.ndarray | None = None
+        #: seconds spent in (auto)resets so far; what mjpath/benchmarks/vector_env.py splits off
+        self.reset_seconds = 0.0
+
+    # -- per-env state ---------------------------------------------------------------
+    @property
+    def np_random(self) -> tuple[np.random.Generator | None, ...]:
+        """Each env's generator (None before its first reset), as ``SyncVectorEnv``."""
+        return tuple(self._rngs)
+
+    @property
+    def edge_tables(self) -> np.ndarray:
+        """Each env's forward edge table, bool ``(N, nx, ny, nz, 3)`` (read-only view): the
+        single env's ``task.plus``, e.g. for a training-side geodesic shaper."""
+        view = self._plus.view()
+        view.flags.writeable = False
+        return view
+
+    def _state_view(self, column: int) -> np.ndarray:
+        view = self._state[:, column : column + 3].view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def waypoint_index(self) -> np.ndarray:
+        """Each env's current waypoint index, int64 ``(N, 3)`` (the single env's ``task.index``)."""
+        return self._state_view(kernel.S_INDEX)
+
+    @property
+    def goal_index(self) -> np.ndarray:
+        """Each env's goal waypoint index, int64 ``(N, 3)`` (``task.goal_index``)."""
+        return self._state_view(kernel.S_GOAL)
+
+    @property
+    def start_index(self) -> np.ndarray:
+        """Each env's episode start index, int64 ``(N, 3)`` (``task.start_index``)."""
+        return self._state_view(kernel.S_START)
+
+    @property
+    def step_end_index(self) -> np.ndarray:
+        """Each env's waypoint index at the end of the last ``step`` (int64 ``(N, 3)``),
+        before any same-step autoreset: for an env reset in that step, the waypoint its
+        episode ended on (which ``waypoint_index`` no longer shows)."""
+        out = self._state[:, kernel.S_INDEX : kernel.S_INDEX + 3].copy()
+        if self._ended_at is not None:
+            out[self._ended_at] = self._end_index[self._ended_at]
+        return out
+
+    def _reset_env(self, e: int, seed: int | None) -> None:
+        """Env ``e``'s next episode, by :meth:`sim.envs.uav_grid.UavGridTask.reset`'s rules."""
+        if seed is not None:
+            self._rngs[e] = seeding.np_random(seed)[0]
+        elif self._rngs[e] is None:
+            self._rngs[e] = seeding.np_random()[0]
+        rng, cfg = self._rngs[e], self.config
+        endpoints = None
+        if keeps_layout(
+            int(self._layout_uses[e]), cfg.layout_episodes, new_layout=seed is not None
+        ):
+            endpoints = draw_endpoints(self._labels[e], self._layout_config, rng)
+        if endpoints is not None:
+            start, goal = endpoints
+            self._layout_uses[e] += 1
+        else:
+            scene, self._labels[e] = random_layout(
+                cfg.layout, rng, self._layout_config, world=self._world
+            )
+            start, goal = scene.start, scene.goal
+            self._layout_uses[e] = 1
+            plus = forward_edges(self._world)
+            self._plus[e] = plus
+            if cfg.observe_blocked:
+                self._blocked[e] = blocked_table(plus) > 0
+            for b, box in enumerate(scene.boxes):
+                self._boxes[e, b] = box.center, box.half_extents
+            for c, cyl in enumerate(scene.cylinders):
+                self._cylinders[e, c] = cyl.center[0], cyl.center[1], cyl.radius
+        d = cfg.delta
+        index = [round(c / d) for c in start]
+        self._state[e] = [*index, *index, *(round(c / d) for c in goal), 0, 0, 0, 0]
+        self._goal[e] = goal
+        self._distance[e] = kernel.observe(
+            e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
+            self._params, self._flags, self._obs,
+        )  # fmt: skip
+
+    def _reset_envs(self, envs: np.ndarray, seeds: Sequence[int | None] | None = None) -> None:
+        t0 = time.perf_counter()
+        for e in np.flatnonzero(envs):
+            self._reset_env(int(e), None if seeds is None else seeds[e])
+        self.reset_seconds += time.perf_counter() - t0
+
+    def _optimal_steps(self, e: int) -> int:
+        """Fewest moves from env ``e``'s start to its goal (UavGridTask.optimal_steps)."""
+        row = self._state[e]
+        start, goal = kernel.S_START, kernel.S_GOAL
+        return lattice_steps(
+            self._plus[e], tuple(row[start : start + 3]), tuple(row[goal : goal + 3])
+        )
+
+    # -- gymnasium API ---------------------------------------------------------------
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if options:
+            raise ValueError(
+                f"options: only 'reset_mask' is supported, got {sorted(options)} "
+                "(a given scene needs UavGridEnv)"
+            )
+        if mask is None:
+            mask = np.ones(n, bool)
+        elif (
+            not isinstance(mask, np.ndarray)
+            or mask.dtype != np.bool_
+            or mask.shape != (n,)
+            or not mask.any()
+        ):
+            raise ValueError(f"options['reset_mask']: expected a bool array ({n},) with a True")
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed: a list needs {n} entries (num_envs), got {len(seeds)}")
+        self._reset_envs(mask, seeds)
+        self._ready = all(rng is not None for rng in self._rngs)
+        self._n_pending = int(self._state[:, kernel.S_PENDING].sum())
+        info: dict[str, Any] = {}
+        self._merge_reset_info(info, mask)
+        return self._obs.copy(), info
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        actions = np.asarray(actions)
+        if actions.shape != (n,) or actions.dtype.kind not in "iu":
+            raise ValueError(f"actions: expected {n} integers, got {actions!r}")
+        if not self._ready:
+            raise RuntimeError("step() before reset(): call reset() first")
+        # envs whose episode ended last step (next_step: reset due now)
+        pending = self._state[:, kernel.S_PENDING] != 0 if self._n_pending else None
+        if self.autoreset_mode is AutoresetMode.DISABLED and pending is not None:
+            raise RuntimeError(
+                f"autoreset_mode disabled: envs {np.flatnonzero(pending).tolist()} ended; "
+                "reset them with options={'reset_mask': ...} first"
+            )
+        out_f = np.empty((8, n))
+        out_b = np.empty((5, n), bool)
+        collisions = np.empty(n, np.int64)
+        n_ended = kernel.step_batch(
+            actions.astype(np.int64, copy=False), self._state, self._distance, self._goal,
+            self._plus, self._blocked, self._boxes, self._cylinders, self._params, self._flags,
+            self._obs, out_f, out_b, collisions,
+        )  # fmt: skip
+        if n_ended < 0:
+            raise ValueError(f"actions: expected 0..5, got {actions!r}")
+        self._n_pending = n_ended
+        terminated, truncated = out_b[kernel.B_TERMINATED], out_b[kernel.B_TRUNCATED]
+        # rows of this step's fresh blocks, and no info key shares a row with them
+        reward = out_f[kernel.O_REWARD]
+        ended = (terminated | truncated) if n_ended else None
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            info = self._info(out_f, out_b, collisions, None if ended is None else ~ended)
+            if ended is not None:
+                final_obs = np.full(n, None, dtype=object)
+                for e in np.flatnonzero(ended):
+                    final_obs[e] = self._obs[e].copy()
+                final_info = self._info(out_f, out_b, collisions, ended)
+                self._add_optimal(final_info, ended)
+                info.update(final_obs=final_obs, _final_obs=ended.copy())
+                info.update(final_info=final_info, _final_info=ended.copy())
+            resetting = ended
+        else:
+            info = self._info(out_f, out_b, collisions, None if pending is None else ~pending)
+            if ended is not None:
+                self._add_optimal(info, ended)
+            resetting = pending
+        self._ended_at = resetting if self.autoreset_mode is AutoresetMode.SAME_STEP else None
+        if resetting is not None:
+            if self._ended_at is not None:
+                self._end_index[resetting] = self._state[
+                    resetting, kernel.S_INDEX : kernel.S_INDEX + 3
+                ]
+            self._reset_envs(resetting)
+            self._merge_reset_info(info, resetting)
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            self._n_pending = 0
+        return self._obs.copy(), reward, terminated, truncated, info
+
+    def _info(
+        self,
+        out_f: np.ndarray,
+        out_b: np.ndarray,
+        collisions: np.ndarray,
+        stepped: np.ndarray | None,
+    ) -> dict[str, Any]:
+        """The step ``info`` of the envs in the bool mask ``stepped`` (None: all), zero
+        elsewhere; empty when no env stepped."""
+        if stepped is None:  # the common case: every env stepped
+            masks = np.ones((len(_INFO_KEYS), self.num_envs), bool)
+        elif not stepped.any():
+            return {}
+        else:
+            masks = np.repeat(stepped[None], len(_INFO_KEYS), axis=0)
+            out_f, out_b = np.where(stepped, out_f, 0.0), np.where(stepped, out_b, False)
+            collisions = np.where(stepped, collisions, 0)
+        # rows of fresh arrays: each key gets its own (N,) array, as SyncVectorEnv's info
+        values = [*out_f[: kernel.O_REWARD], *out_b[kernel.B_COLLISION :], collisions]
+        info = dict(zip(_INFO_KEYS, values, strict=True))
+        info.update(zip(_INFO_MASKS, masks, strict=True))
+        return info
+
+    def _add_optimal(self, info: dict[str, Any], ended: np.ndarray) -> None:
+        """``optimal_steps`` / ``optimal_length`` of the envs whose episode ended."""
+        if not ended.any():
+            return
+        optimal = np.zeros(self.num_envs, np.int64)
+        for e in np.flatnonzero(ended):
+            optimal[e] = self._optimal_steps(int(e))
+        info["optimal_steps"], info["_optimal_steps"] = optimal, ended.copy()
+        info["optimal_length"] = np.where(ended, optimal * self.config.delta, 0.0)
+        info["_optimal_length"] = ended.copy()
+
+    def _merge_reset_info(self, info: dict[str, Any], envs: np.ndarray) -> None:
+        """Put the reset ``info`` of the bool mask ``envs`` into ``info`` (their step keys
+        stay absent, as when SyncVectorEnv merges a sub-env's reset info)."""
+        n = self.num_envs
+        distance = info.setdefault("distance", np.zeros(n))
+        collisions = info.setdefault("collisions", np.zeros(n, np.int64))
+        distance[envs] = self._distance[envs]
+        collisions[envs] = 0
+        info["_distance"] = info.get("_distance", np.zeros(n, bool)) | envs
+        info["_collisions"] = info.get("_collisions", np.zeros(n, bool)) | envs
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._single.close()
+
+
+#: info keys of step_batch's output rows: float rows O_DISTANCE..O_TERMS + 4, bool rows
+#: B_COLLISION..B_SUCCESS, then the collision count
+_INFO_KEYS = (
+    "distance",
+    "path_length",
+    *kernel.TERMS,
+    "collision",
+    "out_of_bounds",
+    "is_success",
+    "collisions",
+)
+_INFO_MASKS = tuple(f"_{key}" for key in _INFO_KEYS)
+
+
+# gymnasium's habit: help(env) shows the spec
+UavGridVectorEnv.__doc__ = f"{__doc__}\n{UavGridVectorEnv.__doc__}"
