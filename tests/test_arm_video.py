@@ -87,3 +87,23 @@ def test_cli_renders_an_arm_scene(tmp_path, capsys):
                    "--out", str(out), "--width", "160", "--height", "120", "--fps", "5"])  # fmt: skip
     assert code == 0 and out.stat().st_size > 0
     assert "320x120" in capsys.readouterr().out
+
+
+def test_an_arm_checkpoint_renders_alone_and_beside_a_planner(tmp_path, capsys):
+    """--checkpoint on an arm policy and dqn:CKPT in --compare (a 300-step policy: the
+    film, not the skill, is under test)."""
+    run = tmp_path / "run"
+    assert mjpath(["train", "--preset", "thesis-c-t3", "--env", "mjpath/ArmReachObstacles-v0",
+                   "--steps", "300", "--set", "learning_starts=100", "--set",
+                   "env_kwargs.n_boxes=1", "--eval-trials", "0", "--no-progress",
+                   "--out", str(run)]) == 0  # fmt: skip
+    small = ["--width", "160", "--height", "120", "--fps", "5"]
+    ckpt = str(run / "checkpoint.safetensors")
+    assert mjpath(["render", "--checkpoint", ckpt, "--episodes", "2",
+                   "--out", str(tmp_path / "eps.mp4"), *small]) == 0  # fmt: skip
+    assert "2 episodes" in capsys.readouterr().out
+    scene, _ = ARM_CASE()  # one box, as the policy was trained with
+    save_arm_scene(scene, tmp_path / "a.json")
+    assert mjpath(["render", "--scene", str(tmp_path / "a.json"), "--compare",
+                   f"rrt_connect,dqn:{ckpt}", "--out", str(tmp_path / "cmp.mp4"), *small]) == 0  # fmt: skip
+    assert (tmp_path / "cmp.mp4").stat().st_size > 0

@@ -425,6 +425,12 @@ ARM_CASES = [
         "obstacles[0].type",
     ),
     (
+        "arm-compare-uav-checkpoint",
+        ["render", "--scene", "{arm_scene}", "--compare", "dqn:{ckpt}", "--out", "{out}"],
+        {},
+        "not an arm env",
+    ),
+    (
         "arm-random-negative-boxes",
         [
             "scene",
