@@ -65,7 +65,9 @@ def margin(seeds: int, sweep_seeds: int, spins: range, brakes: range) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--checkpoint", type=Path, nargs="+", help="checkpoint.safetensors of Cubli DQNs")
+    parser.add_argument(
+        "--checkpoint", type=Path, nargs="+", help="checkpoint.safetensors of Cubli DQNs"
+    )
     parser.add_argument("--seeds", type=int, default=100, help="scripted: seeded episodes")
     parser.add_argument("--sweep-seeds", type=int, default=5, help="open-loop sweep: episodes each")
     parser.add_argument("--trials", type=int, default=100)

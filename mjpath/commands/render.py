@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from mjpath.parser import ArgumentParser
+from sim.arm_scene import ArmScene, load_any_scene
 from sim.cameras import CameraMode
 from sim.gl import RenderError
 from sim.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
@@ -36,7 +37,7 @@ from sim.mjutil import MujocoWarning
 from sim.pathfile import load_path_file
 from sim.render import Quality
 from sim.replay import ReplayConfig, ReplayError, replay
-from sim.scene import Scene, SceneError, load_scene
+from sim.scene import Scene, SceneError
 from sim.video import RenderConfig
 from sim.world import World, check_scene
 
@@ -106,13 +107,24 @@ def record_policy(args: argparse.Namespace) -> int:
         env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
         env = make_env(env_id, env_kwargs)
         check_fits(payload, env, env_id)
-        if not hasattr(getattr(env.unwrapped, "task", None), "scene"):
-            env.close()  # not a UAV scene to fly: film the env's own frames (Cubli, arm, cart-pole)
+        arm = env_id.startswith("mjpath/ArmReach")  # issue 14: the arm's own film (arm_commands)
+        if not arm and not hasattr(getattr(env.unwrapped, "task", None), "scene"):
+            env.close()  # not a UAV scene to fly: film the env's own frames (Cubli, cart-pole)
             info = record_env_frames(policy, env_id, env_kwargs, args)
             print(f"wrote {info}")
             return 0
         seeds = trial_seeds(args.seed, 0, args.episodes)
         trials = run_trials(env_id, policy, seeds, env_kwargs=env_kwargs, record_waypoints=True)
+        if arm:
+            from mjpath import arm_commands
+
+            env.close()
+            cfg = RenderConfig(width=args.width, height=args.height, fps=args.fps, speed=args.speed,
+                               camera=CameraMode(args.camera), quality=Quality(args.quality))  # fmt: skip
+            info = arm_commands.record_policy(args, policy, trials, env_id, env_kwargs, cfg)
+            print(f"wrote {info.path}: {len(trials)} episodes "
+                  f"({sum(t.found for t in trials)} reached the target), {info.frames} frames")  # fmt: skip
+            return 0
         episodes, world = [], None
         for k, trial in enumerate(trials):
             env.reset(seed=int(trial.seed))
@@ -183,10 +195,14 @@ def main(argv: list[str] | None = None) -> int:
             camera=CameraMode(args.camera),
             quality=Quality(args.quality),
         )
-        scene = load_scene(args.scene)
-        world = check_scene(scene)
+        scene = load_any_scene(args.scene)
         vehicles = ["point", "quadrotor"] if args.vehicle == "both" else [args.vehicle]
-        if args.path and len(vehicles) == 1:
+        if isinstance(scene, ArmScene):  # issue 14: the arm's film
+            from mjpath import arm_commands
+
+            info = arm_commands.render(scene, args, cfg)
+        elif args.path and len(vehicles) == 1:
+            world = check_scene(scene)
             plan = load_path_file(args.path, scene)
             info = render_path_video(
                 scene,
@@ -198,6 +214,7 @@ def main(argv: list[str] | None = None) -> int:
                 vehicle=args.vehicle,
             )
         else:
+            world = check_scene(scene)
             if args.path:
                 plan = load_path_file(args.path, scene)
                 paths = [(args.label or plan.planner or "path", plan.waypoints)]
@@ -211,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
                     flown = replay(scene, path, ReplayConfig(), world=world, vehicle=vehicle)
                     runs.append((label, flown))
             info = render_compare_video(scene, runs, args.out, cfg, world=world)
-    except (SceneError, ReplayError, RenderError, MujocoWarning, ValueError, OSError) as exc:
+    except (SceneError, ReplayError, RenderError, MujocoWarning, ValueError, OSError,
+            RuntimeError) as exc:  # fmt: skip
         print(f"mjpath render: error: {exc}", file=sys.stderr)
         return 1
     print(

@@ -8,6 +8,7 @@
 snap reference, SE(3) control; the speed/accel/gain flags are the point mass's) and
 adds max tilt, saturation, tracking error, peak speed and thrust integral; it starts
 hovering at the start, or with ``--takeoff`` at rest on the floor below it.
+    mjpath replay --scene arm.json --path p.json [--max-joint-speed 1 --max-joint-accel 4]
 
 Prints one summary line. Exit status 0 when the flight was clean (goal reached,
 no contact); 3 when it was flown but reached no goal or touched an obstacle;
@@ -19,13 +20,16 @@ from __future__ import annotations
 
 import sys
 
+from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
+from sim.arm_replay import ArmReplayConfig
+from sim.arm_scene import ArmScene, load_any_scene
 from sim.atomic import write_json_atomic
 from sim.control import UavControlConfig
 from sim.mjutil import MujocoWarning
 from sim.pathfile import load_path_file
 from sim.replay import ReplayConfig, ReplayError, Vehicle, replay
-from sim.scene import SceneError, load_scene
+from sim.scene import SceneError
 from sim.world import check_scene
 
 
@@ -44,11 +48,20 @@ def main(argv: list[str] | None = None) -> int:
         "--vehicle", choices=[v.value for v in Vehicle], default="point", help="what flies"
     )
     parser.add_argument("--takeoff", action="store_true", help="quadrotor: start on the floor")
+    arm = ArmReplayConfig()
+    parser.add_argument(
+        "--max-joint-speed", type=float, default=arm.max_joint_speed, help="arm: rad/s"
+    )
+    parser.add_argument(
+        "--max-joint-accel", type=float, default=arm.max_joint_accel, help="arm: rad/s^2"
+    )
     args = parser.parse_args(argv)
     if args.takeoff and args.vehicle != "quadrotor":
         parser.error("--takeoff needs --vehicle quadrotor")
     try:
-        scene = load_scene(args.scene)
+        scene = load_any_scene(args.scene)
+        if isinstance(scene, ArmScene):
+            return arm_commands.replay(scene, args)
         world = check_scene(scene)
         plan = load_path_file(args.path, scene)
         control = UavControlConfig(

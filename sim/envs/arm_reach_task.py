@@ -6,7 +6,8 @@ or on a contact), the reward (eq. 3.3, or ``progress``), the episode end and the
 observation vector. :class:`sim.envs.arm_reach.ArmReachEnv` (gymnasium; its class
 docstring is the spec) and :mod:`sim.suite` (dm_control) are thin adapters over
 :class:`ArmReachTask`. Geometry is :class:`sim.arm.ArmWorld` (MuJoCo kinematics
-and contacts); the joints move kinematically, no dynamics are stepped.
+and contacts); the joints move kinematically (``mode="kinematic"``) or through the
+servos in MuJoCo dynamics (``mode="dynamic"``, :mod:`sim.arm_dynamics`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ BOX_RADIUS = (0.15, 0.5)  # m, horizontal distance of a box centre from the base
 BOX_TOP = 0.6  # m, highest box centre
 OFFSET_CLIP = 4.0  # observe_offset: steps of the largest end-effector move
 REWARD_MODES = ("thesis", "progress")
+STEP_MODES = ("kinematic", "dynamic")
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,11 @@ class ArmReachConfig:
         observe_joints: append the joint angles to the observation.
         observe_offset: append the clipped goal offset in units of one step.
         reward_mode: ``thesis`` (eq. 3.3) or ``progress``.
+        mode: ``kinematic`` (place the arm at the new configuration if it is free) or
+            ``dynamic`` (the servos execute the increment in MuJoCo dynamics for
+            ``step_time`` s, :class:`sim.arm_dynamics.ArmServoStepper`; any contact is
+            a collision, the command then returns to the previous configuration).
+        step_time: ``dynamic``: simulated seconds per increment.
     """
 
     delta: float = 0.05
@@ -50,8 +57,14 @@ class ArmReachConfig:
     observe_joints: bool = False
     observe_offset: bool = False
     reward_mode: str = "thesis"
+    mode: str = "kinematic"
+    step_time: float = 0.3
 
     def __post_init__(self) -> None:
+        if self.mode not in STEP_MODES:
+            raise ValueError(f"mode: expected 'kinematic' or 'dynamic', got {self.mode!r}")
+        if not self.step_time > 0:
+            raise ValueError(f"step_time: must be > 0, got {self.step_time}")
         if not self.delta > 0 or not self.sigma > 0:
             raise ValueError(
                 f"delta and sigma must be > 0, got delta={self.delta}, sigma={self.sigma}"
@@ -121,6 +134,12 @@ class ArmReachTask:
         self.steps = self.collisions = 0
         self._box_obs: list[float] = []
         self._optimal: int | None = None
+        self._lattice = None  # the episode's box-aware lattice, built on demand
+        self.stepper = None  # dynamic mode (issue 14): the servos execute every increment
+        if config.mode == "dynamic":
+            from sim.arm_dynamics import ArmServoStepper
+
+            self.stepper = ArmServoStepper(self.arm, config.step_time)
 
     # -- observation --------------------------------------------------------------
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -190,9 +209,33 @@ class ArmReachTask:
         self.goal = self.arm.ee_position(self.goal_q)
         self.q = self.home.copy()
         self.ee = self.arm.ee_position(self.q)
+        if self.stepper is not None:
+            self.stepper.reset(self.q)
         self.distance = float(np.linalg.norm(self.ee - self.goal))
         self.steps, self.collisions = 0, 0
         self._optimal = None
+        self._lattice = None
+
+    def set_scene(self, boxes: tuple[Box, ...], target: np.ndarray) -> None:
+        """Start an episode of a scene file (issue 14) instead of a random one: these
+        boxes (``config.n_boxes`` of them) and end-effector target, the arm at home."""
+        if len(boxes) != self.config.n_boxes:
+            raise ValueError(
+                f"obstacles: the policy was trained with {self.config.n_boxes} boxes, "
+                f"the scene has {len(boxes)}"
+            )
+        self.arm.set_boxes(boxes)
+        self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
+        self.goal = np.asarray(target, dtype=float).copy()
+        self.goal_q = np.full(3, np.nan)  # not drawn: a scene names the target only
+        self.q = self.home.copy()
+        self.ee = self.arm.ee_position(self.q)
+        if self.stepper is not None:
+            self.stepper.reset(self.q)
+        self.distance = float(np.linalg.norm(self.ee - self.goal))
+        self.steps, self.collisions = 0, 0
+        self._optimal = None
+        self._lattice = None
 
     def step(self, action: int) -> ArmStep:
         """Apply one joint increment (0..7) and score it: the whole rule of one env step."""
@@ -201,8 +244,16 @@ class ArmReachTask:
         cfg = self.config
         q = self.q + cfg.delta * ARM_MOVES[action]
         out_of_limits = bool(np.any(q < self.limits[:, 0]) or np.any(q > self.limits[:, 1]))
-        collision = not out_of_limits and self.arm.collides_arm(q)
-        if not (out_of_limits or collision):
+        if self.stepper is not None:  # dynamic: q is the command, ee where the physics is
+            collision = not out_of_limits and self.stepper.move(q)
+            if collision:
+                self.stepper.move(self.q)  # the increment is refused: command back
+            elif not out_of_limits:
+                self.q = q
+            self.ee = self.stepper.ee
+        else:
+            collision = not out_of_limits and self.arm.collides_arm(q)
+        if self.stepper is None and not (out_of_limits or collision):
             self.q = q
             self.ee = self.arm.ee_position(q)
         self.collisions += collision
@@ -222,13 +273,22 @@ class ArmReachTask:
             collision, out_of_limits, d, success, truncated, reach, progress, refused, goal
         )
 
+    def lattice(self):
+        """The episode's joint lattice (:class:`sim.arm_lattice.ArmLattice`, origin home):
+        the shared obstacle-free one, or among boxes a box-aware one (swept moves certified
+        free; built on first use each episode, ~1-3 s at delta 0.05 on an idle machine)."""
+        if not self.config.n_boxes:
+            return lattice_for(self.arm, self.config.delta)
+        if self._lattice is None:
+            from sim.arm_lattice import ArmLattice
+
+            self._lattice = ArmLattice(self.arm, self.config.delta)
+        return self._lattice
+
     def optimal_steps(self) -> int | None:
         """Fewest moves from home to within sigma of the goal on the joint lattice
-        (:mod:`sim.arm_lattice`; -1 if none); None with obstacles, which the lattice
-        does not model. Computed on demand (~10 ms), once per episode."""
-        if self.config.n_boxes:
-            return None
+        (:meth:`lattice`; -1 if none). Computed on demand, once per episode (~10 ms
+        without boxes; among boxes the box-aware lattice is built first)."""
         if self._optimal is None:
-            lattice = lattice_for(self.arm, self.config.delta)
-            self._optimal = lattice.steps_to_goal(self.home, self.goal, self.config.sigma)
+            self._optimal = self.lattice().steps_to_goal(self.home, self.goal, self.config.sigma)
         return self._optimal
