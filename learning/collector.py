@@ -1,10 +1,24 @@
-"""The DQN's collector: ``num_envs`` gymnasium envs stepped in turn, epsilon-greedy.
+"""The DQN's collectors: ``num_envs`` envs stepped together, epsilon-greedy.
 
-A plain list stepped in turn (auto-reset by hand, so the true final observation
-is stored) is lighter than ``gymnasium.vector.SyncVectorEnv``, whose info-merging
-dominates at these env speeds (see ``mjpath/benchmarks/dqn.py``). The collector
-also owns what is per env during training: reward shaping
-(:mod:`learning.shaping`), exploring starts, and the running episode statistics.
+:func:`make_collector` picks one of two with the same interface (``obs``,
+``obs_dim``, ``n_actions``, ``normalise``, ``augment``, ``reset_all``, ``act``,
+``step``, ``close``):
+
+* :class:`VectorCollector`: the UavGrid ids (kinematic, thesis or relative
+  observations) on their batched vector env,
+  :class:`sim.envs.uav_grid_vector.UavGridVectorEnv` with ``same_step`` autoreset:
+  one numba call per vector step instead of ``num_envs`` Python steps. Its envs'
+  trajectories equal the single envs' bit for bit and it draws from the run's
+  generator exactly as :class:`Collector` does, so a run gives the same metrics and
+  weights on either (``tests/test_collector_vector.py``).
+* :class:`Collector`: every other env, and exploring starts (which the vector env
+  cannot do): a plain list stepped in turn, auto-reset by hand so the true final
+  observation is stored. That is lighter than ``gymnasium.vector.SyncVectorEnv``,
+  whose info-merging dominates at these env speeds (``mjpath/benchmarks/dqn.py``).
+
+A collector owns what is per env during training: reward shaping
+(:mod:`learning.shaping`, :mod:`learning.shaping_vector`), exploring starts, and the
+running episode statistics.
 """
 
 from __future__ import annotations
@@ -20,6 +34,7 @@ import torch
 from learning.dqn_config import DQNConfig, ProgressPotential, validate_config
 from learning.networks import ObsNormaliser
 from learning.shaping import GeodesicProgress, exploring_start, geodesic_progress
+from learning.shaping_vector import VectorGeodesicProgress
 from learning.symmetry import BatchAugmenter, uav_symmetries
 from learning.td_step import TDStep
 
@@ -94,11 +109,7 @@ class Collector:
 
     def act(self, td_step: TDStep, epsilon: float) -> np.ndarray:
         """Epsilon-greedy actions ``(num_envs,)`` on the online network."""
-        n = self.cfg.num_envs
-        with torch.inference_mode():
-            greedy = td_step.q_values(torch.from_numpy(self.obs)).argmax(dim=1).numpy()
-        explore = self.rng.random(n) < epsilon
-        return np.where(explore, self.rng.integers(self.n_actions, size=n), greedy)
+        return _epsilon_greedy(td_step, self.obs, epsilon, self.rng, self.n_actions)
 
     def step(self, actions: np.ndarray) -> tuple[tuple[np.ndarray, ...], list[tuple]]:
         """Step every env once. Returns the transitions ``(obs, actions, rewards,
@@ -136,6 +147,135 @@ class Collector:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+class VectorCollector:
+    """:class:`Collector` on the batched UavGrid vector env (same interface, same draws).
+
+    What keeps a run identical to :class:`Collector`'s: the ``num_envs`` generator draws
+    that seed the list's action spaces are made here too (and thrown away: nothing
+    samples those spaces); ``reset(seed=[...])`` seeds env e as ``envs[e].reset(seed=)``
+    does; the autoresets are unseeded on each env's own generator, as the list's
+    ``env.reset()``; the shaped rewards are the per-env shaper's floats
+    (:class:`learning.shaping_vector.VectorGeodesicProgress`).
+    """
+
+    def __init__(self, cfg: DQNConfig, rng: np.random.Generator) -> None:
+        self.cfg, self.rng = cfg, rng
+        single = make_env(cfg.env_id, cfg.env_kwargs)  # validation, spaces, symmetries
+        validate_config(cfg, max_episode_steps(single))
+        self.obs_dim, self.n_actions = _spaces(single)
+        self.augment = BatchAugmenter(uav_symmetries(single)) if cfg.symmetry_augmentation else None
+        self.normalise = ObsNormaliser.from_space(
+            single.observation_space, enabled=cfg.normalize_obs
+        )
+        single.close()
+        self.envs = gym.make_vec(cfg.env_id, cfg.num_envs, vectorization_mode="vector_entry_point",
+                                 autoreset_mode="same_step", **dict(cfg.env_kwargs))  # fmt: skip
+        for _ in range(cfg.num_envs):
+            rng.integers(2**31)  # Collector seeds each env's action space with such a draw
+        self.shaper = None
+        if cfg.progress_potential == ProgressPotential.GEODESIC:
+            self.shaper = VectorGeodesicProgress(self.envs)
+        n = cfg.num_envs
+        self.obs = np.zeros((n, self.obs_dim), np.float32)
+        self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)
+        self.ep_success, self.ep_collisions = np.zeros(n, bool), np.zeros(n, np.int64)
+
+    @staticmethod
+    def supports(cfg: DQNConfig) -> bool:
+        """Can ``cfg`` be collected on the vector env? (A UavGrid id with a vector entry
+        point, kinematic steps, thesis/relative observations, no exploring starts.)"""
+        if cfg.random_start_fraction > 0 or not cfg.env_id.startswith("mjpath/"):
+            return False
+        importlib.import_module("sim.envs")
+        spec = gym.registry.get(cfg.env_id)
+        if spec is None or spec.vector_entry_point is None:
+            return False
+        kwargs = dict(cfg.env_kwargs)
+        return str(kwargs.get("mode", "kinematic")) == "kinematic" and str(
+            kwargs.get("obs_mode", "thesis")
+        ) in ("thesis", "relative")
+
+    def reset_all(self, seeds: np.ndarray) -> None:
+        """A sync point: every env reset from ``seeds`` (one per env), statistics cleared."""
+        o, _ = self.envs.reset(seed=[int(s) for s in seeds])
+        if self.shaper is not None:
+            self.shaper.reset()
+        self.obs = self.normalise(o)
+        self.ep_return[:], self.ep_length[:], self.ep_success[:], self.ep_collisions[:] = (
+            0, 0, False, 0,
+        )  # fmt: skip
+
+    def act(self, td_step: TDStep, epsilon: float) -> np.ndarray:
+        """Epsilon-greedy actions ``(num_envs,)`` on the online network."""
+        return _epsilon_greedy(td_step, self.obs, epsilon, self.rng, self.n_actions)
+
+    def step(self, actions: np.ndarray) -> tuple[tuple[np.ndarray, ...], list[tuple]]:
+        """:meth:`Collector.step`: the transitions and the finished episodes of one
+        vector step; ``self.obs`` moves on."""
+        next_obs, r, terminated, truncated, info = self.envs.step(actions.astype(np.int64))
+        if self.shaper is not None:
+            r = self.shaper.reward(r, info)
+        done = terminated | truncated
+        real_next = next_obs.copy()
+        ended = np.flatnonzero(done)
+        if len(ended):
+            real_next[done] = np.stack(info["final_obs"][done])
+        self.ep_return += r  # float64 adds, as the list's per-env ``+= r``
+        self.ep_length += 1
+        self.ep_success |= _step_info(info, "is_success", done)
+        self.ep_collisions += _step_info(info, "collision", done)
+        finished = [
+            (int(e), float(self.ep_return[e]), int(self.ep_length[e]),
+             int(self.ep_success[e]), int(self.ep_collisions[e]))
+            for e in ended
+        ]  # fmt: skip
+        self.ep_return[ended], self.ep_length[ended] = 0, 0
+        self.ep_success[ended], self.ep_collisions[ended] = False, 0
+        transitions = (self.obs, actions, r.astype(np.float32), self.normalise(real_next),
+                       terminated, truncated)  # fmt: skip
+        self.obs = self.normalise(next_obs)
+        return transitions, finished
+
+    def close(self) -> None:
+        self.envs.close()
+
+
+def make_collector(
+    cfg: DQNConfig, rng: np.random.Generator, vector: bool | None = None
+) -> Collector | VectorCollector:
+    """The collector for ``cfg``: the vector env where it :meth:`VectorCollector.supports`
+    the run (``vector=None``), or the one asked for (``True`` where it cannot is a ValueError)."""
+    supported = VectorCollector.supports(cfg)
+    if vector and not supported:
+        raise ValueError(f"{cfg.env_id} with these settings cannot be collected on a vector env")
+    return (
+        VectorCollector(cfg, rng)
+        if (supported if vector is None else vector)
+        else Collector(cfg, rng)
+    )
+
+
+def _epsilon_greedy(
+    td_step: TDStep, obs: np.ndarray, epsilon: float, rng: np.random.Generator, n_actions: int
+) -> np.ndarray:
+    n = len(obs)
+    with torch.inference_mode():
+        greedy = td_step.q_values(torch.from_numpy(obs)).argmax(dim=1).numpy()
+    explore = rng.random(n) < epsilon
+    return np.where(explore, rng.integers(n_actions, size=n), greedy)
+
+
+def _step_info(info: dict[str, Any], key: str, ended: np.ndarray) -> np.ndarray:
+    """A step ``info`` key of every env of a same-step-autoreset vector step: an ended
+    env's is in ``final_info`` (the top level holds its reset info, or lacks the key
+    when every env ended)."""
+    now = info.get(key)
+    if not ended.any():
+        return now
+    final = info["final_info"][key]
+    return final if now is None else np.where(ended, final, now)
 
 
 def _spaces(env: gym.Env) -> tuple[int, int]:

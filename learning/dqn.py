@@ -4,10 +4,9 @@ Read :func:`train` top to bottom: seeding, envs (:class:`Collector`), networks a
 replay (:class:`Learner`), then one loop of named steps: at a sync point
 checkpoint and reset, act, step the envs, store the (n-step) transitions, log the
 finished episodes, train, and update the target network. The configuration is
-:class:`learning.dqn_config.DQNConfig`. The envs are a plain list stepped in turn
-(auto-reset by hand, so the true final observation is stored); that is lighter than
-``gymnasium.vector.SyncVectorEnv``, whose info-merging dominates at these env
-speeds (see ``mjpath/benchmarks/dqn.py``).
+:class:`learning.dqn_config.DQNConfig`. The UavGrid ids collect on their batched
+vector env, every other env on a plain list stepped in turn
+(:func:`learning.collector.make_collector`); both give the same run.
 
 Exact resume. Every ``checkpoint_interval`` env steps the loop reaches a *sync
 point*: episodes still running are cut (stored as truncated, so they bootstrap, and
@@ -38,7 +37,12 @@ from tqdm import tqdm
 from learning import runs
 from learning.buffers import NStepAccumulator, ReplayBuffer
 from learning.checkpoint_file import CheckpointError, load_checkpoint, save_checkpoint
-from learning.collector import Collector, make_env  # noqa: F401 (make_env is imported with train)
+from learning.collector import (  # noqa: F401 (make_env is imported with train)
+    Collector,
+    VectorCollector,
+    make_collector,
+    make_env,
+)
 from learning.dqn_config import (
     DQNConfig,
     config_to_dict,
@@ -197,6 +201,7 @@ def train(
     resume: bool = False,
     progress: bool = False,
     on_sync: Callable[[int], None] | None = None,
+    vector_env: bool | None = None,
 ) -> TrainResult:
     """Train a Q-network on ``cfg.env_id``; write the run folder when ``run_dir`` is given.
 
@@ -208,6 +213,9 @@ def train(
         progress: show a tqdm bar on stderr.
         on_sync: called with the env-step count after each sync-point checkpoint
             (tests use it to kill a run).
+        vector_env: collect on the batched vector env (True) or a list of envs (False);
+            None picks the vector env where it supports the run. Either gives the same
+            run; the switch is for tests and benchmarks.
 
     Raises:
         ValueError: impossible settings; CheckpointError: unusable resume state.
@@ -216,7 +224,7 @@ def train(
     # --- seeding, envs, networks, replay -----------------------------------------------
     rng = seed_everything(cfg.seed)
     torch.set_num_threads(min(cfg.torch_threads, max_torch_threads(cfg.torch_threads)))
-    collector = Collector(cfg, rng)
+    collector = make_collector(cfg, rng, vector_env)
     learner = Learner(cfg, collector.obs_dim, collector.n_actions)
     run = Progress()
     run_dir = Path(run_dir) if run_dir is not None else None
@@ -295,7 +303,7 @@ def _buffer_add(buffer: ReplayBuffer, transitions: tuple[np.ndarray, ...]) -> No
         buffer.add(*transitions)
 
 
-def _save(run_dir: Path, cfg: DQNConfig, collector: Collector, learner: Learner, run: Progress,
+def _save(run_dir: Path, cfg: DQNConfig, collector: Collector | VectorCollector, learner: Learner, run: Progress,
           rng: np.random.Generator, seeds: np.ndarray) -> None:  # fmt: skip
     """The policy checkpoint, the resume state and metrics.csv of a sync point."""
     runs.save_policy_checkpoint(
