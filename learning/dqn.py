@@ -3,7 +3,8 @@
 Read :func:`train` top to bottom: seeding, envs (:class:`Collector`), networks and
 replay (:class:`Learner`), then one loop of named steps: at a sync point
 checkpoint and reset, act, step the envs, store the (n-step) transitions, log the
-finished episodes, train, and update the target network. The configuration is
+finished episodes, train, update the target network, and write the TensorBoard
+points and periodic evaluations (:mod:`learning.train_log`). The configuration is
 :class:`learning.dqn_config.DQNConfig`. The UavGrid ids collect on their batched
 vector env, every other env on a plain list stepped in turn
 (:func:`learning.collector.make_collector`); both give the same run.
@@ -11,9 +12,11 @@ vector env, every other env on a plain list stepped in turn
 Exact resume. Every ``checkpoint_interval`` env steps the loop reaches a *sync
 point*: episodes still running are cut (stored as truncated, so they bootstrap, and
 not logged), every env is reset with a seed drawn from the run's generator, and the
-checkpoint is written. A resumed run reloads that state, resets with the same
-seeds and therefore continues bit-for-bit like the uninterrupted run, which goes
-through the very same sync points.
+checkpoint is written and the episodes since the last one are appended to
+``metrics.csv``. A resumed run reloads that state, cuts ``metrics.csv`` back to the
+sync point's rows, resets with the same seeds and therefore continues bit-for-bit like
+the uninterrupted run, which goes through the very same sync points (the same
+metrics.csv bytes, too).
 
 Epsilon-greedy exploration has two schedules: the thesis' multiplicative decay per
 finished episode, ``eps = max(eps_end, eps_start * decay**episodes)``, and a linear
@@ -52,6 +55,7 @@ from learning.networks import ObsNormaliser, QNetwork
 from learning.seeding import seed_everything
 from learning.symmetry import BatchAugmenter
 from learning.td_step import TDStep, lerp_, make_adam
+from learning.train_log import TrainLog
 
 
 @dataclass
@@ -89,6 +93,7 @@ class Progress:
     metrics: list[dict[str, float]] = field(default_factory=list)  #: one row per episode
     losses: list[float] = field(default_factory=list)  #: losses since the last logged episode
     reset_seeds: np.ndarray | None = None  #: set when resumed: the sync point's reset seeds
+    csv_rows: int = 0  #: rows of ``metrics`` already in metrics.csv
 
     def finished(self, cfg: DQNConfig) -> bool:
         if cfg.total_steps is not None:
@@ -134,29 +139,32 @@ class Learner:
 
     def train(
         self, progress: Progress, rng: np.random.Generator, augment: BatchAugmenter | None
-    ) -> None:
-        """A training phase after a vector step, when one is due (``train_freq``)."""
+    ) -> list[float]:
+        """A training phase after a vector step, when one is due (``train_freq``); its losses."""
         cfg = self.cfg
         if (
             progress.step < cfg.learning_starts
             or progress.vstep % cfg.train_freq
             or not len(self.buffer)
         ):
-            return
+            return []
         if cfg.learning_rate_end is not None and cfg.total_steps is not None:
             frac = min(1.0, progress.step / cfg.total_steps)
             for group in self.optimizer.param_groups:
                 group["lr"] = cfg.learning_rate + frac * (cfg.learning_rate_end - cfg.learning_rate)
+        losses = []
         for _ in range(cfg.gradient_steps):
             batch = self.buffer.sample(cfg.batch_size, rng)
             if augment is not None:
                 obs, actions, next_obs = augment(batch.obs, batch.actions, batch.next_obs, rng)
                 batch = batch._replace(obs=obs, actions=actions, next_obs=next_obs)
-            progress.losses.append(self.td_step(batch))
+            losses.append(self.td_step(batch))
             if self.averaged:
                 with torch.no_grad():
                     lerp_(self.policy_params, self.td_step.params, cfg.policy_ema)
             progress.updates += 1
+        progress.losses += losses
+        return losses
 
     def update_target(self, step: int) -> None:
         """Copy (or Polyak-average) into the target network when an interval was crossed."""
@@ -208,7 +216,8 @@ def train(
     Args:
         cfg: the run's configuration.
         run_dir: folder for config.json, metrics.csv, checkpoint.safetensors,
-            resume.safetensors, reward.png (nothing is written when None).
+            resume.safetensors, reward.png, TensorBoard events (nothing is written
+            when None).
         resume: continue from ``run_dir/resume.safetensors``.
         progress: show a tqdm bar on stderr.
         on_sync: called with the env-step count after each sync-point checkpoint
@@ -232,9 +241,14 @@ def train(
         run_dir.mkdir(parents=True, exist_ok=True)
         if resume:
             _restore(run_dir / runs.RESUME_NAME, cfg, learner, run, rng)
+            runs.resume_metrics_csv(run_dir / "metrics.csv", run.metrics)
+        else:
+            runs.write_metrics_csv(run_dir / "metrics.csv", [])
+        run.csv_rows = len(run.metrics)
         runs.write_json_atomic(run_dir / "config.json", config_to_dict(cfg))
     elif resume:
         raise ValueError("resume needs a run_dir")
+    log = TrainLog(cfg, run_dir, run.step, purge_step=run.step if resume else None)
 
     budget = cfg.total_steps or cfg.total_episodes
     bar = tqdm(total=budget, initial=min(budget, run.step if cfg.total_steps else run.episode),
@@ -256,6 +270,7 @@ def train(
                         on_sync(run.step)
             collector.reset_all(seeds)
             run.reset_seeds = None
+            log.restart(run.step)
 
         # --- act, step, store --------------------------------------------------------
         epsilon = epsilon_at(cfg, run.step, run.episode)
@@ -273,6 +288,7 @@ def train(
                 "success": success, "collisions": collisions,
             })  # fmt: skip
             run.losses.clear()
+            log.episode(ret, length, success, collisions)
             if cfg.total_episodes is not None:
                 bar.update(1)
             if progress:
@@ -285,11 +301,19 @@ def train(
             bar.update(cfg.num_envs)
 
         # --- train, target network -------------------------------------------------------
-        learner.train(run, rng, collector.augment)
+        log.losses(learner.train(run, rng, collector.augment))
         learner.update_target(run.step)
+
+        # --- TensorBoard: training scalars, periodic greedy evaluation -------------------
+        if log.point_due(run.step, cfg.num_envs):
+            lr = learner.optimizer.param_groups[0]["lr"]
+            log.point(run.step, epsilon, lr, learner.td_step, collector.obs)
+        if log.evaluation_due(run.step, cfg.num_envs):
+            log.evaluation(run.step, learner.policy, collector.normalise)
 
     bar.close()
     collector.close()
+    log.close()
     if run_dir is not None:
         _save(run_dir, cfg, collector, learner, run, rng, rng.integers(2**31, size=cfg.num_envs))
         runs.plot_rewards(run_dir / "reward.png", [m["return"] for m in run.metrics],
@@ -305,7 +329,9 @@ def _buffer_add(buffer: ReplayBuffer, transitions: tuple[np.ndarray, ...]) -> No
 
 def _save(run_dir: Path, cfg: DQNConfig, collector: Collector | VectorCollector, learner: Learner, run: Progress,
           rng: np.random.Generator, seeds: np.ndarray) -> None:  # fmt: skip
-    """The policy checkpoint, the resume state and metrics.csv of a sync point."""
+    """The new rows of metrics.csv, the policy checkpoint and the resume state of a sync point."""
+    runs.append_metrics_csv(run_dir / "metrics.csv", run.metrics[run.csv_rows :])
+    run.csv_rows = len(run.metrics)
     runs.save_policy_checkpoint(
         run_dir / runs.CHECKPOINT_NAME, learner.policy, collector.normalise, hidden=cfg.hidden,
         config=config_to_dict(cfg), env_id=cfg.env_id, env_kwargs=dict(cfg.env_kwargs),
@@ -317,7 +343,6 @@ def _save(run_dir: Path, cfg: DQNConfig, collector: Collector | VectorCollector,
         "step": run.step, "vstep": run.vstep, "updates": run.updates, "episode": run.episode,
         "metrics": run.metrics, "reset_seeds": seeds, "losses": list(run.losses),
     })  # fmt: skip
-    runs.write_metrics_csv(run_dir / "metrics.csv", run.metrics)
 
 
 def _restore(path: Path, cfg: DQNConfig, learner: Learner, run: Progress,
@@ -326,9 +351,13 @@ def _restore(path: Path, cfg: DQNConfig, learner: Learner, run: Progress,
     if not path.is_file():
         raise CheckpointError(f"nothing to resume: {path} does not exist")
     state = load_checkpoint(path, kind=runs.RESUME_FORMAT)
-    # compared as JSON, the form the file holds (tuples come back as lists)
+    # compared as JSON, the form the file holds (tuples come back as lists); a field added
+    # since the run was saved counts as its default (defaults keep the old behaviour)
     ours = json.loads(json.dumps(config_to_dict(cfg)))
     saved = state.get("config")
+    if isinstance(saved, dict):
+        defaults = json.loads(json.dumps(config_to_dict(DQNConfig())))
+        saved = {**{k: defaults[k] for k in ours if k not in saved}, **saved}
     if saved != ours:
         diff = sorted(k for k in {*ours, *(saved or {})} if (saved or {}).get(k) != ours.get(k))
         raise CheckpointError(

@@ -99,6 +99,14 @@ class DQNConfig:
     by this fraction after every gradient step (Polyak averaging; 0 = the online net itself)."""
     symmetry_augmentation: bool = False
     """map each replayed transition by a random task symmetry (UavGrid; :mod:`learning.symmetry`)."""
+    log_interval: int = 1_000
+    """env steps between TensorBoard points of the training scalars (loss, mean Q, epsilon,
+    steps/s, episode means; :mod:`learning.train_log`). Logging never changes the run."""
+    eval_interval: int = 0
+    """env steps between greedy evaluations on a fixed trial set, logged to TensorBoard
+    (``eval/*``; 0 = off). They do not change the run, only its wall time."""
+    eval_trials: int = 100
+    """trials of each periodic evaluation (one repeat, :data:`learning.train_log.EVAL_SEED`)."""
 
 
 def config_to_dict(cfg: DQNConfig) -> dict[str, Any]:
@@ -220,6 +228,9 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
         (cfg.torch_threads >= 1, "torch_threads must be >= 1"),
         (0.0 <= cfg.random_start_fraction <= 1.0, "random_start_fraction must be in [0, 1]"),
         (0.0 <= cfg.policy_ema < 1.0, "policy_ema must be in [0, 1)"),
+        (cfg.log_interval >= 1, f"log_interval must be >= 1, got {cfg.log_interval}"),
+        (cfg.eval_interval >= 0, f"eval_interval must be >= 0 (0 = off), got {cfg.eval_interval}"),
+        (cfg.eval_trials >= 1, f"eval_trials must be >= 1, got {cfg.eval_trials}"),
     ]
     for ok, message in checks:
         if not ok:

@@ -1,14 +1,18 @@
 """Run folders, atomic writes and checkpoint IO.
 
 A run folder ``runs/<env>__<algo>__<seed>__<time>/`` holds ``config.json``,
-``metrics.csv`` (one row per episode), ``checkpoint.safetensors`` (what a policy
+``metrics.csv`` (one row per episode, append-only), TensorBoard events
+(:mod:`learning.train_log`), ``checkpoint.safetensors`` (what a policy
 needs: network weights, network shape, config, env id and kwargs, normalisation),
 ``resume.safetensors`` (what an exact resume needs on top: target network,
 optimiser, replay buffer, RNG states, counters), ``reward.png`` and ``eval.json``.
 Both checkpoints are :mod:`learning.checkpoint_file` files: tensors and JSON,
 nothing pickled.
-Every file is written to a temporary sibling and renamed, so a killed run never
-leaves a half-written file behind.
+Every file but ``metrics.csv`` is written to a temporary sibling and renamed, so a
+killed run never leaves a half-written file behind. ``metrics.csv`` grows by the rows
+of each sync point (:func:`append_metrics_csv`), so a long run does not rewrite its
+history; a killed run may leave rows past its last sync point (or a torn last row),
+which :func:`resume_metrics_csv` cuts off before the resumed run appends its own.
 """
 
 from __future__ import annotations
@@ -49,14 +53,49 @@ def default_run_dir(
     return Path(root) / f"{env_id.replace('/', '-')}__{algo}__{seed}__{int(time.time())}"
 
 
-def write_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
-    """All episode rows, atomically (cheap: a few thousand rows)."""
+def _csv_text(rows: Sequence[dict[str, Any]], header: bool) -> str:
     out = io.StringIO()
     writer = csv.DictWriter(out, fieldnames=METRIC_FIELDS, lineterminator="\n")
-    writer.writeheader()
+    if header:
+        writer.writeheader()
     for row in rows:
         writer.writerow({k: row[k] for k in METRIC_FIELDS})
-    write_bytes_atomic(path, out.getvalue().encode())
+    return out.getvalue()
+
+
+def write_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
+    """A new metrics.csv holding ``rows`` (a fresh run: the header alone), atomically."""
+    write_bytes_atomic(path, _csv_text(rows, header=True).encode())
+
+
+def append_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
+    """Append episode rows to a metrics.csv that :func:`write_metrics_csv` started."""
+    if rows:
+        with open(path, "a", newline="") as f:
+            f.write(_csv_text(rows, header=False))
+
+
+def resume_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
+    """Make metrics.csv hold exactly ``rows`` (a sync point's episodes) before a resume.
+
+    The file's first ``len(rows)`` rows are kept as they are and anything after them
+    (rows the killed run wrote past its sync point, a torn last line) is truncated
+    away; rows the file lacks are appended. A file without our header is replaced.
+    """
+    path = Path(path)
+    header = _csv_text([], header=True).encode()
+    data = path.read_bytes() if path.is_file() else b""
+    if not data.startswith(header):
+        write_metrics_csv(path, rows)
+        return
+    end, kept = len(header), 0
+    while kept < len(rows):
+        newline = data.find(b"\n", end)
+        if newline < 0:  # a torn last row: cut it
+            break
+        end, kept = newline + 1, kept + 1
+    os.truncate(path, end)
+    append_metrics_csv(path, rows[kept:])
 
 
 def read_metrics_csv(path: str | os.PathLike[str]) -> list[dict[str, float]]:

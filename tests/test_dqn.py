@@ -62,6 +62,9 @@ def test_linear_epsilon_reaches_the_end_at_the_fraction():
         (dict(tau=0.0), "tau"),
         (dict(num_envs=0), "num_envs"),
         (dict(n_step=0), "n_step"),
+        (dict(log_interval=0), "log_interval"),
+        (dict(eval_interval=-1), "eval_interval"),
+        (dict(eval_trials=0), "eval_trials"),
     ],
 )
 def test_impossible_settings_are_refused(change, message):
@@ -159,6 +162,8 @@ def test_resume_equals_uninterrupted(tmp_path, cfg):
         assert torch.equal(x, y)
     on_disk = runs.read_metrics_csv(tmp_path / "killed" / "metrics.csv")
     assert len(on_disk) == whole.episodes
+    killed, uninterrupted = (tmp_path / d / "metrics.csv" for d in ("killed", "whole"))
+    assert killed.read_bytes() == uninterrupted.read_bytes()
 
 
 def test_resume_refuses_a_different_config(tmp_path):
