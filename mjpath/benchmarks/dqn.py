@@ -5,9 +5,14 @@ settings: an MLP 256x256 with a linear head (no dueling, no Double DQN, 1-step
 targets: SB3's DQN has none of them), batch 256, replay 200 000, 16 envs, one
 gradient step per vector step, learning starts at 5 000 steps, hard target copy
 every 2 000 steps, one torch thread, no policy averaging (SB3 has none). The figure is env steps per second over the
-whole budget (collection + training), and the ratio ours / SB3. A second table
-compares our plain list of envs with ``gymnasium.vector.SyncVectorEnv`` for
-collection only (random actions), which is why :mod:`learning.dqn` uses the list.
+whole budget (collection + training), and the ratio ours / SB3 (target >= 2.0x, issue
+16), medians over rounds that alternate ours (the batched vector env), ours on the
+list of single envs (how the DQN collected before issue 16) and SB3.
+
+Then the ``best-d4`` preset itself, on both collectors in the same run: wall seconds
+per 100k env steps (``--best-d4-steps`` each; 0 skips it). A last table is
+collection only (random actions): our list of single envs, ``SyncVectorEnv`` over
+them, and the batched vector env.
 
     mjpath bench dqn            # or: python mjpath/benchmarks/dqn.py [--steps N]
 
@@ -43,10 +48,18 @@ def common_config(steps: int) -> DQNConfig:
     )  # fmt: skip
 
 
-def ours(cfg: DQNConfig) -> float:
-    """Env steps/s of :func:`learning.dqn.train` (its wall time includes making the envs)."""
-    result = train(cfg)
+def ours(cfg: DQNConfig, vector_env: bool | None = None) -> float:
+    """Env steps/s of :func:`learning.dqn.train` (its wall time includes making the envs);
+    ``vector_env=False``: on the list of single envs."""
+    result = train(cfg, vector_env=vector_env)
     return result.steps / result.wall_time
+
+
+def best_d4_seconds_per_100k(steps: int, vector_env: bool) -> float:
+    """Wall seconds per 100k env steps of the ``best-d4`` preset cut to ``steps``."""
+    cfg = dataclasses.replace(get_preset("best-d4").config, total_steps=steps)
+    result = train(cfg, vector_env=vector_env)
+    return result.wall_time * 100_000 / result.steps
 
 
 def sb3(cfg: DQNConfig) -> float | None:
@@ -98,26 +111,48 @@ def collection(num_envs: int = 16, vsteps: int = 2_000) -> dict[str, float]:
         vec.step(rng.integers(6, size=num_envs))
     sync = num_envs * vsteps / (time.perf_counter() - t0)
     vec.close()
-    return {"list_steps_per_s": plain, "sync_vector_env_steps_per_s": sync, "ratio": plain / sync}
+    batched = gym.make_vec(ENV_ID, num_envs, vectorization_mode="vector_entry_point",
+                           autoreset_mode="same_step", **cfg.env_kwargs)  # fmt: skip
+    batched.reset(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(vsteps):
+        batched.step(rng.integers(6, size=num_envs))
+    vector = num_envs * vsteps / (time.perf_counter() - t0)
+    batched.close()
+    return {"list_steps_per_s": plain, "sync_vector_env_steps_per_s": sync,
+            "vector_env_steps_per_s": vector, "ratio": plain / sync,
+            "vector_over_list": vector / plain}  # fmt: skip
 
 
-def run(steps: int = 40_000, rounds: int = 2) -> dict[str, Any]:
-    """``rounds`` alternations ours / SB3 after a warm-up (torch's lazy imports, caches)."""
+def run(steps: int = 40_000, rounds: int = 3, best_d4_steps: int = 100_000) -> dict[str, Any]:
+    """``rounds`` alternations ours / ours on the list / SB3 after a warm-up (torch's lazy
+    imports, numba's compilation, caches); then ``best-d4`` on both collectors."""
     cfg = common_config(steps)
     ours(dataclasses.replace(cfg, total_steps=2_000, learning_starts=500))
-    ours_rates, sb3_rates = [], []
+    rates: dict[str, list] = {"ours": [], "ours_list": [], "sb3": []}
     for _ in range(rounds):
-        ours_rates.append(ours(cfg))
-        sb3_rates.append(sb3(cfg))
-    ours_rate = float(np.median(ours_rates))
-    sb3_rate = None if sb3_rates[0] is None else float(np.median(sb3_rates))
+        rates["ours"].append(ours(cfg))
+        rates["ours_list"].append(ours(cfg, vector_env=False))
+        rates["sb3"].append(sb3(cfg))
+    ours_rate, list_rate = (float(np.median(rates[k])) for k in ("ours", "ours_list"))
+    sb3_rate = None if rates["sb3"][0] is None else float(np.median(rates["sb3"]))
+    best_d4 = None
+    if best_d4_steps:
+        vector_s = best_d4_seconds_per_100k(best_d4_steps, vector_env=True)
+        list_s = best_d4_seconds_per_100k(best_d4_steps, vector_env=False)
+        best_d4 = {"steps": best_d4_steps, "vector_s_per_100k": vector_s,
+                   "list_s_per_100k": list_s, "speedup": list_s / vector_s,
+                   "torch_threads": torch.get_num_threads()}  # fmt: skip
     return {
-        "rounds": {"ours": ours_rates, "sb3": sb3_rates},
+        "rounds": rates,
         "env_id": ENV_ID,
         "steps": steps,
         "ours_steps_per_s": ours_rate,
+        "ours_list_steps_per_s": list_rate,
         "sb3_steps_per_s": sb3_rate,
         "ratio_ours_over_sb3": None if sb3_rate is None else ours_rate / sb3_rate,
+        "ratio_list_over_sb3": None if sb3_rate is None else list_rate / sb3_rate,
+        "best_d4": best_d4,
         "collection": collection(),
         "settings": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "env_kwargs"},
     }
@@ -126,21 +161,35 @@ def run(steps: int = 40_000, rounds: int = 2) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=40_000)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--best-d4-steps", type=int, default=100_000, help="0 skips best-d4")
     args = parser.parse_args(argv)
-    out = run(args.steps)
+    out = run(args.steps, args.rounds, args.best_d4_steps)
     sb3_rate = out["sb3_steps_per_s"]
-    print(f"DQN training on {ENV_ID}, {args.steps} env steps each (same settings)")
-    print(f"  ours  {out['ours_steps_per_s']:8.0f} steps/s")
+    print(f"DQN training on {ENV_ID}, {args.steps} env steps each (same settings), "
+          f"median of {args.rounds} rounds")  # fmt: skip
+    print(f"  ours (vector env)  {out['ours_steps_per_s']:8.0f} steps/s")
+    print(f"  ours (env list)    {out['ours_list_steps_per_s']:8.0f} steps/s")
     print(
-        f"  SB3   {sb3_rate:8.0f} steps/s"
+        f"  SB3                {sb3_rate:8.0f} steps/s"
         if sb3_rate
-        else "  SB3   not installed (pip install -e '.[bench]')"
+        else "  SB3                not installed (pip install -e '.[bench]')"
     )
+    print("  rounds: " + "; ".join(f"{k} " + ", ".join(f"{v:.0f}" for v in r if v is not None)
+                                   for k, r in out["rounds"].items()))  # fmt: skip
     if sb3_rate:
-        print(f"  ratio {out['ratio_ours_over_sb3']:.2f}x (target >= 1.5x)")
+        print(f"  ratio {out['ratio_ours_over_sb3']:.2f}x (target >= 2.0x); "
+              f"on the env list {out['ratio_list_over_sb3']:.2f}x")  # fmt: skip
+    if out["best_d4"]:
+        b = out["best_d4"]
+        print(f"best-d4, {b['steps']} steps each, {b['torch_threads']} torch thread(s): "
+              f"{b['vector_s_per_100k']:.1f} s per 100k steps on the vector env, "
+              f"{b['list_s_per_100k']:.1f} s on the env list ({b['speedup']:.2f}x)")  # fmt: skip
     c = out["collection"]
     print(f"collection only: list of envs {c['list_steps_per_s']:.0f} steps/s, "
-          f"SyncVectorEnv {c['sync_vector_env_steps_per_s']:.0f} steps/s ({c['ratio']:.2f}x)")  # fmt: skip
+          f"SyncVectorEnv {c['sync_vector_env_steps_per_s']:.0f} steps/s ({c['ratio']:.2f}x), "
+          f"vector env {c['vector_env_steps_per_s']:.0f} steps/s "
+          f"({c['vector_over_list']:.1f}x the list)")  # fmt: skip
     return 0
 
 
