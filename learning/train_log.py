@@ -46,8 +46,6 @@ import numpy as np
 import torch
 
 from learning.dqn_config import DQNConfig
-from learning.evaluate import QPolicy
-from learning.evaluate_batched import evaluate_batched
 from learning.networks import ObsNormaliser, QNetwork
 from learning.td_step import TDStep
 
@@ -129,6 +127,10 @@ class TrainLog:
         """Greedy evaluation of ``policy`` on the fixed trial set; written at ``step``."""
         cfg = self.cfg
         was_training = policy.training
+        # imported here: the harness imports the env factory beside train(), which logs through this
+        from learning.evaluate import QPolicy
+        from learning.evaluate_batched import evaluate_batched
+
         report = evaluate_batched(cfg.env_id, QPolicy(policy, normaliser), trials=cfg.eval_trials,
                                   repeats=1, seed=EVAL_SEED, env_kwargs=cfg.env_kwargs)  # fmt: skip
         policy.train(was_training)
