@@ -35,8 +35,7 @@ from sim.arm import ARM_JOINTS, EE_SITE, ArmWorld
 from sim.arm_scene import ArmScene, check_joints
 from sim.control import Trajectory
 from sim.mjutil import MujocoWarning, raise_on_warnings, warnings_of
-from sim.probes import CONTACT_TOLERANCE
-from sim.replay import Contact, OnWarning, ReplayError, polyline_distance
+from sim.replay import Contact, OnWarning, ReplayError, append_contacts, polyline_distance
 from sim.scene import SceneError
 
 EE_POLYLINE_STEP = 0.01  #: rad, joint spacing at which a planned joint segment is drawn in ee space
@@ -286,22 +285,7 @@ def replay_arm(
             break
         data.ctrl[act] = commands[step]
         mujoco.mj_step(model, data)
-        for i in range(data.ncon):
-            c = data.contact[i]
-            if c.dist >= -CONTACT_TOLERANCE:
-                continue
-            g1, g2 = int(c.geom[0]), int(c.geom[1])
-            if not (is_arm[g1] or is_arm[g2]):
-                continue
-            contacts.append(
-                Contact(
-                    float(data.time),
-                    model.geom(g1).name,
-                    model.geom(g2).name,
-                    float(-c.dist),
-                    (float(c.pos[0]), float(c.pos[1]), float(c.pos[2])),
-                )
-            )
+        append_contacts(data, model, lambda g1, g2: bool(is_arm[g1] or is_arm[g2]), contacts)
         if step % 50 == 0 and data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             if cfg.on_warning is OnWarning.RAISE:
                 raise_on_warnings(data, "arm replay")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -115,6 +116,32 @@ class Contact:
             "depth": self.depth,
             "pos": list(self.pos),
         }
+
+
+def append_contacts(
+    data: mujoco.MjData,
+    model: mujoco.MjModel,
+    counts: Callable[[int, int], bool],
+    out: list[Contact],
+) -> None:
+    """Append this step's penetrating contacts (deeper than ``CONTACT_TOLERANCE``) between
+    geoms ``g1, g2`` for which ``counts(g1, g2)`` holds; one loop for every replay."""
+    for i in range(data.ncon):  # usually 0: free motion has no contacts
+        c = data.contact[i]
+        if c.dist >= -CONTACT_TOLERANCE:
+            continue
+        g1, g2 = int(c.geom[0]), int(c.geom[1])
+        if not counts(g1, g2):
+            continue
+        out.append(
+            Contact(
+                float(data.time),
+                model.geom(g1).name,
+                model.geom(g2).name,
+                float(-c.dist),
+                (float(c.pos[0]), float(c.pos[1]), float(c.pos[2])),
+            )
+        )
 
 
 @dataclass(frozen=True)
@@ -276,7 +303,10 @@ def replay(
     act = controller.actuator_ids
     uav_geom = model.geom("uav_collision").id
     obstacle_ids = {int(g) for g in world.obstacle_geoms}
-    geom_name = {g: model.geom(g).name for g in (*obstacle_ids, uav_geom)}
+
+    def counts(g1: int, g2: int) -> bool:  # the UAV against an obstacle
+        return uav_geom in (g1, g2) and bool({g1, g2} & obstacle_ids)
+
     goal = np.asarray(scene.goal, dtype=np.float64)
     qpos_adr = [int(model.jnt_qposadr[model.joint(n).id]) for n in ("x", "y", "z")]
     qvel_adr = [int(model.jnt_dofadr[model.joint(n).id]) for n in ("x", "y", "z")]
@@ -323,22 +353,7 @@ def replay(
             break
         data.ctrl[act] = force
         mujoco.mj_step(model, data)
-        for i in range(data.ncon):  # usually 0: free flight has no contacts
-            c = data.contact[i]
-            if c.dist >= -CONTACT_TOLERANCE:
-                continue
-            g1, g2 = int(c.geom[0]), int(c.geom[1])
-            if uav_geom not in (g1, g2) or not ({g1, g2} & obstacle_ids):
-                continue
-            contacts.append(
-                Contact(
-                    float(data.time),
-                    geom_name[g1],
-                    geom_name[g2],
-                    float(-c.dist),
-                    (float(c.pos[0]), float(c.pos[1]), float(c.pos[2])),
-                )
-            )
+        append_contacts(data, model, counts, contacts)
         if step % 50 == 0 and data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             if cfg.on_warning is OnWarning.RAISE:
                 raise_on_warnings(data, "replay")

@@ -46,11 +46,12 @@ from sim.replay import (
     ReplayConfig,
     ReplayError,
     ReplayReport,
+    append_contacts,
     polyline_distance,
 )
 from sim.scene import Scene
 from sim.se3_control import Se3Controller, Se3Gains
-from sim.world import CONTACT_TOLERANCE, World
+from sim.world import World
 
 
 @dataclass(frozen=True)
@@ -244,8 +245,11 @@ def replay_quadrotor(
     phys = physics_for(world, cfg.model)
     obstacle_ids = {int(g) for g in phys.place(scene)}
     model, data, params = phys.model, phys.data, phys.params
-    geom_name = {g: model.geom(g).name for g in (*obstacle_ids, phys.geom)}
     quad_geom = phys.geom
+
+    def counts(g1: int, g2: int) -> bool:  # the quadrotor against an obstacle
+        return quad_geom in (g1, g2) and bool({g1, g2} & obstacle_ids)
+
     radius_shift = scene.robot_radius - params.radius  # world.clearance is for robot_radius
     flown = waypoints
     floor = model.geom("floor").id
@@ -303,22 +307,7 @@ def replay_quadrotor(
         data.ctrl[:] = thrusts
         mujoco.mj_step(model, data)
         thrust_integral += float(data.actuator_force.sum()) * dt
-        for i in range(data.ncon):  # usually 0: free flight has no contacts
-            c = data.contact[i]
-            if c.dist >= -CONTACT_TOLERANCE:
-                continue
-            g1, g2 = int(c.geom[0]), int(c.geom[1])
-            if quad_geom not in (g1, g2) or not ({g1, g2} & obstacle_ids):
-                continue
-            contacts.append(
-                Contact(
-                    float(data.time),
-                    geom_name[g1],
-                    geom_name[g2],
-                    float(-c.dist),
-                    (float(c.pos[0]), float(c.pos[1]), float(c.pos[2])),
-                )
-            )
+        append_contacts(data, model, counts, contacts)
         if step % 50 == 0 and data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             if cfg.on_warning is OnWarning.RAISE:
                 raise_on_warnings(data, "quadrotor replay")
