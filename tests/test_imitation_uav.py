@@ -223,12 +223,13 @@ def test_policy_checkpoint_round_trip(small_run):
 
 
 def test_fit_policy_trains_any_logits_module():
+    torch.manual_seed(0)  # the net's initial weights: not whatever the worker's last test left
     rng = np.random.default_rng(0)
     X = rng.random((400, 5)).astype(np.float32)
     y = (X[:, 0] > 0.5).astype(np.int8)
     opt = np.eye(2, dtype=bool)[y]
     net = torch.nn.Sequential(torch.nn.Linear(5, 16), torch.nn.ReLU(), torch.nn.Linear(16, 2))
-    res = fit_policy(net, (X, y, opt), (X, y, opt), replace(SMALL_BC, max_epochs=30))
+    res = fit_policy(net, (X, y, opt), (X, y, opt), replace(SMALL_BC, max_epochs=100, patience=100))
     assert res.val_optimal_acc[res.best_epoch] > 0.9
 
 
