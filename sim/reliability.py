@@ -9,7 +9,7 @@ reports beside the lattice figures (:mod:`learning.evaluate`).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -70,18 +70,35 @@ def evaluate_paths(
     not end an evaluation.
     """
     cfg = replace(cfg, on_warning=OnWarning.RECORD)
+
+    def flights() -> Iterator[Any]:
+        nonlocal world
+        for scene, path in trials:
+            if path is None or len(path) == 0:
+                yield None
+                continue
+            if world is None:
+                world = World(scene)
+            yield replay(scene, path, cfg, world=world, vehicle=vehicle)
+
+    return batch_figures(flights(), "evaluate_paths")
+
+
+def batch_figures(reports: Iterable[Any], who: str) -> PhysicsReliability:
+    """The figures of one batch: one replay report per trial (None: no path was found).
+
+    Any report with ``reached_goal``, ``collided``, ``warnings``, ``rms_deviation``,
+    ``min_clearance`` and ``summary()`` counts (the UAV's, the quadrotor's, the arm's).
+    ``reports`` is consumed one at a time (a generator keeps one flight in memory).
+    """
     summaries: list[dict[str, Any] | None] = []
     found = collided = reached = 0
     devs, clears = [], []
-    for scene, path in trials:
-        if path is None or len(path) == 0:
+    for report in reports:
+        if report is None:
             summaries.append(None)
             continue
-        if world is None:
-            world = World(scene)
-        report = replay(scene, path, cfg, world=world, vehicle=vehicle)
-        s = report.summary()
-        summaries.append(s)
+        summaries.append(report.summary())
         reached += report.reached_goal
         collided += report.collided
         found += report.reached_goal and not report.collided and not report.warnings
@@ -89,7 +106,7 @@ def evaluate_paths(
         clears.append(report.min_clearance)
     n = len(summaries)
     if n == 0:
-        raise ValueError("evaluate_paths: no trials given")
+        raise ValueError(f"{who}: no trials given")
     return PhysicsReliability(
         n_trials=n,
         physics_found_path_rate=found / n,
