@@ -254,6 +254,27 @@ def _as_path(path: Any) -> np.ndarray:
         raise ReplayError(str(exc)) from None
 
 
+def flight_setup(
+    scene: Scene, path: Any, start_tolerance: float, world: World | None
+) -> tuple[np.ndarray, World]:
+    """The checked ``(N, 3)`` waypoints and a World on ``scene`` (reused when given).
+
+    Raises ReplayError for a malformed path or one that does not begin at the start.
+    """
+    waypoints = _as_path(path)
+    gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
+    if gap > start_tolerance:
+        raise ReplayError(
+            f"path: first waypoint {waypoints[0].tolist()} is {gap:.3g} m from the "
+            f"scene's start {list(scene.start)}"
+        )
+    if world is None:
+        world = World(scene)
+    elif world.scene is not scene:
+        world.set_obstacles(scene)
+    return waypoints, world
+
+
 def replay(
     scene: Scene,
     path: np.ndarray,
@@ -285,17 +306,7 @@ def replay(
         if not isinstance(cfg, QuadrotorReplayConfig):
             cfg = QuadrotorReplayConfig.like(cfg)
         return replay_quadrotor(scene, path, cfg, world=world)
-    waypoints = _as_path(path)
-    gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
-    if gap > cfg.start_tolerance:
-        raise ReplayError(
-            f"path: first waypoint {waypoints[0].tolist()} is {gap:.3g} m from the "
-            f"scene's start {list(scene.start)}"
-        )
-    if world is None:
-        world = World(scene)
-    elif world.scene is not scene:
-        world.set_obstacles(scene)
+    waypoints, world = flight_setup(scene, path, cfg.start_tolerance, world)
     model, data = world.model, world.data
     ctl = cfg.control
     trajectory = Trajectory.through(waypoints, ctl.max_speed, ctl.max_accel)

@@ -44,9 +44,9 @@ from sim.replay import (
     Contact,
     OnWarning,
     ReplayConfig,
-    ReplayError,
     ReplayReport,
     append_contacts,
+    flight_setup,
     polyline_distance,
 )
 from sim.scene import Scene
@@ -229,19 +229,7 @@ def replay_quadrotor(
         ReplayError: malformed path, or its first waypoint is not the start.
         MujocoWarning: a MuJoCo warning fired and ``cfg.on_warning`` is RAISE.
     """
-    from sim.replay import _as_path  # one path check for both vehicles
-
-    waypoints = _as_path(path)
-    gap = float(np.linalg.norm(waypoints[0] - np.asarray(scene.start)))
-    if gap > cfg.start_tolerance:
-        raise ReplayError(
-            f"path: first waypoint {waypoints[0].tolist()} is {gap:.3g} m from the "
-            f"scene's start {list(scene.start)}"
-        )
-    if world is None:
-        world = World(scene)
-    elif world.scene is not scene:
-        world.set_obstacles(scene)
+    waypoints, world = flight_setup(scene, path, cfg.start_tolerance, world)
     phys = physics_for(world, cfg.model)
     obstacle_ids = {int(g) for g in phys.place(scene)}
     model, data, params = phys.model, phys.data, phys.params
