@@ -26,7 +26,6 @@ one over ``exploration_fraction`` of the budget (CleanRL/SB3).
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -50,6 +49,7 @@ from learning.dqn_config import (
     DQNConfig,
     config_to_dict,
     epsilon_at,
+    max_torch_threads,
 )
 from learning.networks import ObsNormaliser, QNetwork
 from learning.seeding import seed_everything
@@ -70,16 +70,6 @@ class TrainResult:
     updates: int  #: gradient steps taken
     wall_time: float  #: seconds spent in this call
     run_dir: Path | None
-
-
-def max_torch_threads(default: int) -> int:
-    """``$MJPATH_MAX_TORCH_THREADS`` (a cap for parallel workers), else ``default``."""
-    text = os.environ.get("MJPATH_MAX_TORCH_THREADS")
-    if text is None:
-        return default
-    if not text.strip().isdigit() or int(text) < 1:
-        raise ValueError(f"MJPATH_MAX_TORCH_THREADS must be a positive integer, got {text!r}")
-    return int(text)
 
 
 @dataclass

@@ -9,6 +9,7 @@ is built; :func:`epsilon_at` is the exploration schedule. The presets of
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -253,3 +254,13 @@ class Preset:
     source: str
     thesis_result: str = ""
     notes: str = ""
+
+
+def max_torch_threads(default: int) -> int:
+    """``$MJPATH_MAX_TORCH_THREADS`` (a cap for parallel workers), else ``default``."""
+    text = os.environ.get("MJPATH_MAX_TORCH_THREADS")
+    if text is None:
+        return default
+    if not text.strip().isdigit() or int(text) < 1:
+        raise ValueError(f"MJPATH_MAX_TORCH_THREADS must be a positive integer, got {text!r}")
+    return int(text)

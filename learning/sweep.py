@@ -1,7 +1,7 @@
 """Grids of experiment cells, run serially or as Ray tasks that survive a killed worker.
 
 A :class:`Cell` is one (experiment, preset, seed, overrides) training plus its
-reliability test, i.e. one :func:`learning.experiments.run_cell`. A grid file
+reliability test, i.e. one :func:`learning.cell.run_cell`. A grid file
 (:func:`load_grid`) is the product of presets, seeds and override variants::
 
     {"experiments": ["D1", "D2"],          # registry keys: their presets (optional)
@@ -38,10 +38,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from learning import runs
-from learning.dqn import max_torch_threads
-from learning.dqn_config import DQNConfig, config_from_dict, config_to_dict, validate_config
-from learning.experiments import EXPERIMENTS, available, get_experiment, quick_config, run_cell
+from learning.dqn_config import (
+    DQNConfig,
+    config_from_dict,
+    config_to_dict,
+    max_torch_threads,
+    validate_config,
+)
+from learning.experiments import EXPERIMENTS, available, get_experiment, quick_config
 from learning.presets import apply_overrides, get_preset
 
 GRID_KEYS = (
@@ -209,6 +213,8 @@ def _user(check: Callable[[], Any], field: str) -> None:
 # --- running -----------------------------------------------------------------------------
 def run_serial(cells: Sequence[Cell], on_row: OnRow | None = None) -> list[dict[str, Any]]:
     """Every cell in this process, in order; ``on_row(index, row)`` after each."""
+    from learning.cell import run_cell  # here, not at the top: see _cell_task
+
     rows = []
     for i, cell in enumerate(cells):
         rows.append(run_cell(cell.config, cell.run_dir, cell.trials, cell.repeats, cell.eval_seed))
@@ -294,6 +300,11 @@ def _payload(cell: Cell) -> dict[str, Any]:
 
 def _cell_task(payload: dict[str, Any], token: str) -> dict[str, Any]:
     """One attempt at a cell, in a Ray worker: fresh on the first, resumed on a retry."""
+    # The trainer (torch) is imported here, in the worker: the driver of a Ray sweep
+    # only checks the grid and collects rows, and loading torch there cost ~2 s.
+    from learning import runs
+    from learning.cell import run_cell
+
     run_dir = Path(payload["run_dir"])
     run_dir.mkdir(parents=True, exist_ok=True)
     record = _read_attempts(run_dir / ATTEMPTS_NAME)

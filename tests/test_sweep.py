@@ -262,3 +262,26 @@ def test_an_interrupted_search_says_so_and_resumes_with_tuner_restore(tmp_path):
     summary = json.loads((tmp_path / "tune" / "tune" / "search.json").read_text())
     assert len(summary["trials"]) == 3 and all(t["final"] for t in summary["trials"])
     assert load_preset_file(tmp_path / "tune" / "best.json").config.total_steps == 2400
+
+
+def test_the_driver_of_a_ray_sweep_checks_a_grid_without_loading_torch(tmp_path):
+    """Only the workers train: the driver's command and grid check leave torch unloaded (it
+    cost ~2 s of every --ray sweep's start-up, before any task could run)."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "grid.json"
+    path.write_text(json.dumps(GRID))
+    probe = (
+        "import sys\nfrom pathlib import Path\nimport mjpath.commands.sweep\n"
+        "from learning.sweep import load_grid\n"
+        f"cells = load_grid(Path({str(path)!r}), Path({str(tmp_path / 'runs')!r}))\n"
+        "print(len(cells), 'torch' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-1000:]
+    assert out.stdout.split() == ["4", "False"]
+    # the probe can see torch: importing the trainer in the same way does load it
+    probe = probe.replace("import mjpath.commands.sweep", "import learning.cell")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert out.stdout.split() == ["4", "True"]

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import sys
 import time
 from typing import Any
 
@@ -158,12 +160,12 @@ def run(steps: int = 40_000, rounds: int = 3, best_d4_steps: int = 100_000) -> d
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=40_000)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--best-d4-steps", type=int, default=100_000, help="0 skips best-d4")
-    args = parser.parse_args(argv)
+    args = parser.parse_args([] if argv is None else argv)
     out = run(args.steps, args.rounds, args.best_d4_steps)
     sb3_rate = out["sb3_steps_per_s"]
     print(f"DQN training on {ENV_ID}, {args.steps} env steps each (same settings), "
@@ -190,8 +192,9 @@ def main(argv: list[str] | None = None) -> int:
           f"SyncVectorEnv {c['sync_vector_env_steps_per_s']:.0f} steps/s ({c['ratio']:.2f}x), "
           f"vector env {c['vector_env_steps_per_s']:.0f} steps/s "
           f"({c['vector_over_list']:.1f}x the list)")  # fmt: skip
-    return 0
+    return out
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    json.dump(main(sys.argv[1:]), sys.stdout, indent=1)
+    print()

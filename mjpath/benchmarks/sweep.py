@@ -2,14 +2,16 @@
 
 Both sides are the command a user types, in a fresh process each, timed end to end
 (imports, Ray start, training, evaluation): 4 one-thread cells of ``best-d2``
-(seeds 0-3) on a reduced step budget. Target (issue 17): ``--ray`` <= 0.6 x the
-serial wall time on 2 cores. Ray's overhead is measured on its own: ``ray.init``
-of a local instance, the first no-op task, and the first task that imports the
-trainer (what each new worker pays once).
+(seeds 0-3), at its own 200k-step budget by default or at ``--steps N [N ...]``
+(each size in turn, so the ratio's approach to 1/cores shows). Target (issue 17):
+``--ray`` <= 0.6 x the serial wall time on 2 cores. Ray's overhead is measured on
+its own: ``ray.init`` of a local instance, the first no-op task, and the first task
+that imports the trainer (what each new worker pays once).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -45,7 +47,8 @@ def _timed(argv: list[str], env: dict[str, str]) -> float:
     return time.perf_counter() - t0
 
 
-def run(steps: int = 60_000, seeds: int = 4, trials: int = 100) -> dict:
+def run(steps: int = 200_000, seeds: int = 4, trials: int = 100) -> dict:
+    """One size: the serial and the Ray sweep of ``seeds`` cells of ``steps`` env steps."""
     grid = {"presets": ["best-d2"], "seeds": list(range(seeds)), "trials": trials,
             "variants": [{"total_steps": steps, "total_episodes": None, "torch_threads": 1}]}  # fmt: skip
     env = {**os.environ, "MJPATH_MAX_TORCH_THREADS": "1"}
@@ -70,22 +73,25 @@ def run(steps: int = 60_000, seeds: int = 4, trials: int = 100) -> dict:
             "load_before": load0, "load_after": load1, "cpus": os.cpu_count(), **overhead}  # fmt: skip
 
 
-def main() -> dict:
-    r = run()
-    print(f"4-cell grid (best-d2, {r['grid']['variants'][0]['total_steps']} steps, 1 thread each), "
-          f"{r['cpus']} cores, load {r['load_before']:.1f} -> {r['load_after']:.1f}")  # fmt: skip
-    print(
-        f"  mjpath sweep            {r['serial_s']:8.1f} s  (cells train {', '.join(f'{x:.0f}' for x in r['serial_cell_train_s'])} s)"
-    )
-    print(
-        f"  mjpath sweep --ray      {r['ray_s']:8.1f} s  (cells train {', '.join(f'{x:.0f}' for x in r['ray_cell_train_s'])} s)"
-    )
-    print(f"  ratio                   {r['ratio']:8.2f}    (target <= 0.6)")
-    print(f"  Ray start-up: init {r['init_s']:.1f} s, first task {r['first_task_s']:.1f} s, "
-          f"a new worker importing the trainer {r['worker_import_s']:.1f} s")  # fmt: skip
-    return r
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, nargs="+", default=[200_000],
+                        help="env steps per cell; several sizes run in turn")  # fmt: skip
+    args = parser.parse_args([] if argv is None else argv)
+    out = {"sizes": [run(steps) for steps in args.steps]}
+    for r in out["sizes"]:
+        print(f"4-cell grid (best-d2, {r['grid']['variants'][0]['total_steps']} steps, 1 thread each), "
+              f"{r['cpus']} cores, load {r['load_before']:.1f} -> {r['load_after']:.1f}")  # fmt: skip
+        print(f"  mjpath sweep            {r['serial_s']:8.1f} s  (cells train "
+              f"{', '.join(f'{x:.0f}' for x in r['serial_cell_train_s'])} s)")  # fmt: skip
+        print(f"  mjpath sweep --ray      {r['ray_s']:8.1f} s  (cells train "
+              f"{', '.join(f'{x:.0f}' for x in r['ray_cell_train_s'])} s)")  # fmt: skip
+        print(f"  ratio                   {r['ratio']:8.2f}    (target <= 0.6)")
+        print(f"  Ray start-up: init {r['init_s']:.1f} s, first task {r['first_task_s']:.1f} s, "
+              f"a new worker importing the trainer {r['worker_import_s']:.1f} s")  # fmt: skip
+    return out
 
 
 if __name__ == "__main__":
-    json.dump(main(), sys.stdout, indent=1)
+    json.dump(main(sys.argv[1:]), sys.stdout, indent=1)
     print()

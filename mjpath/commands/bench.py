@@ -1,13 +1,15 @@
-"""Run the benchmarks: ``mjpath bench [world|planners_grid|envs|render|dqn|all] [--json F]``.
+"""Run the benchmarks: ``mjpath bench NAME|all [--json F] [options of NAME]``.
 
 Each benchmark lives in ``mjpath/benchmarks/<name>.py`` with ``run() -> dict``
-and ``main()`` (prints a table). Figures are ratios or medians measured side by
+and ``main()`` (prints a table, returns the numbers that ``--json`` writes); a
+``main(argv)`` takes options of its own (``mjpath bench dqn --steps 20000``). Figures are ratios or medians measured side by
 side in one run; the machine is shared, so compare ratios, not absolutes.
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
 import pkgutil
 import sys
 
@@ -25,11 +27,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("name", choices=[*names, "all"])
     parser.add_argument("--json", help="also write the numbers to this JSON file")
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
     results = {}
     for name in names if args.name == "all" else [args.name]:
+        run = importlib.import_module(f"mjpath.benchmarks.{name}").main
+        takes_options = bool(inspect.signature(run).parameters)
+        if extra and not takes_options:
+            parser.error(f"{name} takes no options of its own: {' '.join(extra)}")
         print(f"== {name} ==")
-        results[name] = importlib.import_module(f"mjpath.benchmarks.{name}").main()
+        results[name] = run(extra) if takes_options else run()
     if args.json:
         write_json_atomic(args.json, results)
     return 0

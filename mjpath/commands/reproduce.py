@@ -33,7 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from learning import runs
-from learning.experiments import EXPERIMENTS, available, path_figure, quick_config
+from learning.cell import path_figure
+from learning.experiments import EXPERIMENTS, available, quick_config
 from learning.presets import get_preset
 from learning.results_table import publish_section, render_section
 from learning.sweep import Cell, SweepError, progress_printer, run_on_ray, run_serial

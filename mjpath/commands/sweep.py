@@ -19,7 +19,6 @@ import sys
 import time
 from pathlib import Path
 
-from learning import runs
 from learning.sweep import (
     SweepError,
     load_grid,
@@ -29,6 +28,7 @@ from learning.sweep import (
     summary_table,
 )
 from mjpath.parser import ArgumentParser
+from sim.atomic import write_bytes_atomic, write_json_atomic
 from sim.limits import bounded_int
 
 
@@ -57,9 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     seconds = time.perf_counter() - t0
     table = summary_table(cells, rows)
     grid = json.loads(args.grid.read_text())
-    runs.write_json_atomic(args.runs / "sweep.json", {"grid": grid, "seconds": seconds,
+    write_json_atomic(args.runs / "sweep.json", {"grid": grid, "seconds": seconds,
                            "ray": args.ray, "rows": rows})  # fmt: skip
-    runs.write_bytes_atomic(args.runs / "SUMMARY.md", table.encode())
+    write_bytes_atomic(args.runs / "SUMMARY.md", table.encode())
     print(table, end="")
     print(f"sweep: {len(cells)} cells in {seconds:.0f} s -> {args.runs}", file=sys.stderr)
     return 0
