@@ -7,6 +7,8 @@ the mean time to get there (s, steps x control period, so envs with another
 :class:`sim.cubli_scripted.ThresholdController` on the env with its thesis
 defaults (the finest control period, 0.05 s); ``speed_ratio`` = the scripted
 time / the policy's time (1 = as fast, the target asks >= 0.8).
+:func:`faces_forward` counts what a policy that never reaches ``y_goal`` still does:
+the faces it tips forward in an episode (the thesis' "some complete turns").
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from learning.dqn import make_env
 from learning.evaluate import Policy, run_trials, trial_seeds
 from sim.cubli_scripted import Controller, ThresholdController
+from sim.envs.cubli import CUBE_EDGE
 
 CUBLI = "mjpath/Cubli-v0"
 
@@ -113,4 +116,36 @@ def compare_to_scripted(
     }
 
 
-__all__ = ["ControllerPolicy", "RollReport", "compare_to_scripted", "control_period", "roll"]
+def faces_forward(
+    policy: Policy, env_kwargs: Mapping[str, Any] | None = None, *, trials: int = 100, seed: int = 0
+) -> np.ndarray:
+    """Net faces tipped forward in each of ``trials`` greedy episodes, ``(trials,)`` ints.
+
+    Counted from the cube's travel: a face turn moves it one edge along y (``CUBE_EDGE``,
+    0.15 m; tests/test_cubli.py), so faces = round((y_end - y_start) / edge), negative
+    for a cube that rolled back. Same episode seeds as :func:`roll`'s first repeat.
+    """
+    env = make_env(CUBLI, env_kwargs)
+    faces = []
+    for s in trial_seeds(seed, 0, trials):
+        obs, info = env.reset(seed=int(s))
+        y0 = y = float(info["y"])
+        policy.reset(0, env, obs, info)
+        done = False
+        while not done:
+            action = int(policy.act(obs[None], np.zeros(1, np.int64))[0])
+            obs, _, terminated, truncated, info = env.step(action)
+            y, done = float(info["y"]), terminated or truncated
+        faces.append(round((y - y0) / CUBE_EDGE))
+    env.close()
+    return np.asarray(faces, np.int64)
+
+
+__all__ = [
+    "ControllerPolicy",
+    "RollReport",
+    "compare_to_scripted",
+    "control_period",
+    "faces_forward",
+    "roll",
+]

@@ -8,7 +8,8 @@ on ``--seeds`` seeded episodes (reach rate, steps and seconds to y_goal, the per
 between brakes, faces per second, distance at the step limit) and the open-loop cycle
 swept over spin/brake lengths (which periods reach y_goal on each of ``--sweep-seeds``
 episodes). With ``--checkpoint``: each greedy policy and the scripted controller on the same
-``--repeats`` x ``--trials`` episodes (:func:`learning.cubli_yardstick.compare_to_scripted`).
+``--repeats`` x ``--trials`` episodes (:func:`learning.cubli_yardstick.compare_to_scripted`),
+and the faces each tips forward in the first ``--trials`` of them (``faces_forward``).
 ``--json`` writes the figures. Exit 0; 1 with one line on stderr for an unusable
 checkpoint or a checkpoint of another env; 2 for bad arguments.
 """
@@ -24,7 +25,13 @@ import gymnasium as gym
 import numpy as np
 
 from learning import runs
-from learning.cubli_yardstick import CUBLI, ControllerPolicy, compare_to_scripted, roll
+from learning.cubli_yardstick import (
+    CUBLI,
+    ControllerPolicy,
+    compare_to_scripted,
+    faces_forward,
+    roll,
+)
 from learning.evaluate import QPolicy
 from sim.cubli_scripted import PeriodicController, ThresholdController, rollout
 from sim.envs.cubli import BRAKE
@@ -98,12 +105,18 @@ def main(argv: list[str] | None = None) -> int:
         out = {"checkpoints": []}
         for path, policy, env_kwargs in policies:
             row = compare_to_scripted(policy, env_kwargs, **trials, scripted=scripted)
+            faces = faces_forward(policy, env_kwargs, trials=args.trials, seed=args.seed)
+            row["faces_forward"] = {"mean": float(faces.mean()), "max": int(faces.max()),
+                                    "episodes_with_a_face": float(np.mean(faces > 0)),
+                                    "counts": np.bincount(faces - faces.min()).tolist(),
+                                    "min": int(faces.min())}  # fmt: skip
             out["checkpoints"].append({"checkpoint": str(path), **row})
             p, s = row["policy"], row["scripted"]
             print(f"{path}: reaches y_goal in {p['reach_rate']:.1%} of {p['episodes']} episodes "
                   f"(per repeat {', '.join(f'{x:.0%}' for x in p['reach_rate_per_repeat'])}), "
                   f"{p['mean_time_s']:.2f} s; scripted: {s['reach_rate']:.1%}, {s['mean_time_s']:.2f} s; "
-                  f"speed ratio {row['speed_ratio']:.3f}")  # fmt: skip
+                  f"speed ratio {row['speed_ratio']:.3f}; faces forward per episode: mean "
+                  f"{faces.mean():.2f}, max {faces.max()}, >= 1 in {np.mean(faces > 0):.0%}")  # fmt: skip
     if args.json is not None:
         runs.write_json_atomic(args.json, out)
     return 0

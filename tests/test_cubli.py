@@ -201,6 +201,20 @@ def test_yardstick_sees_a_slower_and_a_failing_policy():
     assert never.reach_rate == 0.0 and math.isnan(never.mean_time_s)
 
 
+def test_faces_forward_counts_what_the_phi_angle_counts_and_zero_for_no_tip():
+    """The travel-based face count agrees with the roll angle's (Rollout.faces) episode by
+    episode, and a controller that never brakes tips no face."""
+    from learning.cubli_yardstick import ControllerPolicy, faces_forward
+    from learning.evaluate import trial_seeds
+
+    counted = faces_forward(ControllerPolicy(), trials=3, seed=7)
+    env = gym.make("mjpath/Cubli-v0")
+    by_phi = [rollout(env, ThresholdController(), seed=int(s)).faces for s in trial_seeds(7, 0, 3)]
+    assert counted.tolist() == by_phi and min(by_phi) == 13  # y_goal (13.3 edges) ends the 14th tip
+    never = faces_forward(ControllerPolicy(lambda: ThresholdController(brake=False)), trials=2)
+    assert never.tolist() == [0, 0]
+
+
 # --- observe_set_point (our option; the thesis observation is the default) ---------
 def test_observe_set_point_appends_the_servo_set_point_and_changes_nothing_else():
     plain, seen = gym.make("mjpath/Cubli-v0"), gym.make("mjpath/Cubli-v0", observe_set_point=True)
