@@ -171,6 +171,16 @@ def _run_trial(cfg, run_dir: Path, eval_trials: int, eval_seed: int) -> None:
     report(result.steps, final=True)
 
 
+def asha_scheduler(budget: int, grace: int):
+    """ASHA over env steps: at each rung (``grace`` x 2^k steps, up to ``budget``) a trial
+    whose found rate is below the median of those that reached the rung is stopped."""
+    from ray.tune.schedulers import ASHAScheduler
+
+    return ASHAScheduler(
+        time_attr="env_steps", max_t=budget, reduction_factor=2, grace_period=grace
+    )
+
+
 def run_search(
     search: Search, address: str | None = None, *, resume: bool = False
 ) -> dict[str, Any]:
@@ -181,7 +191,6 @@ def run_search(
         raise SweepError(str(exc)) from None
     ray = init_ray(address)
     from ray import tune
-    from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.basic_variant import BasicVariantGenerator
 
     from learning.tune_callbacks import ENDED_NAME, EndedTrials, ended_trials
@@ -200,8 +209,7 @@ def run_search(
         tuner = tune.Tuner.restore(str(path), trainable=trainable, resume_errored=True)
     else:
         budget = cfg.total_steps or 10**12  # an episode budget ends the trial on its own
-        asha = ASHAScheduler(time_attr="env_steps", max_t=budget, reduction_factor=2,
-                             grace_period=min(budget, search.grace or 2 * search.eval_every))  # fmt: skip
+        asha = asha_scheduler(budget, min(budget, search.grace or 2 * search.eval_every))
         tuner = tune.Tuner(
             trainable,
             param_space=_tune_space(search.space),

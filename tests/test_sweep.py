@@ -140,6 +140,31 @@ def test_a_tune_search_writes_a_preset_file_that_train_reproduces(local_ray, tmp
     assert tune_restorable(tmp_path / "tune" / "tune")
 
 
+@pytest.mark.parametrize("early_stopping", [True, False], ids=["asha", "fifo"])
+def test_asha_stops_the_trial_with_the_lower_found_rate_at_its_first_rung(local_ray, tmp_path,
+                                                                          early_stopping):  # fmt: skip
+    """The search's scheduler, on two trials that report fixed found rates every 300 env
+    steps, one after the other: ASHA ends the weaker at its first rung (600 steps); without
+    it (the sibling) both run their 1200 steps, so the check sees a scheduler that stops nothing."""
+    from ray import tune
+
+    from learning.tune import METRIC, asha_scheduler
+
+    def trainable(config):
+        for step in range(300, 1201, 300):
+            tune.report({METRIC: config["found"], "env_steps": step})
+
+    tuner = tune.Tuner(
+        trainable,
+        param_space={"found": tune.grid_search([1.0, 0.0])},
+        tune_config=tune.TuneConfig(metric=METRIC, mode="max", max_concurrent_trials=1,
+                                    scheduler=asha_scheduler(1200, 600) if early_stopping else None),
+        run_config=tune.RunConfig(storage_path=str(tmp_path), name="asha", verbose=0),
+    )  # fmt: skip
+    steps = {r.config["found"]: r.metrics["env_steps"] for r in tuner.fit()}
+    assert steps == ({1.0: 1200, 0.0: 600} if early_stopping else {1.0: 1200, 0.0: 1200})
+
+
 def tune_restorable(path: Path) -> bool:
     from ray import tune
 
