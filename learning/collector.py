@@ -17,7 +17,9 @@
   whose info-merging dominates at these env speeds (``mjpath/benchmarks/dqn.py``).
 
 A collector owns what is per env during training: reward shaping
-(:mod:`learning.shaping`, :mod:`learning.shaping_vector`), exploring starts, and the
+(:mod:`learning.shaping`, :mod:`learning.shaping_vector`), exploring starts, the
+lattice expert's labels (``expert_margin_weight > 0``: :mod:`learning.expert_labels`;
+``step``'s transitions then end with an ``(num_envs, n_actions)`` bool array), and the
 running episode statistics.
 """
 
@@ -32,11 +34,13 @@ import numpy as np
 import torch
 
 from learning.dqn_config import DQNConfig, ProgressPotential, validate_config
+from learning.expert_labels import vector_expert_actions
 from learning.networks import ObsNormaliser
 from learning.shaping import GeodesicProgress, exploring_start, geodesic_progress
 from learning.shaping_vector import VectorGeodesicProgress
 from learning.symmetry import BatchAugmenter, uav_symmetries
 from learning.td_step import TDStep
+from sim.planning import optimal_thesis_actions
 
 
 def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.Env:
@@ -74,6 +78,9 @@ class Collector:
         self.shapers = None
         if cfg.progress_potential == ProgressPotential.GEODESIC:
             self.shapers = [geodesic_progress(env) for env in envs]
+        self.label_experts = cfg.expert_margin_weight > 0
+        if self.label_experts and not isinstance(self.shapers[0], GeodesicProgress):
+            raise ValueError("expert_margin_weight > 0 needs a UavGrid/UavSensor env")
         self.augment = (
             BatchAugmenter(uav_symmetries(envs[0])) if cfg.symmetry_augmentation else None
         )
@@ -122,7 +129,13 @@ class Collector:
         finished: list[tuple] = []
         rewards = np.empty(n, np.float32)
         terminated, truncated = np.zeros(n, bool), np.zeros(n, bool)
+        expert = np.zeros((n, self.n_actions), bool) if self.label_experts else None
         for e, env in enumerate(self.envs):
+            if expert is not None:  # the state the action is taken in, before the step
+                task = env.unwrapped.task
+                expert[e] = optimal_thesis_actions(
+                    task.plus, self.shapers[e].field, tuple(task.index)
+                )
             o, r, term, trunc, info = env.step(int(actions[e]))
             if self.shapers is not None:
                 r = self.shapers[e].reward(r, info)
@@ -138,6 +151,8 @@ class Collector:
                 resets[e] = self.reset(e)
         real_next = self.normalise(real_next)
         transitions = (self.obs, actions, rewards, real_next, terminated, truncated)
+        if expert is not None:
+            transitions += (expert,)
         next_obs = real_next.copy()
         for e, o in resets.items():
             next_obs[e] = o
@@ -177,6 +192,7 @@ class VectorCollector:
         self.shaper = None
         if cfg.progress_potential == ProgressPotential.GEODESIC:
             self.shaper = VectorGeodesicProgress(self.envs)
+        self.label_experts = cfg.expert_margin_weight > 0
         n = cfg.num_envs
         self.obs = np.zeros((n, self.obs_dim), np.float32)
         self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)
@@ -214,6 +230,12 @@ class VectorCollector:
     def step(self, actions: np.ndarray) -> tuple[tuple[np.ndarray, ...], list[tuple]]:
         """:meth:`Collector.step`: the transitions and the finished episodes of one
         vector step; ``self.obs`` moves on."""
+        expert = None
+        if self.label_experts:  # the states the actions are taken in, before the step
+            base = self.envs.unwrapped
+            expert = vector_expert_actions(
+                self.shaper.fields, base.edge_tables, base.waypoint_index
+            )
         next_obs, r, terminated, truncated, info = self.envs.step(actions.astype(np.int64))
         if self.shaper is not None:
             r = self.shaper.reward(r, info)
@@ -235,6 +257,8 @@ class VectorCollector:
         self.ep_success[ended], self.ep_collisions[ended] = False, 0
         transitions = (self.obs, actions, r.astype(np.float32), self.normalise(real_next),
                        terminated, truncated)  # fmt: skip
+        if expert is not None:
+            transitions += (expert,)
         self.obs = self.normalise(next_obs)
         return transitions, finished
 

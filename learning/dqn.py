@@ -111,9 +111,13 @@ class Learner:
         # bookkeeping (learning.td_step; mjpath/benchmarks/dqn.py)
         self.optimizer = make_adam(self.q_network.parameters(), cfg.learning_rate)
         self.td_step = TDStep(self.q_network, self.target_network, self.optimizer,
-                              double_dqn=cfg.double_dqn, max_grad_norm=cfg.max_grad_norm)  # fmt: skip
-        self.buffer = ReplayBuffer(cfg.buffer_size, obs_dim)
-        self.nstep = NStepAccumulator(cfg.n_step, cfg.gamma, cfg.num_envs, obs_dim)
+                              double_dqn=cfg.double_dqn, max_grad_norm=cfg.max_grad_norm,
+                              expert_weight=cfg.expert_margin_weight,
+                              expert_margin=cfg.expert_margin)  # fmt: skip
+        # expert_margin_weight > 0: every transition keeps its lattice expert's actions
+        labels = n_actions if cfg.expert_margin_weight > 0 else 0
+        self.buffer = ReplayBuffer(cfg.buffer_size, obs_dim, expert_actions=labels)
+        self.nstep = NStepAccumulator(cfg.n_step, cfg.gamma, cfg.num_envs, obs_dim, labels)
 
     @property
     def averaged(self) -> bool:
@@ -146,8 +150,7 @@ class Learner:
         for _ in range(cfg.gradient_steps):
             batch = self.buffer.sample(cfg.batch_size, rng)
             if augment is not None:
-                obs, actions, next_obs = augment(batch.obs, batch.actions, batch.next_obs, rng)
-                batch = batch._replace(obs=obs, actions=actions, next_obs=next_obs)
+                batch = augment.batch(batch, rng)
             losses.append(self.td_step(batch))
             if self.averaged:
                 with torch.no_grad():

@@ -100,6 +100,14 @@ class DQNConfig:
     by this fraction after every gradient step (Polyak averaging; 0 = the online net itself)."""
     symmetry_augmentation: bool = False
     """map each replayed transition by a random task symmetry (UavGrid; :mod:`learning.symmetry`)."""
+    expert_margin_weight: float = 0.0
+    """> 0: every replayed transition carries the lattice expert's actions for its first state
+    (the moves one step closer on the episode's geodesic distance field; UavGrid with
+    ``progress_potential="geodesic"``) and the loss adds this weight times the large-margin
+    loss of DQfD (Hester et al. 2018), ``max(0, max_{a not expert} Q + margin - max_{a expert} Q)``
+    (:mod:`learning.td_step`). Training only: the policy still acts on the observation. 0 = off."""
+    expert_margin: float = 0.8
+    """the large-margin loss' margin (DQfD's 0.8), in Q units (reward units)."""
     log_interval: int = 1_000
     """env steps between TensorBoard points of the training scalars (loss, mean Q, epsilon,
     steps/s, episode means; :mod:`learning.train_log`). Logging never changes the run."""
@@ -229,6 +237,16 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
         (cfg.torch_threads >= 1, "torch_threads must be >= 1"),
         (0.0 <= cfg.random_start_fraction <= 1.0, "random_start_fraction must be in [0, 1]"),
         (0.0 <= cfg.policy_ema < 1.0, "policy_ema must be in [0, 1)"),
+        (
+            cfg.expert_margin_weight >= 0.0,
+            f"expert_margin_weight must be >= 0 (0 = off), got {cfg.expert_margin_weight}",
+        ),
+        (cfg.expert_margin > 0.0, f"expert_margin must be > 0, got {cfg.expert_margin}"),
+        (
+            cfg.expert_margin_weight == 0.0 or cfg.progress_potential == ProgressPotential.GEODESIC,
+            "expert_margin_weight > 0 needs progress_potential='geodesic' (the expert's "
+            "actions come from that shaper's distance field)",
+        ),
         (cfg.log_interval >= 1, f"log_interval must be >= 1, got {cfg.log_interval}"),
         (cfg.eval_interval >= 0, f"eval_interval must be >= 0 (0 = off), got {cfg.eval_interval}"),
         (cfg.eval_trials >= 1, f"eval_trials must be >= 1, got {cfg.eval_trials}"),

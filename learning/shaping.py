@@ -78,6 +78,11 @@ class GeodesicProgress:
                 "reward_mode='progress' (it replaces that mode's Euclidean progress term)"
             )
 
+    @property
+    def field(self) -> np.ndarray:
+        """The episode's distance field (fewest moves to the goal, int32 ``(nx, ny, nz)``)."""
+        return self._field
+
     def reset(self, env: gym.Env) -> None:
         task = env.unwrapped.task
         self._task = task

@@ -50,6 +50,13 @@ class VectorGeodesicProgress:
         self._penalty = float(cfg.collision_penalty)
         self._rows = np.arange(base.num_envs)
 
+    @property
+    def fields(self) -> np.ndarray:
+        """Each env's episode distance field, int32 ``(N, nx * ny * nz)`` (C order; read-only)."""
+        view = self._fields.view()
+        view.flags.writeable = False
+        return view
+
     def reset(self, mask: np.ndarray | None = None) -> None:
         """New episodes in the envs of the bool ``mask`` (None: all): their distance fields."""
         env = self._env

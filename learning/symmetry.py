@@ -25,6 +25,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from learning.buffers import LabelledSamples, ReplaySamples
+
 
 @dataclass(frozen=True)
 class Symmetry:
@@ -109,6 +111,8 @@ class BatchAugmenter:
         self.perms = torch.from_numpy(np.stack(perms).astype(np.int64))
         self.signs = torch.from_numpy(np.stack(signs))
         self.actions = torch.from_numpy(np.stack(actions).astype(np.int64))
+        # an expert label row moves with the actions: label'[b] = label[g^-1 b]
+        self.inverse_actions = torch.from_numpy(np.argsort(np.stack(actions), axis=1))
         self._weights = torch.from_numpy(2 ** np.arange(self.n_generators)).unsqueeze(1)
 
     def __call__(
@@ -119,8 +123,32 @@ class BatchAugmenter:
         rng: np.random.Generator,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``obs, next_obs`` (B, obs_dim) and ``actions`` (B,) mapped row by row."""
-        coins = torch.from_numpy(rng.random((self.n_generators, len(actions))) < 0.5)
-        element = (coins.long() * self._weights).sum(dim=0)
+        return self._map(self._draw(len(actions), rng), obs, actions, next_obs)
+
+    def batch(
+        self, batch: ReplaySamples | LabelledSamples, rng: np.random.Generator
+    ) -> ReplaySamples | LabelledSamples:
+        """A replay batch mapped row by row, its expert labels too when it has them
+        (the same draws from ``rng`` as :meth:`__call__`)."""
+        element = self._draw(len(batch.actions), rng)
+        obs, actions, next_obs = self._map(element, batch.obs, batch.actions, batch.next_obs)
+        batch = batch._replace(obs=obs, actions=actions, next_obs=next_obs)
+        if isinstance(batch, LabelledSamples):
+            batch = batch._replace(expert=batch.expert.gather(1, self.inverse_actions[element]))
+        return batch
+
+    def _draw(self, rows: int, rng: np.random.Generator) -> torch.Tensor:
+        """One group element per row (int64 ``(rows,)``): a coin per generator."""
+        coins = torch.from_numpy(rng.random((self.n_generators, rows)) < 0.5)
+        return (coins.long() * self._weights).sum(dim=0)
+
+    def _map(
+        self,
+        element: torch.Tensor,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        next_obs: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         perm, sign = self.perms[element], self.signs[element]
         return (
             obs.gather(1, perm) * sign,

@@ -16,6 +16,16 @@ tensor calls, writing the gradients into tensors allocated once:
 * the global-norm clip of ``torch.nn.utils.clip_grad_norm_`` and the optimiser's step
   (a fused Adam's kernel called directly).
 
+With ``expert_weight > 0`` and a batch that carries expert labels
+(:class:`learning.buffers.LabelledSamples`: ``batch.expert``, bool ``(B, n_actions)``), the loss adds ``expert_weight`` times the mean over the batch
+of the large-margin loss of DQfD (Hester et al. 2018, eq. 2) generalised to a *set* of
+expert actions ``E`` (several lattice moves are often equally short):
+``J_E = max(0, max_{a not in E} Q(s, a) + margin - max_{a in E} Q(s, a))``. It is zero
+once the best expert action beats every other by the margin, and otherwise pushes the
+two Q-values apart (gradient +1 on the best other action, -1 on the best expert one);
+rows without an expert action (the goal, or an unreachable state) and rows where
+every action is an expert one add nothing.
+
 The fast path calls private torch kernels (``torch._fused_adam_``, ``torch._foreach_*``,
 ``aten.threshold_backward``): they are not public API and a torch upgrade may rename or
 drop them. :data:`KERNELS` records which exist in the running torch; each missing one
@@ -35,7 +45,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from learning.buffers import ReplaySamples
+from learning.buffers import LabelledSamples, ReplaySamples
 from learning.networks import QNetwork
 
 
@@ -112,9 +122,12 @@ class TDStep:
         double_dqn: bool,
         max_grad_norm: float,
         kernels: Kernels = KERNELS,
+        expert_weight: float = 0.0,
+        expert_margin: float = 0.8,
     ) -> None:
         self.optimizer = optimizer
         self.kernels = kernels
+        self.expert_weight, self.expert_margin = expert_weight, expert_margin
         self.double_dqn, self.max_grad_norm = double_dqn, max_grad_norm
         self.body, self.head = _linears(q_network)
         self.target_body, self.target_head = _linears(target_network)
@@ -154,8 +167,9 @@ class TDStep:
         return self._forward(self.body, self.head, self.dueling, obs)
 
     @torch.no_grad()
-    def __call__(self, batch: ReplaySamples) -> float:
-        """One step on ``batch``; returns the Huber loss before it."""
+    def __call__(self, batch: ReplaySamples | LabelledSamples) -> float:
+        """One step on ``batch``; returns the loss before it (Huber, plus the weighted
+        large-margin loss when ``expert_weight > 0`` and the batch has expert labels)."""
         next_q = self._forward(self.target_body, self.target_head, self.dueling, batch.next_obs)
         if self.double_dqn:
             online_next = self._forward(self.body, self.head, self.dueling, batch.next_obs)
@@ -170,6 +184,8 @@ class TDStep:
         loss = torch.nn.functional.smooth_l1_loss(error, torch.zeros_like(error))
         # d loss / d q: the clipped error on the taken action, spread over the batch mean
         dq = torch.zeros_like(q).scatter_(1, taken, error.clamp(-1.0, 1.0).unsqueeze(1))
+        if self.expert_weight > 0 and isinstance(batch, LabelledSamples):
+            loss = loss + self._add_margin(q, batch.expert, dq)
         dq.div_(len(error))
         grads = iter(self.grads)
         h = hidden[-1]
@@ -205,6 +221,18 @@ class TDStep:
             torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
         self._optimizer_step()
         return float(loss)
+
+    def _add_margin(self, q: torch.Tensor, expert: torch.Tensor, dq: torch.Tensor) -> torch.Tensor:
+        """Add ``expert_weight * d J_E / d q`` (per row, before the batch mean) into ``dq``;
+        return ``expert_weight * mean(J_E)`` (see the module docstring)."""
+        best_expert = q.masked_fill(~expert, float("-inf")).max(dim=1)
+        best_other = (q + self.expert_margin).masked_fill(expert, float("-inf")).max(dim=1)
+        gap = best_other.values - best_expert.values  # +inf without an expert action
+        active = (gap > 0) & expert.any(dim=1)
+        weight = (active.to(q.dtype) * self.expert_weight).unsqueeze(1)
+        dq.scatter_add_(1, best_other.indices.unsqueeze(1), weight)
+        dq.scatter_add_(1, best_expert.indices.unsqueeze(1), -weight)
+        return self.expert_weight * torch.where(active, gap, 0.0).mean()
 
     def _optimizer_step(self) -> None:
         state = self.optimizer.state

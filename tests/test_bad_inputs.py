@@ -244,6 +244,12 @@ CASES = [
         "learning_rate",
     ),
     (
+        "train-negative-expert-weight",
+        ["train", "--preset", "best-d4", "--set", "expert_margin_weight=-1", "--out", "{out}"],
+        {},
+        "expert_margin_weight",
+    ),
+    (
         "train-negative-steps",
         ["train", "--preset", "best-d1", "--steps", "-5", "--out", "{out}"],
         {},

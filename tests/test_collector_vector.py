@@ -69,7 +69,11 @@ def _rollout(collector, seeds_rng, actions_rng, vsteps, sync_every):
     return out
 
 
-@pytest.mark.parametrize("cfg", [D4, D3], ids=["best-d4", "d3-euclidean"])
+@pytest.mark.parametrize(
+    "cfg",
+    [D4, D3, dataclasses.replace(D4, expert_margin_weight=1.0)],
+    ids=["best-d4", "d3-euclidean", "best-d4-expert-labels"],
+)
 def test_vector_transitions_equal_the_list_transitions(cfg):
     """Same actions in, the same stored transitions (obs, action, shaped reward, true next
     obs, flags) and finished episodes out, bit for bit, across autoresets and syncs."""
