@@ -295,3 +295,22 @@ def test_expert_labels_are_in_the_learners_batches_and_change_the_run():
 def test_bad_expert_settings_are_refused(change, message):
     with pytest.raises(ValueError, match=message):
         validate_config(dataclasses.replace(D4, **change))
+
+
+class _Killed(Exception):
+    pass
+
+
+def test_resume_with_expert_labels_equals_the_uninterrupted_run(tmp_path):
+    """The labels are part of the resume state (the replay buffer's ``expert`` rows)."""
+    whole = train(D4, tmp_path / "whole", vector_env=True)
+
+    def kill(step: int) -> None:
+        raise _Killed
+
+    with pytest.raises(_Killed):
+        train(D4, tmp_path / "killed", on_sync=kill, vector_env=True)
+    resumed = train(D4, tmp_path / "killed", resume=True, vector_env=True)
+    assert resumed.updates == whole.updates
+    pairs = zip(resumed.q_network.parameters(), whole.q_network.parameters(), strict=True)
+    assert all(torch.equal(a, b) for a, b in pairs)
