@@ -53,6 +53,13 @@ _BEST_UAV = dict(
 # (penalty 0.1, 150k steps) and 0.6 % (penalty 1.0, 300k steps) at ~92 % found (RESULTS.md notes)
 _NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress", collision_penalty=1.0)
 
+#: D4 T2 (delta 0.5) as best-d4 trains it: layout_episodes 4 (a new layout every 4th
+#: episode) cuts a reset from 0.52 to 0.18 ms (400k: 98.7 % found with reuse, 98.6 %
+#: without; seed 0); with learning.td_step's cheaper update that buys 560k steps in ~110 s
+_BEST_D4_KWARGS = dict(
+    _NAV_KWARGS, delta=0.5, max_steps=100, observe_blocked=True, layout_episodes=4
+)
+
 
 #: the ``best-*`` presets, in the registry's order
 TUNED: list[Preset] = [
@@ -176,20 +183,27 @@ TUNED: list[Preset] = [
         "best-d4",
         DQNConfig(
             env_id="mjpath/UavGrid-D4-v0",
-            # layout_episodes 4: a new layout every 4th episode cuts a reset from 0.52 to
-            # 0.18 ms (400k: 98.7 % found with reuse, 98.6 % without; seed 0); with
-            # learning.td_step's cheaper update that buys 560k steps in ~110 s (RESULTS.md)
-            env_kwargs={
-                **_NAV_KWARGS,
-                "delta": 0.5,
-                "max_steps": 100,
-                "observe_blocked": True,
-                "layout_episodes": 4,
-            },
+            env_kwargs=dict(_BEST_D4_KWARGS),
             total_steps=560_000,
             # gamma 0.5: 98.6 / 98.9 % found against 0.8's 98.1 / 98.7 % (seed 0, two
             # trial sets; RESULTS.md tuning notes)
             **{**_BEST_UAV, "gamma": 0.5},
+        ),
+        "ours",
+    ),
+    Preset(
+        "best-d4-margin",
+        DQNConfig(
+            env_id="mjpath/UavGrid-D4-v0",
+            env_kwargs=dict(_BEST_D4_KWARGS),
+            total_steps=560_000,
+            # best-d4 + the lattice expert's large-margin loss on every replayed transition
+            # (expert_margin_weight, learning.expert_labels; DQfD's J_E on the agent's own
+            # states) and 2 updates per vector step. Eval seed 2024, 3 x 1000 each, 1 torch
+            # thread: tuning seeds 0 / 1: 99.2 / 99.4 % found (best-d4 + margin alone:
+            # 99.1 / 98.9 %); new seeds 3 / 4 / 5: 99.2 / 99.2 / 99.1 % found,
+            # 0.0 % collisions, path ratio 1.002 (notes_d4_recipe.md; ~300 s on 1 thread)
+            **{**_BEST_UAV, "gamma": 0.5, "expert_margin_weight": 1.0, "gradient_steps": 2},
         ),
         "ours",
     ),
