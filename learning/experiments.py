@@ -77,7 +77,7 @@ EXPERIMENTS = (
                min_found=0.99),
     Experiment("D3", "UAV D.3 (3 m, one 1.5 m cube)", ("thesis-d3", "best-d3"), "path found",
                ">= 99 % found, <= 1 % collisions", min_found=0.99, max_collisions=0.01),
-    Experiment("D4-T2", "UAV D.4, delta 0.5 (T2)", ("thesis-d4-t2", "best-d4"), "94.2 % found, 8.5 % collisions, 7 min 14 s",
+    Experiment("D4-T2", "UAV D.4, delta 0.5 (T2)", ("thesis-d4-t2", "best-d4", "best-d4-margin"), "94.2 % found, 8.5 % collisions, 7 min 14 s",
                ">= 99 % found, <= 1 % collisions, <= 120 s training", min_found=0.99, max_collisions=0.01,
                max_train_s=120.0),
     Experiment("D4-T1", "UAV D.4, delta 0.1 (T1)", ("thesis-d4-t1", "best-d4-t1"), "81 % found, 16.1 % collisions",

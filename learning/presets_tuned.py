@@ -202,7 +202,7 @@ TUNED: list[Preset] = [
             # states) and 2 updates per vector step. Eval seed 2024, 3 x 1000 each, 1 torch
             # thread: tuning seeds 0 / 1: 99.2 / 99.4 % found (best-d4 + margin alone:
             # 99.1 / 98.9 %); new seeds 3 / 4 / 5: 99.2 / 99.2 / 99.1 % found,
-            # 0.0 % collisions, path ratio 1.002 (notes_d4_recipe.md; ~300 s on 1 thread)
+            # 0.0 % collisions, path ratio 1.002 (RESULTS.md, issue 16; ~300 s on 1 thread)
             **{**_BEST_UAV, "gamma": 0.5, "expert_margin_weight": 1.0, "gradient_steps": 2},
         ),
         "ours",

@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         reward_png = figures / f"{exp.key}__{name}__reward.png"
         shutil.copyfile(seed0 / "reward.png", reward_png)
         _add_figure(results[exp.key], reward_png.name)
-        if exp.navigation and name == exp.presets[-1]:
+        if exp.navigation and name.startswith("best"):
             path_png = figures / f"{exp.key}__{name}__path.png"
             if path_figure(get_preset(name).config, seed0, path_png, args.eval_seed):
                 _add_figure(results[exp.key], path_png.name)
