@@ -80,7 +80,7 @@ EXPERIMENTS = (
     Experiment("D4-T2", "UAV D.4, delta 0.5 (T2)", ("thesis-d4-t2", "best-d4", "best-d4-margin"), "94.2 % found, 8.5 % collisions, 7 min 14 s",
                ">= 99 % found, <= 1 % collisions, <= 120 s training", min_found=0.99, max_collisions=0.01,
                max_train_s=120.0),
-    Experiment("D4-T1", "UAV D.4, delta 0.1 (T1)", ("thesis-d4-t1", "best-d4-t1"), "81 % found, 16.1 % collisions",
+    Experiment("D4-T1", "UAV D.4, delta 0.1 (T1)", ("thesis-d4-t1", "best-d4-t1", "best-d4-t1-margin"), "81 % found, 16.1 % collisions",
                ">= 97 % found, <= 3 % collisions", min_found=0.97, max_collisions=0.03),
 )  # fmt: skip
 

@@ -218,4 +218,18 @@ TUNED: list[Preset] = [
         ),
         "ours",
     ),
+    Preset(
+        "best-d4-t1-margin",
+        DQNConfig(
+            env_id="mjpath/UavGrid-D4-v0",
+            env_kwargs={**_NAV_KWARGS, "delta": 0.1, "max_steps": 300, "observe_blocked": True},
+            # best-d4-t1 + best-d4-margin's two changes (expert margin weight 1, 2 updates
+            # per vector step), untuned on T1: seeds 0 / 1 / 2: 98.7 / 98.2 / 98.0 % found,
+            # <= 0.03 % collisions, path ratio 1.002 (3 x 1000, eval seed 2024; 1 torch
+            # thread, ~770 s at load ~3; RESULTS.md, issue 16). best-d4-t1: 97.8 +- 0.4 %
+            total_steps=800_000,
+            **{**_BEST_UAV, "expert_margin_weight": 1.0, "gradient_steps": 2},
+        ),
+        "ours",
+    ),
 ]
