@@ -59,6 +59,8 @@ _NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress", collision_penalt
 _BEST_D4_KWARGS = dict(
     _NAV_KWARGS, delta=0.5, max_steps=100, observe_blocked=True, layout_episodes=4
 )
+#: D4 T1 (delta 0.1) as best-d4-t1 and best-d4-t1-margin train it: 300 steps, the bump flags
+_BEST_D4_T1_KWARGS = dict(_NAV_KWARGS, delta=0.1, max_steps=300, observe_blocked=True)
 
 
 #: the ``best-*`` presets, in the registry's order
@@ -211,7 +213,7 @@ TUNED: list[Preset] = [
         "best-d4-t1",
         DQNConfig(
             env_id="mjpath/UavGrid-D4-v0",
-            env_kwargs={**_NAV_KWARGS, "delta": 0.1, "max_steps": 300, "observe_blocked": True},
+            env_kwargs=dict(_BEST_D4_T1_KWARGS),
             # 400k steps: 96.3 % found; 800k: 98.3 % (seed 0, 3 x 1000; RESULTS.md)
             total_steps=800_000,
             **_BEST_UAV,
@@ -222,7 +224,7 @@ TUNED: list[Preset] = [
         "best-d4-t1-margin",
         DQNConfig(
             env_id="mjpath/UavGrid-D4-v0",
-            env_kwargs={**_NAV_KWARGS, "delta": 0.1, "max_steps": 300, "observe_blocked": True},
+            env_kwargs=dict(_BEST_D4_T1_KWARGS),
             # best-d4-t1 + best-d4-margin's two changes (expert margin weight 1, 2 updates
             # per vector step), untuned on T1: seeds 0 / 1 / 2: 98.7 / 98.2 / 98.0 % found,
             # <= 0.03 % collisions, path ratio 1.002 (3 x 1000, eval seed 2024; 1 torch
