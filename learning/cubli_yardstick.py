@@ -58,6 +58,7 @@ class RollReport:
     mean_time_s: float  #: mean time to y_goal over the episodes that reached it (nan if none)
     mean_steps: float  #: the same in control steps
     control_dt: float
+    faces: list[int]  #: net faces tipped forward in each episode (:func:`faces_forward`)
 
 
 def control_period(env_kwargs: Mapping[str, Any] | None = None) -> float:
@@ -79,14 +80,17 @@ def roll(
 ) -> RollReport:
     """Reach rate and time to y_goal of ``policy`` on ``repeats`` x ``trials`` seeded episodes."""
     dt = control_period(env_kwargs)
-    rates, steps = [], []
+    rates, steps, faces = [], [], []
     for r in range(repeats):
-        results = run_trials(CUBLI, policy, trial_seeds(seed, r, trials), env_kwargs=env_kwargs)
+        results = run_trials(CUBLI, policy, trial_seeds(seed, r, trials), env_kwargs=env_kwargs,
+                             record_waypoints=True)  # fmt: skip
         rates.append(float(np.mean([t.found for t in results])))
         steps += [t.steps for t in results if t.found]
+        # a face turn moves the cube one edge along y (tests/test_cubli.py)
+        faces += [round((t.waypoints[-1][1] - t.waypoints[0][1]) / CUBE_EDGE) for t in results]
     mean_steps = float(np.mean(steps)) if steps else math.nan
     return RollReport(policy.name, dict(env_kwargs or {}), trials * repeats, float(np.mean(rates)),
-                      rates, mean_steps * dt, mean_steps, dt)  # fmt: skip
+                      rates, mean_steps * dt, mean_steps, dt, faces)  # fmt: skip
 
 
 def compare_to_scripted(
@@ -121,24 +125,12 @@ def faces_forward(
 ) -> np.ndarray:
     """Net faces tipped forward in each of ``trials`` greedy episodes, ``(trials,)`` ints.
 
-    Counted from the cube's travel: a face turn moves it one edge along y (``CUBE_EDGE``,
-    0.15 m; tests/test_cubli.py), so faces = round((y_end - y_start) / edge), negative
-    for a cube that rolled back. Same episode seeds as :func:`roll`'s first repeat.
+    Counted from the cube's travel (``info["position"]``): a face turn moves it one edge
+    along y (``CUBE_EDGE``, 0.15 m), so faces = round((y_end - y_start) / edge), negative
+    for a cube that rolled back. The episodes of :func:`roll`'s first repeat, which
+    reports the same counts as ``RollReport.faces``.
     """
-    env = make_env(CUBLI, env_kwargs)
-    faces = []
-    for s in trial_seeds(seed, 0, trials):
-        obs, info = env.reset(seed=int(s))
-        y0 = y = float(info["y"])
-        policy.reset(0, env, obs, info)
-        done = False
-        while not done:
-            action = int(policy.act(obs[None], np.zeros(1, np.int64))[0])
-            obs, _, terminated, truncated, info = env.step(action)
-            y, done = float(info["y"]), terminated or truncated
-        faces.append(round((y - y0) / CUBE_EDGE))
-    env.close()
-    return np.asarray(faces, np.int64)
+    return np.asarray(roll(policy, env_kwargs, trials=trials, repeats=1, seed=seed).faces, np.int64)
 
 
 __all__ = [

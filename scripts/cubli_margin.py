@@ -9,7 +9,7 @@ between brakes, faces per second, distance at the step limit) and the open-loop 
 swept over spin/brake lengths (which periods reach y_goal on each of ``--sweep-seeds``
 episodes). With ``--checkpoint``: each greedy policy and the scripted controller on the same
 ``--repeats`` x ``--trials`` episodes (:func:`learning.cubli_yardstick.compare_to_scripted`),
-and the faces each tips forward in the first ``--trials`` of them (``faces_forward``).
+and the faces each tips forward in those episodes (``RollReport.faces``).
 ``--json`` writes the figures. Exit 0; 1 with one line on stderr for an unusable
 checkpoint or a checkpoint of another env; 2 for bad arguments.
 """
@@ -29,7 +29,6 @@ from learning.cubli_yardstick import (
     CUBLI,
     ControllerPolicy,
     compare_to_scripted,
-    faces_forward,
     roll,
 )
 from learning.evaluate import QPolicy
@@ -105,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         out = {"checkpoints": []}
         for path, policy, env_kwargs in policies:
             row = compare_to_scripted(policy, env_kwargs, **trials, scripted=scripted)
-            faces = faces_forward(policy, env_kwargs, trials=args.trials, seed=args.seed)
+            faces = np.asarray(row["policy"]["faces"])  # the same episodes' travel
             row["faces_forward"] = {"mean": float(faces.mean()), "max": int(faces.max()),
                                     "episodes_with_a_face": float(np.mean(faces > 0)),
                                     "counts": np.bincount(faces - faces.min()).tolist(),

@@ -148,6 +148,7 @@ class CubliEnv(gym.Env):
 
     Version History
     ---------------
+    * v0 (issue 18): ``info["position"]`` (the cube centre, m; nothing else changes).
     * v0 (issue 18): the options ``w_wheel``/``shaping_gamma``, ``observe_set_point``,
       ``observe_tip`` and ``observe_y`` (all off by default: the thesis task is unchanged).
     * v0 (issue 13): the spec moved onto this class; no change in behaviour.
@@ -259,7 +260,7 @@ class CubliEnv(gym.Env):
         self.direction, self.speed, self._steps = -1, 0.0, 0
         state = self._state()
         self._y, self._phi = state[1], self._potential(state[0])
-        return self._obs(state), {"y": state[1]}
+        return self._obs(state), {"y": state[1], "position": self._position()}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = int(action)
@@ -297,8 +298,13 @@ class CubliEnv(gym.Env):
         self._phi = potential
         reward = sum(terms.values())
         truncated = not terminated and self._steps >= self.max_steps
-        info = {"y": y, "is_success": success, "set_point": self.direction * self.speed, **terms}
+        info = {"y": y, "is_success": success, "set_point": self.direction * self.speed,
+                "position": self._position(), **terms}  # fmt: skip
         return self._obs(state), reward, terminated, truncated, info
+
+    def _position(self) -> list[float]:
+        """The cube centre (x, y, z), m: ``info["position"]``, the evaluation harness's waypoints."""
+        return self.data.qpos[self._pos : self._pos + 3].tolist()
 
     def render(self) -> np.ndarray | None:
         return self._render.frame(self.model, self.data)
