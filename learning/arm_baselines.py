@@ -5,6 +5,10 @@
 swept move certified free -- seconds per episode at delta 0.05, so use few trials),
 and plays its fewest-move path. Scored by :func:`learning.evaluate.evaluate` like any policy, so
 ``--mode dynamic`` executes its joint paths in MuJoCo as it does a network's.
+
+:class:`ArmSceneAgent` is the other direction: a learned arm policy (a checkpoint)
+playing arm scene files (``mjpath render --compare dqn:CKPT``, the learned row of
+:mod:`learning.arm_results`).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 from sim.arm_lattice import MOVES
+from sim.scene import SceneError
 
 
 class ArmLatticePolicy:
@@ -43,3 +48,42 @@ class ArmLatticePolicy:
             plan = self.plans[int(slot)]
             out.append(plan.pop(0) if plan else 0)
         return np.array(out, dtype=np.int64)
+
+
+class ArmSceneAgent:
+    """A trained arm policy that plays arm scenes: its greedy joint path on each.
+
+    Args:
+        checkpoint: any learner's ``checkpoint.safetensors`` trained on an ArmReach env
+            (loaded once; the env of its header is made once).
+    """
+
+    def __init__(self, checkpoint: str) -> None:
+        from learning.dqn import make_env
+        from learning.policies import load_policy
+
+        self.policy, payload = load_policy(checkpoint)
+        if not str(payload["env_id"]).startswith("mjpath/ArmReach"):
+            raise ValueError(f"{checkpoint}: env_id {payload['env_id']!r} is not an arm env")
+        self.env = make_env(payload["env_id"], dict(payload["env_kwargs"]))
+        self.env.reset(seed=0)
+
+    def path(self, scene: Any) -> np.ndarray:
+        """Greedy joint path ``(N, 3)`` (rad; kinematic steps, refused moves dropped) on the
+        arm scene ``scene`` (:class:`sim.arm_scene.ArmScene`), at most ``max_steps`` moves."""
+        task = self.env.unwrapped.task
+        if not np.allclose(task.home, scene.start_q):
+            raise SceneError("start_q: a policy starts at the home keyframe; this scene does not")
+        task.set_scene(scene.boxes, np.asarray(scene.target))
+        self.policy.reset(0, self.env, task.observation(), {})
+        path = [task.q.copy()]
+        for _ in range(task.config.max_steps):
+            out = task.step(int(self.policy.act(task.observation()[None], np.array([0]))[0]))
+            if not np.array_equal(task.q, path[-1]):
+                path.append(task.q.copy())
+            if out.success:
+                break
+        return np.array(path if len(path) > 1 else [path[0], path[0]])
+
+    def close(self) -> None:
+        self.env.close()

@@ -16,6 +16,12 @@ Per planner and scene:
 
 Scenes come from ``mjpath scene random --layout arm-boxes`` with seeds
 ``seed, seed + 1, ...`` (3 boxes, delta 0.1 rad, sigma 0.05 m).
+
+``--checkpoint NAME=C`` adds a learned row: the greedy joint path of the arm policy in
+checkpoint ``C`` on each scene (:class:`learning.arm_baselines.ArmSceneAgent`, at the
+policy's own delta), scored by the same checks.
+
+    python -m learning.arm_results --scenes 100 --checkpoint best-c-boxes=runs/x/checkpoint.safetensors
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import time
 
 import numpy as np
 
+from learning import runs
 from sim.arm_planning import plan_arm_scene
 from sim.arm_reliability import evaluate_arm_paths
 from sim.arm_scene import check_arm_scene, random_arm_scene
@@ -45,17 +52,29 @@ def segments_collide(arm, path: np.ndarray) -> bool:
     return False
 
 
-def run(scenes: int, seed: int) -> dict:
-    rows = {p: {"found": 0, "collided": 0, "plan_s": 0.0, "pairs": []} for p in PLANNERS}
+def run(scenes: int, seed: int, checkpoints: dict[str, str] | None = None) -> dict:
+    """The table's rows over ``scenes`` scenes from ``seed``: the planners, then one row per
+    ``checkpoints`` entry (row name -> checkpoint path)."""
+    from learning.arm_baselines import ArmSceneAgent
+
+    agents = {name: ArmSceneAgent(path) for name, path in (checkpoints or {}).items()}
+    rows = {
+        p: {"found": 0, "collided": 0, "plan_s": 0.0, "pairs": []} for p in (*PLANNERS, *agents)
+    }
     t0 = time.perf_counter()
     for k in range(scenes):
         scene = random_arm_scene(np.random.default_rng(seed + k))
         arm = check_arm_scene(scene)
-        for planner in PLANNERS:
-            result = plan_arm_scene(scene, arm, planner, seed=seed + k)
+        for planner in rows:
             row = rows[planner]
-            row["plan_s"] += result.time_s
-            path = result.path if result.success else None
+            if planner in agents:
+                t1 = time.perf_counter()
+                path = agents[planner].path(scene)
+                row["plan_s"] += time.perf_counter() - t1
+            else:
+                result = plan_arm_scene(scene, arm, planner, seed=seed + k)
+                row["plan_s"] += result.time_s
+                path = result.path if result.success else None
             if path is not None:
                 end = arm.ee_position(path[-1])
                 row["found"] += float(np.linalg.norm(end - np.asarray(scene.target))) < scene.sigma
@@ -94,12 +113,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH",
+                        help="a learned row: an arm policy checkpoint, named NAME")  # fmt: skip
     parser.add_argument("--json")
     args = parser.parse_args(argv)
     if args.scenes < 1:
         print("arm_results: error: --scenes must be >= 1", file=sys.stderr)
         return 2
-    result = run(args.scenes, args.seed)
+    checkpoints = dict(item.partition("=")[::2] for item in args.checkpoint)
+    if any(not name or not path for name, path in checkpoints.items()):
+        print("arm_results: error: --checkpoint takes NAME=PATH", file=sys.stderr)
+        return 2
+    try:
+        result = run(args.scenes, args.seed, checkpoints)
+    except (ValueError, runs.CheckpointError) as exc:
+        print(f"arm_results: error: {exc}", file=sys.stderr)
+        return 1
     if args.json:
         write_json_atomic(args.json, result)
     print(table(result))

@@ -127,6 +127,7 @@ class EvalReport:
     mean_steps: float
     seconds: float
     physics: dict[str, Any] | None = None
+    path_ratio_trials: int | None = None  #: the path ratio's trials per repeat (None: all)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -153,8 +154,13 @@ def run_trials(
     env_kwargs: Mapping[str, Any] | None = None,
     batch: int = 32,
     record_waypoints: bool = False,
+    optimal_trials: int | None = None,
 ) -> list[TrialResult]:
-    """Run one greedy episode per seed, ``batch`` envs side by side; results in seed order."""
+    """Run one greedy episode per seed, ``batch`` envs side by side; results in seed order.
+
+    ``optimal_trials``: only the first that many trials get their lattice optimum (the path
+    ratio's yardstick; the others keep nan), for envs where it costs seconds a trial
+    (the arm among boxes); None: every trial."""
     if isinstance(policy, ContinuousPlanner):
         env = make_env(env_id, env_kwargs)
         out = [policy.trial(env, int(s)) for s in seeds]
@@ -199,7 +205,8 @@ def run_trials(
             obs[slot] = o
             if term or trunc:
                 t.found = bool(info.get("is_success", info.get("success", False)))
-                t.optimal_steps = _optimal(info, envs[slot])
+                if optimal_trials is None or current[slot] < optimal_trials:
+                    t.optimal_steps = _optimal(info, envs[slot])
                 results[current[slot]] = t
                 start(slot)
     for env in envs:
@@ -228,6 +235,7 @@ def evaluate(
     batch: int = 32,
     runner: Callable[..., list[TrialResult]] | None = None,
     vehicle: str = "point",
+    path_ratio_trials: int | None = None,
 ) -> EvalReport:
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
@@ -236,6 +244,8 @@ def evaluate(
     ``runner`` runs one repeat's trials (default :func:`run_trials`; the batched
     vector-env rollout is :func:`learning.evaluate_batched.run_trials_batched`).
     ``vehicle`` (``"point"`` or ``"quadrotor"``) says what flies them.
+    ``path_ratio_trials``: the path ratio over the first that many trials of each repeat
+    only (None: all; see :func:`run_trials`), recorded in the report.
 
     Raises:
         ValueError: bad counts or mode; RuntimeError: dynamic mode on a non-UAV env.
@@ -246,14 +256,17 @@ def evaluate(
         raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
     if vehicle not in ("point", "quadrotor"):
         raise ValueError(f"vehicle must be 'point' or 'quadrotor', got {vehicle!r}")
+    if path_ratio_trials is not None and path_ratio_trials < 0:
+        raise ValueError(f"path_ratio_trials must be >= 0, got {path_ratio_trials}")
     if vehicle != "point" and mode != "dynamic":
         raise ValueError("vehicle: only --mode dynamic flies a vehicle")
     t0 = time.perf_counter()
     per_repeat, all_trials = [], []
+    extra = {} if path_ratio_trials is None else {"optimal_trials": path_ratio_trials}
     for r in range(repeats):
         results = (runner or run_trials)(
             env_id, policy, trial_seeds(seed, r, trials), env_kwargs=env_kwargs, batch=batch,
-            record_waypoints=mode == "dynamic",
+            record_waypoints=mode == "dynamic", **extra,
         )  # fmt: skip
         all_trials.extend(results)
         per_repeat.append(_summary(results))
@@ -280,6 +293,7 @@ def evaluate(
         mean_steps=overall["mean_steps"],
         seconds=time.perf_counter() - t0,
         physics=physics,
+        path_ratio_trials=path_ratio_trials,
     )
 
 

@@ -61,6 +61,7 @@ def run_trials_batched(
     env_kwargs: Mapping[str, Any] | None = None,
     batch: int = 32,
     record_waypoints: bool = False,
+    optimal_trials: int | None = None,
 ) -> list[TrialResult]:
     """One greedy episode per seed on a vector env of ``batch`` slots; results in seed order.
 
@@ -69,7 +70,7 @@ def run_trials_batched(
     """
     if not batchable(env_id, policy, record_waypoints):
         return run_trials(env_id, policy, seeds, env_kwargs=env_kwargs, batch=batch,
-                          record_waypoints=record_waypoints)  # fmt: skip
+                          record_waypoints=record_waypoints, optimal_trials=optimal_trials)  # fmt: skip
     return run_groups_batched(env_id, policy, [seeds], env_kwargs=env_kwargs, batch=batch)[0]
 
 

@@ -152,6 +152,27 @@ TUNED: list[Preset] = [
         "ours",
     ),
     Preset(
+        "best-c-boxes",
+        DQNConfig(
+            env_id="mjpath/ArmReachObstacles-v0",
+            # best-c among 3 random boxes (issue 14): the eight refused-move flags
+            # (observe_blocked, the arm's bump sensor, as D3/D4's), and the geodesic
+            # potential on the bounded box lattice (learning.shaping); a box layout
+            # serves 10 episodes, so that lattice is built once per 10 goals
+            env_kwargs={
+                "delta": 0.05,
+                "observe_joints": True,
+                "observe_offset": True,
+                "observe_blocked": True,
+                "reward_mode": "progress",
+                "layout_episodes": 10,
+            },
+            total_steps=400_000,
+            **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
+        ),
+        "ours",
+    ),
+    Preset(
         "best-d1",
         DQNConfig(
             env_id="mjpath/UavGrid-D1-v0",

@@ -25,7 +25,11 @@ mode, whose Euclidean term (the drop in end-effector distance) has the same flaw
 arm must often swing away from the goal to fold round its floor or joint limits. Its
 potential is ``-D`` with ``D`` the fewest joint moves to a configuration within sigma of
 the goal, on the joint lattice of :mod:`sim.arm_lattice` (~14 ms per episode on 795k
-points). :func:`geodesic_progress` picks the right one for an env.
+points). Among boxes (``ArmReachObstacles-v0``) the lattice is
+:func:`sim.arm_lattice.bounded_box_lattice`: the points the boxes certainly occupy removed
+by NumPy bounds (~0.3 s a layout, kept while ``layout_episodes`` reuses the boxes), not
+the MuJoCo-certified one (seconds a layout); a potential needs no certificate, only a
+good direction. :func:`geodesic_progress` picks the right one for an env.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from sim.arm_lattice import ArmLattice, lattice_for
+from sim.arm_lattice import ArmLattice, bounded_box_lattice, lattice_for
 from sim.planning import lattice_distance_field
 
 
@@ -116,21 +120,25 @@ class ArmGeodesicProgress:
         self._field: np.ndarray | None = None
         self._lattice: ArmLattice | None = None
         self._arm_env: Any = None
+        self._boxes: tuple = ()  # the boxes self._lattice was built for
         self._previous = 0
 
     @staticmethod
     def check(env: gym.Env) -> None:
-        """ValueError unless ``env`` is an obstacle-free ArmReach env in progress mode."""
-        base = env.unwrapped
-        if getattr(base, "reward_mode", None) != "progress" or getattr(base, "n_boxes", 1) != 0:
+        """ValueError unless ``env`` is an ArmReach env in progress mode."""
+        if getattr(env.unwrapped, "reward_mode", None) != "progress":
             raise ValueError(
-                "progress_potential='geodesic' on the arm needs mjpath/ArmReach-v0 (no boxes) with "
-                "reward_mode='progress' (it replaces that mode's Euclidean progress term)"
+                "progress_potential='geodesic' on the arm needs reward_mode='progress' "
+                "(it replaces that mode's Euclidean progress term)"
             )
 
     def reset(self, env: gym.Env) -> None:
         self._arm_env = base = env.unwrapped
-        self._lattice = lattice_for(base.arm, base.delta)
+        if not base.n_boxes:
+            self._lattice = lattice_for(base.arm, base.delta)
+        elif self._lattice is None or base.arm.boxes != self._boxes:
+            self._boxes = base.arm.boxes
+            self._lattice = bounded_box_lattice(base.arm, base.delta)
         self._field = self._lattice.goal_distances(base.goal, base.sigma)
         self._previous = int(self._field[self._lattice.index(base.q)])
         if self._previous < 0:

@@ -106,29 +106,13 @@ def _compare_run(name: str, scene: ArmScene, arm, cfg_replay: ArmReplayConfig):
 
 def policy_path(checkpoint: str, scene: ArmScene) -> np.ndarray:
     """The greedy joint path (rad) of an arm policy checkpoint on ``scene`` (kinematic steps)."""
-    from learning.dqn import make_env
-    from learning.policies import load_policy
+    from learning.arm_baselines import ArmSceneAgent
 
-    policy, payload = load_policy(checkpoint)  # any learner's checkpoint
-    if not str(payload["env_id"]).startswith("mjpath/ArmReach"):
-        raise ValueError(f"{checkpoint}: env_id {payload['env_id']!r} is not an arm env")
-    env = make_env(payload["env_id"], dict(payload["env_kwargs"]))
-    task = env.unwrapped.task
-    if not np.allclose(task.home, scene.start_q):
-        raise SceneError("start_q: a policy starts at the home keyframe; this scene does not")
-    env.reset(seed=0)
-    task.set_scene(scene.boxes, np.asarray(scene.target))
-    policy.reset(0, env, task.observation(), {})
-    path = [task.q.copy()]
-    for _ in range(task.config.max_steps):
-        obs = task.observation()[None]
-        out = task.step(int(policy.act(obs, np.array([0]))[0]))
-        if not np.array_equal(task.q, path[-1]):
-            path.append(task.q.copy())
-        if out.success:
-            break
-    env.close()
-    return np.array(path if len(path) > 1 else [path[0], path[0]])
+    agent = ArmSceneAgent(checkpoint)
+    try:
+        return agent.path(scene)
+    finally:
+        agent.close()
 
 
 def render(scene: ArmScene, args: argparse.Namespace, cfg) -> object:

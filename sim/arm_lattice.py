@@ -32,6 +32,8 @@ are settled by a NumPy lower bound; MuJoCo answers the ones near a box).
 
 from __future__ import annotations
 
+import copy
+
 import numba
 import numpy as np
 
@@ -241,6 +243,42 @@ class ArmLattice:
 
 
 _CACHE: dict[tuple, ArmLattice] = {}
+_CAPSULES: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def bounded_box_lattice(arm: ArmWorld, delta: float, *, optimistic: bool = True) -> ArmLattice:
+    """The obstacle-free lattice of ``arm`` less the points its boxes occupy, by bounds alone.
+
+    A fast stand-in (~0.1 s against seconds) for the MuJoCo-certified box-aware
+    :class:`ArmLattice` where a search over free points is enough, as for a shaping
+    potential: no MuJoCo query per point, only the NumPy capsule-to-box bounds of
+    :func:`sim.arm_sweep.box_clearance_bounds`. ``optimistic``: a point is removed only when
+    a capsule ball certainly reaches into a box (``upper < 0``), so the free set holds every
+    point MuJoCo calls free; otherwise only the points proved free are kept (``lower > 0``),
+    a subset of them. Moves are legal when their target is free, the kinematic step rule of
+    ``ArmReachObstacles-v0``; swept motions are not certified (:attr:`ArmLattice.legal` is
+    None). Without boxes this is :func:`lattice_for` itself.
+    """
+    boxes = arm.boxes
+    if not boxes:
+        return lattice_for(arm, delta)
+    arm.set_boxes(())
+    try:
+        base = lattice_for(arm, delta)
+    finally:
+        arm.set_boxes(boxes)
+    yaw, shoulder, elbow = base.axes
+    key = (float(delta), arm.home.tobytes(), arm.config.model)
+    if key not in _CAPSULES:  # the yaw-0 capsules depend on the arm only
+        _CAPSULES[key] = arm_sweep.plane_capsules(arm, shoulder, elbow)
+    ends, radius = _CAPSULES[key]
+    centres = np.array([b.center for b in boxes], dtype=float)
+    halves = np.array([b.half_extents for b in boxes], dtype=float)
+    lower, upper = arm_sweep.box_clearance_bounds(ends, radius, yaw, centres, halves)
+    out = copy.copy(base)
+    out.free = base.free & ((upper >= 0) if optimistic else (lower > 0))
+    out._pad()
+    return out
 
 
 def lattice_for(arm: ArmWorld, delta: float) -> ArmLattice:

@@ -88,11 +88,11 @@ def test_descending_the_distances_in_the_env_reaches_the_goal_in_that_many_steps
         assert len(terms) == start
 
 
-def test_arm_geodesic_progress_needs_the_obstacle_free_arm_in_progress_mode():
-    for kwargs, env_id in [({}, "mjpath/ArmReach-v0"),
-                           ({"reward_mode": "progress"}, "mjpath/ArmReachObstacles-v0")]:  # fmt: skip
+def test_arm_geodesic_progress_needs_the_progress_mode():
+    for env_id in ("mjpath/ArmReach-v0", "mjpath/ArmReachObstacles-v0"):
         with pytest.raises(ValueError, match="progress_potential"):
-            ArmGeodesicProgress.check(gym.make(env_id, **kwargs))
+            ArmGeodesicProgress.check(gym.make(env_id))
+        ArmGeodesicProgress.check(gym.make(env_id, reward_mode="progress"))  # accepted
 
 
 def test_the_env_reports_the_optimal_steps_that_the_descent_takes(lattice):

@@ -73,9 +73,12 @@ class ArmReachEnv(gym.Env):
            half extents (3); then box 2, ...         [0, 0.6]; half extents [0.025, 0.075]
     then   (``observe_joints=True``) joint     rad   the joint limits
     3      angles q
-    last   (``observe_offset=True``) goal      1     [-4, 4]
+    next   (``observe_offset=True``) goal      1     [-4, 4]
     3      offset (g - e) / (delta R), each
            axis clipped to +-4
+    last   (``observe_blocked=True``) per      1     {0, 1}
+    8      action, 1 when its move would be
+           refused now (limits or contact)
     =====  ==================================  ====  ====================================
 
     The thesis' observation has no joint angles, and the end-effector position does
@@ -127,6 +130,8 @@ class ArmReachEnv(gym.Env):
     0.05, the thesis gives none), ``max_steps`` (300), ``n_boxes`` (0 for
     ArmReach-v0, 3 for ArmReachObstacles-v0), ``observe_joints`` (False),
     ``observe_offset`` (False), ``reward_mode`` (``"thesis"`` or ``"progress"``),
+    ``observe_blocked`` (False), ``layout_episodes`` (1: among boxes, episodes one
+    box layout serves, new goals in between; a seeded reset draws new boxes),
     ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
     ``"dynamic"``: each increment executed by the position servos in MuJoCo dynamics
     for ``step_time`` s, any contact a collision), ``step_time``; the fields of
@@ -134,7 +139,8 @@ class ArmReachEnv(gym.Env):
 
     Version History
     ---------------
-    * v0 (issue 14): ``mode="dynamic"`` (off by default): the servos execute each
+    * v0 (issue 14): ``observe_blocked`` and ``layout_episodes`` (off by default; the
+      ``best-c-boxes`` preset's), and ``mode="dynamic"`` (off by default): the servos execute each
       increment in MuJoCo dynamics; kinematic episodes are unchanged.
     * v0 (issue 13): the spec moved onto this class and the rules into
       :class:`sim.envs.arm_reach_task.ArmReachTask` (shared with ``sim.suite``);
@@ -171,10 +177,12 @@ class ArmReachEnv(gym.Env):
         render_mode: str | None = None,
         mode: str = "kinematic",
         step_time: float = 0.3,
+        observe_blocked: bool = False,
+        layout_episodes: int = 1,
     ) -> None:
         self.config = ArmReachConfig(
             delta, sigma, max_steps, n_boxes, observe_joints, observe_offset, reward_mode,
-            mode, step_time,
+            mode, step_time, observe_blocked, layout_episodes,
         )  # fmt: skip
         self.task = ArmReachTask(self.config)
         self.action_space = gym.spaces.Discrete(8)
@@ -188,7 +196,7 @@ class ArmReachEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         task = self.task
-        task.reset(self.np_random)
+        task.reset(self.np_random, new_layout=seed is not None)
         return task.observation(), {"distance": task.distance, "goal_q": task.goal_q.copy()}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:

@@ -48,6 +48,10 @@ class ArmReachConfig:
             ``step_time`` s, :class:`sim.arm_dynamics.ArmServoStepper`; any contact is
             a collision, the command then returns to the previous configuration).
         step_time: ``dynamic``: simulated seconds per increment.
+        observe_blocked: append, per action, 1 when its move would be refused (out of
+            the limits or into contact; the kinematic check at the commanded angles).
+        layout_episodes: among boxes, episodes one box layout serves (new goals in
+            between); a seeded reset always draws new boxes. 1: new boxes every episode.
     """
 
     delta: float = 0.05
@@ -59,6 +63,8 @@ class ArmReachConfig:
     reward_mode: str = "thesis"
     mode: str = "kinematic"
     step_time: float = 0.3
+    observe_blocked: bool = False
+    layout_episodes: int = 1
 
     def __post_init__(self) -> None:
         if self.mode not in STEP_MODES:
@@ -69,6 +75,8 @@ class ArmReachConfig:
             raise ValueError(
                 f"delta and sigma must be > 0, got delta={self.delta}, sigma={self.sigma}"
             )
+        if self.layout_episodes < 1:
+            raise ValueError(f"layout_episodes: must be >= 1, got {self.layout_episodes}")
         if self.max_steps < 1 or self.n_boxes < 0:
             raise ValueError(
                 f"max_steps >= 1 and n_boxes >= 0, got {self.max_steps}, {self.n_boxes}"
@@ -79,6 +87,7 @@ class ArmReachConfig:
             )
         object.__setattr__(self, "observe_joints", bool(self.observe_joints))
         object.__setattr__(self, "observe_offset", bool(self.observe_offset))
+        object.__setattr__(self, "observe_blocked", bool(self.observe_blocked))
 
 
 class ArmStep(NamedTuple):
@@ -134,7 +143,8 @@ class ArmReachTask:
         self.steps = self.collisions = 0
         self._box_obs: list[float] = []
         self._optimal: int | None = None
-        self._lattice = None  # the episode's box-aware lattice, built on demand
+        self._lattice = None  # the layout's box-aware lattice, built on demand
+        self.layout_uses = 0  # episodes the current boxes have served (0: none drawn yet)
         self.stepper = None  # dynamic mode (issue 14): the servos execute every increment
         if config.mode == "dynamic":
             from sim.arm_dynamics import ArmServoStepper
@@ -157,6 +167,9 @@ class ArmReachTask:
         if cfg.observe_offset:
             lo += [-OFFSET_CLIP] * 3
             hi += [OFFSET_CLIP] * 3
+        if cfg.observe_blocked:
+            lo += [0.0] * len(ARM_MOVES)
+            hi += [1.0] * len(ARM_MOVES)
         return np.array(lo, dtype=np.float32), np.array(hi, dtype=np.float32)
 
     @property
@@ -169,6 +182,8 @@ class ArmReachTask:
             out.append(("joints", 3))
         if self.config.observe_offset:
             out.append(("offset", 3))
+        if self.config.observe_blocked:
+            out.append(("blocked", len(ARM_MOVES)))
         return tuple(out)
 
     def observation(self) -> np.ndarray:
@@ -177,10 +192,21 @@ class ArmReachTask:
         offset = ()
         if self.config.observe_offset:
             offset = np.clip((self.goal - self.ee) / self.progress_scale, -OFFSET_CLIP, OFFSET_CLIP)
+        blocked = self.blocked() if self.config.observe_blocked else ()
         return np.array(
-            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints, *offset],
+            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints, *offset, *blocked],
             dtype=np.float32,
         )
+
+    def blocked(self) -> np.ndarray:
+        """``(8,)`` 1.0 for each action whose move the kinematic step rule would refuse now
+        (out of the limits or into contact at ``q + delta * move``), else 0.0."""
+        out = np.zeros(len(ARM_MOVES))
+        low, high = self.limits[:, 0], self.limits[:, 1]
+        for a, move in enumerate(ARM_MOVES):
+            q = self.q + self.config.delta * move
+            out[a] = bool(np.any(q < low) or np.any(q > high)) or self.arm.collides_arm(q)
+        return out
 
     # -- episode ------------------------------------------------------------------
     def _draw_boxes(self, rng: np.random.Generator) -> None:
@@ -201,10 +227,16 @@ class ArmReachTask:
         self.arm.set_boxes(boxes)
         self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
 
-    def reset(self, rng: np.random.Generator) -> None:
-        """New boxes (if any) and goal from ``rng``; the arm back at ``home``."""
-        if self.config.n_boxes:
+    def reset(self, rng: np.random.Generator, *, new_layout: bool = False) -> None:
+        """New goal from ``rng`` and, among boxes, new boxes when the layout has served
+        ``config.layout_episodes`` episodes (always when ``new_layout``); the arm back at
+        ``home``."""
+        cfg = self.config
+        if cfg.n_boxes and (new_layout or not 0 < self.layout_uses < cfg.layout_episodes):
             self._draw_boxes(rng)
+            self.layout_uses = 0
+            self._lattice = None  # the box-aware lattice depends on the boxes only
+        self.layout_uses += 1
         self.goal_q = self.arm.sample_configuration(rng)
         self.goal = self.arm.ee_position(self.goal_q)
         self.q = self.home.copy()
@@ -214,7 +246,6 @@ class ArmReachTask:
         self.distance = float(np.linalg.norm(self.ee - self.goal))
         self.steps, self.collisions = 0, 0
         self._optimal = None
-        self._lattice = None
 
     def set_scene(self, boxes: tuple[Box, ...], target: np.ndarray) -> None:
         """Start an episode of a scene file (issue 14) instead of a random one: these
@@ -226,6 +257,7 @@ class ArmReachTask:
             )
         self.arm.set_boxes(boxes)
         self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
+        self.layout_uses = 0  # the next random episode draws its own boxes
         self.goal = np.asarray(target, dtype=float).copy()
         self.goal_q = np.full(3, np.nan)  # not drawn: a scene names the target only
         self.q = self.home.copy()
