@@ -10,7 +10,9 @@ whole budget (collection + training), and the ratio ours / SB3 (target >= 2.0x, 
 list of single envs (how the DQN collected before issue 16) and SB3.
 
 Then the ``best-d4`` preset itself, on both collectors in the same run: wall seconds
-per 100k env steps (``--best-d4-steps`` each; 0 skips it). A last table is
+per 100k env steps (``--best-d4-steps`` each; 0 skips it), beside SB3's at the same
+step count (SB3 on the shared settings above: it has no dueling head, Double DQN,
+n-step returns or policy averaging, so best-d4 itself cannot run on it). A last table is
 collection only (random actions): our list of single envs, ``SyncVectorEnv`` over
 them, and the batched vector env.
 
@@ -70,7 +72,7 @@ def sb3(cfg: DQNConfig) -> float | None:
         from stable_baselines3.common.vec_env import DummyVecEnv
     except ImportError:
         return None
-    torch.set_num_threads(1)
+    torch.set_num_threads(cfg.torch_threads)
     venv = DummyVecEnv([lambda: make_env(cfg.env_id, cfg.env_kwargs) for _ in range(cfg.num_envs)])
     model = DQN(
         "MlpPolicy", venv, learning_rate=cfg.learning_rate, buffer_size=cfg.buffer_size,
@@ -142,9 +144,14 @@ def run(steps: int = 40_000, rounds: int = 3, best_d4_steps: int = 100_000) -> d
     if best_d4_steps:
         vector_s = best_d4_seconds_per_100k(best_d4_steps, vector_env=True)
         list_s = best_d4_seconds_per_100k(best_d4_steps, vector_env=False)
+        threads = torch.get_num_threads()  # what best-d4 ran on: SB3 gets the same
+        sb3_rate_d4 = sb3(dataclasses.replace(common_config(best_d4_steps), torch_threads=threads))
+        sb3_s = None if sb3_rate_d4 is None else 100_000 / sb3_rate_d4
         best_d4 = {"steps": best_d4_steps, "vector_s_per_100k": vector_s,
                    "list_s_per_100k": list_s, "speedup": list_s / vector_s,
-                   "torch_threads": torch.get_num_threads()}  # fmt: skip
+                   "sb3_s_per_100k": sb3_s,
+                   "sb3_over_best_d4": None if sb3_s is None else sb3_s / vector_s,
+                   "torch_threads": threads}  # fmt: skip
     return {
         "rounds": rates,
         "env_id": ENV_ID,
@@ -187,6 +194,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"best-d4, {b['steps']} steps each, {b['torch_threads']} torch thread(s): "
               f"{b['vector_s_per_100k']:.1f} s per 100k steps on the vector env, "
               f"{b['list_s_per_100k']:.1f} s on the env list ({b['speedup']:.2f}x)")  # fmt: skip
+        if b["sb3_s_per_100k"] is not None:
+            print(f"  SB3 (shared settings) at the same {b['steps']} steps: "
+                  f"{b['sb3_s_per_100k']:.1f} s per 100k ({b['sb3_over_best_d4']:.2f}x best-d4's time)")  # fmt: skip
     c = out["collection"]
     print(f"collection only: list of envs {c['list_steps_per_s']:.0f} steps/s, "
           f"SyncVectorEnv {c['sync_vector_env_steps_per_s']:.0f} steps/s ({c['ratio']:.2f}x), "
