@@ -36,7 +36,12 @@ import torch
 from learning.dqn_config import DQNConfig, ProgressPotential, validate_config
 from learning.expert_labels import vector_expert_actions
 from learning.networks import ObsNormaliser
-from learning.shaping import GeodesicProgress, exploring_start, geodesic_progress
+from learning.shaping import (
+    ArmGeodesicProgress,
+    GeodesicProgress,
+    exploring_start,
+    geodesic_progress,
+)
 from learning.shaping_vector import VectorGeodesicProgress
 from learning.symmetry import BatchAugmenter, uav_symmetries
 from learning.td_step import TDStep
@@ -79,8 +84,10 @@ class Collector:
         if cfg.progress_potential == ProgressPotential.GEODESIC:
             self.shapers = [geodesic_progress(env) for env in envs]
         self.label_experts = cfg.expert_margin_weight > 0
-        if self.label_experts and not isinstance(self.shapers[0], GeodesicProgress):
-            raise ValueError("expert_margin_weight > 0 needs a UavGrid/UavSensor env")
+        if self.label_experts and not isinstance(
+            self.shapers[0], GeodesicProgress | ArmGeodesicProgress
+        ):
+            raise ValueError("expert_margin_weight > 0 needs a UavGrid/UavSensor or ArmReach env")
         self.augment = (
             BatchAugmenter(uav_symmetries(envs[0])) if cfg.symmetry_augmentation else None
         )
@@ -132,10 +139,12 @@ class Collector:
         expert = np.zeros((n, self.n_actions), bool) if self.label_experts else None
         for e, env in enumerate(self.envs):
             if expert is not None:  # the state the action is taken in, before the step
-                task = env.unwrapped.task
-                expert[e] = optimal_thesis_actions(
-                    task.plus, self.shapers[e].field, tuple(task.index)
-                )
+                shaper = self.shapers[e]
+                if isinstance(shaper, ArmGeodesicProgress):
+                    expert[e] = shaper.expert_actions()
+                else:
+                    task = env.unwrapped.task
+                    expert[e] = optimal_thesis_actions(task.plus, shaper.field, tuple(task.index))
             o, r, term, trunc, info = env.step(int(actions[e]))
             if self.shapers is not None:
                 r = self.shapers[e].reward(r, info)

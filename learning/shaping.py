@@ -39,7 +39,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from sim.arm_lattice import ArmLattice, bounded_box_lattice, lattice_for
+from sim.arm_lattice import MOVES, ArmLattice, bounded_box_lattice, lattice_for
 from sim.planning import lattice_distance_field
 
 
@@ -151,6 +151,24 @@ class ArmGeodesicProgress:
         now = int(self._field[self._lattice.index(self._arm_env.q)])
         progress, self._previous = self._previous - now, now
         return reward - info["reward_progress"] + progress
+
+    def expert_actions(self) -> np.ndarray:
+        """``(8,)`` bool: the moves (:data:`sim.arm_lattice.MOVES`) from the arm's joint angles
+        now to a lattice point one move closer to the goal set -- an optimal planner's
+        choices on this potential's lattice, the labels of the large-margin loss
+        (:mod:`learning.expert_labels`). All False at the goal or where it is unreachable."""
+        out = np.zeros(len(MOVES), bool)
+        if self._field is None:
+            return out
+        here = np.array(self._lattice.index(self._arm_env.q))
+        d = self._field[tuple(here)]
+        if d <= 0:
+            return out
+        target = here + MOVES
+        inside = ((target >= 0) & (target < self._field.shape)).all(axis=1)
+        t = np.clip(target, 0, np.array(self._field.shape) - 1)
+        out[:] = inside & (self._field[t[:, 0], t[:, 1], t[:, 2]] == d - 1)
+        return out
 
 
 def exploring_start(env: gym.Env, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, Any]]:

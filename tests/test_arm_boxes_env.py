@@ -135,3 +135,34 @@ def test_the_observation_sections_add_up(name):
     assert sum(sections.values()) == obs.shape[0] == env.observation_space.shape[0]
     assert name in sections
     assert MOVES.shape[0] == sections["blocked"]
+
+
+def test_the_expert_labels_are_the_moves_one_step_down_the_potential():
+    """Following a labelled move lowers the lattice distance by one each step and reaches the
+    goal in that many steps; every unlabelled move does not lower it."""
+    env = gym.make(ENV_ID, reward_mode="progress")
+    shaper = geodesic_progress(env)
+    reached = 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        shaper.reset(env)
+        base, lattice, field = env.unwrapped, shaper._lattice, shaper._field
+        start = int(field[lattice.index(base.q)])
+        assert start > 0
+        for _ in range(start):
+            labels = shaper.expert_actions()
+            here = np.array(lattice.index(base.q))
+            d = field[tuple(here)]
+            for a, move in enumerate(MOVES):
+                t = here + move
+                inside = np.all(t >= 0) and np.all(t < field.shape)
+                assert labels[a] == (inside and field[tuple(t)] == d - 1)
+            assert labels.any()
+            _, _, term, _, info = env.step(int(np.flatnonzero(labels)[0]))
+            if info["collision"]:  # a band point the bounds let through: MuJoCo refuses
+                break
+            assert field[lattice.index(base.q)] == d - 1
+        else:
+            assert term and info["is_success"] and not shaper.expert_actions().any()
+            reached += 1
+    assert reached >= 2
