@@ -52,14 +52,19 @@ def segments_collide(arm, path: np.ndarray) -> bool:
     return False
 
 
-def run(scenes: int, seed: int, checkpoints: dict[str, str] | None = None) -> dict:
-    """The table's rows over ``scenes`` scenes from ``seed``: the planners, then one row per
+def run(
+    scenes: int,
+    seed: int,
+    checkpoints: dict[str, str] | None = None,
+    planners: tuple[str, ...] = PLANNERS,
+) -> dict:
+    """The table's rows over ``scenes`` scenes from ``seed``: ``planners``, then one row per
     ``checkpoints`` entry (row name -> checkpoint path)."""
     from learning.arm_baselines import ArmSceneAgent
 
     agents = {name: ArmSceneAgent(path) for name, path in (checkpoints or {}).items()}
     rows = {
-        p: {"found": 0, "collided": 0, "plan_s": 0.0, "pairs": []} for p in (*PLANNERS, *agents)
+        p: {"found": 0, "collided": 0, "plan_s": 0.0, "pairs": []} for p in (*planners, *agents)
     }
     t0 = time.perf_counter()
     for k in range(scenes):
@@ -115,8 +120,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH",
                         help="a learned row: an arm policy checkpoint, named NAME")  # fmt: skip
+    parser.add_argument("--planners", default=",".join(PLANNERS),
+                        help=f"comma-separated, of {', '.join(PLANNERS)}; '' for none")  # fmt: skip
     parser.add_argument("--json")
     args = parser.parse_args(argv)
+    planners = tuple(p for p in args.planners.split(",") if p)
+    if any(p not in PLANNERS for p in planners):
+        print(f"arm_results: error: --planners: expected some of {PLANNERS}", file=sys.stderr)
+        return 2
     if args.scenes < 1:
         print("arm_results: error: --scenes must be >= 1", file=sys.stderr)
         return 2
@@ -124,8 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     if any(not name or not path for name, path in checkpoints.items()):
         print("arm_results: error: --checkpoint takes NAME=PATH", file=sys.stderr)
         return 2
+    if not planners and not checkpoints:
+        print("arm_results: error: no rows: give --planners or --checkpoint", file=sys.stderr)
+        return 2
     try:
-        result = run(args.scenes, args.seed, checkpoints)
+        result = run(args.scenes, args.seed, checkpoints, planners)
     except (ValueError, runs.CheckpointError) as exc:
         print(f"arm_results: error: {exc}", file=sys.stderr)
         return 1

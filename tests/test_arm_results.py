@@ -23,9 +23,9 @@ def checkpoint(tmp_path_factory) -> str:
 
 
 def test_a_learned_row_is_scored_by_the_planners_checks(checkpoint):
-    result = run(2, 0, {"learned": checkpoint})
+    result = run(2, 0, {"learned": checkpoint}, planners=("lattice",))
     rows = result["rows"]
-    assert list(rows) == ["lattice", "rrt_connect", "learned"]
+    assert list(rows) == ["lattice", "learned"]
     assert rows["lattice"]["found_path_rate"] == 1.0 and rows["lattice"]["collision_rate"] == 0.0
     assert rows["learned"].keys() == rows["lattice"].keys()
     # the learned row's figures are those of the agent's own paths, checked independently
