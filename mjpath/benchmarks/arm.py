@@ -1,11 +1,14 @@
 """Arm execution and film speed (issue 14): replay real-time factor of a box-aware lattice
-path and of a too-fast one, fps of arm frames at 640x480 (fast quality, overlays and
-caption), and the box-aware joint lattice's build time.
+path, fps of arm frames at 640x480 (default quality, overlays and caption) against the
+UAV's in the same run, and the box-aware joint lattice's build time.
 
-Targets: arm replay >= 50x real time; arm rendering at the UAV's floor (>= 100 fps
-default quality at 640x480 on an idle machine). The machine is shared and its GL is
-software (llvmpipe): the load average is printed beside the numbers, and
-``mjpath bench render`` run just before or after gives the UAV's figure at that load.
+Targets: arm replay >= 50x real time; arm frames at least as fast as the UAV's
+(``arm / UAV >= 1``). The machine is shared and its GL is software (llvmpipe), so
+the two are timed interleaved, frame for frame, in one process -- the ratio, not the
+absolute fps, is the figure -- and the load average is printed beside them. Two
+pairs: the films' own frames (:func:`sim.arm_video.arm_replay_frames` against
+:func:`sim.video.replay_frames`, the trail growing) and single frames with the
+whole flown trail drawn (the worst case, the figures of ``mjpath bench render``).
 """
 
 from __future__ import annotations
@@ -13,18 +16,43 @@ from __future__ import annotations
 import os
 import statistics
 import time
+from collections.abc import Callable, Iterator
 
 import mujoco
 import numpy as np
 
+from mjpath.benchmarks.render import _d4_case
 from sim.arm import ARM_JOINTS
 from sim.arm_lattice import ArmLattice
 from sim.arm_replay import replay_arm
 from sim.arm_scene import random_arm_scene
-from sim.arm_video import ARM_STYLE, MAX_PATH_POINTS, arm_three_quarter_camera
+from sim.arm_video import ARM_STYLE, MAX_PATH_POINTS, arm_replay_frames, arm_three_quarter_camera
+from sim.cameras import three_quarter_camera
 from sim.gl import gl_available
 from sim.overlays import Overlay
-from sim.render import FrameRenderer, Quality
+from sim.render import FrameRenderer
+from sim.replay import replay
+from sim.video import RenderConfig, replay_frames
+
+
+def _interleaved(arm: Callable[[int], object], uav: Callable[[int], object], n: int) -> dict:
+    """Time ``arm(k)`` and ``uav(k)`` alternately for k = 0..n (k = 0 warms up) -> fps."""
+    times: dict[str, list[float]] = {"arm": [], "uav": []}
+    for k in range(n + 1):
+        for name, draw in (("arm", arm), ("uav", uav)) if k % 2 else (("uav", uav), ("arm", arm)):
+            t0 = time.perf_counter()
+            draw(k)
+            if k:
+                times[name].append(time.perf_counter() - t0)
+    out = {f"{name}_fps_median": 1.0 / statistics.median(t) for name, t in times.items()}
+    out.update({f"{name}_fps_mean": len(t) / sum(t) for name, t in times.items()})
+    out["ratio"] = out["arm_fps_median"] / out["uav_fps_median"]
+    out["frames"] = n
+    return out
+
+
+def _film_step(frames: Iterator[np.ndarray]) -> Callable[[int], object]:
+    return lambda _k: next(frames)
 
 
 def run(frames: int = 120) -> dict:
@@ -44,23 +72,44 @@ def run(frames: int = 120) -> dict:
     out["gl"] = why
     if not ok:
         return out
-    data = mujoco.MjData(arm.model)
-    qadr = [arm.model.joint(n).qposadr[0] for n in ARM_JOINTS]
-    step = max(1, len(report.planned_ee) // MAX_PATH_POINTS)
-    overlay = Overlay(report.planned_ee[::step], report.ee[::10], report.ee[0], scene.target,
-                      None, ARM_STYLE)  # fmt: skip
-    cam = arm_three_quarter_camera()
-    with FrameRenderer(arm.model, 640, 480, Quality.FAST, far=20.0) as rd:
-        times = []
-        for k in range(frames + 1):
+    uav_scene, world, uav_path = _d4_case()
+    uav_report = replay(uav_scene, uav_path, world=world)
+    world.reset_physics()
+    cfg = RenderConfig()  # the default: 640x480, fast quality, caption on
+    with (
+        FrameRenderer(arm.model, cfg.width, cfg.height, cfg.quality, far=20.0) as arm_rd,
+        FrameRenderer(world.model, cfg.width, cfg.height, cfg.quality) as uav_rd,
+    ):
+        # the films' own frames, the trail growing frame by frame
+        arm_film = arm_replay_frames(arm, scene, report, cfg, label="bench", renderer=arm_rd)
+        uav_film = replay_frames(world.model, uav_scene, uav_report, cfg, label="bench",
+                                 renderer=uav_rd)  # fmt: skip
+        n_film = min(frames, int(report.t[-1] * cfg.fps))
+        out["film"] = _interleaved(_film_step(iter(arm_film)), _film_step(iter(uav_film)), n_film)
+        arm_film.close()  # type: ignore[attr-defined]
+        uav_film.close()  # type: ignore[attr-defined]
+        # single frames with the whole flown trail: what `mjpath bench render` times
+        data = mujoco.MjData(arm.model)
+        qadr = [arm.model.joint(n).qposadr[0] for n in ARM_JOINTS]
+        step = max(1, len(report.planned_ee) // MAX_PATH_POINTS)
+        arm_ov = Overlay(report.planned_ee[::step], report.ee[::10], report.ee[0], scene.target,
+                         None, ARM_STYLE)  # fmt: skip
+        arm_cam = arm_three_quarter_camera()
+        trail = uav_report.qpos[:: max(1, len(uav_report.qpos) // 200)]
+        uav_ov = Overlay(uav_report.planned, trail, uav_scene.start, uav_scene.goal,
+                         uav_scene.workspace)  # fmt: skip
+        uav_cam = three_quarter_camera(uav_scene.workspace)
+
+        def arm_frame(k: int) -> None:
             data.qpos[qadr] = report.qpos[k * len(report.qpos) // (frames + 1)]
             mujoco.mj_kinematics(arm.model, data)
-            t0 = time.perf_counter()
-            rd.frame(data, cam, overlay, f"bench | t = {k / 30:5.2f} s")
-            if k:  # the first frame warms the context up
-                times.append(time.perf_counter() - t0)
-    out["render_fast_fps_median"] = 1.0 / statistics.median(times)
-    out["render_fast_fps_mean"] = len(times) / sum(times)
+            arm_rd.frame(data, arm_cam, arm_ov, f"bench | t = {k / 30:5.2f} s")
+
+        def uav_frame(k: int) -> None:
+            uav_rd.frame(world.data, uav_cam, uav_ov, f"bench | t = {k / 30:5.2f} s")
+
+        out["full"] = _interleaved(arm_frame, uav_frame, frames)
+    out["load_average_1min_after"] = os.getloadavg()[0]
     return out
 
 
@@ -75,11 +124,17 @@ def main() -> dict:
         f"({r['replay_sim_s']:.2f} s executed in {r['replay_wall_s'] * 1e3:.0f} ms, "
         f"{r['path_waypoints']} joint waypoints, {r['replay_contacts']} contacts; target >= 50x)"
     )
-    if "render_fast_fps_median" in r:
+    if "film" not in r:
+        print("  rendering skipped: no GL context")
+        return r
+    for key, what in (("film", "film frames"), ("full", "whole trail")):
+        f = r[key]
         print(
-            f"  arm render fast   {r['render_fast_fps_median']:8.0f} fps median "
-            f"({r['render_fast_fps_mean']:.0f} mean) at 640x480 with overlays + caption; target >= 100"
+            f"  {what:<17} arm {f['arm_fps_median']:4.0f} fps, UAV {f['uav_fps_median']:4.0f} fps "
+            f"median, arm/UAV {f['ratio']:.2f} ({f['frames']} frames each, interleaved, "
+            f"640x480 default quality; target >= 1)"
         )
+    print(f"  load average after {r['load_average_1min_after']:.2f}")
     return r
 
 
