@@ -8,7 +8,6 @@ floor grid. Positions are metres in the world frame.
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -67,30 +66,113 @@ class Overlay:
 
 
 _EYE = np.eye(3).reshape(9)
-_ZERO3 = np.zeros(3)
+_LINE, _CAPSULE = int(mujoco.mjtGeom.mjGEOM_LINE), int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+_CENTRED = (_CAPSULE, int(mujoco.mjtGeom.mjGEOM_CYLINDER))  # connectors placed at their middle
 
 
-def _add_geom(scene: mujoco.MjvScene, gtype: int, size, pos, rgba) -> mujoco.MjvGeom:
-    if scene.ngeom >= scene.maxgeom:
-        raise RenderError(f"too many overlay geoms for the scene (maxgeom {scene.maxgeom})")
-    geom = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(
-        geom, gtype, np.asarray(size, float), np.asarray(pos, float), _EYE, np.asarray(rgba, "f4")
-    )
-    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-    scene.ngeom += 1
-    return geom
+@dataclass(frozen=True)
+class GeomBatch:
+    """``K`` overlay geoms, their fields as arrays, ready to copy into an ``MjvScene``.
+
+    Built with numpy in one go (the per-geom ``mjv_initGeom``/``mjv_connector``
+    calls with their argument conversions cost ~9 us a geom in Python, ~2.5 ms for
+    an arm frame's ~280 geoms), so a batch that does not change -- the planned
+    path, the markers -- is built once per film and only copied per frame.
+
+    Attributes: ``types`` ``(K,)`` mjtGeom; ``size``, ``pos`` ``(K, 3)`` (m, or
+    pixels for a line's width; ``size`` as the scene holds it, x/y/z scaling); ``mat`` ``(K, 9)`` row-major rotations;
+    ``rgba`` ``(K, 4)`` float32.
+    """
+
+    types: np.ndarray
+    size: np.ndarray
+    pos: np.ndarray
+    mat: np.ndarray
+    rgba: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.types)
+
+    @staticmethod
+    def concat(batches: Sequence[GeomBatch]) -> GeomBatch:
+        if not batches:
+            return _EMPTY
+        return GeomBatch(
+            *(np.concatenate(f) for f in zip(*(b.fields() for b in batches), strict=True))
+        )
+
+    def fields(self) -> tuple[np.ndarray, ...]:
+        return self.types, self.size, self.pos, self.mat, self.rgba
+
+    def write(self, scene: mujoco.MjvScene) -> None:
+        """Append the geoms to ``scene`` (after ``mjv_updateScene``) as decor."""
+        start, k = scene.ngeom, len(self)
+        if start + k > scene.maxgeom:
+            raise RenderError(f"too many overlay geoms for the scene (maxgeom {scene.maxgeom})")
+        decor = mujoco.mjtCatBit.mjCAT_DECOR
+        # mjv_initGeom reads a capsule's or cylinder's size as (radius, half-length)
+        # and writes (r, r, half-length): hand it that convention
+        size = self.size.copy()
+        centred = np.isin(self.types, _CENTRED)
+        size[centred, 1] = self.size[centred, 2]
+        rows = zip(scene.geoms[start : start + k], self.types.tolist(), size, self.pos,
+                   self.mat, self.rgba, strict=True)  # fmt: skip
+        for geom, gtype, size, pos, mat, rgba in rows:
+            mujoco.mjv_initGeom(geom, gtype, size, pos, mat, rgba)
+            geom.category = decor
+        scene.ngeom = start + k
 
 
-def _add_polyline(
-    scene: mujoco.MjvScene, points: np.ndarray, width: float, rgba, gtype: int
-) -> None:
-    """Connectors along ``points``; ``width`` is a radius (m) or, for lines, pixels."""
-    for a, b in itertools.pairwise(np.asarray(points, dtype=np.float64)):
-        if float(np.linalg.norm(b - a)) < 1e-9:
-            continue
-        geom = _add_geom(scene, gtype, _ZERO3, _ZERO3, rgba)
-        mujoco.mjv_connector(geom, gtype, width, a, b)
+_EMPTY = GeomBatch(np.zeros(0, np.int32), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 9)),
+                   np.zeros((0, 4), np.float32))  # fmt: skip
+
+
+def _rgba(rgba, k: int) -> np.ndarray:
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(rgba, np.float32), (k, 4)))
+
+
+def markers(gtype: int, half: float, points: np.ndarray, rgba) -> GeomBatch:
+    """One ``gtype`` geom of half-size ``half`` (m) at each of ``points`` ``(K, 3)``."""
+    pos = np.array(points, dtype=np.float64).reshape(-1, 3)
+    k = len(pos)
+    return GeomBatch(np.full(k, int(gtype), np.int32), np.full((k, 3), float(half)), pos,
+                     np.tile(_EYE, (k, 1)), _rgba(rgba, k))  # fmt: skip
+
+
+def z_to(u: np.ndarray) -> np.ndarray:
+    """``(K, 9)`` row-major minimal rotations that take +z onto the unit vectors ``u`` ``(K, 3)``.
+
+    The rotation ``mjv_connector`` gives (``mju_quatZ2Vec``): about ``z x u`` by the
+    angle between them, and 180 degrees about x for ``u = -z``.
+    """
+    x, y, z = u[:, 0], u[:, 1], u[:, 2]
+    flip = z < -1.0 + 1e-12
+    k = 1.0 / np.where(flip, 1.0, 1.0 + z)  # Rodrigues: R = I + [v]x + [v]x^2 / (1 + c)
+    mat = np.empty((len(u), 9))
+    mat[:, 0], mat[:, 1], mat[:, 2] = 1.0 - k * x * x, -k * x * y, x
+    mat[:, 3], mat[:, 4], mat[:, 5] = -k * x * y, 1.0 - k * y * y, y
+    mat[:, 6], mat[:, 7], mat[:, 8] = -x, -y, z
+    mat[flip] = (1.0, 0, 0, 0, -1.0, 0, 0, 0, -1.0)
+    return mat
+
+
+def connectors(points: np.ndarray, width: float, rgba, gtype: int) -> GeomBatch:
+    """Connectors along ``points`` ``(N, 3)`` (m), as ``mjv_connector`` makes them;
+    ``width`` is a radius (m) or, for lines, pixels. Zero-length steps are skipped."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    a, d = p[:-1], np.diff(p, axis=0)
+    length = np.linalg.norm(d, axis=1)
+    keep = length >= 1e-9
+    a, d, length = a[keep], d[keep], length[keep]
+    k = len(a)
+    size = np.empty((k, 3))
+    size[:, :2] = width
+    if int(gtype) in _CENTRED:
+        pos, size[:, 2] = a + d / 2, length / 2
+    else:  # lines and arrows start at ``from``
+        pos, size[:, 2] = a, length
+    mat = z_to(d / length[:, None]) if k else np.zeros((0, 9))
+    return GeomBatch(np.full(k, int(gtype), np.int32), size, pos, mat, _rgba(rgba, k))
 
 
 def _workspace_lines(workspace: Sequence[float], step: float) -> list[np.ndarray]:
@@ -107,41 +189,46 @@ def _workspace_lines(workspace: Sequence[float], step: float) -> list[np.ndarray
     return lines
 
 
-def add_overlay(scene: mujoco.MjvScene, overlay: Overlay, *, lines: bool = True) -> None:
-    """Append ``overlay``'s user geoms to ``scene`` (after ``mjv_updateScene``).
+def overlay_geoms(overlay: Overlay, *, lines: bool = True) -> GeomBatch:
+    """``overlay``'s user geoms, in drawing order.
 
     ``lines``: draw the path and trail as pixel-wide GL lines (fast) instead of
     capsules (high quality).
     """
     st = overlay.style
-    sphere = mujoco.mjtGeom.mjGEOM_SPHERE
-    line, capsule = mujoco.mjtGeom.mjGEOM_LINE, mujoco.mjtGeom.mjGEOM_CAPSULE
+    sphere, box = int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_BOX)
+    parts: list[GeomBatch] = []
     if overlay.workspace is not None:
         for poly in _workspace_lines(overlay.workspace, st.grid_step):
-            _add_polyline(scene, poly, 1.0, st.grid_rgba, line)
+            parts.append(connectors(poly, 1.0, st.grid_rgba, _LINE))
     if overlay.path is not None and len(overlay.path):
         path = np.asarray(overlay.path, dtype=np.float64)
         # one connector per straight run: a lattice path's collinear steps look the
         # same and every connector costs GL time (the markers still show each waypoint)
         corners = simplify_polyline(path)
         if lines:
-            _add_polyline(scene, corners, st.path_line_px, st.path_rgba, line)
+            parts.append(connectors(corners, st.path_line_px, st.path_rgba, _LINE))
         else:
-            _add_polyline(scene, corners, st.path_radius, st.path_rgba, capsule)
+            parts.append(connectors(corners, st.path_radius, st.path_rgba, _CAPSULE))
         # fast: cubes (12 triangles) instead of spheres (~250) mark the waypoints
-        marker = mujoco.mjtGeom.mjGEOM_BOX if lines else sphere
         half = st.waypoint_radius * (0.8 if lines else 1.0)
-        for p in path[1:-1]:
-            _add_geom(scene, marker, (half,) * 3, p, st.waypoint_rgba)
+        parts.append(markers(box if lines else sphere, half, path[1:-1], st.waypoint_rgba))
     if overlay.trail is not None and len(overlay.trail) > 1:
         trail = np.asarray(overlay.trail, dtype=np.float64)
         if len(trail) > st.max_trail_segments + 1:
             keep = np.linspace(0, len(trail) - 1, st.max_trail_segments + 1).round().astype(int)
             trail = trail[keep]
         if lines:
-            _add_polyline(scene, trail, st.trail_line_px, st.trail_rgba, line)
+            parts.append(connectors(trail, st.trail_line_px, st.trail_rgba, _LINE))
         else:
-            _add_polyline(scene, trail, st.trail_radius, st.trail_rgba, capsule)
+            parts.append(connectors(trail, st.trail_radius, st.trail_rgba, _CAPSULE))
     for point, rgba in ((overlay.start, st.start_rgba), (overlay.goal, st.goal_rgba)):
         if point is not None:
-            _add_geom(scene, sphere, (st.endpoint_radius,) * 3, point, rgba)
+            parts.append(markers(sphere, st.endpoint_radius, np.asarray(point, float), rgba))
+    return GeomBatch.concat(parts)
+
+
+def add_overlay(scene: mujoco.MjvScene, overlay: Overlay, *, lines: bool = True) -> None:
+    """Append ``overlay``'s user geoms to ``scene`` (after ``mjv_updateScene``); see
+    :func:`overlay_geoms`."""
+    overlay_geoms(overlay, lines=lines).write(scene)
