@@ -8,6 +8,7 @@ floor grid. Positions are metres in the world frame.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -27,6 +28,11 @@ class OverlayStyle:
     Radii are metres. In ``fast`` quality the path and trail are GL lines whose
     width is in pixels (``*_line_px``): a capsule costs ~1000 triangles, which on
     software GL made a 200-segment trail cost 30 ms a frame.
+
+    ``line_tolerance`` (m): the path and trail lines may leave out points that lie
+    within this of the drawn line (each line geom costs GL time, ~17 us on
+    llvmpipe); 0 keeps every point but the collinear ones of the path. The
+    waypoint markers are drawn at every point either way.
     """
 
     path_rgba: RGBA = (1.0, 0.82, 0.0, 1.0)
@@ -43,6 +49,7 @@ class OverlayStyle:
     grid_rgba: RGBA = (0.45, 0.47, 0.52, 1.0)
     grid_step: float = 0.5
     max_trail_segments: int = 120
+    line_tolerance: float = 0.0
 
 
 @dataclass
@@ -189,43 +196,102 @@ def _workspace_lines(workspace: Sequence[float], step: float) -> list[np.ndarray
     return lines
 
 
-def overlay_geoms(overlay: Overlay, *, lines: bool = True) -> GeomBatch:
-    """``overlay``'s user geoms, in drawing order.
+def simplify_within(points: np.ndarray, tol: float) -> np.ndarray:
+    """Ramer-Douglas-Peucker: the points ``(K, 3)`` of ``points`` ``(N, 3)`` (m) to draw
+    so that every left-out point lies within ``tol`` (m) of the drawn polyline; the
+    first and last are kept, and ``tol <= 0`` keeps all.
 
-    ``lines``: draw the path and trail as pixel-wide GL lines (fast) instead of
-    capsules (high quality).
+    Every span between kept points is split at its farthest point at once, one
+    numpy pass per level (RDP's splits are independent, so the result is the
+    recursive one): ~10 passes for a trail, not one per kept point.
     """
-    st = overlay.style
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    n = len(p)
+    if tol <= 0 or n < 3:
+        return p
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, -1]] = True
+    every = np.arange(n)
+    while True:
+        kept = np.flatnonzero(keep)
+        span = np.minimum(np.searchsorted(kept, every, side="right") - 1, len(kept) - 2)
+        a = p[kept[span]]
+        ab, rel = p[kept[span + 1]] - a, p - a
+        # distance to the segment (not its line): a curve may fold back past an end
+        t = np.clip((rel * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-18), 0.0, 1.0)
+        dist = np.linalg.norm(rel - t[:, None] * ab, axis=1)
+        dist[keep] = 0.0
+        farthest = np.maximum.reduceat(dist, kept[:-1])[span]
+        split = np.flatnonzero((dist > tol) & (dist == farthest))
+        if len(split) == 0:
+            return p[keep]
+        _, first = np.unique(span[split], return_index=True)  # one split a span (ties)
+        keep[split[first]] = True
+
+
+def _frozen(batch: GeomBatch) -> GeomBatch:
+    for array in batch.fields():
+        array.flags.writeable = False  # shared by every frame that draws it
+    return batch
+
+
+@functools.lru_cache(maxsize=32)
+def _fixed_geoms(path: bytes | None, start, goal, workspace, style: OverlayStyle,
+                 lines: bool) -> tuple[GeomBatch, GeomBatch]:  # fmt: skip
+    """The geoms drawn before the trail (grid, path, markers) and after it (start,
+    goal): the same every frame of a film, so built once (keyed by the bytes of the
+    ``(N, 3)`` float64 path and the other inputs as tuples)."""
+    st = style
     sphere, box = int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_BOX)
-    parts: list[GeomBatch] = []
-    if overlay.workspace is not None:
-        for poly in _workspace_lines(overlay.workspace, st.grid_step):
-            parts.append(connectors(poly, 1.0, st.grid_rgba, _LINE))
-    if overlay.path is not None and len(overlay.path):
-        path = np.asarray(overlay.path, dtype=np.float64)
+    before: list[GeomBatch] = []
+    if workspace is not None:
+        for poly in _workspace_lines(workspace, st.grid_step):
+            before.append(connectors(poly, 1.0, st.grid_rgba, _LINE))
+    if path is not None:
+        waypoints = np.frombuffer(path, dtype=np.float64).reshape(-1, 3)
         # one connector per straight run: a lattice path's collinear steps look the
         # same and every connector costs GL time (the markers still show each waypoint)
-        corners = simplify_polyline(path)
+        corners = simplify_within(simplify_polyline(waypoints), st.line_tolerance)
         if lines:
-            parts.append(connectors(corners, st.path_line_px, st.path_rgba, _LINE))
+            before.append(connectors(corners, st.path_line_px, st.path_rgba, _LINE))
         else:
-            parts.append(connectors(corners, st.path_radius, st.path_rgba, _CAPSULE))
+            before.append(connectors(corners, st.path_radius, st.path_rgba, _CAPSULE))
         # fast: cubes (12 triangles) instead of spheres (~250) mark the waypoints
         half = st.waypoint_radius * (0.8 if lines else 1.0)
-        parts.append(markers(box if lines else sphere, half, path[1:-1], st.waypoint_rgba))
-    if overlay.trail is not None and len(overlay.trail) > 1:
-        trail = np.asarray(overlay.trail, dtype=np.float64)
-        if len(trail) > st.max_trail_segments + 1:
-            keep = np.linspace(0, len(trail) - 1, st.max_trail_segments + 1).round().astype(int)
-            trail = trail[keep]
-        if lines:
-            parts.append(connectors(trail, st.trail_line_px, st.trail_rgba, _LINE))
-        else:
-            parts.append(connectors(trail, st.trail_radius, st.trail_rgba, _CAPSULE))
-    for point, rgba in ((overlay.start, st.start_rgba), (overlay.goal, st.goal_rgba)):
-        if point is not None:
-            parts.append(markers(sphere, st.endpoint_radius, np.asarray(point, float), rgba))
-    return GeomBatch.concat(parts)
+        before.append(markers(box if lines else sphere, half, waypoints[1:-1], st.waypoint_rgba))
+    after = [markers(sphere, st.endpoint_radius, np.array(point), rgba)
+             for point, rgba in ((start, st.start_rgba), (goal, st.goal_rgba)) if point is not None]  # fmt: skip
+    return _frozen(GeomBatch.concat(before)), _frozen(GeomBatch.concat(after))
+
+
+def _key(point: Sequence[float] | None) -> tuple[float, ...] | None:
+    return None if point is None else tuple(float(v) for v in point)
+
+
+def overlay_geoms(overlay: Overlay, *, lines: bool = True) -> GeomBatch:
+    """``overlay``'s user geoms, in drawing order: grid, path, markers, trail, start, goal.
+
+    ``lines``: draw the path and trail as pixel-wide GL lines (fast) instead of
+    capsules (high quality). Only the trail is built anew for each frame.
+    """
+    st = overlay.style
+    path = None
+    if overlay.path is not None and len(overlay.path):
+        path = np.ascontiguousarray(overlay.path, dtype=np.float64).reshape(-1, 3).tobytes()
+    before, after = _fixed_geoms(path, _key(overlay.start), _key(overlay.goal),
+                                 _key(overlay.workspace), st, lines)  # fmt: skip
+    if overlay.trail is None or len(overlay.trail) < 2:
+        return GeomBatch.concat([before, after])
+    trail = np.asarray(overlay.trail, dtype=np.float64)
+    if len(trail) > st.max_trail_segments + 1:
+        keep = np.linspace(0, len(trail) - 1, st.max_trail_segments + 1).round().astype(int)
+        trail = trail[keep]
+    trail = simplify_within(trail, st.line_tolerance)
+    if lines:
+        drawn = connectors(trail, st.trail_line_px, st.trail_rgba, _LINE)
+    else:
+        drawn = connectors(trail, st.trail_radius, st.trail_rgba, _CAPSULE)
+    return GeomBatch.concat([before, drawn, after])
 
 
 def add_overlay(scene: mujoco.MjvScene, overlay: Overlay, *, lines: bool = True) -> None:

@@ -19,9 +19,12 @@ from sim.overlays import (
     GeomBatch,
     Overlay,
     OverlayStyle,
+    _fixed_geoms,
     _workspace_lines,
     add_overlay,
     connectors,
+    overlay_geoms,
+    simplify_within,
     z_to,
 )
 
@@ -150,3 +153,70 @@ def test_too_many_geoms_is_one_clear_error():
     with pytest.raises(RenderError, match="maxgeom 10"):
         connectors(np.cumsum(np.ones((20, 3)), axis=0), 3.0, (1, 1, 1, 1), _LINE).write(scene)
     assert scene.ngeom == 0  # nothing half-written
+
+
+def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance (m) of each of ``points`` to the nearest segment of ``line``."""
+    a, ab = line[:-1], np.diff(line, axis=0)
+    rel = points[:, None, :] - a[None]
+    t = np.clip((rel * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-18), 0, 1)
+    return np.linalg.norm(rel - t[..., None] * ab, axis=-1).min(axis=1)
+
+
+def _rdp_recursive(p: np.ndarray, tol: float) -> np.ndarray:
+    """Textbook Ramer-Douglas-Peucker, one span at a time."""
+    keep = np.zeros(len(p), bool)
+    keep[[0, -1]] = True
+    spans = [(0, len(p) - 1)]
+    while spans:
+        i, j = spans.pop()
+        if j - i < 2:
+            continue
+        ab, rel = p[j] - p[i], p[i + 1 : j] - p[i]
+        t = np.clip(rel @ ab / max(float(ab @ ab), 1e-18), 0, 1)
+        d = np.linalg.norm(rel - t[:, None] * ab, axis=1)
+        k = int(np.argmax(d))
+        if d[k] > tol:
+            keep[i + 1 + k] = True
+            spans += [(i, i + 1 + k), (i + 1 + k, j)]
+    return p[keep]
+
+
+def test_simplify_within_keeps_every_point_within_tolerance_and_is_rdp():
+    rng = np.random.default_rng(7)
+    for trial in range(60):
+        n = int(rng.integers(3, 150))
+        p = np.cumsum(rng.normal(size=(n, 3)) * rng.uniform(0.001, 0.05), axis=0)
+        if trial % 3 == 0:
+            p = np.round(p, 2)  # repeats and ties
+        tol = float(rng.uniform(0.0005, 0.02))
+        drawn = simplify_within(p, tol)
+        assert np.array_equal(drawn[[0, -1]], p[[0, -1]])
+        assert _distance_to_polyline(p, drawn).max() <= tol + 1e-12
+        assert np.array_equal(drawn, _rdp_recursive(p, tol))
+    arc = np.column_stack([np.cos(np.linspace(0, 3, 121)), np.sin(np.linspace(0, 3, 121)),
+                           np.zeros(121)])  # fmt: skip
+    assert 5 < len(simplify_within(arc, 1e-3)) < 60  # it does simplify a smooth curve
+    assert len(simplify_within(arc, 0.0)) == 121  # 0 keeps all
+
+
+def test_the_tolerance_check_catches_an_over_simplified_line():
+    """The sibling: a line through the ends alone misses a curve's middle by far more."""
+    arc = np.column_stack([np.cos(np.linspace(0, 3, 121)), np.sin(np.linspace(0, 3, 121)),
+                           np.zeros(121)])  # fmt: skip
+    assert _distance_to_polyline(arc, arc[[0, -1]]).max() > 0.5
+
+
+def test_the_fixed_geoms_are_cached_by_content_and_read_only():
+    path = np.array([[0, 0, 1.0], [1, 0, 1], [1, 1, 1], [1, 1, 2]])
+    st = OverlayStyle()
+    first = overlay_geoms(Overlay(path=path, goal=(1, 1, 2), style=st))
+    again = overlay_geoms(Overlay(path=path.copy(), goal=(1, 1, 2), style=st))
+    assert all(np.array_equal(a, b) for a, b in zip(first.fields(), again.fields(), strict=True))
+    moved = path.copy()
+    moved[2, 0] += 0.5  # same shape, one waypoint moved: new geoms, not a stale cache
+    other = overlay_geoms(Overlay(path=moved, goal=(1, 1, 2), style=st))
+    assert not np.allclose(other.pos, first.pos)
+    before, _ = _fixed_geoms(path.tobytes(), None, (1.0, 1.0, 2.0), None, st, True)
+    with pytest.raises(ValueError):
+        before.pos[0] = 9.0  # shared by every frame: must not be written to
