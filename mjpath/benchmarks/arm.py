@@ -103,6 +103,7 @@ def run(frames: int = 120) -> dict:
         def arm_frame(k: int) -> None:
             data.qpos[qadr] = report.qpos[k * len(report.qpos) // (frames + 1)]
             mujoco.mj_kinematics(arm.model, data)
+            mujoco.mj_camlight(arm.model, data)  # the light follows its body, as in the film
             arm_rd.frame(data, arm_cam, arm_ov, f"bench | t = {k / 30:5.2f} s")
 
         def uav_frame(k: int) -> None:
