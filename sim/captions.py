@@ -1,7 +1,11 @@
 """Captions of off-screen frames: a line of text on a dark band, drawn with Pillow.
 
 Drawn into the RGB pixels after the GL frame is read back, so it costs no GL
-time and looks the same on every backend.
+time and looks the same on every backend. Each character is rendered by Pillow
+once and kept (:func:`_glyph`); a caption is then those glyphs placed at
+Pillow's own advances and blended as Pillow blends text -- the same pixels as
+``ImageDraw.text`` (``tests/test_captions.py``) for half its time, which every
+film frame pays (its caption changes with the clock).
 """
 
 from __future__ import annotations
@@ -9,11 +13,13 @@ from __future__ import annotations
 import numpy as np
 
 _FONTS: dict[int, object] = {}
+_GLYPHS: dict[tuple[int, str], tuple[np.ndarray, int, int, float]] = {}
+_BAND = (20, 20, 24)
+_INK = np.array([245, 245, 245])
 
 
-def draw_caption(frame: np.ndarray, text: str, size: int = 16) -> None:
-    """Write ``text`` on a dark band at the top-left of ``frame`` (in place)."""
-    from PIL import Image, ImageDraw, ImageFont
+def _font(size: int):
+    from PIL import ImageFont
 
     font = _FONTS.get(size)
     if font is None:
@@ -22,10 +28,65 @@ def draw_caption(frame: np.ndarray, text: str, size: int = 16) -> None:
         except TypeError:  # Pillow < 10.1: fixed bitmap font
             font = ImageFont.load_default()
         _FONTS[size] = font
+    return font
+
+
+def _glyph(size: int, ch: str) -> tuple[np.ndarray, int, int, float]:
+    """``(mask (h, w) uint8, left, top, advance)`` of one character, rendered once."""
+    glyph = _GLYPHS.get((size, ch))
+    if glyph is None:
+        from PIL import Image, ImageDraw
+
+        font = _font(size)
+        left, top, right, bottom = font.getbbox(ch)
+        image = Image.new("L", (max(right - left, 1), max(bottom - top, 1)))
+        ImageDraw.Draw(image).text((-left, -top), ch, fill=255, font=font)
+        glyph = _GLYPHS[(size, ch)] = (np.asarray(image), left, top, float(font.getlength(ch)))
+    return glyph
+
+
+def draw_caption_pillow(frame: np.ndarray, text: str, size: int = 16) -> None:
+    """:func:`draw_caption` through ``ImageDraw`` (the reference, and for odd text)."""
+    from PIL import Image, ImageDraw
+
+    font = _font(size)
     band_h = min(frame.shape[0], size + 10)
     band = Image.fromarray(frame[:band_h])
     draw = ImageDraw.Draw(band)
     width = min(frame.shape[1], int(draw.textlength(text, font=font)) + 14)
-    draw.rectangle((0, 0, width, band_h), fill=(20, 20, 24))
-    draw.text((7, 4), text, fill=(245, 245, 245), font=font)
+    draw.rectangle((0, 0, width, band_h), fill=_BAND)
+    draw.text((7, 4), text, fill=tuple(int(v) for v in _INK), font=font)
     frame[:band_h] = np.asarray(band)
+
+
+def draw_caption(frame: np.ndarray, text: str, size: int = 16) -> None:
+    """Write ``text`` on a dark band at the top-left of ``frame`` (in place)."""
+    from PIL import ImageFont
+
+    font = _font(size)
+    # per-glyph placement is Pillow's basic layout without kerning (this font has none)
+    basic = getattr(font, "layout_engine", None) == ImageFont.Layout.BASIC
+    if not basic or not text.isprintable() or frame.shape[1] < 2:
+        draw_caption_pillow(frame, text, size)
+        return
+    band_h = min(frame.shape[0], size + 10)
+    pen, placed = 0.0, []
+    for ch in text:
+        mask, left, top, advance = _glyph(size, ch)
+        placed.append((mask, 7 + int(pen) + left, 4 + top))
+        pen += advance
+    width = min(frame.shape[1], int(pen) + 14)
+    band = frame[:band_h, : width + 1]  # Pillow's rectangle includes its right edge
+    band[:] = _BAND
+    alpha = np.zeros(band.shape[:2], dtype=np.uint8)
+    for mask, x, y in placed:
+        x0, y0 = max(x, 0), max(y, 0)
+        sub = alpha[y0 : y + mask.shape[0], x0 : x + mask.shape[1]]
+        np.maximum(
+            sub, mask[y0 - y : y0 - y + sub.shape[0], x0 - x : x0 - x + sub.shape[1]], out=sub
+        )
+    # Pillow's blend of ink through an 8-bit mask, in integers: the same rounding
+    a = alpha.astype(np.int32)[..., None]
+    under = band.astype(np.int32)
+    tmp = (_INK - under) * a + 128
+    band[:] = under + ((tmp + (tmp >> 8)) >> 8)
