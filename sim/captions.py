@@ -1,11 +1,12 @@
 """Captions of off-screen frames: a line of text on a dark band, drawn with Pillow.
 
 Drawn into the RGB pixels after the GL frame is read back, so it costs no GL
-time and looks the same on every backend. Each character is rendered by Pillow
-once and kept (:func:`_glyph`); a caption is then those glyphs placed at
-Pillow's own advances and blended as Pillow blends text -- the same pixels as
-``ImageDraw.text`` (``tests/test_captions.py``) for half its time, which every
-film frame pays (its caption changes with the clock).
+time and looks the same on every backend. Each character (and each word) is
+rendered by Pillow once and kept (:func:`_glyph`, :func:`_word`); a caption is
+then those masks placed at Pillow's own advances and blended as Pillow blends
+text, through a lookup table -- the same pixels as ``ImageDraw.text``
+(``tests/test_captions.py``) in ~0.2 ms instead of ~0.5 ms, which every film
+frame pays (its caption changes with the clock).
 """
 
 from __future__ import annotations
@@ -14,8 +15,20 @@ import numpy as np
 
 _FONTS: dict[int, object] = {}
 _GLYPHS: dict[tuple[int, str], tuple[np.ndarray, int, int, float]] = {}
+_WORDS: dict[tuple[int, str], tuple[np.ndarray, int, int, float]] = {}
 _BAND = (20, 20, 24)
 _INK = np.array([245, 245, 245])
+
+
+def _ink_over_band() -> np.ndarray:
+    """``(256, 3)`` uint8: the ink blended over the band through each mask value, with
+    Pillow's integer rounding (``BLEND`` in its ``Draw.c``)."""
+    a = np.arange(256)[:, None]
+    tmp = (_INK - np.array(_BAND)) * a + 128
+    return (np.array(_BAND) + ((tmp + (tmp >> 8)) >> 8)).astype(np.uint8)
+
+
+_INK_OVER_BAND = _ink_over_band()
 
 
 def _font(size: int):
@@ -45,6 +58,31 @@ def _glyph(size: int, ch: str) -> tuple[np.ndarray, int, int, float]:
     return glyph
 
 
+def _word(size: int, word: str) -> tuple[np.ndarray, int, int, float]:
+    """:func:`_glyph` for a run of characters: their glyphs merged as :func:`draw_caption`
+    merges them (the maximum of the masks), so a caption's words that repeat from
+    frame to frame ("contacts", "|") are placed once each, not glyph by glyph.
+    Exact only where the advances are whole pixels (:func:`draw_caption` checks)."""
+    run = _WORDS.get((size, word))
+    if run is None:
+        parts, pen = [], 0.0
+        for ch in word:
+            mask, left, top, advance = _glyph(size, ch)
+            parts.append((mask, int(pen) + left, top))
+            pen += advance
+        x0, y0 = min(x for _, x, _ in parts), min(y for _, _, y in parts)
+        w = max(x + m.shape[1] for m, x, _ in parts) - x0
+        h = max(y + m.shape[0] for m, _, y in parts) - y0
+        merged = np.zeros((h, w), dtype=np.uint8)
+        for mask, x, y in parts:
+            sub = merged[y - y0 : y - y0 + mask.shape[0], x - x0 : x - x0 + mask.shape[1]]
+            np.maximum(sub, mask, out=sub)
+        if len(_WORDS) > 4096:  # numbers change every frame: keep the cache bounded
+            _WORDS.clear()
+        run = _WORDS[(size, word)] = (merged, x0, y0, pen)
+    return run
+
+
 def draw_caption_pillow(frame: np.ndarray, text: str, size: int = 16) -> None:
     """:func:`draw_caption` through ``ImageDraw`` (the reference, and for odd text)."""
     from PIL import Image, ImageDraw
@@ -71,13 +109,22 @@ def draw_caption(frame: np.ndarray, text: str, size: int = 16) -> None:
         return
     band_h = min(frame.shape[0], size + 10)
     pen, placed = 0.0, []
-    for ch in text:
-        mask, left, top, advance = _glyph(size, ch)
-        placed.append((mask, 7 + int(pen) + left, 4 + top))
-        pen += advance
+    for k, word in enumerate(text.split(" ")):
+        if k:
+            pen += _glyph(size, " ")[3]
+        if not word:
+            continue
+        mask, left, top, advance = _word(size, word)
+        if pen.is_integer() and advance.is_integer():  # glyph offsets add up exactly
+            placed.append((mask, 7 + int(pen) + left, 4 + top))
+            pen += advance
+            continue
+        for ch in word:  # fractional advances: place each glyph where Pillow does
+            mask, left, top, advance = _glyph(size, ch)
+            placed.append((mask, 7 + int(pen) + left, 4 + top))
+            pen += advance
     width = min(frame.shape[1], int(pen) + 14)
     band = frame[:band_h, : width + 1]  # Pillow's rectangle includes its right edge
-    band[:] = _BAND
     alpha = np.zeros(band.shape[:2], dtype=np.uint8)
     for mask, x, y in placed:
         x0, y0 = max(x, 0), max(y, 0)
@@ -85,8 +132,5 @@ def draw_caption(frame: np.ndarray, text: str, size: int = 16) -> None:
         np.maximum(
             sub, mask[y0 - y : y0 - y + sub.shape[0], x0 - x : x0 - x + sub.shape[1]], out=sub
         )
-    # Pillow's blend of ink through an 8-bit mask, in integers: the same rounding
-    a = alpha.astype(np.int32)[..., None]
-    under = band.astype(np.int32)
-    tmp = (_INK - under) * a + 128
-    band[:] = under + ((tmp + (tmp >> 8)) >> 8)
+    # every glyph lies on the band, so the blend is of the ink over the band colour
+    band[:] = _INK_OVER_BAND[alpha]
