@@ -264,6 +264,16 @@ def _fixed_geoms(path: bytes | None, start, goal, workspace, style: OverlayStyle
     return _frozen(GeomBatch.concat(before)), _frozen(GeomBatch.concat(after))
 
 
+_CHUNK = 16  #: trail points simplified together (see overlay_geoms)
+
+
+@functools.lru_cache(maxsize=8)
+def _simplified_trail(points: bytes, tol: float) -> np.ndarray:
+    out = simplify_within(np.frombuffer(points, dtype=np.float64).reshape(-1, 3), tol)
+    out.flags.writeable = False
+    return out
+
+
 def _key(point: Sequence[float] | None) -> tuple[float, ...] | None:
     return None if point is None else tuple(float(v) for v in point)
 
@@ -286,7 +296,14 @@ def overlay_geoms(overlay: Overlay, *, lines: bool = True) -> GeomBatch:
     if len(trail) > st.max_trail_segments + 1:
         keep = np.linspace(0, len(trail) - 1, st.max_trail_segments + 1).round().astype(int)
         trail = trail[keep]
-    trail = simplify_within(trail, st.line_tolerance)
+    if st.line_tolerance > 0 and len(trail) > _CHUNK:
+        # a film's trail grows a point a frame: simplify it in whole chunks, cached,
+        # and draw the newest points (fewer than a chunk) as they are
+        m = len(trail) - (len(trail) - 1) % _CHUNK
+        head = _simplified_trail(trail[:m].tobytes(), st.line_tolerance)
+        trail = np.concatenate([head, trail[m:]])
+    else:
+        trail = simplify_within(trail, st.line_tolerance)
     if lines:
         drawn = connectors(trail, st.trail_line_px, st.trail_rgba, _LINE)
     else:

@@ -220,3 +220,20 @@ def test_the_fixed_geoms_are_cached_by_content_and_read_only():
     before, _ = _fixed_geoms(path.tobytes(), None, (1.0, 1.0, 2.0), None, st, True)
     with pytest.raises(ValueError):
         before.pos[0] = 9.0  # shared by every frame: must not be written to
+
+
+def test_a_growing_trail_is_drawn_whole_and_within_tolerance():
+    """A film's trail, frame by frame: the drawn line starts at the first point, ends at
+    the newest, is connected, and misses no flown point by more than the tolerance."""
+    st = OverlayStyle(line_tolerance=1e-3)
+    s = np.linspace(0, 2.5, 100)
+    flown = np.column_stack([0.4 * np.cos(s), 0.4 * np.sin(s), 0.3 + 0.05 * np.sin(3 * s)])
+    for n in range(2, 101):
+        batch = overlay_geoms(Overlay(trail=flown[:n], style=st))
+        starts = batch.pos
+        ends = starts + batch.mat.reshape(-1, 3, 3)[:, :, 2] * batch.size[:, 2:3]
+        assert np.allclose(starts[0], flown[0]) and np.allclose(ends[-1], flown[n - 1])
+        assert np.allclose(starts[1:], ends[:-1])  # connected
+        line = np.vstack([starts, ends[-1:]])
+        assert _distance_to_polyline(flown[:n], line).max() <= 1e-3 + 1e-9
+    assert len(batch) < 40  # 99 steps of a smooth curve drawn with far fewer lines
