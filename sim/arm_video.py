@@ -34,6 +34,13 @@ ARM_STYLE = OverlayStyle(
     trail_radius=0.004,
     trail_line_px=3.0,
     endpoint_radius=0.025,
+    # a pixel is 2.6 mm at the three-quarter camera's 1.5 m and 1 mm at the chase
+    # camera's 0.6 m (45 degrees over 480 rows). The smooth end-effector curves then
+    # need a third of their line geoms, each of which costs GL time; the path is
+    # simplified more than the trail so that, where the arm tracks it, the trail
+    # stays in front as before (see OverlayStyle)
+    path_tolerance=0.002,
+    trail_tolerance=0.0005,
 )
 _DEFAULT = RenderConfig()  # frozen: one shared default is safe
 MAX_PATH_POINTS = 60  #: the planned ee curve is drawn through at most this many points
@@ -75,25 +82,25 @@ def arm_replay_frames(
     style = cfg.style if cfg.style != OverlayStyle() else ARM_STYLE
     sim_end = float(report.t[-1])
     n_frames = math.floor((sim_end / cfg.speed + cfg.tail_s) * cfg.fps) + 1
-    trail: list[np.ndarray] = []
+    times = np.minimum(np.arange(n_frames) * cfg.speed / cfg.fps, sim_end)
+    steps = np.clip(np.searchsorted(report.t, times, side="right") - 1, 0, len(report.t) - 1)
+    hit_times = np.sort([c.t for c in report.contacts])
     try:
-        for k in range(n_frames):
-            t = min(k * cfg.speed / cfg.fps, sim_end)
-            i = max(min(int(np.searchsorted(report.t, t, side="right")) - 1, len(report.t) - 1), 0)
+        for k, (t, i) in enumerate(zip(times.tolist(), steps.tolist(), strict=True)):
             data.qpos[qadr] = report.qpos[i]
             mujoco.mj_kinematics(model, data)
             mujoco.mj_camlight(model, data)
-            trail.append(report.ee[i])
             if cfg.camera is CameraMode.CHASE:
                 j = max(i - 25, 0)  # ee velocity over the last 50 ms steers the chase
                 dt = max(float(report.t[i] - report.t[j]), 1e-9)
                 camera = chase.follow(report.ee[i], (report.ee[i] - report.ee[j]) / dt)
             else:
                 camera = fixed
-            overlay = Overlay(planned, np.array(trail), report.ee[0], scene.target, None, style)
+            trail = report.ee[steps[: k + 1]]  # the end-effector where each frame so far saw it
+            overlay = Overlay(planned, trail, report.ee[0], scene.target, None, style)
             caption = None
             if cfg.caption:
-                hits = sum(1 for c in report.contacts if c.t <= t)
+                hits = int(np.searchsorted(hit_times, t, side="right"))
                 dist = float(np.linalg.norm(report.ee[i] - np.asarray(scene.target)))
                 name = f"{label} | " if label else ""
                 caption = f"{name}t = {t:5.2f} s | to target {100 * dist:4.1f} cm | contacts {hits}"

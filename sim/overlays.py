@@ -29,10 +29,13 @@ class OverlayStyle:
     width is in pixels (``*_line_px``): a capsule costs ~1000 triangles, which on
     software GL made a 200-segment trail cost 30 ms a frame.
 
-    ``line_tolerance`` (m): the path and trail lines may leave out points that lie
-    within this of the drawn line (each line geom costs GL time, ~17 us on
-    llvmpipe); 0 keeps every point but the collinear ones of the path. The
-    waypoint markers are drawn at every point either way.
+    ``path_tolerance``, ``trail_tolerance`` (m): the path and trail lines may leave
+    out points that lie within this of the drawn line (each line geom costs GL
+    time, ~6 us on llvmpipe); 0 keeps every point but the collinear ones of the
+    path. The waypoint markers are drawn at every point either way. Where the
+    trail follows the path the two lines fight for the same pixels; a chord cuts
+    inside a curve by up to its tolerance, so the line simplified more sinks
+    behind the other.
     """
 
     path_rgba: RGBA = (1.0, 0.82, 0.0, 1.0)
@@ -49,7 +52,8 @@ class OverlayStyle:
     grid_rgba: RGBA = (0.45, 0.47, 0.52, 1.0)
     grid_step: float = 0.5
     max_trail_segments: int = 120
-    line_tolerance: float = 0.0
+    path_tolerance: float = 0.0
+    trail_tolerance: float = 0.0
 
 
 @dataclass
@@ -251,7 +255,7 @@ def _fixed_geoms(path: bytes | None, start, goal, workspace, style: OverlayStyle
         waypoints = np.frombuffer(path, dtype=np.float64).reshape(-1, 3)
         # one connector per straight run: a lattice path's collinear steps look the
         # same and every connector costs GL time (the markers still show each waypoint)
-        corners = simplify_within(simplify_polyline(waypoints), st.line_tolerance)
+        corners = simplify_within(simplify_polyline(waypoints), st.path_tolerance)
         if lines:
             before.append(connectors(corners, st.path_line_px, st.path_rgba, _LINE))
         else:
@@ -296,14 +300,14 @@ def overlay_geoms(overlay: Overlay, *, lines: bool = True) -> GeomBatch:
     if len(trail) > st.max_trail_segments + 1:
         keep = np.linspace(0, len(trail) - 1, st.max_trail_segments + 1).round().astype(int)
         trail = trail[keep]
-    if st.line_tolerance > 0 and len(trail) > _CHUNK:
+    if st.trail_tolerance > 0 and len(trail) > _CHUNK:
         # a film's trail grows a point a frame: simplify it in whole chunks, cached,
         # and draw the newest points (fewer than a chunk) as they are
         m = len(trail) - (len(trail) - 1) % _CHUNK
-        head = _simplified_trail(trail[:m].tobytes(), st.line_tolerance)
+        head = _simplified_trail(trail[:m].tobytes(), st.trail_tolerance)
         trail = np.concatenate([head, trail[m:]])
     else:
-        trail = simplify_within(trail, st.line_tolerance)
+        trail = simplify_within(trail, st.trail_tolerance)
     if lines:
         drawn = connectors(trail, st.trail_line_px, st.trail_rgba, _LINE)
     else:

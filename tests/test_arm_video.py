@@ -65,6 +65,26 @@ def test_target_and_trail_colours_appear_where_they_project(executed):
     assert not _near_colour(last, np.array([5, H - 5]), _rgb(ARM_STYLE.goal_rgba))
 
 
+def test_planned_path_and_caption_show_in_the_first_frame(executed):
+    """The planned path's colour where its middle projects before the arm gets there
+    (the simplified line stays within a pixel of it), and the caption band; the
+    siblings: no path colour in a far corner, and no band with the caption off."""
+    scene, arm, report = executed
+    with FrameRenderer(arm.model, W, H, RenderConfig().quality, far=20.0) as renderer:
+        first = next(iter(arm_replay_frames(arm, scene, report, RenderConfig(width=W, height=H,
+                                            fps=10), renderer=renderer)))  # fmt: skip
+        mid = report.planned_ee[len(report.planned_ee) // 2]
+        (path_px,) = renderer.project(np.array([mid]))
+        bare = next(iter(arm_replay_frames(arm, scene, report, RenderConfig(width=W, height=H,
+                                           fps=10, caption=False), renderer=renderer)))  # fmt: skip
+    assert _near_colour(first, path_px, _rgb(ARM_STYLE.path_rgba), radius=2)
+    assert not _near_colour(first, np.array([W - 5, H - 5]), _rgb(ARM_STYLE.path_rgba))
+    band = first[:20, :60].astype(int)
+    assert (np.abs(band - (20, 20, 24)).max(axis=-1) < 8).mean() > 0.5  # the dark band
+    assert (band.min(axis=-1) > 200).sum() > 10  # and light text on it
+    assert (np.abs(bare[:20, :60].astype(int) - (20, 20, 24)).max(axis=-1) < 8).mean() < 0.1
+
+
 def test_two_episodes_in_a_row_both_render(executed, tmp_path):
     scene, arm, report = executed
     cfg = RenderConfig(width=W, height=H, fps=10)

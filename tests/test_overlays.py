@@ -225,7 +225,7 @@ def test_the_fixed_geoms_are_cached_by_content_and_read_only():
 def test_a_growing_trail_is_drawn_whole_and_within_tolerance():
     """A film's trail, frame by frame: the drawn line starts at the first point, ends at
     the newest, is connected, and misses no flown point by more than the tolerance."""
-    st = OverlayStyle(line_tolerance=1e-3)
+    st = OverlayStyle(trail_tolerance=1e-3)
     s = np.linspace(0, 2.5, 100)
     flown = np.column_stack([0.4 * np.cos(s), 0.4 * np.sin(s), 0.3 + 0.05 * np.sin(3 * s)])
     for n in range(2, 101):
