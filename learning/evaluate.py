@@ -365,5 +365,10 @@ def _arm_physics(env: gym.Env, task: ArmReachTask, results: list[TrialResult]) -
         pairs.append((scene, path))
     env.close()
     out = evaluate_arm_paths(pairs).to_dict()
-    out.pop("summaries", None)
+    flown = [s for s in out.pop("summaries", []) if s is not None]
+    clean = [s for s in flown if s["reached_goal"] and not s["collided"]]
+    out["vehicle"] = "arm servos"
+    out["mean_time_to_goal"] = (
+        float(np.mean([s["time_to_goal"] for s in clean])) if clean else math.nan
+    )
     return out

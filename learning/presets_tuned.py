@@ -158,7 +158,10 @@ TUNED: list[Preset] = [
             # best-c among 3 random boxes (issue 14): the eight refused-move flags
             # (observe_blocked, the arm's bump sensor, as D3/D4's), and the geodesic
             # potential on the bounded box lattice (learning.shaping); a box layout
-            # serves 10 episodes, so that lattice is built once per 10 goals
+            # serves 10 episodes, so that lattice is built once per 10 goals. Seed 0,
+            # 1 x 1000 greedy goals at 400k steps: 88.0 % found without the margin loss
+            # (every failure a 2-cycle), 95.6 % with it (expert labels from the same
+            # potential), 94.0 % with it and 2 updates a step; hence twice the budget
             env_kwargs={
                 "delta": 0.05,
                 "observe_joints": True,
@@ -167,7 +170,8 @@ TUNED: list[Preset] = [
                 "reward_mode": "progress",
                 "layout_episodes": 10,
             },
-            total_steps=400_000,
+            total_steps=800_000,
+            expert_margin_weight=1.0,
             **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
         ),
         "ours",

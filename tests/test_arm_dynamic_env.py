@@ -102,3 +102,14 @@ def test_optimal_steps_among_boxes_is_the_lattice_policy_length():
         if term or trunc:
             break
     assert info["is_success"] and info["collisions"] == 0 and steps == optimal
+
+
+def test_evaluate_mode_dynamic_on_the_arm_prints_its_physics_line(capsys):
+    """The CLI end to end (its physics line once read a UAV-only key and crashed)."""
+    from mjpath.cli import main as mjpath
+
+    code = mjpath(["evaluate", "--env", "mjpath/ArmReach-v0", "--planner", "optimal",
+                   "--trials", "2", "--repeats", "1", "--mode", "dynamic"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "physics (arm servos): found 100.0%, collisions 0.0%, time to goal" in out
