@@ -197,8 +197,9 @@ def demo(out: Path, seed: int) -> int:
     (out / "arm_table.md").write_text(table + "\n")
     print(table)
     print(
-        "   a learned arm policy is filmed with: mjpath render --checkpoint "
-        "runs/<arm run>/checkpoint.safetensors --episodes 3 --out arm_dqn.mp4"
+        "   a learned arm among boxes (~20 min on one core, beyond this demo's budget): "
+        "mjpath train --preset best-c-boxes --seed 1, then mjpath render --checkpoint "
+        "runs/<that run>/checkpoint.safetensors --episodes 3 --out arm_dqn.mp4"
     )
     if not runs:
         return 1
