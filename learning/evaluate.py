@@ -335,13 +335,7 @@ def _physics(
         pairs.append((task.scene, path))
     env.close()
     report = evaluate_paths(pairs) if vehicle == "point" else evaluate_paths(pairs, vehicle=vehicle)
-    out = report.to_dict()
-    flown = [s for s in out.pop("summaries", []) if s is not None]
-    clean = [s for s in flown if s["reached_goal"] and not s["collided"]]
-    out["vehicle"] = vehicle
-    out["mean_time_to_goal"] = (
-        float(np.mean([s["time_to_goal"] for s in clean])) if clean else math.nan
-    )
+    out, flown = _flown_figures(report.to_dict(), vehicle)
     if flown and "max_tilt_deg" in flown[0]:
         tilt = [s["max_tilt_deg"] for s in flown]
         out["mean_max_tilt_deg"] = float(np.mean(tilt))
@@ -364,11 +358,16 @@ def _arm_physics(env: gym.Env, task: ArmReachTask, results: list[TrialResult]) -
         path = np.asarray(t.waypoints, np.float64) if t.found and len(t.waypoints) > 1 else None
         pairs.append((scene, path))
     env.close()
-    out = evaluate_arm_paths(pairs).to_dict()
+    return _flown_figures(evaluate_arm_paths(pairs).to_dict(), "arm servos")[0]
+
+
+def _flown_figures(out: dict[str, Any], vehicle: str) -> tuple[dict[str, Any], list[dict]]:
+    """A physics report's dict without its per-flight summaries, plus the vehicle and the mean
+    time to goal of the clean flights; and the summaries of the flights flown."""
     flown = [s for s in out.pop("summaries", []) if s is not None]
     clean = [s for s in flown if s["reached_goal"] and not s["collided"]]
-    out["vehicle"] = "arm servos"
+    out["vehicle"] = vehicle
     out["mean_time_to_goal"] = (
         float(np.mean([s["time_to_goal"] for s in clean])) if clean else math.nan
     )
-    return out
+    return out, flown

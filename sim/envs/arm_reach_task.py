@@ -202,11 +202,14 @@ class ArmReachTask:
         """``(8,)`` 1.0 for each action whose move the kinematic step rule would refuse now
         (out of the limits or into contact at ``q + delta * move``), else 0.0."""
         out = np.zeros(len(ARM_MOVES))
-        low, high = self.limits[:, 0], self.limits[:, 1]
         for a, move in enumerate(ARM_MOVES):
             q = self.q + self.config.delta * move
-            out[a] = bool(np.any(q < low) or np.any(q > high)) or self.arm.collides_arm(q)
+            out[a] = self._out_of_limits(q) or self.arm.collides_arm(q)
         return out
+
+    def _out_of_limits(self, q: np.ndarray) -> bool:
+        """Whether joint angles ``q`` (rad) leave the joint limits (the step rule's test)."""
+        return bool(np.any(q < self.limits[:, 0]) or np.any(q > self.limits[:, 1]))
 
     # -- episode ------------------------------------------------------------------
     def _draw_boxes(self, rng: np.random.Generator) -> None:
@@ -275,7 +278,7 @@ class ArmReachTask:
             raise ValueError(f"action: expected 0..7, got {action!r}")
         cfg = self.config
         q = self.q + cfg.delta * ARM_MOVES[action]
-        out_of_limits = bool(np.any(q < self.limits[:, 0]) or np.any(q > self.limits[:, 1]))
+        out_of_limits = self._out_of_limits(q)
         if self.stepper is not None:  # dynamic: q is the command, ee where the physics is
             collision = not out_of_limits and self.stepper.move(q)
             if collision:
