@@ -26,8 +26,10 @@ answered per point and per edge by :mod:`sim.arm_sweep`: a point is free when it
 MuJoCo clearance to the boxes is positive, and an edge (a move) is legal only when
 its whole swept motion is certified free (clearance certificate with a displacement
 bound, never sampled). :attr:`ArmLattice.legal` holds the legal moves and the search
-follows it. Building it costs ~1-3 s at delta 0.05 with three boxes (most points
-are settled by a NumPy lower bound; MuJoCo answers the ones near a box).
+follows it. Building it costs seconds at delta 0.05 with three boxes (4.5-7.6 s on
+2026-12-15, ~750k MuJoCo clearance queries; most points are settled by a NumPy lower
+bound, MuJoCo answers the ones near a box). :func:`bounded_box_lattice` is the
+bounds-only stand-in (~0.3 s) where no certificate is needed.
 """
 
 from __future__ import annotations

@@ -115,7 +115,7 @@ class ArmReachEnv(gym.Env):
     not guaranteed. :meth:`optimal_steps` is the fewest moves from the start to within
     sigma of the goal (breadth-first search on the joint lattice, on demand; among boxes
     on the box-aware lattice whose moves are certified free over their whole swept
-    motion, built once per episode in seconds, :mod:`sim.arm_lattice`). The kinematic
+    motion, built once per box layout in seconds, :mod:`sim.arm_lattice`). The kinematic
     step rule checks the new configuration only, as before; ``mode="dynamic"`` and
     ``mjpath evaluate --mode dynamic`` see what happens between configurations.
 

@@ -311,7 +311,7 @@ class ArmReachTask:
     def lattice(self):
         """The episode's joint lattice (:class:`sim.arm_lattice.ArmLattice`, origin home):
         the shared obstacle-free one, or among boxes a box-aware one (swept moves certified
-        free; built on first use each episode, ~1-3 s at delta 0.05 on an idle machine)."""
+        free; built on first use per box layout, 4.5-7.6 s at delta 0.05 here with 3 boxes)."""
         if not self.config.n_boxes:
             return lattice_for(self.arm, self.config.delta)
         if self._lattice is None:
