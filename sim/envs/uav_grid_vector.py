@@ -37,7 +37,7 @@ Autoreset (gymnasium 1.x, https://farama.org/Vector-Autoreset-Mode;
 
 ``info`` follows gymnasium's vector convention: a dict of ``(N,)`` arrays with a
 bool mask ``_key`` of the envs that reported ``key``; ``optimal_steps`` and
-``optimal_length`` only where an episode ended.
+``optimal_length`` only where an episode ended (built by :mod:`sim.envs.uav_grid_vector_info`).
 
 Per-env task state for training-side code (read-only; e.g. a geodesic shaper as in
 :mod:`learning.shaping`): ``edge_tables`` ``(N, nx, ny, nz, 3)`` (``task.plus``),
@@ -65,6 +65,7 @@ from sim.envs import uav_grid_batch as kernel
 from sim.envs.uav_grid import UavGridEnv
 from sim.envs.uav_grid_config import ObsMode, StepMode, UavGridConfig
 from sim.envs.uav_grid_task import blocked_table, keeps_layout
+from sim.envs.uav_grid_vector_info import add_optimal, merge_reset_info, step_info
 from sim.layouts import Layout, draw_endpoints, random_layout
 from sim.planning import forward_edges, lattice_steps
 
@@ -286,7 +287,7 @@ class UavGridVectorEnv(VectorEnv):
         self._ready = all(rng is not None for rng in self._rngs)
         self._n_pending = int(self._state[:, kernel.S_PENDING].sum())
         info: dict[str, Any] = {}
-        self._merge_reset_info(info, mask)
+        merge_reset_info(info, mask, self._distance)
         return self._obs.copy(), info
 
     def step(
@@ -321,20 +322,20 @@ class UavGridVectorEnv(VectorEnv):
         reward = out_f[kernel.O_REWARD]
         ended = (terminated | truncated) if n_ended else None
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
-            info = self._info(out_f, out_b, collisions, None if ended is None else ~ended)
+            info = step_info(out_f, out_b, collisions, None if ended is None else ~ended)
             if ended is not None:
                 final_obs = np.full(n, None, dtype=object)
                 for e in np.flatnonzero(ended):
                     final_obs[e] = self._obs[e].copy()
-                final_info = self._info(out_f, out_b, collisions, ended)
-                self._add_optimal(final_info, ended)
+                final_info = step_info(out_f, out_b, collisions, ended)
+                add_optimal(final_info, ended, self._optimal_steps, self.config.delta)
                 info.update(final_obs=final_obs, _final_obs=ended.copy())
                 info.update(final_info=final_info, _final_info=ended.copy())
             resetting = ended
         else:
-            info = self._info(out_f, out_b, collisions, None if pending is None else ~pending)
+            info = step_info(out_f, out_b, collisions, None if pending is None else ~pending)
             if ended is not None:
-                self._add_optimal(info, ended)
+                add_optimal(info, ended, self._optimal_steps, self.config.delta)
             resetting = pending
         self._ended_at = resetting if self.autoreset_mode is AutoresetMode.SAME_STEP else None
         if resetting is not None:
@@ -343,72 +344,13 @@ class UavGridVectorEnv(VectorEnv):
                     resetting, kernel.S_INDEX : kernel.S_INDEX + 3
                 ]
             self._reset_envs(resetting)
-            self._merge_reset_info(info, resetting)
+            merge_reset_info(info, resetting, self._distance)
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
             self._n_pending = 0
         return self._obs.copy(), reward, terminated, truncated, info
 
-    def _info(
-        self,
-        out_f: np.ndarray,
-        out_b: np.ndarray,
-        collisions: np.ndarray,
-        stepped: np.ndarray | None,
-    ) -> dict[str, Any]:
-        """The step ``info`` of the envs in the bool mask ``stepped`` (None: all), zero
-        elsewhere; empty when no env stepped."""
-        if stepped is None:  # the common case: every env stepped
-            masks = np.ones((len(_INFO_KEYS), self.num_envs), bool)
-        elif not stepped.any():
-            return {}
-        else:
-            masks = np.repeat(stepped[None], len(_INFO_KEYS), axis=0)
-            out_f, out_b = np.where(stepped, out_f, 0.0), np.where(stepped, out_b, False)
-            collisions = np.where(stepped, collisions, 0)
-        # rows of fresh arrays: each key gets its own (N,) array, as SyncVectorEnv's info
-        values = [*out_f[: kernel.O_REWARD], *out_b[kernel.B_COLLISION :], collisions]
-        info = dict(zip(_INFO_KEYS, values, strict=True))
-        info.update(zip(_INFO_MASKS, masks, strict=True))
-        return info
-
-    def _add_optimal(self, info: dict[str, Any], ended: np.ndarray) -> None:
-        """``optimal_steps`` / ``optimal_length`` of the envs whose episode ended."""
-        if not ended.any():
-            return
-        optimal = np.zeros(self.num_envs, np.int64)
-        for e in np.flatnonzero(ended):
-            optimal[e] = self._optimal_steps(int(e))
-        info["optimal_steps"], info["_optimal_steps"] = optimal, ended.copy()
-        info["optimal_length"] = np.where(ended, optimal * self.config.delta, 0.0)
-        info["_optimal_length"] = ended.copy()
-
-    def _merge_reset_info(self, info: dict[str, Any], envs: np.ndarray) -> None:
-        """Put the reset ``info`` of the bool mask ``envs`` into ``info`` (their step keys
-        stay absent, as when SyncVectorEnv merges a sub-env's reset info)."""
-        n = self.num_envs
-        distance = info.setdefault("distance", np.zeros(n))
-        collisions = info.setdefault("collisions", np.zeros(n, np.int64))
-        distance[envs] = self._distance[envs]
-        collisions[envs] = 0
-        info["_distance"] = info.get("_distance", np.zeros(n, bool)) | envs
-        info["_collisions"] = info.get("_collisions", np.zeros(n, bool)) | envs
-
     def close_extras(self, **kwargs: Any) -> None:
         self._single.close()
-
-
-#: info keys of step_batch's output rows: float rows O_DISTANCE..O_TERMS + 4, bool rows
-#: B_COLLISION..B_SUCCESS, then the collision count
-_INFO_KEYS = (
-    "distance",
-    "path_length",
-    *kernel.TERMS,
-    "collision",
-    "out_of_bounds",
-    "is_success",
-    "collisions",
-)
-_INFO_MASKS = tuple(f"_{key}" for key in _INFO_KEYS)
 
 
 # gymnasium's habit: help(env) shows the spec
