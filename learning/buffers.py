@@ -25,24 +25,16 @@ Transitions = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 class ReplaySamples(NamedTuple):
-    """A training batch of ``B`` transitions (torch tensors)."""
+    """A training batch of ``B`` transitions (torch tensors), with their expert labels
+    when the buffer keeps them (``expert_actions``)."""
 
     obs: torch.Tensor  #: (B, obs_dim) float32
     actions: torch.Tensor  #: (B,) int64
     rewards: torch.Tensor  #: (B,) float32, the (n-step) discounted reward sum
     next_obs: torch.Tensor  #: (B, obs_dim) float32
     discounts: torch.Tensor  #: (B,) float32, gamma**k * (1 - terminated)
-
-
-class LabelledSamples(NamedTuple):
-    """A training batch whose transitions carry expert labels (a buffer with ``expert_actions``)."""
-
-    obs: torch.Tensor  #: (B, obs_dim) float32
-    actions: torch.Tensor  #: (B,) int64
-    rewards: torch.Tensor  #: (B,) float32, the (n-step) discounted reward sum
-    next_obs: torch.Tensor  #: (B, obs_dim) float32
-    discounts: torch.Tensor  #: (B,) float32, gamma**k * (1 - terminated)
-    expert: torch.Tensor  #: (B, n_actions) bool: the expert's actions in ``obs``
+    #: (B, n_actions) bool: the expert's actions in ``obs``; None without labels
+    expert: torch.Tensor | None = None
 
 
 class ReplayBuffer:
@@ -98,18 +90,17 @@ class ReplayBuffer:
         self.full = self.full or self.pos + n >= self.capacity
         self.pos = (self.pos + n) % self.capacity
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> ReplaySamples | LabelledSamples:
+    def sample(self, batch_size: int, rng: np.random.Generator) -> ReplaySamples:
         """``batch_size`` transitions drawn uniformly with replacement by ``rng`` (with their
-        expert labels, :class:`LabelledSamples`, when the buffer keeps them)."""
+        expert labels, ``ReplaySamples.expert``, when the buffer keeps them)."""
         if len(self) == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         idx = rng.integers(0, len(self), size=batch_size)
         arrays = (self.obs, self.actions, self.rewards, self.next_obs, self.discounts)
-        kind = ReplaySamples
         if self.expert is not None:
-            arrays, kind = (*arrays, self.expert), LabelledSamples
+            arrays = (*arrays, self.expert)
         # np.take: the same rows as fancy indexing, about twice as fast on 2-D arrays
-        return kind(*(torch.from_numpy(np.take(a, idx, axis=0)) for a in arrays))
+        return ReplaySamples(*(torch.from_numpy(np.take(a, idx, axis=0)) for a in arrays))
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to restore the buffer exactly (only the filled part)."""

@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from learning.buffers import LabelledSamples, ReplaySamples
+from learning.buffers import ReplaySamples
 
 
 @dataclass(frozen=True)
@@ -125,15 +125,13 @@ class BatchAugmenter:
         """``obs, next_obs`` (B, obs_dim) and ``actions`` (B,) mapped row by row."""
         return self._map(self._draw(len(actions), rng), obs, actions, next_obs)
 
-    def batch(
-        self, batch: ReplaySamples | LabelledSamples, rng: np.random.Generator
-    ) -> ReplaySamples | LabelledSamples:
+    def batch(self, batch: ReplaySamples, rng: np.random.Generator) -> ReplaySamples:
         """A replay batch mapped row by row, its expert labels too when it has them
         (the same draws from ``rng`` as :meth:`__call__`)."""
         element = self._draw(len(batch.actions), rng)
         obs, actions, next_obs = self._map(element, batch.obs, batch.actions, batch.next_obs)
         batch = batch._replace(obs=obs, actions=actions, next_obs=next_obs)
-        if isinstance(batch, LabelledSamples):
+        if batch.expert is not None:
             batch = batch._replace(expert=batch.expert.gather(1, self.inverse_actions[element]))
         return batch
 

@@ -17,8 +17,9 @@ tensor calls, writing the gradients into tensors allocated once:
   (a fused Adam's kernel called directly).
 
 With ``expert_weight > 0`` and a batch that carries expert labels
-(:class:`learning.buffers.LabelledSamples`: ``batch.expert``, bool ``(B, n_actions)``), the loss adds ``expert_weight`` times the mean over the batch
-of the large-margin loss of DQfD (Hester et al. 2018, eq. 2) generalised to a *set* of
+(:class:`learning.buffers.ReplaySamples` with ``batch.expert``, bool ``(B, n_actions)``,
+not None), the loss adds ``expert_weight`` times the mean over the batch of the
+large-margin loss of DQfD (Hester et al. 2018, eq. 2) generalised to a *set* of
 expert actions ``E`` (several lattice moves are often equally short):
 ``J_E = max(0, max_{a not in E} Q(s, a) + margin - max_{a in E} Q(s, a))``. It is zero
 once the best expert action beats every other by the margin, and otherwise pushes the
@@ -45,7 +46,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from learning.buffers import LabelledSamples, ReplaySamples
+from learning.buffers import ReplaySamples
 from learning.networks import QNetwork
 
 
@@ -167,7 +168,7 @@ class TDStep:
         return self._forward(self.body, self.head, self.dueling, obs)
 
     @torch.no_grad()
-    def __call__(self, batch: ReplaySamples | LabelledSamples) -> float:
+    def __call__(self, batch: ReplaySamples) -> float:
         """One step on ``batch``; returns the loss before it (Huber, plus the weighted
         large-margin loss when ``expert_weight > 0`` and the batch has expert labels)."""
         next_q = self._forward(self.target_body, self.target_head, self.dueling, batch.next_obs)
@@ -184,7 +185,7 @@ class TDStep:
         loss = torch.nn.functional.smooth_l1_loss(error, torch.zeros_like(error))
         # d loss / d q: the clipped error on the taken action, spread over the batch mean
         dq = torch.zeros_like(q).scatter_(1, taken, error.clamp(-1.0, 1.0).unsqueeze(1))
-        if self.expert_weight > 0 and isinstance(batch, LabelledSamples):
+        if self.expert_weight > 0 and batch.expert is not None:
             loss = loss + self._add_margin(q, batch.expert, dq)
         dq.div_(len(error))
         grads = iter(self.grads)

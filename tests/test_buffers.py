@@ -29,7 +29,8 @@ def test_buffer_sample_is_seeded_and_consistent():
     _fill(buffer, 0, 40)
     a = buffer.sample(16, np.random.default_rng(1))
     b = buffer.sample(16, np.random.default_rng(1))
-    for x, y in zip(a, b, strict=True):
+    assert a.expert is None and b.expert is None  # a buffer without labels samples none
+    for x, y in zip(a[:5], b[:5], strict=True):
         assert (x == y).all()
     assert a.obs.shape == (16, 3) and a.actions.dtype.is_floating_point is False
     # rows stay aligned: action i was stored with obs i and reward i

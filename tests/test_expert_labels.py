@@ -10,7 +10,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from learning.buffers import LabelledSamples, NStepAccumulator, ReplayBuffer, ReplaySamples
+from learning.buffers import NStepAccumulator, ReplayBuffer, ReplaySamples
 from learning.collector import Collector, VectorCollector, make_env
 from learning.dqn import Learner, train
 from learning.dqn_config import validate_config
@@ -162,7 +162,7 @@ def test_the_step_with_the_margin_loss_matches_autograd(dueling):
     for _ in range(6):
         expert = torch.rand(33, 6, generator=g) < 0.3
         expert[0], expert[1] = False, True  # no label; every action an expert one
-        batch = LabelledSamples(torch.randn(33, 7, generator=g), torch.randint(6, (33,), generator=g),
+        batch = ReplaySamples(torch.randn(33, 7, generator=g), torch.randint(6, (33,), generator=g),
                               torch.randn(33, generator=g), torch.randn(33, 7, generator=g),
                               torch.full((33,), 0.9), expert)  # fmt: skip
         with torch.no_grad():
@@ -190,7 +190,7 @@ def test_a_weight_of_zero_or_a_batch_without_labels_is_the_plain_step():
     plain = ReplaySamples(torch.randn(9, 7, generator=g), torch.randint(6, (9,), generator=g),
                           torch.randn(9, generator=g), torch.randn(9, 7, generator=g),
                           torch.full((9,), 0.9))  # fmt: skip
-    labelled = LabelledSamples(*plain, torch.rand(9, 6, generator=g) < 0.3)
+    labelled = plain._replace(expert=torch.rand(9, 6, generator=g) < 0.3)
     losses = [
         step(batch) for step, batch in zip(steps, (plain, plain, labelled, labelled), strict=True)
     ]
@@ -231,7 +231,7 @@ def test_a_mirrored_batch_keeps_the_label_of_the_taken_action():
     aug = BatchAugmenter(uav_symmetries(env))
     g = torch.Generator().manual_seed(0)
     expert = torch.rand(256, 6, generator=g) < 0.4
-    batch = LabelledSamples(torch.randn(256, 18, generator=g), torch.arange(256) % 6,
+    batch = ReplaySamples(torch.randn(256, 18, generator=g), torch.arange(256) % 6,
                           torch.zeros(256), torch.randn(256, 18, generator=g), torch.ones(256),
                           expert)  # fmt: skip
     mapped = aug.batch(batch, np.random.default_rng(3))
@@ -278,7 +278,7 @@ def test_expert_labels_are_in_the_learners_batches_and_change_the_run():
     for _ in range(40):
         learner.store(collector.step(collector.act(learner.td_step, 1.0))[0])
     batch = learner.buffer.sample(256, np.random.default_rng(1))
-    assert isinstance(batch, LabelledSamples) and batch.expert.shape == (256, 6)
+    assert batch.expert is not None and batch.expert.shape == (256, 6)
     assert 0.5 < float(batch.expert.any(dim=1).float().mean()) <= 1.0
     plain = Learner(dataclasses.replace(D4, expert_margin_weight=0.0), collector.obs_dim, 6)
     assert plain.buffer.expert is None and plain.nstep.expert is None
