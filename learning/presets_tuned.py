@@ -177,6 +177,30 @@ TUNED: list[Preset] = [
         "ours",
     ),
     Preset(
+        "best-c-boxes-swept",
+        DQNConfig(
+            env_id="mjpath/ArmReachObstacles-v0",
+            # best-c-boxes with the swept step rule (issue 14): a move is refused unless its
+            # whole straight joint motion keeps 5 mm from every box (the bump sensor and
+            # the expert labels follow the same rule), so no accepted move grazes a box
+            # between configurations and the servos' tracking error has room; best-c-boxes
+            # lost ~3 points of found to such contacts in physics
+            env_kwargs={
+                "delta": 0.05,
+                "observe_joints": True,
+                "observe_offset": True,
+                "observe_blocked": True,
+                "reward_mode": "progress",
+                "layout_episodes": 10,
+                "swept_clearance": 0.005,
+            },
+            total_steps=800_000,
+            expert_margin_weight=1.0,
+            **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
+        ),
+        "ours",
+    ),
+    Preset(
         "best-d1",
         DQNConfig(
             env_id="mjpath/UavGrid-D1-v0",

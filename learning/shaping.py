@@ -156,7 +156,10 @@ class ArmGeodesicProgress:
         """``(8,)`` bool: the moves (:data:`sim.arm_lattice.MOVES`) from the arm's joint angles
         now to a lattice point one move closer to the goal set -- an optimal planner's
         choices on this potential's lattice, the labels of the large-margin loss
-        (:mod:`learning.expert_labels`). All False at the goal or where it is unreachable."""
+        (:mod:`learning.expert_labels`). All False at the goal or where it is unreachable.
+        With the env's ``swept_clearance`` rule, moves that rule refuses are dropped (the
+        lattice checks end configurations only; an expert move the env refuses would
+        teach the opposite of its reward)."""
         out = np.zeros(len(MOVES), bool)
         if self._field is None:
             return out
@@ -168,6 +171,9 @@ class ArmGeodesicProgress:
         inside = ((target >= 0) & (target < self._field.shape)).all(axis=1)
         t = np.clip(target, 0, np.array(self._field.shape) - 1)
         out[:] = inside & (self._field[t[:, 0], t[:, 1], t[:, 2]] == d - 1)
+        task = self._arm_env.task
+        if task.config.swept_clearance is not None and out.any():
+            out &= task.blocked() == 0
         return out
 
 

@@ -183,22 +183,25 @@ def motion_free(
     depth: int = DEPTH,
     *,
     pairs: list[tuple[int, int]] | None = None,
+    slack: float = 0.0,
 ) -> bool:
     """Certify the straight joint motion ``q0 -> q1`` free of the boxes (see the module doc).
 
     ``c0``, ``c1``: clearances (m, or lower bounds) at the ends; ``bound``: the
     displacement bound (m) of the whole motion; ``pairs``: the (arm, box) geom pairs
-    (:meth:`ArmWorld.clearance_boxes`).
+    (:meth:`ArmWorld.clearance_boxes`); ``slack``: the clearance (m) the whole motion
+    must keep (0: free of contact). At fraction ``s`` the clearance is at least
+    ``max(c0 - s D, c1 - (1 - s) D) >= (c0 + c1 - D) / 2``, hence the test ``c0 + c1 > D + 2 slack``.
     """
-    if c0 <= 0 or c1 <= 0:
+    if c0 <= slack or c1 <= slack:
         return False
-    if c0 + c1 > bound:
+    if c0 + c1 > bound + 2.0 * slack:
         return True
     if depth == 0:
         return False
     qm = 0.5 * (q0 + q1)
-    cm = arm.clearance_boxes(qm, bound, pairs)
+    cm = arm.clearance_boxes(qm, bound + 2.0 * slack, pairs)
     half = 0.5 * bound
-    return motion_free(arm, q0, qm, c0, cm, half, depth - 1, pairs=pairs) and motion_free(
-        arm, qm, q1, cm, c1, half, depth - 1, pairs=pairs
-    )
+    return motion_free(
+        arm, q0, qm, c0, cm, half, depth - 1, pairs=pairs, slack=slack
+    ) and motion_free(arm, qm, q1, cm, c1, half, depth - 1, pairs=pairs, slack=slack)

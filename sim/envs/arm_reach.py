@@ -56,7 +56,9 @@ class ArmReachEnv(gym.Env):
     arm geom in contact -- with an obstacle, the floor, or the forearm with the base
     column (``ArmWorld.collides_arm``; ``info["collision"]``, counted in
     ``info["collisions"]``) -- is refused: the arm stays. Contacts are checked at the
-    new configuration only (one step turns a joint by ``delta`` = 0.05 rad).
+    new configuration only (one step turns a joint by ``delta`` = 0.05 rad), unless
+    ``swept_clearance`` is set: then the whole straight motion must keep that clearance
+    from the boxes too.
 
     Observation Space
     -----------------
@@ -132,13 +134,18 @@ class ArmReachEnv(gym.Env):
     ``observe_offset`` (False), ``reward_mode`` (``"thesis"`` or ``"progress"``),
     ``observe_blocked`` (False), ``layout_episodes`` (1: among boxes, episodes one
     box layout serves, new goals in between; a seeded reset draws new boxes),
-    ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
+    ``swept_clearance`` (None: contacts checked at the new configuration only; a
+    number s in m: a move is refused too unless its whole straight joint motion is
+    certified to stay s from every box, :func:`sim.arm_sweep.motion_free`; the bump
+    sensor follows the same rule), ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
     ``"dynamic"``: each increment executed by the position servos in MuJoCo dynamics
     for ``step_time`` s, any contact a collision), ``step_time``; the fields of
     :class:`sim.envs.arm_reach_task.ArmReachConfig`.
 
     Version History
     ---------------
+    * v0 (issue 14): ``swept_clearance`` (off by default): the step rule certifies the
+      swept motion, so no accepted move grazes a box between configurations.
     * v0 (issue 14): ``observe_blocked`` and ``layout_episodes`` (off by default; the
       ``best-c-boxes`` preset's), and ``mode="dynamic"`` (off by default): the servos execute each
       increment in MuJoCo dynamics; kinematic episodes are unchanged.
@@ -179,10 +186,11 @@ class ArmReachEnv(gym.Env):
         step_time: float = 0.3,
         observe_blocked: bool = False,
         layout_episodes: int = 1,
+        swept_clearance: float | None = None,
     ) -> None:
         self.config = ArmReachConfig(
             delta, sigma, max_steps, n_boxes, observe_joints, observe_offset, reward_mode,
-            mode, step_time, observe_blocked, layout_episodes,
+            mode, step_time, observe_blocked, layout_episodes, swept_clearance,
         )  # fmt: skip
         self.task = ArmReachTask(self.config)
         self.action_space = gym.spaces.Discrete(8)

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sim import arm_sweep
 from sim.arm import ArmConfig, ArmWorld
 from sim.arm_lattice import MOVES, lattice_for
 from sim.scene import Box
@@ -52,6 +53,13 @@ class ArmReachConfig:
             the limits or into contact; the kinematic check at the commanded angles).
         layout_episodes: among boxes, episodes one box layout serves (new goals in
             between); a seeded reset always draws new boxes. 1: new boxes every episode.
+        swept_clearance: None (default): a move is checked at its end configuration
+            only. A number ``s`` (m, >= 0): a move is also refused unless its whole
+            straight joint motion is certified to keep ``s`` from every box
+            (:func:`sim.arm_sweep.motion_free`: MuJoCo clearances at the ends and at
+            halving midpoints against the displacement bound), so an accepted move
+            cannot graze a box between configurations, and ``s`` leaves room for the
+            servos' tracking error in ``dynamic`` mode. The bump sensor uses the same rule.
     """
 
     delta: float = 0.05
@@ -65,6 +73,7 @@ class ArmReachConfig:
     step_time: float = 0.3
     observe_blocked: bool = False
     layout_episodes: int = 1
+    swept_clearance: float | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in STEP_MODES:
@@ -77,6 +86,8 @@ class ArmReachConfig:
             )
         if self.layout_episodes < 1:
             raise ValueError(f"layout_episodes: must be >= 1, got {self.layout_episodes}")
+        if self.swept_clearance is not None and not self.swept_clearance >= 0:
+            raise ValueError(f"swept_clearance: must be >= 0 m or None, got {self.swept_clearance}")
         if self.max_steps < 1 or self.n_boxes < 0:
             raise ValueError(
                 f"max_steps >= 1 and n_boxes >= 0, got {self.max_steps}, {self.n_boxes}"
@@ -150,6 +161,16 @@ class ArmReachTask:
             from sim.arm_dynamics import ArmServoStepper
 
             self.stepper = ArmServoStepper(self.arm, config.step_time)
+        # the contact half of the step rule, per action, for the configuration in _refusals_q
+        # (the bump sensor and the step that follows it ask the same question)
+        self._refusals: dict[int, bool] = {}
+        self._refusals_q = b""
+        self._reach = arm_sweep.joint_reach(self.arm)
+        self._max_bound = max(
+            arm_sweep.displacement(self._reach, config.delta * m) for m in ARM_MOVES
+        )
+        self._clearance: float | None = None  # box clearance at _refusals_q (capped)
+        self._pairs: list[tuple[int, int]] = []
 
     # -- observation --------------------------------------------------------------
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -204,8 +225,35 @@ class ArmReachTask:
         out = np.zeros(len(ARM_MOVES))
         for a, move in enumerate(ARM_MOVES):
             q = self.q + self.config.delta * move
-            out[a] = self._out_of_limits(q) or self.arm.collides_arm(q)
+            out[a] = self._out_of_limits(q) or self._refused_for_contact(a)
         return out
+
+    def _refused_for_contact(self, action: int) -> bool:
+        """The contact half of the kinematic step rule for ``action`` from ``q`` now: its end
+        configuration in contact (``ArmWorld.collides_arm``) or, with
+        ``config.swept_clearance`` set, its straight motion not certified to keep that
+        clearance from the boxes (:func:`sim.arm_sweep.motion_free`). Cached per ``q``."""
+        key = self.q.tobytes()
+        if key != self._refusals_q:
+            self._refusals, self._refusals_q, self._clearance = {}, key, None
+        refused = self._refusals.get(action)
+        if refused is None:
+            q1 = self.q + self.config.delta * ARM_MOVES[action]
+            refused = self.arm.collides_arm(q1)
+            slack = self.config.swept_clearance
+            if not refused and slack is not None and self._pairs:
+                bound = arm_sweep.displacement(self._reach, q1 - self.q)
+                if self._clearance is None:  # at q, once for every move from it
+                    cap = self._max_bound + 2.0 * slack
+                    self._clearance = self.arm.clearance_boxes(self.q, cap, self._pairs)
+                # a clearance beyond this cap cannot change the answer
+                c1 = self.arm.clearance_boxes(q1, bound + 2.0 * slack, self._pairs)
+                c0 = self._clearance
+                refused = not arm_sweep.motion_free(
+                    self.arm, self.q, q1, c0, c1, bound, pairs=self._pairs, slack=slack
+                )
+            self._refusals[action] = refused
+        return refused
 
     def _out_of_limits(self, q: np.ndarray) -> bool:
         """Whether joint angles ``q`` (rad) leave the joint limits (the step rule's test)."""
@@ -229,6 +277,11 @@ class ArmReachTask:
             raise RuntimeError(f"could not place {n} boxes clear of the home pose")
         self.arm.set_boxes(boxes)
         self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
+        self._boxes_changed()
+
+    def _boxes_changed(self) -> None:
+        self._pairs = self.arm.box_pairs()
+        self._refusals_q = b""
 
     def reset(self, rng: np.random.Generator, *, new_layout: bool = False) -> None:
         """New goal from ``rng`` and, among boxes, new boxes when the layout has served
@@ -260,6 +313,7 @@ class ArmReachTask:
             )
         self.arm.set_boxes(boxes)
         self._box_obs = [v for b in boxes for v in (*b.center, *b.half_extents)]
+        self._boxes_changed()
         self.layout_uses = 0  # the next random episode draws its own boxes
         self.goal = np.asarray(target, dtype=float).copy()
         self.goal_q = np.full(3, np.nan)  # not drawn: a scene names the target only
@@ -280,14 +334,21 @@ class ArmReachTask:
         q = self.q + cfg.delta * ARM_MOVES[action]
         out_of_limits = self._out_of_limits(q)
         if self.stepper is not None:  # dynamic: q is the command, ee where the physics is
-            collision = not out_of_limits and self.stepper.move(q)
+            # with swept_clearance the kinematic rule vets the command first (nothing moves)
+            vetted = (
+                cfg.swept_clearance is not None
+                and not out_of_limits
+                and self._refused_for_contact(action)
+            )
+            collision = not out_of_limits and (vetted or self.stepper.move(q))
             if collision:
-                self.stepper.move(self.q)  # the increment is refused: command back
+                if not vetted:
+                    self.stepper.move(self.q)  # the increment is refused: command back
             elif not out_of_limits:
                 self.q = q
             self.ee = self.stepper.ee
         else:
-            collision = not out_of_limits and self.arm.collides_arm(q)
+            collision = not out_of_limits and self._refused_for_contact(action)
         if self.stepper is None and not (out_of_limits or collision):
             self.q = q
             self.ee = self.arm.ee_position(q)
