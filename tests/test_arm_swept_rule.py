@@ -45,6 +45,7 @@ def test_the_swept_rule_refuses_the_move_that_passes_through_a_box():
     q_before = task.q.copy()
     _, reward, _, _, info = env.step(0)
     assert info["collision"] and np.array_equal(task.q, q_before)
+    assert reward == -1.0  # eq. 3.3: a refused move is not closer
 
 
 def test_in_dynamic_mode_the_swept_rule_vets_the_command_before_the_servos_move():
