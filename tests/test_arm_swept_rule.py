@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import sim  # noqa: F401  (registers the mjpath ids)
+from learning.shaping import ArmGeodesicProgress
 from sim.envs.arm_reach_task import ARM_MOVES, ArmReachConfig
 from sim.scene import Box
 
@@ -103,3 +104,24 @@ def test_the_end_configuration_rule_accepts_moves_that_come_closer_than_that():
 def test_swept_clearance_must_be_non_negative():
     with pytest.raises(ValueError, match="swept_clearance"):
         ArmReachConfig(swept_clearance=-0.01)
+
+
+def _expert_labels(swept_clearance: float | None) -> np.ndarray:
+    """The geodesic expert's moves from home in the grazing scene, towards a target
+    further along the yaw (so that action 0, through the box, is one of them)."""
+    env = gym.make(ENV_ID, n_boxes=1, delta=0.2, reward_mode="progress", disable_env_checker=True,
+                   swept_clearance=swept_clearance)  # fmt: skip
+    env.reset(seed=0)
+    task = env.unwrapped.task
+    q1 = task.home + 0.2 * ARM_MOVES[0]
+    middle = task.arm.ee_position(0.5 * (task.home + q1))
+    target = task.arm.ee_position(task.home + 0.6 * ARM_MOVES[0])
+    task.set_scene((Box(tuple(middle), (0.02, 0.02, 0.02)),), target)
+    shaper = ArmGeodesicProgress()
+    shaper.reset(env)
+    return shaper.expert_actions()
+
+
+def test_the_expert_labels_drop_the_moves_the_swept_rule_refuses():
+    assert _expert_labels(None)[0]  # the lattice (end configurations) takes the graze
+    assert not _expert_labels(0.0)[0]
