@@ -125,3 +125,22 @@ def _expert_labels(swept_clearance: float | None) -> np.ndarray:
 def test_the_expert_labels_drop_the_moves_the_swept_rule_refuses():
     assert _expert_labels(None)[0]  # the lattice (end configurations) takes the graze
     assert not _expert_labels(0.0)[0]
+
+
+def _home_clearances(swept_clearance: float | None, layouts: int = 300) -> np.ndarray:
+    env = gym.make(ENV_ID, swept_clearance=swept_clearance)
+    task = env.unwrapped.task
+    out = []
+    for k in range(layouts):
+        env.reset(seed=k)
+        out.append(task.arm.clearance_boxes(task.home, 0.05))
+    return np.array(out)
+
+
+def test_with_the_swept_rule_boxes_keep_the_clearance_from_the_start():
+    assert _home_clearances(0.005).min() > 0.005
+
+
+def test_without_it_some_layouts_put_a_box_within_that_of_the_start():
+    # the sibling: contact-free draws alone leave starts from which the rule refuses every move
+    assert _home_clearances(None).min() < 0.005

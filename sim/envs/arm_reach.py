@@ -113,7 +113,8 @@ class ArmReachEnv(gym.Env):
     (a half-step error moves the ee by at most ~0.035 m). Obstacles: each box has edges
     uniform in [0.05, 0.15] m, centre at a horizontal distance from the base in
     [0.15, 0.5] m and height in [half edge, 0.6] m, redrawn until the home
-    configuration is free; the goal is free of them too, but a collision-free path is
+    configuration is free (with ``swept_clearance`` s: more than s from every box, else
+    the swept rule would refuse every first move); the goal is free of them too, but a collision-free path is
     not guaranteed. :meth:`optimal_steps` is the fewest moves from the start to within
     sigma of the goal (breadth-first search on the joint lattice, on demand; among boxes
     on the box-aware lattice whose moves are certified free over their whole swept

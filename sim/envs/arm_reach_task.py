@@ -272,6 +272,9 @@ class ArmReachTask:
             self.arm.set_boxes((*boxes, box))
             if self.arm.collides_arm(self.home):
                 continue
+            slack = self.config.swept_clearance
+            if slack is not None and self.arm.clearance_boxes(self.home, slack + 0.01) <= slack:
+                continue  # the swept rule would refuse every move from a start this close
             boxes.append(box)
         if len(boxes) < n:
             raise RuntimeError(f"could not place {n} boxes clear of the home pose")
