@@ -144,3 +144,23 @@ def test_with_the_swept_rule_boxes_keep_the_clearance_from_the_start():
 def test_without_it_some_layouts_put_a_box_within_that_of_the_start():
     # the sibling: contact-free draws alone leave starts from which the rule refuses every move
     assert _home_clearances(None).min() < 0.005
+
+
+def test_from_a_start_inside_the_band_the_rule_lets_the_arm_out_and_not_deeper():
+    # a scene file's start 3 mm under a box (random layouts never start inside 5 mm)
+    env = gym.make(ENV_ID, n_boxes=1, swept_clearance=0.005, disable_env_checker=True)
+    env.reset(seed=0)
+    task = env.unwrapped.task
+    tip = task.arm.ee_position(task.home)
+    low, high = 0.0, 0.2  # the box's height above the tip for a 3 mm clearance, by bisection
+    for _ in range(40):
+        h = 0.5 * (low + high)
+        task.set_scene((Box(tuple(tip + [0, 0, h]), (0.05, 0.05, 0.05)),), TARGET)
+        low, high = (h, high) if task.arm.clearance_boxes(task.home, 1.0) < 0.003 else (low, h)
+    c0 = task.arm.clearance_boxes(task.home, 1.0)
+    assert 0 < c0 < 0.005
+    flags = task.blocked()
+    for a, move in enumerate(ARM_MOVES):
+        c1 = task.arm.clearance_boxes(task.home + task.config.delta * move, 1.0)
+        assert flags[a] == (0.0 if c1 > c0 else 1.0), (a, c0, c1)
+    assert 0.0 in flags and 1.0 in flags  # some moves lead out, some in

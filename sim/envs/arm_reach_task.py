@@ -60,6 +60,9 @@ class ArmReachConfig:
             halving midpoints against the displacement bound), so an accepted move
             cannot graze a box between configurations, and ``s`` leaves room for the
             servos' tracking error in ``dynamic`` mode. The bump sensor uses the same rule.
+            From a configuration already within ``s`` (a scene file's start; random
+            layouts keep their boxes farther than ``s`` from home) a move is accepted
+            when its motion is certified contact-free and it ends farther from the boxes.
     """
 
     delta: float = 0.05
@@ -249,9 +252,11 @@ class ArmReachTask:
                 # a clearance beyond this cap cannot change the answer
                 c1 = self.arm.clearance_boxes(q1, bound + 2.0 * slack, self._pairs)
                 c0 = self._clearance
-                refused = not arm_sweep.motion_free(
-                    self.arm, self.q, q1, c0, c1, bound, pairs=self._pairs, slack=slack
-                )
+                inside = c0 <= slack  # a scene's start may be: let it out, never deeper
+                refused = (inside and not c1 > c0) or not arm_sweep.motion_free(
+                    self.arm, self.q, q1, c0, c1, bound, pairs=self._pairs,
+                    slack=0.0 if inside else slack,
+                )  # fmt: skip
             self._refusals[action] = refused
         return refused
 
