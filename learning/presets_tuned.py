@@ -52,6 +52,15 @@ _BEST_UAV = dict(
 # collision_penalty 1.0 (env default 0.1): on D4 T2, seed 0, 1000 trials, collisions were 3.9 %
 # (penalty 0.1, 150k steps) and 0.6 % (penalty 1.0, 300k steps) at ~92 % found (RESULTS.md notes)
 _NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress", collision_penalty=1.0)
+# the arm among boxes: best-c-boxes and best-c-boxes-swept (issue 14)
+_C_BOXES_KWARGS = dict(
+    delta=0.05, observe_joints=True, observe_offset=True, observe_blocked=True,
+    reward_mode="progress", layout_episodes=10,
+)  # fmt: skip
+_C_BOXES = dict(
+    total_steps=800_000, expert_margin_weight=1.0,
+    **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
+)  # fmt: skip
 
 #: D4 T2 (delta 0.5) as best-d4 trains it: layout_episodes 4 (a new layout every 4th
 #: episode) cuts a reset from 0.52 to 0.18 ms (400k: 98.7 % found with reuse, 98.6 %
@@ -162,17 +171,8 @@ TUNED: list[Preset] = [
             # 1 x 1000 greedy goals at 400k steps: 88.0 % found without the margin loss
             # (every failure a 2-cycle), 95.6 % with it (expert labels from the same
             # potential), 94.0 % with it and 2 updates a step; hence twice the budget
-            env_kwargs={
-                "delta": 0.05,
-                "observe_joints": True,
-                "observe_offset": True,
-                "observe_blocked": True,
-                "reward_mode": "progress",
-                "layout_episodes": 10,
-            },
-            total_steps=800_000,
-            expert_margin_weight=1.0,
-            **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
+            env_kwargs=dict(_C_BOXES_KWARGS),
+            **_C_BOXES,
         ),
         "ours",
     ),
@@ -185,18 +185,8 @@ TUNED: list[Preset] = [
             # the expert labels follow the same rule), so no accepted move grazes a box
             # between configurations and the servos' tracking error has room; best-c-boxes
             # lost ~3 points of found to such contacts in physics
-            env_kwargs={
-                "delta": 0.05,
-                "observe_joints": True,
-                "observe_offset": True,
-                "observe_blocked": True,
-                "reward_mode": "progress",
-                "layout_episodes": 10,
-                "swept_clearance": 0.005,
-            },
-            total_steps=800_000,
-            expert_margin_weight=1.0,
-            **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
+            env_kwargs={**_C_BOXES_KWARGS, "swept_clearance": 0.005},
+            **_C_BOXES,
         ),
         "ours",
     ),

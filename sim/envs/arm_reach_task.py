@@ -224,7 +224,8 @@ class ArmReachTask:
 
     def blocked(self) -> np.ndarray:
         """``(8,)`` 1.0 for each action whose move the kinematic step rule would refuse now
-        (out of the limits or into contact at ``q + delta * move``), else 0.0."""
+        (out of the limits, into contact at ``q + delta * move`` or, with
+        ``swept_clearance``, a motion not certified to keep it), else 0.0."""
         out = np.zeros(len(ARM_MOVES))
         for a, move in enumerate(ARM_MOVES):
             q = self.q + self.config.delta * move
