@@ -229,7 +229,7 @@ class ArmReachTask:
         out = np.zeros(len(ARM_MOVES))
         for a, move in enumerate(ARM_MOVES):
             q = self.q + self.config.delta * move
-            out[a] = self._out_of_limits(q) or self._refused_for_contact(a)
+            out[a] = not self.arm.within_limits(q) or self._refused_for_contact(a)
         return out
 
     def _refused_for_contact(self, action: int) -> bool:
@@ -260,10 +260,6 @@ class ArmReachTask:
                 )  # fmt: skip
             self._refusals[action] = refused
         return refused
-
-    def _out_of_limits(self, q: np.ndarray) -> bool:
-        """Whether joint angles ``q`` (rad) leave the joint limits (the step rule's test)."""
-        return bool(np.any(q < self.limits[:, 0]) or np.any(q > self.limits[:, 1]))
 
     # -- episode ------------------------------------------------------------------
     def _draw_boxes(self, rng: np.random.Generator) -> None:
@@ -341,7 +337,7 @@ class ArmReachTask:
             raise ValueError(f"action: expected 0..7, got {action!r}")
         cfg = self.config
         q = self.q + cfg.delta * ARM_MOVES[action]
-        out_of_limits = self._out_of_limits(q)
+        out_of_limits = not self.arm.within_limits(q)
         if self.stepper is not None:  # dynamic: q is the command, ee where the physics is
             # with swept_clearance the kinematic rule vets the command first (nothing moves)
             vetted = (
