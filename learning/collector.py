@@ -82,7 +82,7 @@ class Collector:
             env.action_space.seed(int(rng.integers(2**31)))
         self.shapers = None
         if cfg.progress_potential == ProgressPotential.GEODESIC:
-            self.shapers = [geodesic_progress(env) for env in envs]
+            self.shapers = [geodesic_progress(env, repair=cfg.geodesic_repair) for env in envs]
         self.label_experts = cfg.expert_margin_weight > 0
         if self.label_experts and not isinstance(
             self.shapers[0], GeodesicProgress | ArmGeodesicProgress
@@ -210,8 +210,13 @@ class VectorCollector:
     @staticmethod
     def supports(cfg: DQNConfig) -> bool:
         """Can ``cfg`` be collected on the vector env? (A UavGrid id with a vector entry
-        point, kinematic steps, thesis/relative observations, no exploring starts.)"""
-        if cfg.random_start_fraction > 0 or not cfg.env_id.startswith("mjpath/"):
+        point, kinematic steps, thesis/relative observations, no exploring starts; the arm's
+        ``geodesic_repair`` goes to :class:`Collector`, which refuses it on the UAV.)"""
+        if (
+            cfg.random_start_fraction > 0
+            or cfg.geodesic_repair
+            or not cfg.env_id.startswith("mjpath/")
+        ):
             return False
         importlib.import_module("sim.envs")
         spec = gym.registry.get(cfg.env_id)

@@ -106,6 +106,12 @@ class DQNConfig:
     ``progress_potential="geodesic"``) and the loss adds this weight times the large-margin
     loss of DQfD (Hester et al. 2018), ``max(0, max_{a not expert} Q + margin - max_{a expert} Q)``
     (:mod:`learning.td_step`). Training only: the policy still acts on the observation. 0 = off."""
+    geodesic_repair: bool = False
+    """ArmReach among boxes, ``progress_potential="geodesic"``: the potential's optimistic
+    lattice drops the moves the env's step rule refuses at every configuration the arm
+    reaches, and searches its field again where that took the last descent
+    (:class:`learning.shaping.ArmGeodesicProgress`), so the potential and the expert labels
+    never point at a refused move where the arm is. False = the lattice as built."""
     expert_margin: float = 0.8
     """the large-margin loss' margin (DQfD's 0.8), in Q units (reward units)."""
     log_interval: int = 1_000
@@ -246,6 +252,10 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
             cfg.expert_margin_weight == 0.0 or cfg.progress_potential == ProgressPotential.GEODESIC,
             "expert_margin_weight > 0 needs progress_potential='geodesic' (the expert's "
             "actions come from that shaper's distance field)",
+        ),
+        (
+            not cfg.geodesic_repair or cfg.progress_potential == ProgressPotential.GEODESIC,
+            "geodesic_repair needs progress_potential='geodesic' (it repairs that potential)",
         ),
         (cfg.log_interval >= 1, f"log_interval must be >= 1, got {cfg.log_interval}"),
         (cfg.eval_interval >= 0, f"eval_interval must be >= 0 (0 = off), got {cfg.eval_interval}"),

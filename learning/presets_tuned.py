@@ -191,6 +191,20 @@ TUNED: list[Preset] = [
         "ours",
     ),
     Preset(
+        "best-c-boxes-swept-repair",
+        DQNConfig(
+            env_id="mjpath/ArmReachObstacles-v0",
+            # best-c-boxes-swept with the repaired potential: its lattice checks end
+            # configurations only, so next to boxes its descent was often a move the swept
+            # rule refuses (9 % of the states an expert-led walk meets) and the greedy
+            # policy 2-cycled there; the repair drops the refused moves where the arm is
+            env_kwargs={**_C_BOXES_KWARGS, "swept_clearance": 0.005},
+            **_C_BOXES,
+            geodesic_repair=True,
+        ),
+        "ours",
+    ),
+    Preset(
         "best-d1",
         DQNConfig(
             env_id="mjpath/UavGrid-D1-v0",

@@ -43,11 +43,18 @@ from sim.arm_lattice import MOVES, ArmLattice, bounded_box_lattice, lattice_for
 from sim.planning import lattice_distance_field
 
 
-def geodesic_progress(env: gym.Env) -> GeodesicProgress | ArmGeodesicProgress:
-    """A fresh geodesic-progress shaper for ``env``; ValueError if it has none."""
+def geodesic_progress(
+    env: gym.Env, *, repair: bool = False
+) -> GeodesicProgress | ArmGeodesicProgress:
+    """A fresh geodesic-progress shaper for ``env``; ValueError if it has none.
+
+    ``repair``: :class:`ArmGeodesicProgress`'s edge repair (the arm only; the UAV's field
+    is built from the step rule's own edges and needs none)."""
     if getattr(env.unwrapped, "arm", None) is not None:
         ArmGeodesicProgress.check(env)
-        return ArmGeodesicProgress()
+        return ArmGeodesicProgress(repair=repair)
+    if repair:
+        raise ValueError("geodesic_repair is for the arm's potential (ArmReach envs)")
     GeodesicProgress.check(env)
     return GeodesicProgress()
 
@@ -114,14 +121,28 @@ class ArmGeodesicProgress:
     closer to the goal set, -1 for one farther, 0 for a refused move (which still pays the
     env's refused-move penalty). An episode whose goal set cannot be reached from the start
     (its lattice points near the goal all in contact: rare) keeps the env's own reward.
+
+    ``repair``: among boxes the potential's lattice is optimistic (it checks end
+    configurations by bounds; the env's rule may refuse more, above all with
+    ``swept_clearance``), so near a box its steepest descent can be a move the env
+    refuses and the greedy policy learns a 2-cycle there. With ``repair`` every
+    configuration the arm reaches tells the lattice which of its eight moves the env's
+    step rule refuses (the bump flags, :meth:`ArmReachTask.blocked`); those edges are
+    dropped for the rest of the layout, and when the arm's point has lost its last
+    descent the field is searched again before the step is paid, so the progress of a
+    step is always measured on one field (the latest). The potential then never points
+    at a refused move where the arm is, and every later goal of the layout starts from
+    the edges learnt so far.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, *, repair: bool = False) -> None:
+        self.repair = repair
+        self.searches = 0  #: distance-field searches so far (one per episode, plus repairs)
         self._field: np.ndarray | None = None
         self._lattice: ArmLattice | None = None
         self._arm_env: Any = None
         self._boxes: tuple = ()  # the boxes self._lattice was built for
-        self._previous = 0
+        self._index = (0, 0, 0)  # the arm's lattice index after the last step
 
     @staticmethod
     def check(env: gym.Env) -> None:
@@ -132,47 +153,85 @@ class ArmGeodesicProgress:
                 "(it replaces that mode's Euclidean progress term)"
             )
 
+    @property
+    def field(self) -> np.ndarray | None:
+        """The current distance field (int32, the lattice's shape); None when unreachable."""
+        return self._field
+
+    @property
+    def index(self) -> tuple[int, int, int]:
+        """The arm's lattice index (of :attr:`field`) after the last reset or step."""
+        return self._index
+
     def reset(self, env: gym.Env) -> None:
         self._arm_env = base = env.unwrapped
         if not base.n_boxes:
             self._lattice = lattice_for(base.arm, base.delta)
         elif self._lattice is None or base.arm.boxes != self._boxes:
             self._boxes = base.arm.boxes
-            self._lattice = bounded_box_lattice(base.arm, base.delta)
-        self._field = self._lattice.goal_distances(base.goal, base.sigma)
-        self._previous = int(self._field[self._lattice.index(base.q)])
-        if self._previous < 0:
-            self._field = None
+            lattice = bounded_box_lattice(base.arm, base.delta)
+            self._lattice = lattice.with_edges() if self.repair else lattice
+        self._index = self._lattice.index(base.q)
+        self._search()
+        self._repair_here()
 
     def reward(self, reward: float, info: dict[str, Any]) -> float:
         """``reward`` with its Euclidean progress term replaced by the geodesic one."""
         if self._field is None:
             return reward
-        now = int(self._field[self._lattice.index(self._arm_env.q)])
-        progress, self._previous = self._previous - now, now
+        before, self._index = self._index, self._lattice.index(self._arm_env.q)
+        self._repair_here()
+        if self._field is None or self._field[before] < 0:
+            return reward
+        progress = int(self._field[before]) - int(self._field[self._index])
         return reward - info["reward_progress"] + progress
 
-    def expert_actions(self) -> np.ndarray:
-        """``(8,)`` bool: the moves (:data:`sim.arm_lattice.MOVES`) from the arm's joint angles
-        now to a lattice point one move closer to the goal set -- an optimal planner's
-        choices on this potential's lattice, the labels of the large-margin loss
-        (:mod:`learning.expert_labels`). All False at the goal or where it is unreachable.
-        With the env's ``swept_clearance`` rule, moves that rule refuses are dropped (the
-        lattice checks end configurations only; an expert move the env refuses would
-        teach the opposite of its reward)."""
+    def _search(self) -> None:
+        base = self._arm_env
+        self._field = self._lattice.goal_distances(base.goal, base.sigma)
+        self.searches += 1
+        if self._field[self._index] < 0:
+            self._field = None
+
+    def _descents(self) -> np.ndarray:
+        """``(8,)`` bool: the legal moves from the arm's point to one a move closer."""
         out = np.zeros(len(MOVES), bool)
-        if self._field is None:
-            return out
-        here = np.array(self._lattice.index(self._arm_env.q))
-        d = self._field[tuple(here)]
+        here = np.array(self._index)
+        d = self._field[self._index]
         if d <= 0:
             return out
         target = here + MOVES
         inside = ((target >= 0) & (target < self._field.shape)).all(axis=1)
         t = np.clip(target, 0, np.array(self._field.shape) - 1)
         out[:] = inside & (self._field[t[:, 0], t[:, 1], t[:, 2]] == d - 1)
+        if self._lattice.legal is not None:
+            out &= self._lattice.legal[self._index]
+        return out
+
+    def _repair_here(self) -> None:
+        """With ``repair``: drop the moves the env refuses here; search again if that took
+        the point's last descent (see the class docstring)."""
+        if not self.repair or self._field is None or self._lattice.legal is None:
+            return
+        refused = np.flatnonzero(self._arm_env.task.blocked())
+        if self._lattice.forbid(self._index, refused) and self._field[self._index] > 0:
+            if not self._descents().any():
+                self._search()
+
+    def expert_actions(self) -> np.ndarray:
+        """``(8,)`` bool: the moves (:data:`sim.arm_lattice.MOVES`) from the arm's joint angles
+        now to a lattice point one move closer to the goal set -- an optimal planner's
+        choices on this potential's lattice, the labels of the large-margin loss
+        (:mod:`learning.expert_labels`). All False at the goal or where it is unreachable.
+        With ``repair`` the lattice has already dropped the moves the env refuses here.
+        Otherwise, with the env's ``swept_clearance`` rule, those moves are dropped now (the
+        lattice checks end configurations only; an expert move the env refuses would
+        teach the opposite of its reward)."""
+        if self._field is None:
+            return np.zeros(len(MOVES), bool)
+        out = self._descents()
         task = self._arm_env.task
-        if task.config.swept_clearance is not None and out.any():
+        if not self.repair and task.config.swept_clearance is not None and out.any():
             out &= task.blocked() == 0
         return out
 

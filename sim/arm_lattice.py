@@ -227,6 +227,50 @@ class ArmLattice:
             out.append(self.q_of(index))
         return np.array(out)
 
+    def with_edges(self) -> ArmLattice:
+        """A copy with its own explicit :attr:`legal` table, for :meth:`forbid`.
+
+        Without a table a move is legal when both its ends are free (the answers do not
+        change); with one, the table is copied. ``free`` and ``ee`` stay shared (read-only).
+        """
+        out = copy.copy(self)
+        if self.legal is None:
+            legal = np.zeros((*self.shape, 8), dtype=bool)
+            for a, move in enumerate(MOVES):
+                src = tuple(
+                    slice(max(0, -m), n - max(0, m)) for n, m in zip(self.shape, move, strict=True)
+                )
+                dst = tuple(
+                    slice(max(0, m), n + min(0, m)) for n, m in zip(self.shape, move, strict=True)
+                )
+                legal[(*src, a)] = self.free[src] & self.free[dst]
+        else:
+            legal = self.legal.copy()
+        out.legal = legal
+        out._pad_legal()
+        return out
+
+    def forbid(self, index: tuple[int, int, int], actions: np.ndarray) -> int:
+        """Make the moves ``actions`` (:data:`MOVES` rows) from lattice ``index`` illegal, and
+        their reverses into it, so the search stops using them. Needs an explicit table
+        (:meth:`with_edges`). Returns how many were legal before."""
+        if self.legal is None:
+            raise ValueError("forbid needs an explicit legal table: use ArmLattice.with_edges()")
+        here = np.asarray(index, dtype=np.int64)
+        _, ny, nz = self._padded_shape
+        flat = int(((here[0] + 1) * ny + here[1] + 1) * nz + here[2] + 1)
+        dropped = 0
+        for a in np.asarray(actions, dtype=np.int64).reshape(-1):
+            if not self.legal[(*index, a)]:
+                continue  # already illegal (a legal move's target is always inside the lattice)
+            back = a ^ 1  # MOVES pairs each move with its reverse
+            self.legal[(*index, a)] = False
+            self.legal[(*(here + MOVES[a]), back)] = False
+            self._padded_legal[flat, a] = False
+            self._padded_legal[flat + self._offsets[a], back] = False
+            dropped += 1
+        return dropped
+
     def _pad(self) -> None:
         """Copies with a one-point border of blocked points, so the search needs no bounds checks."""
         self._padded_shape = tuple(n + 2 for n in self.shape)
@@ -235,13 +279,16 @@ class ArmLattice:
         ee = np.full((*self._padded_shape, 3), np.inf)
         ee[1:-1, 1:-1, 1:-1] = self.ee
         self._padded_free, self._padded_ee = free.reshape(-1), ee.reshape(-1, 3)
+        _, ny, nz = self._padded_shape
+        self._offsets = MOVES @ np.array([ny * nz, nz, 1], dtype=np.int64)
+        self._pad_legal()
+
+    def _pad_legal(self) -> None:
         self._padded_legal = None
         if self.legal is not None:
             legal = np.zeros((*self._padded_shape, 8), dtype=bool)
             legal[1:-1, 1:-1, 1:-1] = self.legal
             self._padded_legal = legal.reshape(-1, 8)
-        _, ny, nz = self._padded_shape
-        self._offsets = MOVES @ np.array([ny * nz, nz, 1], dtype=np.int64)
 
 
 _CACHE: dict[tuple, ArmLattice] = {}
