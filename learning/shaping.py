@@ -194,10 +194,11 @@ class ArmGeodesicProgress:
             self._field = None
 
     def _descents(self) -> np.ndarray:
-        """``(8,)`` bool: the legal moves from the arm's point to one a move closer."""
+        """``(8,)`` bool: the legal moves from the arm's point now to one a move closer."""
         out = np.zeros(len(MOVES), bool)
-        here = np.array(self._index)
-        d = self._field[self._index]
+        index = self._lattice.index(self._arm_env.q)
+        here = np.array(index)
+        d = self._field[index]
         if d <= 0:
             return out
         target = here + MOVES
@@ -205,7 +206,7 @@ class ArmGeodesicProgress:
         t = np.clip(target, 0, np.array(self._field.shape) - 1)
         out[:] = inside & (self._field[t[:, 0], t[:, 1], t[:, 2]] == d - 1)
         if self._lattice.legal is not None:
-            out &= self._lattice.legal[self._index]
+            out &= self._lattice.legal[index]
         return out
 
     def _repair_here(self) -> None:

@@ -36,11 +36,11 @@ from __future__ import annotations
 
 import copy
 
-import numba
 import numpy as np
 
 from sim import arm_sweep
 from sim.arm import ArmWorld
+from sim.arm_lattice_bfs import multi_source_bfs, multi_source_bfs_edges
 
 #: Joint increments of the eight ArmReach actions, in units of delta (thesis table 3.3).
 MOVES = np.array(
@@ -197,11 +197,11 @@ class ArmLattice:
     def _search(self, goal: np.ndarray, sigma: float, stop: int) -> np.ndarray:
         goal = np.asarray(goal, dtype=np.float64)
         if self._padded_legal is not None:
-            return _multi_source_bfs_edges(
+            return multi_source_bfs_edges(
                 self._padded_free, self._padded_legal, self._padded_ee, self._offsets, goal,
                 sigma**2, stop,
             )  # fmt: skip
-        return _multi_source_bfs(
+        return multi_source_bfs(
             self._padded_free, self._padded_ee, self._offsets, goal, sigma**2, stop
         )
 
@@ -339,71 +339,3 @@ def lattice_for(arm: ArmWorld, delta: float) -> ArmLattice:
     if key not in _CACHE:
         _CACHE[key] = ArmLattice(arm, delta)
     return _CACHE[key]
-
-
-@numba.njit(cache=True)
-def _multi_source_bfs(free, ee, offsets, goal, sigma2, stop):  # pragma: no cover - compiled
-    """Flat distances to the nearest free point within sqrt(sigma2) of goal (-1: none);
-    the search ends once ``stop`` is labelled (``stop`` < 0: never).
-
-    ``free`` has a blocked border, so ``u + offset`` of a free ``u`` never leaves the array;
-    the move set is symmetric, so the moves from ``u`` are also the moves into it.
-    """
-    n = free.shape[0]
-    dist = np.full(n, -1, np.int32)
-    queue = np.empty(n, np.int64)
-    tail = 0
-    for u in range(n):
-        if free[u]:
-            d2 = (ee[u, 0] - goal[0]) ** 2 + (ee[u, 1] - goal[1]) ** 2 + (ee[u, 2] - goal[2]) ** 2
-            if d2 < sigma2:
-                dist[u] = 0
-                queue[tail] = u
-                tail += 1
-    head = 0
-    while head < tail:
-        u = queue[head]
-        head += 1
-        if stop >= 0 and dist[stop] >= 0:
-            break
-        for offset in offsets:
-            v = u + offset
-            if free[v] and dist[v] < 0:
-                dist[v] = dist[u] + 1
-                queue[tail] = v
-                tail += 1
-    return dist
-
-
-@numba.njit(cache=True)
-def _multi_source_bfs_edges(free, legal, ee, offsets, goal, sigma2, stop):  # pragma: no cover
-    """:func:`_multi_source_bfs` over the legal moves ``legal`` ``(n, 8)`` only.
-
-    The search runs from the goal set outwards, so it enters ``v = u + offsets[a]``
-    through the reverse move of ``a`` from ``v`` (row ``a ^ 1`` of :data:`MOVES`),
-    which is legal exactly when the forward one from ``u`` is.
-    """
-    n = free.shape[0]
-    dist = np.full(n, -1, np.int32)
-    queue = np.empty(n, np.int64)
-    tail = 0
-    for u in range(n):
-        if free[u]:
-            d2 = (ee[u, 0] - goal[0]) ** 2 + (ee[u, 1] - goal[1]) ** 2 + (ee[u, 2] - goal[2]) ** 2
-            if d2 < sigma2:
-                dist[u] = 0
-                queue[tail] = u
-                tail += 1
-    head = 0
-    while head < tail:
-        u = queue[head]
-        head += 1
-        if stop >= 0 and dist[stop] >= 0:
-            break
-        for a in range(offsets.shape[0]):
-            v = u + offsets[a]
-            if legal[u, a] and dist[v] < 0:
-                dist[v] = dist[u] + 1
-                queue[tail] = v
-                tail += 1
-    return dist
