@@ -205,6 +205,19 @@ TUNED: list[Preset] = [
         "ours",
     ),
     Preset(
+        "best-c-boxes-last-move",
+        DQNConfig(
+            env_id="mjpath/ArmReachObstacles-v0",
+            # best-c-boxes-swept-repair with the previous action in the observation: its
+            # remaining failures were 2-cycles next to boxes (a move, then its reverse),
+            # which a memoryless greedy policy cannot tell apart
+            env_kwargs={**_C_BOXES_KWARGS, "swept_clearance": 0.005, "observe_last_move": True},
+            **_C_BOXES,
+            geodesic_repair=True,
+        ),
+        "ours",
+    ),
+    Preset(
         "best-d1",
         DQNConfig(
             env_id="mjpath/UavGrid-D1-v0",

@@ -78,9 +78,12 @@ class ArmReachEnv(gym.Env):
     next   (``observe_offset=True``) goal      1     [-4, 4]
     3      offset (g - e) / (delta R), each
            axis clipped to +-4
-    last   (``observe_blocked=True``) per      1     {0, 1}
+    next   (``observe_blocked=True``) per      1     {0, 1}
     8      action, 1 when its move would be
            refused now (limits or contact)
+    last   (``observe_last_move=True``) the    1     {0, 1}
+    8      previous action one-hot (zeros at
+           the start)
     =====  ==================================  ====  ====================================
 
     The thesis' observation has no joint angles, and the end-effector position does
@@ -138,13 +141,16 @@ class ArmReachEnv(gym.Env):
     ``swept_clearance`` (None: contacts checked at the new configuration only; a
     number s in m: a move is refused too unless its whole straight joint motion is
     certified to stay s from every box, :func:`sim.arm_sweep.motion_free`; the bump
-    sensor follows the same rule), ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
+    sensor follows the same rule), ``observe_last_move`` (False: the previous action
+    one-hot appended), ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
     ``"dynamic"``: each increment executed by the position servos in MuJoCo dynamics
     for ``step_time`` s, any contact a collision), ``step_time``; the fields of
     :class:`sim.envs.arm_reach_task.ArmReachConfig`.
 
     Version History
     ---------------
+    * v0 (issue 14): ``observe_last_move`` (off by default): the previous action in the
+      observation, against a memoryless policy's 2-cycles next to boxes.
     * v0 (issue 14): ``swept_clearance`` (off by default): the step rule certifies the
       swept motion, so no accepted move grazes a box between configurations.
     * v0 (issue 14): ``observe_blocked`` and ``layout_episodes`` (off by default; the
@@ -188,10 +194,12 @@ class ArmReachEnv(gym.Env):
         observe_blocked: bool = False,
         layout_episodes: int = 1,
         swept_clearance: float | None = None,
+        observe_last_move: bool = False,
     ) -> None:
         self.config = ArmReachConfig(
             delta, sigma, max_steps, n_boxes, observe_joints, observe_offset, reward_mode,
             mode, step_time, observe_blocked, layout_episodes, swept_clearance,
+            observe_last_move,
         )  # fmt: skip
         self.task = ArmReachTask(self.config)
         self.action_space = gym.spaces.Discrete(8)

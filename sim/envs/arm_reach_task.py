@@ -63,6 +63,10 @@ class ArmReachConfig:
             From a configuration already within ``s`` (a scene file's start; random
             layouts keep their boxes farther than ``s`` from home) a move is accepted
             when its motion is certified contact-free and it ends farther from the boxes.
+        observe_last_move: append the previous action one-hot (8 entries; zeros at the
+            start), whether its move was accepted or refused. A memoryless greedy policy
+            can 2-cycle (a move, then its reverse); with the last move in view it can tell
+            the two visits apart.
     """
 
     delta: float = 0.05
@@ -77,6 +81,7 @@ class ArmReachConfig:
     observe_blocked: bool = False
     layout_episodes: int = 1
     swept_clearance: float | None = None
+    observe_last_move: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in STEP_MODES:
@@ -102,6 +107,7 @@ class ArmReachConfig:
         object.__setattr__(self, "observe_joints", bool(self.observe_joints))
         object.__setattr__(self, "observe_offset", bool(self.observe_offset))
         object.__setattr__(self, "observe_blocked", bool(self.observe_blocked))
+        object.__setattr__(self, "observe_last_move", bool(self.observe_last_move))
 
 
 class ArmStep(NamedTuple):
@@ -155,6 +161,7 @@ class ArmReachTask:
         self.goal_q = self.q.copy()
         self.distance = 0.0
         self.steps = self.collisions = 0
+        self.last_action = -1  # the previous action (-1: none yet this episode)
         self._box_obs: list[float] = []
         self._optimal: int | None = None
         self._lattice = None  # the layout's box-aware lattice, built on demand
@@ -191,9 +198,9 @@ class ArmReachTask:
         if cfg.observe_offset:
             lo += [-OFFSET_CLIP] * 3
             hi += [OFFSET_CLIP] * 3
-        if cfg.observe_blocked:
-            lo += [0.0] * len(ARM_MOVES)
-            hi += [1.0] * len(ARM_MOVES)
+        for flag in (cfg.observe_blocked, cfg.observe_last_move):
+            lo += [0.0] * len(ARM_MOVES) * flag
+            hi += [1.0] * len(ARM_MOVES) * flag
         return np.array(lo, dtype=np.float32), np.array(hi, dtype=np.float32)
 
     @property
@@ -208,6 +215,8 @@ class ArmReachTask:
             out.append(("offset", 3))
         if self.config.observe_blocked:
             out.append(("blocked", len(ARM_MOVES)))
+        if self.config.observe_last_move:
+            out.append(("last_move", len(ARM_MOVES)))
         return tuple(out)
 
     def observation(self) -> np.ndarray:
@@ -217,10 +226,16 @@ class ArmReachTask:
         if self.config.observe_offset:
             offset = np.clip((self.goal - self.ee) / self.progress_scale, -OFFSET_CLIP, OFFSET_CLIP)
         blocked = self.blocked() if self.config.observe_blocked else ()
+        last = ()
+        if self.config.observe_last_move:
+            last = np.zeros(len(ARM_MOVES))
+            if self.last_action >= 0:
+                last[self.last_action] = 1.0
         return np.array(
-            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints, *offset, *blocked],
+            [*self.goal, *self.ee, self.distance, *self._box_obs, *joints, *offset, *blocked,
+             *last],
             dtype=np.float32,
-        )
+        )  # fmt: skip
 
     def blocked(self) -> np.ndarray:
         """``(8,)`` 1.0 for each action whose move the kinematic step rule would refuse now
@@ -305,7 +320,7 @@ class ArmReachTask:
         if self.stepper is not None:
             self.stepper.reset(self.q)
         self.distance = float(np.linalg.norm(self.ee - self.goal))
-        self.steps, self.collisions = 0, 0
+        self.steps, self.collisions, self.last_action = 0, 0, -1
         self._optimal = None
 
     def set_scene(self, boxes: tuple[Box, ...], target: np.ndarray) -> None:
@@ -327,7 +342,7 @@ class ArmReachTask:
         if self.stepper is not None:
             self.stepper.reset(self.q)
         self.distance = float(np.linalg.norm(self.ee - self.goal))
-        self.steps, self.collisions = 0, 0
+        self.steps, self.collisions, self.last_action = 0, 0, -1
         self._optimal = None
         self._lattice = None
 
@@ -359,6 +374,7 @@ class ArmReachTask:
             self.ee = self.arm.ee_position(q)
         self.collisions += collision
         self.steps += 1
+        self.last_action = action
         previous, d = self.distance, float(np.linalg.norm(self.ee - self.goal))
         self.distance = d
         success = d < cfg.sigma
