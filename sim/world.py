@@ -169,6 +169,11 @@ class World(LatticeTables):
         return near
 
     # -- queries ----------------------------------------------------------------
+    @property
+    def probe(self) -> ProbeModel:
+        """The one-point model :meth:`collides` moves (a benchmark times MuJoCo on it raw)."""
+        return self._single
+
     def collides(self, p: np.ndarray | tuple[float, float, float]) -> bool:
         """Does the robot sphere centred at ``p`` (m) touch an obstacle?
 

@@ -34,7 +34,7 @@ def run(n_points: int = 100_000, repeats: int = 5) -> dict:
     world = World(scene)
     points = [tuple(p) for p in rng.uniform(0, 3, size=(n_points, 3))]
 
-    probe = world._single  # the very model World.collides uses
+    probe = world.probe  # the very model World.collides uses
     model, data = probe.model, probe.data
     qpos = data.qpos
 
