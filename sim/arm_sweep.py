@@ -23,8 +23,9 @@ that (a thin box between two samples is missed); a clearance certificate can:
 the links' capsules (segment and radius of each arm collision geom, read from the
 model and placed by MuJoCo's kinematics in the yaw-0 plane, then turned by the yaw)
 against each box, the axis sampled every ``h`` m. ``lower`` = nearest sample minus
-``h/2`` minus the radius is a true lower bound (every axis point is within ``h/2``
-of a sample); ``upper`` = nearest sample minus the radius is a true upper bound while
+``h/2`` minus the radius is a true lower bound on the distance of a free point
+(every axis point is within ``h/2`` of a sample), and <= 0 at a contact, though not a
+bound on its depth; ``upper`` = nearest sample minus the radius is a true upper bound while
 positive, and proves a contact when negative (the capsule holds the ball about that
 sample). MuJoCo (``mj_geomDistance``) answers the
 points whose bracket straddles 0 and the edges the bounds cannot certify. This is

@@ -82,7 +82,10 @@ def test_bounds_bracket_mujoco_clearance(built):
     seen = 0
     for i, j, k in near[rng.choice(len(near), 300, replace=False)]:
         exact = arm.clearance_boxes(np.array([yaw[i], shoulder[j], elbow[k]]), 10.0)
-        assert lower[i, j, k] - 1e-9 <= exact
+        # a lower bound on the clearance where the point is free; in a contact it stays <= 0
+        # (it proves no point free that is not) but does not bound the depth, which MuJoCo's
+        # releases measure differently (4.1 reports deeper box-capsule penetrations than 4.0)
+        assert lower[i, j, k] - 1e-9 <= max(exact, 0.0)
         if upper[i, j, k] >= 0:
             assert exact <= upper[i, j, k] + 1e-9
         else:  # a ball of the capsule reaches into the box: a contact (of its own depth)
