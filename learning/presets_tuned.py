@@ -57,6 +57,8 @@ _C_BOXES_KWARGS = dict(
     delta=0.05, observe_joints=True, observe_offset=True, observe_blocked=True,
     reward_mode="progress", layout_episodes=10,
 )  # fmt: skip
+#: ... with the swept step rule: 5 mm of room for the servos (best-c-boxes-swept and after)
+_C_BOXES_SWEPT_KWARGS = {**_C_BOXES_KWARGS, "swept_clearance": 0.005}
 _C_BOXES = dict(
     total_steps=800_000, expert_margin_weight=1.0,
     **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
@@ -185,7 +187,7 @@ TUNED: list[Preset] = [
             # the expert labels follow the same rule), so no accepted move grazes a box
             # between configurations and the servos' tracking error has room; best-c-boxes
             # lost ~3 points of found to such contacts in physics
-            env_kwargs={**_C_BOXES_KWARGS, "swept_clearance": 0.005},
+            env_kwargs=dict(_C_BOXES_SWEPT_KWARGS),
             **_C_BOXES,
         ),
         "ours",
@@ -198,7 +200,7 @@ TUNED: list[Preset] = [
             # configurations only, so next to boxes its descent was often a move the swept
             # rule refuses (9 % of the states an expert-led walk meets) and the greedy
             # policy 2-cycled there; the repair drops the refused moves where the arm is
-            env_kwargs={**_C_BOXES_KWARGS, "swept_clearance": 0.005},
+            env_kwargs=dict(_C_BOXES_SWEPT_KWARGS),
             **_C_BOXES,
             geodesic_repair=True,
         ),
@@ -211,7 +213,7 @@ TUNED: list[Preset] = [
             # best-c-boxes-swept-repair with the previous action in the observation: its
             # remaining failures were 2-cycles next to boxes (a move, then its reverse),
             # which a memoryless greedy policy cannot tell apart
-            env_kwargs={**_C_BOXES_KWARGS, "swept_clearance": 0.005, "observe_last_move": True},
+            env_kwargs={**_C_BOXES_SWEPT_KWARGS, "observe_last_move": True},
             **_C_BOXES,
             geodesic_repair=True,
         ),

@@ -10,13 +10,9 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def multi_source_bfs(free, ee, offsets, goal, sigma2, stop):  # pragma: no cover - compiled
-    """Flat distances to the nearest free point within sqrt(sigma2) of goal (-1: none);
-    the search ends once ``stop`` is labelled (``stop`` < 0: never).
-
-    ``free`` has a blocked border, so ``u + offset`` of a free ``u`` never leaves the array;
-    the move set is symmetric, so the moves from ``u`` are also the moves into it.
-    """
+def _goal_sources(free, ee, goal, sigma2):  # pragma: no cover - compiled
+    """Both searches' start: distance 0 and a queue entry for every free point within
+    ``sqrt(sigma2)`` of ``goal``, -1 elsewhere. Returns ``(dist, queue, tail)``."""
     n = free.shape[0]
     dist = np.full(n, -1, np.int32)
     queue = np.empty(n, np.int64)
@@ -28,6 +24,18 @@ def multi_source_bfs(free, ee, offsets, goal, sigma2, stop):  # pragma: no cover
                 dist[u] = 0
                 queue[tail] = u
                 tail += 1
+    return dist, queue, tail
+
+
+@numba.njit(cache=True)
+def multi_source_bfs(free, ee, offsets, goal, sigma2, stop):  # pragma: no cover - compiled
+    """Flat distances to the nearest free point within sqrt(sigma2) of goal (-1: none);
+    the search ends once ``stop`` is labelled (``stop`` < 0: never).
+
+    ``free`` has a blocked border, so ``u + offset`` of a free ``u`` never leaves the array;
+    the move set is symmetric, so the moves from ``u`` are also the moves into it.
+    """
+    dist, queue, tail = _goal_sources(free, ee, goal, sigma2)
     head = 0
     while head < tail:
         u = queue[head]
@@ -51,17 +59,7 @@ def multi_source_bfs_edges(free, legal, ee, offsets, goal, sigma2, stop):  # pra
     through the reverse move of ``a`` from ``v`` (row ``a ^ 1`` of :data:`MOVES`),
     which is legal exactly when the forward one from ``u`` is.
     """
-    n = free.shape[0]
-    dist = np.full(n, -1, np.int32)
-    queue = np.empty(n, np.int64)
-    tail = 0
-    for u in range(n):
-        if free[u]:
-            d2 = (ee[u, 0] - goal[0]) ** 2 + (ee[u, 1] - goal[1]) ** 2 + (ee[u, 2] - goal[2]) ** 2
-            if d2 < sigma2:
-                dist[u] = 0
-                queue[tail] = u
-                tail += 1
+    dist, queue, tail = _goal_sources(free, ee, goal, sigma2)
     head = 0
     while head < tail:
         u = queue[head]
