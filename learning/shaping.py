@@ -214,10 +214,11 @@ class ArmGeodesicProgress:
         the point's last descent (see the class docstring)."""
         if not self.repair or self._field is None or self._lattice.legal is None:
             return
-        refused = np.flatnonzero(self._arm_env.task.blocked())
-        if self._lattice.forbid(self._index, refused) and self._field[self._index] > 0:
-            if not self._descents().any():
-                self._search()
+        self._lattice.forbid(self._index, np.flatnonzero(self._arm_env.task.blocked()))
+        # not only when this call dropped a move: a visit next door may have dropped this
+        # point's last descent (as the reverse of its own move) without a search
+        if self._field[self._index] > 0 and not self._descents().any():
+            self._search()
 
     def expert_actions(self) -> np.ndarray:
         """``(8,)`` bool: the moves (:data:`sim.arm_lattice.MOVES`) from the arm's joint angles

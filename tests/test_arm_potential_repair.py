@@ -108,6 +108,25 @@ def test_the_lattice_as_built_leaves_traps_next_to_boxes(walks):
     assert trapped > 0 and wrong_labels > 0 and searches == 6
 
 
+def test_a_point_whose_descents_were_dropped_earlier_is_searched_again():
+    # edges dropped without a search (as the reverse moves of a visit next door) leave the
+    # field's descent from a point illegal; arriving there must search again even though
+    # nothing new is refused there
+    env = gym.make(ENV_ID, **KWARGS)
+    env.reset(seed=1)
+    shaper = ArmGeodesicProgress(repair=True)
+    shaper.reset(env)
+    here = shaper.index
+    assert not env.unwrapped.task.blocked().any()  # home: the env refuses no move
+    downhill = np.flatnonzero(shaper.expert_actions())
+    assert downhill.size and shaper.field[here] > 0
+    shaper._lattice.forbid(here, downhill)  # the stand-in for the earlier visits
+    searches = shaper.searches
+    shaper._repair_here()  # what a step that arrives here runs
+    assert shaper.searches == searches + 1
+    assert shaper.expert_actions().any()  # a descent again, on the new field
+
+
 def test_repair_is_off_by_default_and_for_the_arm_only():
     assert DQNConfig().geodesic_repair is False
     uav = gym.make("mjpath/UavGrid-D4-v0", reward_mode="progress")
