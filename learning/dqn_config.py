@@ -112,6 +112,10 @@ class DQNConfig:
     reaches, and searches its field again where that took the last descent
     (:class:`learning.shaping.ArmGeodesicProgress`), so the potential and the expert labels
     never point at a refused move where the arm is. False = the lattice as built."""
+    episode_memory: bool = False
+    """ArmReach with ``observe_joints``: the saved policy acts greedily among the moves tried
+    least often from the arm's configuration this trial (:mod:`learning.episode_memory`), so
+    it cannot repeat a loop. Acting only: training is the same, bit for bit. False = greedy."""
     expert_margin: float = 0.8
     """the large-margin loss' margin (DQfD's 0.8), in Q units (reward units)."""
     log_interval: int = 1_000
@@ -256,6 +260,12 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
         (
             not cfg.geodesic_repair or cfg.progress_potential == ProgressPotential.GEODESIC,
             "geodesic_repair needs progress_potential='geodesic' (it repairs that potential)",
+        ),
+        (
+            not cfg.episode_memory
+            or (cfg.env_id.startswith("mjpath/ArmReach") and cfg.env_kwargs.get("observe_joints")),
+            "episode_memory needs an ArmReach env with observe_joints=True (it remembers the "
+            "arm's configurations)",
         ),
         (cfg.log_interval >= 1, f"log_interval must be >= 1, got {cfg.log_interval}"),
         (cfg.eval_interval >= 0, f"eval_interval must be >= 0 (0 = off), got {cfg.eval_interval}"),

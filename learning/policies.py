@@ -8,7 +8,11 @@ test (``mjpath evaluate``) and the video (``mjpath render``) take any of them:
 ==================================  =======================================  =================
 format                              policy                                   memory
 ==================================  =======================================  =================
-``mjpath-dqn-v2``                   :class:`learning.evaluate.QPolicy`       none
+``mjpath-dqn-v2``                   :class:`learning.evaluate.QPolicy`; with none; with
+                                    ``episode_memory`` in its config,        ``episode_memory``
+                                    :class:`~learning.episode_memory.        the moves tried at
+                                    EpisodeMemoryPolicy`                     each arm pose, per
+                                                                             slot
 ``mjpath-imitation-gridnav-v2``     :class:`~learning.imitation.gridnav.     kept by the env
                                     policy.GridNavPolicy` (blocked moves     (history, visits
                                     masked)                                  are observations)
@@ -36,25 +40,41 @@ import gymnasium as gym
 
 from learning import runs
 from learning.checkpoint_file import CheckpointError, load_checkpoint
+from learning.episode_memory import EpisodeMemoryPolicy
 from learning.evaluate import Policy, QPolicy
 from learning.imitation.gridnav import policy as gridnav
 from learning.imitation.uav import policy as uav
 
+#: the acting rules of a DQN checkpoint (:func:`load_policy`)
+ACTINGS = ("greedy", "memory")
 #: every format :func:`load_policy` reads
 FORMATS = (runs.CHECKPOINT_FORMAT, gridnav.CHECKPOINT_FORMAT, uav.CHECKPOINT_FORMAT)
 
 
-def load_policy(path: str | os.PathLike[str]) -> tuple[Policy, dict[str, Any]]:
+def load_policy(
+    path: str | os.PathLike[str], acting: str | None = None
+) -> tuple[Policy, dict[str, Any]]:
     """The greedy policy of any mjpath checkpoint, and its payload (see the module docstring).
+
+    ``acting`` (DQN checkpoints): ``"greedy"`` or ``"memory"``
+    (:class:`learning.episode_memory.EpisodeMemoryPolicy`); None: as the checkpoint's
+    config says (``episode_memory``).
+
+    Raises:
+        ValueError: an unknown ``acting``.
 
     Raises:
         CheckpointError: missing, unreadable, foreign or inconsistent file.
     """
+    if acting is not None and acting not in ACTINGS:
+        raise ValueError(f"acting: expected one of {', '.join(ACTINGS)}, got {acting!r}")
     tree = load_checkpoint(path)
     kind = tree.get("format")
     try:
         if kind == runs.CHECKPOINT_FORMAT:
             policy, payload = QPolicy.from_checkpoint(str(path))
+            if _acting(payload, acting) == "memory":
+                policy = EpisodeMemoryPolicy(policy.q, policy.normalise)
             net = payload["network"]
             payload["spaces"] = {"obs_dim": net["obs_dim"], "n_actions": net["n_actions"]}
             return policy, payload
@@ -76,6 +96,14 @@ def load_policy(path: str | os.PathLike[str]) -> tuple[Policy, dict[str, Any]]:
         raise CheckpointError(f"checkpoint {path} is inconsistent: {exc}") from None
     known = ", ".join(FORMATS)
     raise CheckpointError(f"{path}: format {kind!r} is not a policy checkpoint (one of: {known})")
+
+
+def _acting(payload: dict[str, Any], acting: str | None) -> str:
+    if acting is not None:
+        return acting
+    config = payload.get("config")
+    memory = isinstance(config, dict) and config.get("episode_memory") is True
+    return "memory" if memory else "greedy"
 
 
 def _algo(tree: dict[str, Any]) -> str:

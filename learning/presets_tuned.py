@@ -220,6 +220,20 @@ TUNED: list[Preset] = [
         "ours",
     ),
     Preset(
+        "best-c-boxes-memory",
+        DQNConfig(
+            env_id="mjpath/ArmReachObstacles-v0",
+            # best-c-boxes-last-move, acting with the episode memory (learning.episode_memory):
+            # the same training bit for bit; its greedy policy's failures were loops (2-cycles,
+            # longer cycles, a refused move tried again and again) the memory cannot repeat
+            env_kwargs={**_C_BOXES_SWEPT_KWARGS, "observe_last_move": True},
+            **_C_BOXES,
+            geodesic_repair=True,
+            episode_memory=True,
+        ),
+        "ours",
+    ),
+    Preset(
         "best-d1",
         DQNConfig(
             env_id="mjpath/UavGrid-D1-v0",

@@ -3,6 +3,7 @@
     mjpath evaluate --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
     mjpath evaluate --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
     mjpath evaluate --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
+    mjpath evaluate --checkpoint C --acting greedy   # an arm checkpoint without its episode memory
     mjpath evaluate --checkpoint C --mode dynamic --vehicle quadrotor \
         --set-env robot_radius=0.065    # the rotor-level quadrotor, planned for its radius
 
@@ -30,7 +31,7 @@ from learning.dqn import make_env
 from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, evaluate
 from learning.imitation.gridnav.data import ExpertPolicy
 from learning.imitation.gridnav.policy import ENV_ID as GRIDNAV_ID
-from learning.policies import check_fits, load_policy
+from learning.policies import ACTINGS, check_fits, load_policy
 from mjpath.parser import ArgumentParser
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
@@ -55,14 +56,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--path-ratio-trials", type=bounded_int(MAX_TRIALS, minimum=0), default=None,
                         metavar="N", help="the path ratio over the first N trials of each repeat "
                         "(the arm among boxes builds its yardstick lattice in seconds a trial)")  # fmt: skip
+    parser.add_argument("--acting", choices=ACTINGS, default=None,
+                        help="a DQN checkpoint's acting rule: greedy, or greedy with the arm's "
+                        "episode memory (learning/episode_memory.py); default: the checkpoint's")  # fmt: skip
     parser.add_argument("--json", type=Path, help="write the report here")
     args = parser.parse_args(argv)
     try:
         if args.checkpoint is not None:
-            policy, payload = load_policy(args.checkpoint)
+            policy, payload = load_policy(args.checkpoint, args.acting)
             env_id = args.env or payload["env_id"]
             env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
         else:
+            if args.acting is not None:
+                raise ValueError("--acting is a checkpoint's acting rule; a planner has none")
             if args.env is None:
                 raise ValueError("--planner needs --env")
             if args.env == GRIDNAV_ID:  # the grid is the geometry: its own A* expert
