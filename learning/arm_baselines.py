@@ -56,13 +56,15 @@ class ArmSceneAgent:
     Args:
         checkpoint: any learner's ``checkpoint.safetensors`` trained on an ArmReach env
             (loaded once; the env of its header is made once).
+        acting: its acting rule (:func:`learning.policies.load_policy`; None: the
+            checkpoint's).
     """
 
-    def __init__(self, checkpoint: str) -> None:
+    def __init__(self, checkpoint: str, acting: str | None = None) -> None:
         from learning.dqn import make_env
         from learning.policies import load_policy
 
-        self.policy, payload = load_policy(checkpoint)
+        self.policy, payload = load_policy(checkpoint, acting)
         if not str(payload["env_id"]).startswith("mjpath/ArmReach"):
             raise ValueError(f"{checkpoint}: env_id {payload['env_id']!r} is not an arm env")
         self.env = make_env(payload["env_id"], dict(payload["env_kwargs"]))

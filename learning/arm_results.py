@@ -19,7 +19,7 @@ Scenes come from ``mjpath scene random --layout arm-boxes`` with seeds
 
 ``--checkpoint NAME=C`` adds a learned row: the greedy joint path of the arm policy in
 checkpoint ``C`` on each scene (:class:`learning.arm_baselines.ArmSceneAgent`, at the
-policy's own delta), scored by the same checks.
+policy's own delta; ``--acting memory`` for its episode memory), scored by the same checks.
 
     python -m learning.arm_results --scenes 100 --checkpoint best-c-boxes=runs/x/checkpoint.safetensors
 """
@@ -57,12 +57,14 @@ def run(
     seed: int,
     checkpoints: dict[str, str] | None = None,
     planners: tuple[str, ...] = PLANNERS,
+    acting: str | None = None,
 ) -> dict:
     """The table's rows over ``scenes`` scenes from ``seed``: ``planners``, then one row per
-    ``checkpoints`` entry (row name -> checkpoint path)."""
+    ``checkpoints`` entry (row name -> checkpoint path), acting by ``acting``
+    (:func:`learning.policies.load_policy`; None: as each checkpoint says)."""
     from learning.arm_baselines import ArmSceneAgent
 
-    agents = {name: ArmSceneAgent(path) for name, path in (checkpoints or {}).items()}
+    agents = {name: ArmSceneAgent(path, acting) for name, path in (checkpoints or {}).items()}
     rows = {
         p: {"found": 0, "collided": 0, "plan_s": 0.0, "pairs": []} for p in (*planners, *agents)
     }
@@ -115,6 +117,8 @@ def table(result: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from learning.policies import ACTINGS
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
@@ -122,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="a learned row: an arm policy checkpoint, named NAME")  # fmt: skip
     parser.add_argument("--planners", default=",".join(PLANNERS),
                         help=f"comma-separated, of {', '.join(PLANNERS)}; '' for none")  # fmt: skip
+    parser.add_argument("--acting", choices=ACTINGS, default=None,
+                        help="the checkpoints' acting rule (default: each checkpoint's)")  # fmt: skip
     parser.add_argument("--json")
     args = parser.parse_args(argv)
     planners = tuple(p for p in args.planners.split(",") if p)
@@ -139,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         print("arm_results: error: no rows: give --planners or --checkpoint", file=sys.stderr)
         return 2
     try:
-        result = run(args.scenes, args.seed, checkpoints, planners)
+        result = run(args.scenes, args.seed, checkpoints, planners, args.acting)
     except (ValueError, runs.CheckpointError) as exc:
         print(f"arm_results: error: {exc}", file=sys.stderr)
         return 1
