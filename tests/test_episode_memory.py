@@ -94,6 +94,32 @@ def test_a_random_network_never_repeats_a_move_from_a_point_while_one_is_untried
     env.close()
 
 
+def test_the_memory_never_overrides_the_network_with_a_flagged_move():
+    torch.manual_seed(1)
+    env = gym.make("mjpath/ArmReachObstacles-v0", observe_joints=True, observe_blocked=True)
+    q = QNetwork(env.observation_space.shape[0], 8, (32,))
+    norm = ObsNormaliser.from_space(env.observation_space)
+    start = sum(size for name, size in env.unwrapped.task.sections[:-1])
+    policy = EpisodeMemoryPolicy(q, norm)
+    overrides = flagged_greedy = 0
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        policy.reset(0, env, obs, info)
+        for _ in range(120):
+            greedy = int(q(torch.from_numpy(norm(obs[None]))).argmax())
+            action = int(policy.act(obs[None], np.array([0]))[0])
+            flags = obs[start:]
+            if action != greedy:
+                overrides += 1
+                assert flags[action] == 0 or flags.all()
+            flagged_greedy += bool(flags[greedy])
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+    assert overrides > 0 and flagged_greedy > 0  # both kinds of step happened
+    env.close()
+
+
 def test_trials_start_with_an_empty_memory():
     env = gym.make(ARM, observe_joints=True)
     joints, delta = joints_section(env)
