@@ -234,6 +234,20 @@ TUNED: list[Preset] = [
         "ours",
     ),
     Preset(
+        "best-c-boxes-refusal",
+        DQNConfig(
+            env_id="mjpath/ArmReachObstacles-v0",
+            # best-c-boxes-memory with a refused move costing 3 instead of 1: on the geodesic
+            # potential a step away from the goal pays -1 too, so a refusal was no worse than
+            # one, and the greedy policy's collided trials were a refused move tried again
+            env_kwargs={**_C_BOXES_SWEPT_KWARGS, "observe_last_move": True, "refused_penalty": 3.0},
+            **_C_BOXES,
+            geodesic_repair=True,
+            episode_memory=True,
+        ),
+        "ours",
+    ),
+    Preset(
         "best-d1",
         DQNConfig(
             env_id="mjpath/UavGrid-D1-v0",

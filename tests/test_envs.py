@@ -346,20 +346,27 @@ def test_arm_observe_offset_appends_the_clipped_goal_offset_in_steps():
         plain_obs, *_ = plain.step(int(a))
 
 
-def test_arm_progress_reward_terms_sum_to_the_reward():
-    env = gym.make("mjpath/ArmReach-v0", reward_mode="progress").unwrapped
+@pytest.mark.parametrize("penalty", [1.0, 3.0])
+def test_arm_progress_reward_terms_sum_to_the_reward(penalty):
+    env = gym.make("mjpath/ArmReach-v0", reward_mode="progress", refused_penalty=penalty).unwrapped
     env.reset(seed=2)
-    for a in np.random.default_rng(3).integers(0, 8, size=120):
+    refusals = 0
+    walk = np.random.default_rng(3).integers(0, 8, size=120)
+    for a in np.concatenate([np.full(40, 4), walk]):  # the elbow to its limit, then at random
         before = env.task.distance
         _, reward, terminated, _, info = env.step(int(a))
         parts = info["reward_progress"] + info["reward_refused"] + info["reward_goal"]
         assert reward == pytest.approx(parts) and info["reward_reach"] == 0.0
         refused = info["collision"] or info["out_of_limits"]
-        assert info["reward_refused"] == (-1.0 if refused else 0.0)
+        assert info["reward_refused"] == (-penalty if refused else 0.0)
+        refusals += refused
         expected = (before - info["distance"]) / env.task.progress_scale - 0.01
         assert info["reward_progress"] == pytest.approx(expected)
         assert -1.5 < info["reward_progress"] < 1.5  # one step moves the ee by <= delta * R
         if terminated:
             break
+    assert refusals > 0  # the walk met the limits: the penalty was paid
     with pytest.raises(ValueError, match="reward_mode"):
         gym.make("mjpath/ArmReach-v0", reward_mode="dense")
+    with pytest.raises(ValueError, match="refused_penalty"):
+        gym.make("mjpath/ArmReach-v0", refused_penalty=-1.0)

@@ -102,8 +102,8 @@ class ArmReachEnv(gym.Env):
     d_t >= d_{t-1} (a refused move counts as not closer), else ``0``.
     ``reward_mode="progress"`` pays instead the drop in distance in units of the
     largest end-effector move of one step, ``(d_{t-1} - d_t) / (delta * R)``
-    (``info["reward_progress"]``), minus 0.01 per step, minus 1 for a refused move
-    (``info["reward_refused"]``), plus 10 at the goal (``info["reward_goal"]``); the
+    (``info["reward_progress"]``), minus 0.01 per step, minus ``refused_penalty`` (1) for a
+    refused move (``info["reward_refused"]``), plus 10 at the goal (``info["reward_goal"]``); the
     terms sum to the reward (``reward_reach`` is 0).
 
     Starting State
@@ -142,13 +142,16 @@ class ArmReachEnv(gym.Env):
     number s in m: a move is refused too unless its whole straight joint motion is
     certified to stay s from every box, :func:`sim.arm_sweep.motion_free`; the bump
     sensor follows the same rule), ``observe_last_move`` (False: the previous action
-    one-hot appended), ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
+    one-hot appended), ``refused_penalty`` (1: what a refused move costs in
+    ``progress`` mode), ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
     ``"dynamic"``: each increment executed by the position servos in MuJoCo dynamics
     for ``step_time`` s, any contact a collision), ``step_time``; the fields of
     :class:`sim.envs.arm_reach_task.ArmReachConfig`.
 
     Version History
     ---------------
+    * v0 (issue 14): ``refused_penalty`` (1 by default, the cost it always had): what a refused
+      move costs in ``progress`` mode.
     * v0 (issue 14): ``observe_last_move`` (off by default): the previous action in the
       observation, against a memoryless policy's 2-cycles next to boxes.
     * v0 (issue 14): ``swept_clearance`` (off by default): the step rule certifies the
@@ -195,11 +198,12 @@ class ArmReachEnv(gym.Env):
         layout_episodes: int = 1,
         swept_clearance: float | None = None,
         observe_last_move: bool = False,
+        refused_penalty: float = 1.0,
     ) -> None:
         self.config = ArmReachConfig(
             delta, sigma, max_steps, n_boxes, observe_joints, observe_offset, reward_mode,
             mode, step_time, observe_blocked, layout_episodes, swept_clearance,
-            observe_last_move,
+            observe_last_move, refused_penalty,
         )  # fmt: skip
         self.task = ArmReachTask(self.config)
         self.action_space = gym.spaces.Discrete(8)

@@ -67,6 +67,9 @@ class ArmReachConfig:
             start), whether its move was accepted or refused. A memoryless greedy policy
             can 2-cycle (a move, then its reverse); with the last move in view it can tell
             the two visits apart.
+        refused_penalty: ``progress`` reward: what a refused move costs (>= 0; 1). With the
+            geodesic potential of :mod:`learning.shaping` a step one lattice move farther
+            from the goal pays -1 too, so at 1 a refusal is no worse than stepping away.
     """
 
     delta: float = 0.05
@@ -82,6 +85,7 @@ class ArmReachConfig:
     layout_episodes: int = 1
     swept_clearance: float | None = None
     observe_last_move: bool = False
+    refused_penalty: float = 1.0
 
     def __post_init__(self) -> None:
         if self.mode not in STEP_MODES:
@@ -96,6 +100,8 @@ class ArmReachConfig:
             raise ValueError(f"layout_episodes: must be >= 1, got {self.layout_episodes}")
         if self.swept_clearance is not None and not self.swept_clearance >= 0:
             raise ValueError(f"swept_clearance: must be >= 0 m or None, got {self.swept_clearance}")
+        if not self.refused_penalty >= 0:
+            raise ValueError(f"refused_penalty: must be >= 0, got {self.refused_penalty}")
         if self.max_steps < 1 or self.n_boxes < 0:
             raise ValueError(
                 f"max_steps >= 1 and n_boxes >= 0, got {self.max_steps}, {self.n_boxes}"
@@ -383,7 +389,7 @@ class ArmReachTask:
             reach = 1.0 if success else (-1.0 if d >= previous else 0.0)
         else:
             progress = (previous - d) / self.progress_scale - 0.01
-            refused = -1.0 if (out_of_limits or collision) else 0.0
+            refused = -cfg.refused_penalty if (out_of_limits or collision) else 0.0
             goal = 10.0 if success else 0.0
         truncated = not success and self.steps >= cfg.max_steps
         return ArmStep(
