@@ -79,11 +79,16 @@ def test_the_memory_breaks_a_two_cycle_the_greedy_policy_keeps():
     env.close()
 
 
-def test_a_random_network_never_repeats_a_move_from_a_point_while_one_is_untried():
-    torch.manual_seed(0)
+def _random_network_among_boxes(seed: int):
+    """An ArmReachObstacles env with joints and bump flags, and an untrained Q-network for it."""
+    torch.manual_seed(seed)
     env = gym.make("mjpath/ArmReachObstacles-v0", observe_joints=True, observe_blocked=True)
     q = QNetwork(env.observation_space.shape[0], 8, (32,))
-    norm = ObsNormaliser.from_space(env.observation_space)
+    return env, q, ObsNormaliser.from_space(env.observation_space)
+
+
+def test_a_random_network_never_repeats_a_move_from_a_point_while_one_is_untried():
+    env, q, norm = _random_network_among_boxes(0)
     stuck = 0
     for seed in range(3):
         greedy, _ = _walk(QPolicy(q, norm), env, 120, seed)
@@ -95,10 +100,7 @@ def test_a_random_network_never_repeats_a_move_from_a_point_while_one_is_untried
 
 
 def test_the_memory_never_overrides_the_network_with_a_flagged_move():
-    torch.manual_seed(1)
-    env = gym.make("mjpath/ArmReachObstacles-v0", observe_joints=True, observe_blocked=True)
-    q = QNetwork(env.observation_space.shape[0], 8, (32,))
-    norm = ObsNormaliser.from_space(env.observation_space)
+    env, q, norm = _random_network_among_boxes(1)
     start = sum(size for name, size in env.unwrapped.task.sections[:-1])
     policy = EpisodeMemoryPolicy(q, norm)
     overrides = flagged_greedy = 0
