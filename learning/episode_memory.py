@@ -32,7 +32,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 from learning.evaluate import QPolicy
 from learning.networks import ObsNormaliser, QNetwork
@@ -63,8 +62,7 @@ class EpisodeMemoryPolicy(QPolicy):
     def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
         if self._joints is None:
             raise RuntimeError("EpisodeMemoryPolicy.act before reset: the memory needs a trial")
-        with torch.no_grad():
-            q = self.q(torch.from_numpy(self.normalise(obs))).numpy()
+        q = self.q_values(obs)
         out = np.empty(len(slots), dtype=np.int64)
         for i, slot in enumerate(slots):
             steps = (obs[i, self._joints] - self._origin[slot]) / self._delta

@@ -75,9 +75,13 @@ class QPolicy:
     def reset(self, slot: int, env: gym.Env, obs: np.ndarray, info: dict[str, Any]) -> None:
         pass
 
-    def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    def q_values(self, obs: np.ndarray) -> np.ndarray:
+        """``(B, n_actions)`` Q-values of a batch of raw observations."""
         with torch.no_grad():
-            return self.q(torch.from_numpy(self.normalise(obs))).argmax(dim=1).numpy()
+            return self.q(torch.from_numpy(self.normalise(obs))).numpy()
+
+    def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        return self.q_values(obs).argmax(axis=1)
 
 
 class ScriptedPolicy:

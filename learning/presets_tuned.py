@@ -59,6 +59,8 @@ _C_BOXES_KWARGS = dict(
 )  # fmt: skip
 #: ... with the swept step rule: 5 mm of room for the servos (best-c-boxes-swept and after)
 _C_BOXES_SWEPT_KWARGS = {**_C_BOXES_KWARGS, "swept_clearance": 0.005}
+#: ... and the previous action in view (best-c-boxes-last-move and after)
+_C_BOXES_LAST_MOVE_KWARGS = {**_C_BOXES_SWEPT_KWARGS, "observe_last_move": True}
 _C_BOXES = dict(
     total_steps=800_000, expert_margin_weight=1.0,
     **{**_BEST_UAV, "gamma": 0.5, "symmetry_augmentation": False},
@@ -213,7 +215,7 @@ TUNED: list[Preset] = [
             # best-c-boxes-swept-repair with the previous action in the observation: its
             # remaining failures were 2-cycles next to boxes (a move, then its reverse),
             # which a memoryless greedy policy cannot tell apart
-            env_kwargs={**_C_BOXES_SWEPT_KWARGS, "observe_last_move": True},
+            env_kwargs=dict(_C_BOXES_LAST_MOVE_KWARGS),
             **_C_BOXES,
             geodesic_repair=True,
         ),
@@ -226,7 +228,7 @@ TUNED: list[Preset] = [
             # best-c-boxes-last-move, acting with the episode memory (learning.episode_memory):
             # the same training bit for bit; its greedy policy's failures were loops (2-cycles,
             # longer cycles, a refused move tried again and again) the memory cannot repeat
-            env_kwargs={**_C_BOXES_SWEPT_KWARGS, "observe_last_move": True},
+            env_kwargs=dict(_C_BOXES_LAST_MOVE_KWARGS),
             **_C_BOXES,
             geodesic_repair=True,
             episode_memory=True,
@@ -240,7 +242,7 @@ TUNED: list[Preset] = [
             # best-c-boxes-memory with a refused move costing 3 instead of 1: on the geodesic
             # potential a step away from the goal pays -1 too, so a refusal was no worse than
             # one, and the greedy policy's collided trials were a refused move tried again
-            env_kwargs={**_C_BOXES_SWEPT_KWARGS, "observe_last_move": True, "refused_penalty": 3.0},
+            env_kwargs={**_C_BOXES_LAST_MOVE_KWARGS, "refused_penalty": 3.0},
             **_C_BOXES,
             geodesic_repair=True,
             episode_memory=True,
