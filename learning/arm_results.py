@@ -1,5 +1,7 @@
-"""The arm table of RESULTS.md (issue 14): random arm-boxes scenes, each planned by the
-box-aware joint lattice and by RRT-Connect, kinematic and physics figures side by side.
+"""The arm table of RESULTS.md (issue 14): kinematic and physics figures per planner.
+
+Random arm-boxes scenes, each planned by the box-aware joint lattice and by RRT-Connect
+(and optionally a learned policy), kinematic and physics figures side by side.
 
     python -m learning.arm_results --scenes 1000 --seed 0 --json arm_table.json
 
