@@ -61,7 +61,7 @@ class ArmSceneAgent:
     """
 
     def __init__(self, checkpoint: str, acting: str | None = None) -> None:
-        from learning.dqn import make_env
+        from learning.env_ids import make_env
         from learning.policies import load_policy
 
         self.policy, payload = load_policy(checkpoint, acting)

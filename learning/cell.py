@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 
 from learning import runs
-from learning.dqn import make_env, train
+from learning.dqn import train
 from learning.dqn_config import DQNConfig
+from learning.env_ids import make_env
 from learning.evaluate import LatticePlannerPolicy, QPolicy, evaluate, run_trials, trial_seeds
 
 

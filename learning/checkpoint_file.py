@@ -40,6 +40,11 @@ _ARRAY, _INTKEYS = "__array__", "__intkeys__"
 CONVERT_HINT = "mjpath convert --trust OLD NEW"
 #: bounds on the network a checkpoint asks for, checked before anything is allocated
 MAX_OBS_DIM, MAX_ACTIONS, MAX_WIDTH, MAX_LAYERS = 100_000, 1_000, 8_192, 16
+#: weights of that network (float32: 10^7 are 40 MB; the largest preset's are ~80k)
+MAX_PARAMETERS = 10**7
+#: bytes of the JSON header (a resume state's per-episode metrics are most of it; the
+#: parsed tree holds at most ~20x this in Python objects)
+MAX_HEADER_BYTES = 64 * 2**20
 
 
 class CheckpointError(ValueError):
@@ -72,6 +77,10 @@ def load_checkpoint(path: str | os.PathLike[str], *, kind: str | None = None) ->
     # first byte is that length's low byte, so it can be 0x80 or "P" too: check it first
     n = int.from_bytes(head[:8], "little")
     safetensors = head[8:9] == b"{" and n <= path.stat().st_size - 8
+    if safetensors and n > MAX_HEADER_BYTES:
+        raise CheckpointError(
+            f"{path}: a header of {n:,} bytes exceeds the limit of {MAX_HEADER_BYTES:,}"
+        )
     # torch.save wrote a zip archive ("PK") or, in its legacy form, a raw pickle (0x80)
     if not safetensors and (head[:2] == b"PK" or head[:1] == b"\x80"):
         raise CheckpointError(
@@ -88,8 +97,10 @@ def load_checkpoint(path: str | os.PathLike[str], *, kind: str | None = None) ->
         raise CheckpointError(f"{path} is a safetensors file without an mjpath header")
     try:
         tree = _decode(json.loads(header), arrays)
-    except (ValueError, TypeError, KeyError) as exc:
+    except (ValueError, TypeError, KeyError, OverflowError) as exc:
         raise CheckpointError(f"{path}: damaged header: {exc}") from None
+    except RecursionError:
+        raise CheckpointError(f"{path}: damaged header: nested too deeply") from None
     if not isinstance(tree, dict):
         raise CheckpointError(f"{path}: the header is not a JSON object")
     if kind is not None and tree.get("format") != kind:
@@ -108,6 +119,43 @@ def check_network_size(obs_dim: Any, n_actions: Any, hidden: Any) -> None:
     ):
         if not isinstance(value, int) or isinstance(value, bool) or not 0 < value <= limit:
             raise ValueError(f"{field} = {value!r}: must be an integer in 1..{limit}")
+    sizes = [obs_dim, *hidden, n_actions]
+    weights = sum((a + 1) * b for a, b in zip(sizes, sizes[1:], strict=False))
+    if weights > MAX_PARAMETERS:
+        raise ValueError(
+            f"network: {weights:,} weights exceed the limit of {MAX_PARAMETERS:,} "
+            f"(obs_dim {obs_dim}, hidden {list(hidden)}, n_actions {n_actions})"
+        )
+
+
+def load_weights(module: torch.nn.Module, state: Any, field: str = "state_dict") -> None:
+    """``module.load_state_dict(state)`` once every tensor's name, shape and kind match.
+
+    ``torch``'s own refusal is a multi-line report; this is one line naming the tensor
+    (``state_dict.net.0.weight: shape (9, 8), expected (8, 8)``). The caller adds the file.
+
+    Raises:
+        ValueError: a tensor missing, unexpected, of another shape, or not a float tensor.
+    """
+    expected = module.state_dict()
+    if not isinstance(state, dict):
+        raise ValueError(f"{field}: expected an object of tensors, got {type(state).__name__}")
+    missing, unexpected = sorted(set(expected) - set(state)), sorted(set(state) - set(expected))
+    if missing:
+        raise ValueError(f"{field}.{missing[0]}: tensor missing ({len(missing)} in all)")
+    if unexpected:
+        raise ValueError(f"{field}.{str(unexpected[0])[:80]}: unexpected tensor")
+    for name, want in expected.items():
+        got = state[name]
+        if not isinstance(got, torch.Tensor):
+            raise ValueError(f"{field}.{name}: expected a tensor, got {type(got).__name__}")
+        if tuple(got.shape) != tuple(want.shape):
+            raise ValueError(
+                f"{field}.{name}: shape {tuple(got.shape)}, expected {tuple(want.shape)}"
+            )
+        if want.dtype.is_floating_point and not got.dtype.is_floating_point:
+            raise ValueError(f"{field}.{name}: dtype {got.dtype}, expected {want.dtype}")
+    module.load_state_dict(state)
 
 
 def _encode(value: Any, arrays: dict[str, np.ndarray]) -> Any:

@@ -26,7 +26,6 @@ running episode statistics.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -34,6 +33,7 @@ import numpy as np
 import torch
 
 from learning.dqn_config import DQNConfig, ProgressPotential, validate_config
+from learning.env_ids import make_env, make_vec_env
 from learning.expert_labels import vector_expert_actions
 from learning.networks import ObsNormaliser
 from learning.shaping import (
@@ -46,14 +46,6 @@ from learning.shaping_vector import VectorGeodesicProgress
 from learning.symmetry import BatchAugmenter, uav_symmetries
 from learning.td_step import TDStep
 from sim.planning import optimal_thesis_actions
-
-
-def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.Env:
-    """``gymnasium.make`` after importing ``sim`` for ``mjpath/`` ids."""
-    if env_id.startswith("mjpath/"):
-        importlib.import_module("sim")
-        importlib.import_module("sim.envs")
-    return gym.make(env_id, **dict(env_kwargs or {}))
 
 
 def max_episode_steps(env: gym.Env) -> int | None:
@@ -194,8 +186,9 @@ class VectorCollector:
             single.observation_space, enabled=cfg.normalize_obs
         )
         single.close()
-        self.envs = gym.make_vec(cfg.env_id, cfg.num_envs, vectorization_mode="vector_entry_point",
-                                 autoreset_mode="same_step", **dict(cfg.env_kwargs))  # fmt: skip
+        self.envs = make_vec_env(
+            cfg.env_id, cfg.num_envs, cfg.env_kwargs, autoreset_mode="same_step"
+        )
         for _ in range(cfg.num_envs):
             rng.integers(2**31)  # Collector seeds each env's action space with such a draw
         self.shaper = None

@@ -21,7 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.evaluate import Policy, run_trials, trial_seeds
 from sim.cubli_scripted import Controller, ThresholdController
 from sim.envs.cubli import CUBE_EDGE

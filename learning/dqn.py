@@ -38,13 +38,8 @@ from tqdm import tqdm
 
 from learning import runs
 from learning.buffers import NStepAccumulator, ReplayBuffer
-from learning.checkpoint_file import CheckpointError, load_checkpoint, save_checkpoint
-from learning.collector import (  # noqa: F401 (make_env is imported with train)
-    Collector,
-    VectorCollector,
-    make_collector,
-    make_env,
-)
+from learning.checkpoint_file import CheckpointError, load_checkpoint, load_weights, save_checkpoint
+from learning.collector import Collector, VectorCollector, make_collector
 from learning.dqn_config import (
     DQNConfig,
     config_to_dict,
@@ -187,10 +182,10 @@ class Learner:
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.q_network.load_state_dict(state["q_network"])
-        self.target_network.load_state_dict(state["target_network"])
+        load_weights(self.q_network, state["q_network"], "q_network")
+        load_weights(self.target_network, state["target_network"], "target_network")
         if self.averaged:
-            self.policy.load_state_dict(state["policy"])
+            load_weights(self.policy, state["policy"], "policy")
         self.optimizer.load_state_dict(state["optimizer"])
         self.buffer.load_state_dict(state["buffer"])
 

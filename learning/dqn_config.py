@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
+from learning.env_ids import check_env_id
 from sim.limits import MAX_BUFFER_SIZE, MAX_NUM_ENVS, power_of_ten
 
 
@@ -139,7 +140,11 @@ def config_to_dict(cfg: DQNConfig) -> dict[str, Any]:
 
 
 def config_from_dict(raw: Mapping[str, Any]) -> DQNConfig:
-    """Inverse of :func:`config_to_dict`; unknown keys are a ValueError."""
+    """Inverse of :func:`config_to_dict`; unknown keys are a ValueError.
+
+    The ``env_id`` must be a registered gymnasium id (:func:`learning.env_ids.check_env_id`):
+    a config comes from files, and an id is data, never a module to import.
+    """
     names = {f.name for f in dataclasses.fields(DQNConfig)}
     unknown = sorted(set(raw) - names)
     if unknown:
@@ -155,6 +160,8 @@ def config_from_dict(raw: Mapping[str, Any]) -> DQNConfig:
         values["progress_potential"] = ProgressPotential(values["progress_potential"])
     if "env_kwargs" in values:
         values["env_kwargs"] = dict(values["env_kwargs"])
+    if "env_id" in values:
+        check_env_id(values["env_id"])
     return DQNConfig(**values)
 
 

@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from learning import runs
-from learning.collector import make_env
+from learning.env_ids import make_env
 from learning.networks import ObsNormaliser, QNetwork
 from learning.planner_policies import ContinuousPlanner, LatticePlannerPolicy  # noqa: F401 (the harness's baselines, imported with it)
 from sim.arm_reliability import evaluate_arm_paths

@@ -31,6 +31,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from learning.env_ids import make_vec_env
 from learning.evaluate import (
     EvalReport,
     Policy,
@@ -115,8 +116,7 @@ def run_groups_batched(
         parts.append(_Group(np.asarray(seeds), offset, batch))
         offset += parts[-1].size
     n = offset
-    env = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point",
-                       autoreset_mode="disabled", **dict(env_kwargs or {}))  # fmt: skip
+    env = make_vec_env(env_id, n, env_kwargs, autoreset_mode="disabled")
     ret = np.zeros(n)
     steps, moves = np.zeros(n, np.int64), np.zeros(n, np.int64)
     collided = np.zeros(n, bool)

@@ -16,8 +16,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import sim.envs  # noqa: F401 (registers the mjpath/ ids that available() makes)
 from learning.dqn_config import DQNConfig
+from learning.env_ids import EnvIdError, make_env
 
 
 @dataclass(frozen=True)
@@ -107,7 +107,7 @@ def quick_config(cfg: DQNConfig) -> DQNConfig:
 def available(env_id: str) -> str | None:
     """None when ``env_id`` can be made, else why not."""
     try:
-        gym.make(env_id).close()
-    except (gym.error.Error, ImportError, ModuleNotFoundError) as exc:
+        make_env(env_id).close()
+    except (gym.error.Error, ImportError, ModuleNotFoundError, EnvIdError) as exc:
         return f"{exc.__class__.__name__}: {exc}"
     return None

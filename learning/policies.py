@@ -40,6 +40,7 @@ import gymnasium as gym
 
 from learning import runs
 from learning.checkpoint_file import CheckpointError, load_checkpoint
+from learning.env_ids import EnvIdError, check_env_id
 from learning.episode_memory import EpisodeMemoryPolicy
 from learning.evaluate import Policy, QPolicy
 from learning.imitation.gridnav import policy as gridnav
@@ -70,6 +71,17 @@ def load_policy(
         raise ValueError(f"acting: expected one of {', '.join(ACTINGS)}, got {acting!r}")
     tree = load_checkpoint(path)
     kind = tree.get("format")
+    if kind == gridnav.CHECKPOINT_FORMAT:
+        tree.setdefault("env_id", gridnav.ENV_ID)
+    elif kind == uav.CHECKPOINT_FORMAT:
+        tree.setdefault("env_id", uav.ENV_ID)
+        tree.setdefault("env_kwargs", dict(uav.D4_KWARGS))
+    elif kind != runs.CHECKPOINT_FORMAT:
+        known = ", ".join(FORMATS)
+        raise CheckpointError(
+            f"{path}: format {repr(kind)[:60]} is not a policy checkpoint (one of: {known})"
+        )
+    _check_env(tree, path)  # before any network is built or any env made
     try:
         if kind == runs.CHECKPOINT_FORMAT:
             policy, payload = QPolicy.from_checkpoint(str(path))
@@ -80,22 +92,37 @@ def load_policy(
             return policy, payload
         if kind == gridnav.CHECKPOINT_FORMAT:
             net = gridnav.PolicyMLP.from_checkpoint(tree)
-            tree.setdefault("env_id", gridnav.ENV_ID)
             tree.setdefault("env_kwargs", gridnav.spec_kwargs(net.spec))
             tree["spaces"] = {"obs_dim": net.spec.size, "n_actions": 4}
             return gridnav.GridNavPolicy(net, name=_algo(tree)), tree
-        if kind == uav.CHECKPOINT_FORMAT:
-            net = uav.UavPolicyNet.from_checkpoint(tree)
-            tree.setdefault("env_id", uav.ENV_ID)
-            tree.setdefault("env_kwargs", dict(uav.D4_KWARGS))
-            tree["spaces"] = {"obs_dim": uav.OBS_DIM, "n_actions": uav.N_ACTIONS}
-            return uav.UavImitationPolicy(net, name=_algo(tree)), tree
-    except (KeyError, TypeError, RuntimeError, ValueError) as exc:
+        net = uav.UavPolicyNet.from_checkpoint(tree)
+        tree["spaces"] = {"obs_dim": uav.OBS_DIM, "n_actions": uav.N_ACTIONS}
+        return uav.UavImitationPolicy(net, name=_algo(tree)), tree
+    except (KeyError, TypeError, RuntimeError, ValueError, AttributeError, OverflowError) as exc:
         if isinstance(exc, CheckpointError):
             raise
         raise CheckpointError(f"checkpoint {path} is inconsistent: {exc}") from None
-    known = ", ".join(FORMATS)
-    raise CheckpointError(f"{path}: format {kind!r} is not a policy checkpoint (one of: {known})")
+
+
+def _check_env(tree: dict[str, Any], path: str | os.PathLike[str]) -> None:
+    """CheckpointError unless the header's env fields are data a policy may use.
+
+    ``env_id`` (and ``config.env_id`` where the header has a config) must be registered
+    ids naming no module (:func:`learning.env_ids.check_env_id`); ``env_kwargs`` an
+    object with string keys.
+    """
+    config = tree.get("config")
+    fields = [("env_id", tree.get("env_id"))]
+    if isinstance(config, dict) and "env_id" in config:
+        fields.append(("config.env_id", config["env_id"]))
+    try:
+        for name, value in fields:
+            check_env_id(value, f"{path}: {name}")
+    except EnvIdError as exc:
+        raise CheckpointError(str(exc)) from None
+    kwargs = tree.get("env_kwargs", {})
+    if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
+        raise CheckpointError(f"{path}: env_kwargs: expected an object with string keys")
 
 
 def _acting(payload: dict[str, Any], acting: str | None) -> str:

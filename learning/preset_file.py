@@ -12,13 +12,13 @@ Reading it checks the format, every field's name and type and the settings
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 from learning.dqn_config import DQNConfig, config_from_dict, config_to_dict, validate_config
 from learning.presets import Preset
 from sim.atomic import write_json_atomic
+from sim.limits import MAX_SETTINGS_BYTES, read_json_file
 
 PRESET_FILE_FORMAT = "mjpath-preset-v1"
 
@@ -41,12 +41,9 @@ def write_preset_file(path: Path, preset: Preset, result: dict[str, Any] | None 
 
 def load_preset_file(path: Path) -> Preset:
     """The preset in the file ``path``; ValueError naming the file and the field otherwise."""
-    try:
-        raw = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such preset file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: not a JSON preset file ({exc.__class__.__name__})") from None
+    if not Path(path).is_file():
+        raise ValueError(f"{path}: no such preset file")
+    raw = read_json_file(path, MAX_SETTINGS_BYTES, "a preset file", ValueError)
     if not isinstance(raw, dict) or raw.get("format") != PRESET_FILE_FORMAT:
         raise ValueError(f"{path}: not a preset file (format {PRESET_FILE_FORMAT!r} expected)")
     if not isinstance(raw.get("config"), dict) or not isinstance(raw.get("name", ""), str):

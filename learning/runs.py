@@ -31,6 +31,7 @@ from learning.checkpoint_file import (
     CheckpointError,
     check_network_size,
     load_checkpoint,
+    load_weights,
     save_checkpoint,
 )
 from learning.networks import ObsNormaliser, QNetwork
@@ -152,7 +153,7 @@ def load_policy_checkpoint(
             tuple(net["hidden"]),
             dueling=bool(net["dueling"]),
         )
-        q.load_state_dict(payload["state_dict"])
+        load_weights(q, payload["state_dict"])
         normaliser = ObsNormaliser.from_dict(payload["normalisation"])
         if normaliser.offset.shape != (q.obs_dim,) or normaliser.scale.shape != (q.obs_dim,):
             raise ValueError(f"normalisation shape {normaliser.offset.shape} != ({q.obs_dim},)")

@@ -47,6 +47,16 @@ from learning.dqn_config import (
 )
 from learning.experiments import EXPERIMENTS, available, get_experiment, quick_config
 from learning.presets import apply_overrides, get_preset
+from sim.limits import (
+    MAX_GRID_CELLS,
+    MAX_GRID_SEEDS,
+    MAX_GRID_VARIANTS,
+    MAX_REPEATS,
+    MAX_SETTINGS_BYTES,
+    MAX_TRIALS,
+    check_count,
+    read_json_file,
+)
 
 GRID_KEYS = (
     "experiments",
@@ -94,12 +104,9 @@ class Cell:
 # --- grids -------------------------------------------------------------------------------
 def load_grid(path: Path, runs_root: Path) -> list[Cell]:
     """The cells of the grid file ``path`` (SweepError naming the file and field)."""
-    try:
-        spec = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise SweepError(f"{path}: no such grid file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SweepError(f"{path}: not a JSON grid ({exc.__class__.__name__}: {exc})") from None
+    if not Path(path).is_file():
+        raise SweepError(f"{path}: no such grid file")
+    spec = read_json_file(path, MAX_SETTINGS_BYTES, "a grid file", SweepError)
     try:
         return grid_cells(spec, runs_root)
     except SweepError as exc:
@@ -131,23 +138,36 @@ def grid_cells(spec: Any, runs_root: Path) -> list[Cell]:
     if not pairs:
         raise SweepError("presets: none of them belongs to the experiments named")
     seeds = spec.get("seeds", [0])
+    if isinstance(seeds, list):
+        check_count(
+            "seeds", len(seeds), MAX_GRID_SEEDS, f"a list of {len(seeds):,} seeds", SweepError
+        )
     if not isinstance(seeds, list) or not seeds or not all(_is_int(s) for s in seeds):
-        raise SweepError(f"seeds: expected a list of integers, got {seeds!r}")
+        raise SweepError(f"seeds: expected a list of integers, got {_short(seeds)}")
     variants = spec.get("variants", [{}])
+    if isinstance(variants, list):
+        check_count("variants", len(variants), MAX_GRID_VARIANTS,
+                    f"a list of {len(variants):,} variants", SweepError)  # fmt: skip
     if (
         not isinstance(variants, list)
         or not variants
         or not all(isinstance(v, dict) for v in variants)
     ):
         raise SweepError("variants: expected a list of objects {field: value}")
+    n_cells = len(pairs) * len(seeds) * len(variants)
+    check_count("grid", n_cells, MAX_GRID_CELLS,
+                f"{len(pairs)} presets x {len(seeds)} seeds x {len(variants)} variants = "
+                f"{n_cells:,} cells", SweepError)  # fmt: skip
     quick = spec.get("quick", False)
     if not isinstance(quick, bool):
         raise SweepError(f"quick: expected true or false, got {quick!r}")
     counts = {}
-    for name, default, low in (("trials", 100, 1), ("repeats", 1, 1), ("eval_seed", 2024, 0)):
+    for name, default, low, high in (("trials", 100, 1, MAX_TRIALS), ("repeats", 1, 1, MAX_REPEATS),
+                                     ("eval_seed", 2024, 0, 2**63 - 1)):  # fmt: skip
         value = spec.get(name, default)
         if not _is_int(value) or value < low:
-            raise SweepError(f"{name}: expected an integer >= {low}, got {value!r}")
+            raise SweepError(f"{name}: expected an integer >= {low}, got {_short(value)}")
+        check_count(name, value, high, f"{value:,}", SweepError)
         counts[name] = value
     cells = []
     for (key, name), seed, (v, variant) in itertools.product(pairs, seeds, enumerate(variants)):
@@ -195,8 +215,14 @@ def _override_strings(variant: dict[str, Any]) -> list[str]:
 def _str_list(spec: dict[str, Any], name: str) -> list[str]:
     value = spec.get(name, [])
     if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
-        raise SweepError(f"{name}: expected a list of names, got {value!r}")
+        raise SweepError(f"{name}: expected a list of names, got {_short(value)}")
     return value
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to one readable line."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _is_int(x: Any) -> bool:

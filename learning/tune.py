@@ -36,10 +36,20 @@ from typing import Any
 from learning import runs
 from learning.dqn import train
 from learning.dqn_config import config_from_dict, config_to_dict, validate_config
+from learning.env_ids import EnvIdError, check_env_id
 from learning.evaluate import QPolicy, evaluate
 from learning.preset_file import write_preset_file
 from learning.presets import Preset, apply_overrides, get_preset
 from learning.sweep import SweepError, init_ray
+from sim.limits import (
+    MAX_SEARCH_SAMPLES,
+    MAX_SETTINGS_BYTES,
+    MAX_SPACE_CHOICES,
+    MAX_SPACE_FIELDS,
+    MAX_TRIALS,
+    check_count,
+    read_json_file,
+)
 
 #: distribution -> number of arguments (Tune's functions of the same names)
 KINDS = {"uniform": 2, "loguniform": 2, "randint": 2, "choice": None}
@@ -78,14 +88,12 @@ class Search:
 
 def load_space(path: Path) -> dict[str, tuple[str, list[Any]]]:
     """The space file ``path`` as field -> (kind, args); SweepError naming file and field."""
-    try:
-        raw = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise SweepError(f"{path}: no such space file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SweepError(f"{path}: not a JSON space ({exc.__class__.__name__})") from None
+    if not Path(path).is_file():
+        raise SweepError(f"{path}: no such space file")
+    raw = read_json_file(path, MAX_SETTINGS_BYTES, "a space file", SweepError)
     if not isinstance(raw, dict) or not raw:
         raise SweepError(f"{path}: a space is a non-empty object {{field: {{kind: args}}}}")
+    check_count(f"{path}", len(raw), MAX_SPACE_FIELDS, f"a space of {len(raw)} fields", SweepError)
     space = {}
     for name, dist in raw.items():
         if not (isinstance(dist, dict) and len(dist) == 1 and next(iter(dist)) in KINDS):
@@ -93,8 +101,16 @@ def load_space(path: Path) -> dict[str, tuple[str, list[Any]]]:
                 f"{path}: {name}: expected {{kind: args}} with kind one of {', '.join(KINDS)}"
             )
         kind, args = next(iter(dist.items()))
+        if name == "env_id" and isinstance(args, list):  # an id is data, never a module
+            for env_id in args[:MAX_SPACE_CHOICES]:
+                try:
+                    check_env_id(env_id, f"{path}: env_id")
+                except EnvIdError as exc:
+                    raise SweepError(str(exc)) from None
         if not isinstance(args, list) or not args or (KINDS[kind] and len(args) != KINDS[kind]):
             raise SweepError(f"{path}: {name}: {kind} takes a list of {KINDS[kind] or 'choices'}")
+        check_count(f"{path}: {name}", len(args), MAX_SPACE_CHOICES,
+                    f"a choice of {len(args):,} values", SweepError)  # fmt: skip
         if kind != "choice" and not all(
             isinstance(a, int | float) and not isinstance(a, bool) for a in args
         ):
@@ -108,6 +124,14 @@ def load_space(path: Path) -> dict[str, tuple[str, list[Any]]]:
 
 def check_search(search: Search) -> None:
     """SweepError unless every field exists and the space's corners are valid settings."""
+    if not isinstance(search.samples, int) or search.samples < 1:
+        raise SweepError(f"samples: expected an integer >= 1, got {search.samples!r}")
+    check_count(
+        "samples", search.samples, MAX_SEARCH_SAMPLES, f"{search.samples:,} trials", SweepError
+    )
+    check_count(
+        "eval_trials", search.eval_trials, MAX_TRIALS, f"{search.eval_trials:,}", SweepError
+    )
     base = config_from_dict(search.base_config())
     for name, (kind, args) in search.space.items():
         values = (

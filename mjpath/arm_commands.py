@@ -136,7 +136,7 @@ def render(scene: ArmScene, args: argparse.Namespace, cfg) -> object:
 def record_policy(args: argparse.Namespace, policy, trials, env_id: str, env_kwargs: dict, cfg):
     """``mjpath render --checkpoint`` for an arm policy: each greedy episode's joint path
     executed by the servos among its boxes, one episode after another."""
-    from learning.dqn import make_env
+    from learning.env_ids import make_env
     from sim.arm_video import render_arm_video
 
     env = make_env(env_id, env_kwargs)

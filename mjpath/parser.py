@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import NoReturn
 
+from learning.env_ids import EnvIdError, check_env_id
+
 
 class ArgumentParser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` whose errors are one line (no usage block).
@@ -18,3 +20,11 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
         sys.exit(2)
+
+
+def env_id_arg(text: str) -> str:
+    """argparse ``type`` of every ``--env``: a registered gymnasium id, never ``module:Env``."""
+    try:
+        return check_env_id(text, "--env")
+    except EnvIdError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--env = ")) from None

@@ -33,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from learning.dqn import make_env, train
+from learning.dqn import train
+from learning.env_ids import make_env
 from learning.evaluate import (
     ContinuousPlanner,
     LatticePlannerPolicy,

@@ -53,6 +53,26 @@ MAX_BUFFER_SIZE = 10**7
 #: Parallel envs of a vector step (each a compiled MuJoCo model and data).
 MAX_NUM_ENVS = 1_024
 
+#: Cells of one sweep grid (presets x seeds x variants). Each cell is a whole training
+#: run with its own folder; 1000 of the shortest (a D1 run, ~1 min) are a day on 2 cores.
+MAX_GRID_CELLS = 1_000
+
+#: Seeds, and override variants, listed in one grid (each list is multiplied by the others).
+MAX_GRID_SEEDS = 1_000
+MAX_GRID_VARIANTS = 1_000
+
+#: Trials (samples) of one hyperparameter search, each a training run under ASHA.
+MAX_SEARCH_SAMPLES = 10_000
+
+#: Fields of a search space, and the values of one ``choice`` (each corner is checked
+#: as a full config before the search starts).
+MAX_SPACE_FIELDS = 100
+MAX_SPACE_CHOICES = 1_000
+
+#: Bytes of a settings JSON file: a sweep grid, a search space, a preset file or a run's
+#: config.json (read whole before parsing); a grid at the limits above is ~50 kB.
+MAX_SETTINGS_BYTES = 2**20
+
 #: Video frame width or height in pixels (8K; the off-screen buffer is allocated
 #: at this size, 4 B/pixel, and every frame is kept until written).
 MAX_VIDEO_SIDE = 8_192

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.evaluate import (
     LatticePlannerPolicy,
     ScriptedPolicy,
@@ -181,5 +181,5 @@ def test_bad_arguments_are_refused():
         evaluate(D1, ScriptedPolicy(lambda o: 0), trials=0)
     with pytest.raises(ValueError, match="mode"):
         evaluate(D1, ScriptedPolicy(lambda o: 0), trials=1, mode="warp")
-    with pytest.raises(gym.error.Error):
+    with pytest.raises(ValueError, match="not a registered env id"):
         evaluate("mjpath/NoSuchEnv-v0", ScriptedPolicy(lambda o: 0), trials=1)

@@ -11,9 +11,10 @@ import torch
 import torch.nn.functional as F
 
 from learning.buffers import NStepAccumulator, ReplayBuffer, ReplaySamples
-from learning.collector import Collector, VectorCollector, make_env
+from learning.collector import Collector, VectorCollector
 from learning.dqn import Learner, train
 from learning.dqn_config import validate_config
+from learning.env_ids import make_env
 from learning.expert_labels import vector_expert_actions
 from learning.networks import QNetwork
 from learning.presets import get_preset

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from learning import runs
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.evaluate import QPolicy, run_trials, trial_seeds
 from learning.imitation.fit import BCConfig, fit_policy
 from learning.imitation.uav.data import LatticeExpert, collect, optimal_actions, training_seeds

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.dqn import make_env
 from learning.dqn_config import DQNConfig, ProgressPotential, config_from_dict, config_to_dict
+from learning.env_ids import make_env
 from learning.evaluate import LatticePlannerPolicy
 from learning.shaping import GeodesicProgress
 

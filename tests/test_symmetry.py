@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.networks import ObsNormaliser
 from learning.symmetry import BatchAugmenter, uav_symmetries
 from sim.scene import Box, Cylinder

@@ -46,7 +46,6 @@ def test_resume_of_a_finished_run_keeps_its_metrics(tmp_path):
     [
         (["--set", "learning_starts=100000"], "learning_starts"),
         (["--set", "no_such_key=1"], "unknown config key"),
-        (["--env", "mjpath/NoSuchEnv-v0"], "NoSuchEnv"),
     ],
 )
 def test_user_errors_exit_1_with_one_line(tmp_path, capsys, argv, message):
@@ -65,6 +64,15 @@ def test_bad_arguments_exit_2():
     with pytest.raises(SystemExit) as exc:
         train_cli.main(["--steps", "10", "--episodes", "10"])
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("env", ["mjpath/NoSuchEnv-v0", "this:Zen-v0"])
+def test_an_unregistered_env_is_a_bad_argument(tmp_path, capsys, env):
+    with pytest.raises(SystemExit) as exc:
+        train_cli.main([*SMALL, "--out", str(tmp_path / "r"), "--env", env])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "argument --env" in err[0] and env in err[0]
+    assert not (tmp_path / "r").exists()
 
 
 def test_evaluate_cli_corrupt_and_mismatched_checkpoints(tmp_path, capsys):

@@ -34,8 +34,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from learning.dqn import make_env, train
+from learning.dqn import train
 from learning.dqn_config import DQNConfig, ProgressPotential
+from learning.env_ids import make_env
 from learning.presets import get_preset
 
 ENV_ID = "mjpath/UavGrid-D4-v0"

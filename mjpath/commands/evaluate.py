@@ -27,12 +27,12 @@ import gymnasium as gym
 
 from learning import runs
 from learning.arm_baselines import ArmLatticePolicy
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, evaluate
 from learning.imitation.gridnav.data import ExpertPolicy
 from learning.imitation.gridnav.policy import ENV_ID as GRIDNAV_ID
 from learning.policies import ACTINGS, check_fits, load_policy
-from mjpath.parser import ArgumentParser
+from mjpath.parser import ArgumentParser, env_id_arg
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="baseline: astar = planners.astar on the occupancy lattice, optimal = the "
                         "exact lattice optimum (the path ratio's yardstick); the sampling planners "
                         "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip
-    parser.add_argument("--env", help="gymnasium id (default: the checkpoint's)")
+    parser.add_argument("--env", type=env_id_arg, help="gymnasium id (default: the checkpoint's)")
     parser.add_argument("--set-env", action="append", default=[], metavar="KEY=VALUE",
                         help="env keyword (JSON value); default: the checkpoint's env kwargs")  # fmt: skip
     parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from mjpath.parser import ArgumentParser
+from mjpath.parser import ArgumentParser, env_id_arg
 from sim.arm_scene import ArmScene, load_any_scene
 from sim.cameras import CameraMode
 from sim.gl import RenderError
@@ -63,7 +63,7 @@ def record_env_frames(policy: Any, env_id: str, env_kwargs: dict, args: argparse
     apply to UAV flights). One caption per frame names the episode, step and return.
     Returns a summary line.
     """
-    from learning.dqn import make_env
+    from learning.env_ids import make_env
     from learning.evaluate import trial_seeds
     from sim.captions import draw_caption
     from sim.video import VideoWriter
@@ -95,7 +95,7 @@ def record_policy(args: argparse.Namespace) -> int:
     """``--checkpoint``: fly ``--episodes`` greedy episodes of a trained policy into one video."""
     import gymnasium as gym
 
-    from learning.dqn import make_env
+    from learning.env_ids import make_env
     from learning.evaluate import run_trials, trial_seeds
     from learning.policies import check_fits, load_policy
     from learning.runs import CheckpointError
@@ -158,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--path", help="path JSON (mjpath plan)")
     parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
     parser.add_argument("--checkpoint", help="record a trained policy (checkpoint.safetensors)")
-    parser.add_argument("--env", help="env id for --checkpoint (default: the checkpoint's)")
+    parser.add_argument("--env", type=env_id_arg, help="env id for --checkpoint (default: the checkpoint's)")
     parser.add_argument(
         "--episodes", type=bounded_int(MAX_EPISODES), default=1, help="episodes for --checkpoint"
     )

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 
@@ -37,29 +36,79 @@ from learning.dqn_config import DQNConfig, config_from_dict
 from learning.evaluate import QPolicy, evaluate
 from learning.preset_file import load_preset_file
 from learning.presets import PRESETS, apply_overrides, get_preset
-from mjpath.parser import ArgumentParser
-from sim.limits import MAX_EPISODES, MAX_REPEATS, MAX_STEPS, MAX_TRIALS, bounded_int
+from mjpath.parser import ArgumentParser, env_id_arg
+from sim.limits import (
+    MAX_EPISODES,
+    MAX_REPEATS,
+    MAX_SETTINGS_BYTES,
+    MAX_STEPS,
+    MAX_TRIALS,
+    bounded_int,
+    read_json_file,
+)
+
+#: the preset trained when the command line names none
+DEFAULT_PRESET = "best-d4"
 
 
-def build_config(args: argparse.Namespace) -> DQNConfig:
-    """The config a command line asks for (preset, then --env/--seed/budget, then --set)."""
-    cfg = (
-        load_preset_file(args.preset_file) if args.preset_file else get_preset(args.preset)
-    ).config
+def build_config(args: argparse.Namespace, base: DQNConfig | None = None) -> DQNConfig:
+    """The config a command line asks for (preset, then --env/--seed/budget, then --set).
+
+    ``base``: the config to start from when the command line names no preset (``--resume``
+    starts from the saved run's); otherwise the default preset.
+    """
+    name = args.preset_file or args.preset or DEFAULT_PRESET
+    if args.preset_file:
+        cfg = load_preset_file(args.preset_file).config
+    elif args.preset or base is None:
+        cfg = get_preset(args.preset or DEFAULT_PRESET).config
+    else:
+        cfg, name = base, "the saved run"
     if args.env and args.env != cfg.env_id:
         # a preset's env kwargs belong to its env; another env starts from its defaults
-        if cfg.env_kwargs:
-            print(
-                f"note: dropping {args.preset}'s env_kwargs {dict(cfg.env_kwargs)} for {args.env}",
-                file=sys.stderr,
-            )
+        if cfg.env_kwargs and base is None:  # (--resume refuses the mismatch in one line)
+            print(f"note: dropping {name}'s env_kwargs {dict(cfg.env_kwargs)} for {args.env}",
+                  file=sys.stderr)  # fmt: skip
         cfg = dataclasses.replace(cfg, env_id=args.env, env_kwargs={})
     if args.episodes is not None:
         cfg = dataclasses.replace(cfg, total_episodes=args.episodes, total_steps=None)
     if args.steps is not None:
         cfg = dataclasses.replace(cfg, total_steps=args.steps, total_episodes=None)
-    cfg = dataclasses.replace(cfg, seed=args.seed)
+    if args.seed is not None or base is None:
+        cfg = dataclasses.replace(cfg, seed=args.seed or 0)
     return apply_overrides(cfg, args.set)
+
+
+def resume_config(args: argparse.Namespace) -> DQNConfig:
+    """The config saved in ``--out``, which ``--resume`` continues.
+
+    When the command line also names a run (a preset, preset file, env, seed, budget or
+    ``--set``), the run it describes must be the saved one: continuing another run's folder
+    would rewrite that run's files under the requested name. Nothing is written on refusal.
+    """
+    path = args.out / "config.json" if args.out is not None else None
+    if path is None or not path.is_file():
+        raise ValueError("--resume needs --out pointing at a run folder with config.json")
+    raw = read_json_file(path, MAX_SETTINGS_BYTES, "a config file", ValueError)
+    if not isinstance(raw, dict):
+        raise ValueError(f"{path}: expected a JSON object of DQNConfig fields")
+    if raw.get("algo", "dqn") != "dqn":
+        raise ValueError(f"--resume: {args.out} holds a {raw['algo']!r} run, not a DQN run")
+    try:
+        saved = config_from_dict(raw)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    wanted = build_config(args, base=saved)
+    if wanted != saved:
+        diff = [f.name for f in dataclasses.fields(DQNConfig)
+                if getattr(wanted, f.name) != getattr(saved, f.name)]  # fmt: skip
+        asked = args.preset_file or args.preset or "run"
+        raise ValueError(
+            f"--resume: {args.out} holds a run of {saved.env_id} seed {saved.seed}, not the "
+            f"requested {asked} on {wanted.env_id} seed {wanted.seed} (they differ in "
+            f"{', '.join(diff)}); give --resume --out alone to continue the saved run"
+        )
+    return saved
 
 
 def learner_module(algo: str, env: str | None, checkpoint: bool = False):
@@ -105,10 +154,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--algo", choices=["dqn", "bc", "dagger"], default="dqn",
                         help="bc/dagger: on mjpath/GridNav-v0 or the UAV envs (see above)")  # fmt: skip
-    parser.add_argument("--env", help="gymnasium id (default: the preset's)")
-    parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
+    parser.add_argument("--env", type=env_id_arg, help="gymnasium id (default: the preset's)")
+    parser.add_argument("--preset", choices=list(PRESETS), help=f"default {DEFAULT_PRESET}")
     parser.add_argument("--preset-file", type=Path, help="a preset JSON (mjpath tune's best.json)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, help="default 0")
     parser.add_argument(
         "--out", type=Path, help="run folder (default runs/<env>__dqn__<seed>__<time>)"
     )
@@ -135,10 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)  # fmt: skip
     try:
         if args.resume:
-            if args.out is None or not (args.out / "config.json").is_file():
-                raise ValueError("--resume needs --out pointing at a run folder with config.json")
-            cfg = config_from_dict(json.loads((args.out / "config.json").read_text()))
-            run_dir = args.out
+            cfg, run_dir = resume_config(args), args.out
         else:
             cfg = build_config(args)
             run_dir = args.out or runs.default_run_dir(cfg.env_id, "dqn", cfg.seed)

@@ -22,14 +22,14 @@ from learning.presets import PRESETS
 from learning.sweep import SweepError
 from learning.tune import Search, TuneInterrupted, load_space, run_search, write_best
 from mjpath.parser import ArgumentParser
-from sim.limits import MAX_STEPS, MAX_TRIALS, bounded_int
+from sim.limits import MAX_SEARCH_SAMPLES, MAX_STEPS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
     parser.add_argument("--space", type=Path, required=True, help="space JSON (see learning.tune)")
-    parser.add_argument("--samples", type=bounded_int(10_000), default=8, help="trials")
+    parser.add_argument("--samples", type=bounded_int(MAX_SEARCH_SAMPLES), default=8, help="trials")
     parser.add_argument(
         "--steps", type=bounded_int(MAX_STEPS), help="env steps per trial (default: the preset's)"
     )

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from learning.checkpoint_file import check_network_size
+from learning.checkpoint_file import check_network_size, load_weights
 from sim.gridmaps import MOVES, ObsSpec
 
 #: ``format`` of a GridNav imitation checkpoint (a :mod:`learning.checkpoint_file`)
@@ -84,7 +84,7 @@ class PolicyMLP(nn.Module):
         spec = ObsSpec(**ckpt["spec"])
         check_network_size(spec.size, 4, ckpt["hidden"])
         net = cls(spec, tuple(ckpt["hidden"]), float(ckpt["dropout"]))
-        net.load_state_dict(ckpt["state_dict"])
+        load_weights(net, ckpt["state_dict"])
         return net.eval()
 
 

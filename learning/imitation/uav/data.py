@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from torch import nn
 
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.evaluate import trial_seeds
 from learning.imitation.uav.policy import (
     D4_KWARGS,

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import torch
 
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.evaluate import trial_seeds
 from learning.imitation.uav.data import UavDataset, collect
 from learning.imitation.uav.policy import (

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from learning.checkpoint_file import check_network_size
+from learning.checkpoint_file import check_network_size, load_weights
 from learning.networks import ObsNormaliser, QNetwork
 from sim.lattice import THESIS_MOVES
 
@@ -131,7 +131,7 @@ class UavPolicyNet(nn.Module):
         net = cls(
             features, sd["offset"].numpy(), sd["scale"].numpy(), ckpt["hidden"], ckpt["dropout"]
         )
-        net.load_state_dict(sd)
+        load_weights(net, sd)
         return net.eval()
 
 

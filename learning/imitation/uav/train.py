@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from learning.dqn import make_env
+from learning.env_ids import make_env
 from learning.imitation.fit import BCConfig, fit_policy
 from learning.imitation.uav.data import UavDataset, collect, training_seeds
 from learning.imitation.uav.policy import (
