@@ -1,4 +1,4 @@
-"""Planner baselines on the arm envs (issue 14): the joint lattice's optimum, scored as a policy.
+"""Planner baselines on the arm envs, boxes or none: the joint lattice's optimum, scored as a policy.
 
 :class:`ArmLatticePolicy` plans at reset on the episode's joint lattice
 (``ArmReachTask.lattice``: the cached obstacle-free one, or a box-aware one with every

@@ -1,4 +1,4 @@
-"""The arm table of RESULTS.md (issue 14): kinematic and physics figures per planner.
+"""The arm-boxes planner table (docs/results/arm_boxes.md): kinematic and physics figures per planner.
 
 Random arm-boxes scenes, each planned by the box-aware joint lattice and by RRT-Connect
 (and optionally a learned policy), kinematic and physics figures side by side.

@@ -1,4 +1,4 @@
-"""A Cubli policy against the scripted controller (issue 18's target for experiment B).
+"""A Cubli policy against the scripted controller (experiment B's yardstick).
 
 Both roll on the same trials (env seeds from :func:`learning.evaluate.trial_seeds`).
 Per policy: the share of greedy episodes that reach ``y_goal`` and, over those,

@@ -350,7 +350,7 @@ def _physics(
 
 
 def _arm_physics(env: gym.Env, task: ArmReachTask, results: list[TrialResult]) -> dict[str, Any]:
-    """The arm's physics figures (issue 14): each found joint path (the accepted lattice
+    """The arm's physics figures among boxes: each found joint path (the accepted lattice
     moves) executed by the servos among the trial's boxes (:mod:`sim.arm_reliability`)."""
     pairs = []
     for t in results:

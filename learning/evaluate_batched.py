@@ -1,4 +1,4 @@
-"""The reliability harness on the batched UavGrid vector env (issue 16, build item 2).
+"""The reliability harness on the batched UavGrid vector env (one batched rollout for all trials).
 
 :func:`evaluate_batched` is :func:`learning.evaluate.evaluate` -- the same seeds
 (:func:`learning.evaluate.trial_seeds`), the same per-trial figures, the same

@@ -28,7 +28,7 @@ class Experiment:
     title: str
     presets: tuple[str, ...]  #: thesis preset first, then ours
     thesis: str  #: the thesis' reported figure
-    target: str  #: issue 5's target
+    target: str  #: our reproduction target for the experiment
     navigation: bool = True  #: found/collision rates are the headline (else mean return)
     min_found: float | None = None  #: target: mean found rate (fraction) at least this
     max_collisions: float | None = None  #: target: mean collision rate at most this

@@ -52,7 +52,7 @@ _BEST_UAV = dict(
 # collision_penalty 1.0 (env default 0.1): on D4 T2, seed 0, 1000 trials, collisions were 3.9 %
 # (penalty 0.1, 150k steps) and 0.6 % (penalty 1.0, 300k steps) at ~92 % found (RESULTS.md notes)
 _NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress", collision_penalty=1.0)
-# the arm among boxes: best-c-boxes and best-c-boxes-swept (issue 14)
+# the arm among boxes: best-c-boxes and best-c-boxes-swept
 _C_BOXES_KWARGS = dict(
     delta=0.05, observe_joints=True, observe_offset=True, observe_blocked=True,
     reward_mode="progress", layout_episodes=10,
@@ -168,7 +168,7 @@ TUNED: list[Preset] = [
         "best-c-boxes",
         DQNConfig(
             env_id="mjpath/ArmReachObstacles-v0",
-            # best-c among 3 random boxes (issue 14): the eight refused-move flags
+            # best-c among 3 random boxes: the eight refused-move flags
             # (observe_blocked, the arm's bump sensor, as D3/D4's), and the geodesic
             # potential on the bounded box lattice (learning.shaping); a box layout
             # serves 10 episodes, so that lattice is built once per 10 goals. Seed 0,
@@ -184,7 +184,7 @@ TUNED: list[Preset] = [
         "best-c-boxes-swept",
         DQNConfig(
             env_id="mjpath/ArmReachObstacles-v0",
-            # best-c-boxes with the swept step rule (issue 14): a move is refused unless its
+            # best-c-boxes with the swept step rule: a move is refused unless its
             # whole straight joint motion keeps 5 mm from every box (the bump sensor and
             # the expert labels follow the same rule), so no accepted move grazes a box
             # between configurations and the servos' tracking error has room; best-c-boxes
@@ -302,7 +302,7 @@ TUNED: list[Preset] = [
             # states) and 2 updates per vector step. Eval seed 2024, 3 x 1000 each, 1 torch
             # thread: tuning seeds 0 / 1: 99.2 / 99.4 % found (best-d4 + margin alone:
             # 99.1 / 98.9 %); new seeds 3 / 4 / 5: 99.2 / 99.2 / 99.1 % found,
-            # 0.0 % collisions, path ratio 1.002 (RESULTS.md, issue 16; ~300 s on 1 thread)
+            # 0.0 % collisions, path ratio 1.002 (docs/results/d4_speed.md; ~300 s on 1 thread)
             **{**_BEST_UAV, "gamma": 0.5, "expert_margin_weight": 1.0, "gradient_steps": 2},
         ),
         "ours",
@@ -326,7 +326,7 @@ TUNED: list[Preset] = [
             # best-d4-t1 + best-d4-margin's two changes (expert margin weight 1, 2 updates
             # per vector step), untuned on T1: seeds 0 / 1 / 2: 98.7 / 98.2 / 98.0 % found,
             # <= 0.03 % collisions, path ratio 1.002 (3 x 1000, eval seed 2024; 1 torch
-            # thread, ~770 s at load ~3; RESULTS.md, issue 16). best-d4-t1: 97.8 +- 0.4 %
+            # thread, ~770 s at load ~3; docs/results/d4_speed.md). best-d4-t1: 97.8 +- 0.4 %
             total_steps=800_000,
             **{**_BEST_UAV, "expert_margin_weight": 1.0, "gradient_steps": 2},
         ),

@@ -1,4 +1,4 @@
-"""The arm's side of ``mjpath scene | plan | replay`` (issue 14), kept out of the UAV verbs.
+"""The arm's side of ``mjpath scene | plan | replay`` (arm-boxes scenes), kept out of the UAV verbs.
 
 Each verb module reads its arguments, sees an arm scene (``"robot": "arm3"``) and calls
 one function here. Errors a user can cause raise :class:`ArmInputError` (or the

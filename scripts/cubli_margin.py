@@ -1,4 +1,4 @@
-"""The Cubli margin (issue 18): what the scripted controller achieves, and a checkpoint against it.
+"""The Cubli margin (experiment B's yardstick): what the scripted controller achieves, and a checkpoint against it.
 
     python scripts/cubli_margin.py                         # the figures of the env spec
     python scripts/cubli_margin.py --checkpoint runs/X/checkpoint.safetensors runs/Y/checkpoint.safetensors --seed 2024

@@ -12,7 +12,7 @@
    plot of the paths; one replay report per path; and the DQN's path (A*'s if the
    DQN found none) flown by the point mass beside the rotor-level quadrotor
    (``point_vs_quadrotor.mp4``, chase cameras, and ``replay_<name>_quadrotor.json``).
-4. The arm (issue 14): one random arm-boxes scene planned on the box-aware joint
+4. The arm among boxes: one random arm-boxes scene planned on the box-aware joint
    lattice and by RRT-Connect, executed by the servos in MuJoCo, filmed side by
    side (``arm_compare.mp4``, a frame in ``arm_frame.png``), its table printed.
 5. ``index.html`` beside it all (:mod:`learning.report`): the table, the plots,

@@ -1,4 +1,4 @@
-"""Issue 15's table: which paths can a real vehicle fly? Point mass vs quadrotor.
+"""The quadrotor table: which paths can a real vehicle fly? Point mass vs quadrotor.
 
     python scripts/results_quadrotor.py --checkpoint runs/best-d4-s0/checkpoint.safetensors \\
         --checkpoint-t1 runs/best-d4-t1-s0/checkpoint.safetensors \\

@@ -20,7 +20,7 @@ search, ~14 ms on the full lattice): the yardstick of ArmReach's optimal path
 length (:meth:`ArmLattice.steps_to_goal`, ``ArmReachEnv.optimal_steps``) and the
 geodesic potential of :class:`learning.shaping.ArmGeodesicProgress`.
 
-**Among boxes** (an :class:`ArmWorld` holding boxes; issue 14) the yaw no longer
+**Among boxes** (an :class:`ArmWorld` holding boxes: the arm-boxes scenes) the yaw no longer
 drops out. The floor and self contacts still come from the yaw-0 plane; the boxes are
 answered per point and per edge by :mod:`sim.arm_sweep`: a point is free when its
 MuJoCo clearance to the boxes is positive, and an edge (a move) is legal only when

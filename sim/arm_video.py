@@ -1,5 +1,5 @@
 """Films of arm executions: the arm, the target marker, the planned end-effector path,
-the flown end-effector trail and a caption (issue 14, item 7).
+the flown end-effector trail and a caption: the arm's own film.
 
 :func:`arm_replay_frames` draws an :class:`sim.arm_replay.ArmReplayReport` with the same
 :class:`sim.render.FrameRenderer`, overlays and captions as the UAV's films

@@ -4,7 +4,7 @@
 
 ``import mujoco`` raises ``RuntimeError: invalid value for environment variable
 MUJOCO_GL`` for a value it does not know, from deep inside its rendering module, so
-every mjpath command died in a traceback on a typo (issue 12). :func:`gl_problem`
+every mjpath command died in a traceback on a typo. :func:`gl_problem`
 repeats MuJoCo's own check (``mujoco/rendering/classic/gl_context.py``, 3.x-4.0) so
 the ``sim`` package can refuse the value first with one line that names it and
 the valid values. This module must not import mujoco at import time: it runs

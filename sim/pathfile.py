@@ -17,7 +17,7 @@ field existed)::
      "expanded": 120,                 # nodes expanded / samples drawn
      "settings": {...},               # the planner's settings (free object)
      "scene_sha256": "...",           # Scene.digest() of the scene it was planned on
-     "robot": "uav",                  # "uav" or "arm3"; absent = uav (issue 14)
+     "robot": "uav",                  # "uav" or "arm3"; absent = uav (files from before arm scenes)
      "ee_path": null}                 # arm only: (M, 3) end-effector polyline (m)
 
 For ``"robot": "arm3"`` the waypoints are joint angles (rad, base yaw, shoulder,

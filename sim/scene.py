@@ -286,7 +286,7 @@ def scene_from_dict(raw: Any) -> Scene:
     if not isinstance(raw, dict):
         raise SceneError(f"scene: expected a JSON object, got {type(raw).__name__}")
     robot = raw.get("robot", "uav")
-    if robot != "uav":  # "robot" is issue 14's; a file without it is a UAV scene
+    if robot != "uav":  # "robot" came with arm scenes; a file without it is a UAV scene
         raise SceneError(
             f"robot: {_short(robot)} is not a UAV scene (this reads 'uav'; arm scenes are "
             "read by sim.arm_scene)"

@@ -1,4 +1,4 @@
-"""Arm execution and film speed (issue 14): replay real-time factor of a box-aware lattice
+"""Arm execution and film speed among boxes: replay real-time factor of a box-aware lattice
 path, fps of arm frames at 640x480 (default quality, overlays and caption) against the
 UAV's in the same run, and the box-aware joint lattice's build time.
 

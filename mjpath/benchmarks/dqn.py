@@ -7,7 +7,7 @@ gradient step per vector step, learning starts at 5 000 steps, hard target copy
 every 2 000 steps, one torch thread, no policy averaging (SB3 has none). The figure is env steps per second over the
 whole budget (collection + training), and the ratio ours / SB3 (target >= 2.0x, issue
 16), medians over rounds that alternate ours (the batched vector env), ours on the
-list of single envs (how the DQN collected before issue 16) and SB3.
+list of single envs (how the DQN collected before the batched vector env) and SB3.
 
 Then the ``best-d4`` preset itself, on both collectors in the same run: wall seconds
 per 100k env steps (``--best-d4-steps`` each; 0 skips it), beside SB3's at the same

@@ -3,7 +3,7 @@
 Both envs are made with ``gymnasium.make`` (so both carry gymnasium's default
 wrappers) and stepped with the same pre-drawn random actions, resetting when an
 episode ends; repeats are interleaved so that both see the same machine load, and
-the median is reported. Targets (issue 4): ``mjpath/UavGrid-D4-v0`` (kinematic,
+the median is reported. Targets (the env speed targets): ``mjpath/UavGrid-D4-v0`` (kinematic,
 delta 0.5) >= 0.6x Reacher-v5's steps/s; ``reset()`` with a fresh solvable layout
 <= 1 ms median at delta 0.5 and <= 20 ms at delta 0.1 (``UavGrid-D4T1-v0``).
 

@@ -11,7 +11,7 @@ medians over all flights:
   loop (the quadrotor's minimum-snap solve, time allocation and refinement);
 * ratio: point-mass wall time over quadrotor wall time for the same path.
 
-Target (issue 15): quadrotor replay >= 20x real time on one core. The process is
+Target (the quadrotor's speed target): quadrotor replay >= 20x real time on one core. The process is
 pinned to one CPU while it runs (``os.sched_setaffinity``) where the OS allows it.
 """
 

@@ -2,7 +2,7 @@
 second at 640x480 (fast and high quality, overlays and caption included),
 H.264 encoding speed against real time.
 
-Targets (issue 6): default-quality rendering >= 100 fps at 640x480; encoding
+Targets (the rendering targets): default-quality rendering >= 100 fps at 640x480; encoding
 faster than real time; replay >= 50x real time. The machine is shared and its GL
 is software (llvmpipe): the load average is printed beside the numbers.
 """

@@ -3,7 +3,7 @@
 Both sides are the command a user types, in a fresh process each, timed end to end
 (imports, Ray start, training, evaluation): 4 one-thread cells of ``best-d2``
 (seeds 0-3), at its own 200k-step budget by default or at ``--steps N [N ...]``
-(each size in turn, so the ratio's approach to 1/cores shows). Target (issue 17):
+(each size in turn, so the ratio's approach to 1/cores shows). Target (the Ray sweep target):
 ``--ray`` <= 0.6 x the serial wall time on 2 cores. Ray's overhead is measured on
 its own: ``ray.init`` of a local instance, the first no-op task, and the first task
 that imports the trainer (what each new worker pays once).

@@ -16,7 +16,7 @@ a new layout every episode) and best-d4's env (the DQN preset's kwargs: relative
 observation, progress reward, bump sensor, 100 steps, ``layout_episodes`` 4). Random
 actions rarely reach the goal, so episodes mostly run to the step limit; a trained
 policy ends them sooner, which makes resets (per-env MuJoCo layout checks, not batched)
-a larger share. Target (issue 16): vector >= 10x list at N = 24.
+a larger share. Target (the D4 speed targets): vector >= 10x list at N = 24.
 
 Also reported: the share of each round spent in resets (list: timed around
 ``env.reset()``; vector: ``UavGridVectorEnv.reset_seconds``) and the ratio of the

@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 policy = ContinuousPlanner(args.planner)
             payload, env_id, env_kwargs = None, args.env, {}
-            if args.env.startswith("mjpath/ArmReach"):  # the arm's baseline (issue 14)
+            if args.env.startswith("mjpath/ArmReach"):  # the joint lattice's optimum
                 if args.planner != "optimal":
                     raise ValueError("on the arm envs --planner is 'optimal' (the joint lattice)")
                 policy = ArmLatticePolicy()

@@ -107,7 +107,7 @@ def record_policy(args: argparse.Namespace) -> int:
         env_kwargs = dict(payload["env_kwargs"]) if env_id == payload["env_id"] else {}
         env = make_env(env_id, env_kwargs)
         check_fits(payload, env, env_id)
-        arm = env_id.startswith("mjpath/ArmReach")  # issue 14: the arm's own film (arm_commands)
+        arm = env_id.startswith("mjpath/ArmReach")  # the arm's own film (arm_commands)
         if not arm and not hasattr(getattr(env.unwrapped, "task", None), "scene"):
             env.close()  # not a UAV scene to fly: film the env's own frames (Cubli, cart-pole)
             info = record_env_frames(policy, env_id, env_kwargs, args)
@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         scene = load_any_scene(args.scene)
         vehicles = ["point", "quadrotor"] if args.vehicle == "both" else [args.vehicle]
-        if isinstance(scene, ArmScene):  # issue 14: the arm's film
+        if isinstance(scene, ArmScene):  # the arm's film
             from mjpath import arm_commands
 
             info = arm_commands.render(scene, args, cfg)

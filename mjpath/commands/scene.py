@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     rnd.add_argument("--delta", type=float, default=0.1, help="lattice step (m)")
     rnd.add_argument("--density", type=float, default=0.1, help="clutter volume fraction")
     rnd.add_argument("--out", required=True)
-    arm = rnd.add_argument_group("arm-boxes (issue 14)")
+    arm = rnd.add_argument_group("arm-boxes scenes")
     arm.add_argument("--boxes", type=int, default=3, help="boxes among which the arm reaches")
     arm.add_argument("--arm-delta", type=float, default=0.1, help="joint lattice step (rad)")
     arm.add_argument("--sigma", type=float, default=0.05, help="reach tolerance (m)")

@@ -150,16 +150,16 @@ class ArmReachEnv(gym.Env):
 
     Version History
     ---------------
-    * v0 (issue 14): ``refused_penalty`` (1 by default, the cost it always had): what a refused
+    * v0 (arm among boxes): ``refused_penalty`` (1 by default, the cost it always had): what a refused
       move costs in ``progress`` mode.
-    * v0 (issue 14): ``observe_last_move`` (off by default): the previous action in the
+    * v0 (arm among boxes): ``observe_last_move`` (off by default): the previous action in the
       observation, against a memoryless policy's 2-cycles next to boxes.
-    * v0 (issue 14): ``swept_clearance`` (off by default): the step rule certifies the
+    * v0 (arm among boxes): ``swept_clearance`` (off by default): the step rule certifies the
       swept motion, so no accepted move grazes a box between configurations.
-    * v0 (issue 14): ``observe_blocked`` and ``layout_episodes`` (off by default; the
+    * v0 (arm among boxes): ``observe_blocked`` and ``layout_episodes`` (off by default; the
       ``best-c-boxes`` preset's), and ``mode="dynamic"`` (off by default): the servos execute each
       increment in MuJoCo dynamics; kinematic episodes are unchanged.
-    * v0 (issue 13): the spec moved onto this class and the rules into
+    * v0 (the env-spec clean-up): the spec moved onto this class and the rules into
       :class:`sim.envs.arm_reach_task.ArmReachTask` (shared with ``sim.suite``);
       observations, rewards and episodes are unchanged.
     * v0: initial release. Added since, all off by default: ``observe_joints``,

@@ -172,7 +172,7 @@ class ArmReachTask:
         self._optimal: int | None = None
         self._lattice = None  # the layout's box-aware lattice, built on demand
         self.layout_uses = 0  # episodes the current boxes have served (0: none drawn yet)
-        self.stepper = None  # dynamic mode (issue 14): the servos execute every increment
+        self.stepper = None  # dynamic mode: the servos execute every increment
         if config.mode == "dynamic":
             from sim.arm_dynamics import ArmServoStepper
 
@@ -330,7 +330,7 @@ class ArmReachTask:
         self._optimal = None
 
     def set_scene(self, boxes: tuple[Box, ...], target: np.ndarray) -> None:
-        """Start an episode of a scene file (issue 14) instead of a random one: these
+        """Start an episode of a scene file (an arm-boxes scene) instead of a random one: these
         boxes (``config.n_boxes`` of them) and end-effector target, the arm at home."""
         if len(boxes) != self.config.n_boxes:
             raise ValueError(

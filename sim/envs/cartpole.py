@@ -82,7 +82,7 @@ class CartPoleEnv(gym.Env):
 
     Version History
     ---------------
-    * v0 (issue 13): the spec moved onto this class; no change in behaviour.
+    * v0 (the env-spec clean-up): the spec moved onto this class; no change in behaviour.
     * v0: initial release.
     """
 

@@ -148,10 +148,10 @@ class CubliEnv(gym.Env):
 
     Version History
     ---------------
-    * v0 (issue 18): ``info["position"]`` (the cube centre, m; nothing else changes).
-    * v0 (issue 18): the options ``w_wheel``/``shaping_gamma``, ``observe_set_point``,
+    * v0 (the Cubli yardstick): ``info["position"]`` (the cube centre, m; nothing else changes).
+    * v0 (the Cubli yardstick): the options ``w_wheel``/``shaping_gamma``, ``observe_set_point``,
       ``observe_tip`` and ``observe_y`` (all off by default: the thesis task is unchanged).
-    * v0 (issue 13): the spec moved onto this class; no change in behaviour.
+    * v0 (the env-spec clean-up): the spec moved onto this class; no change in behaviour.
     * v0: initial release.
     """
 

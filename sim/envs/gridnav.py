@@ -96,7 +96,7 @@ class GridNavEnv(gym.Env):
 
     Version History
     ---------------
-    * v0 (issue 13): the spec moved onto this class; no change in behaviour.
+    * v0 (the env-spec clean-up): the spec moved onto this class; no change in behaviour.
     * v0: initial release; ``info["is_success"]`` and ``info["optimal_steps"]`` added since.
     """
 

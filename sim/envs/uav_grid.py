@@ -165,7 +165,7 @@ class UavGridEnv(gym.Env):
 
     Version History
     ---------------
-    * v0 (issue 13): the spec moved onto this class; the rules moved to
+    * v0 (the env-spec clean-up): the spec moved onto this class; the rules moved to
       :mod:`sim.envs.uav_grid_task` and the dynamic mode flies through
       :class:`sim.control.UavController` with the same PD law and gains. Observations,
       rewards and episodes are unchanged (tests/test_uav_grid.py).

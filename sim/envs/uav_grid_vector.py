@@ -81,7 +81,7 @@ class UavGridVectorEnv(VectorEnv):
         render_mode: must be None.
 
     Version History:
-        v0: first version (issue 16): D1-D4 and T1, kinematic, thesis and relative
+        v0: first version (the D4 speed work): D1-D4 and T1, kinematic, thesis and relative
         observations; bit-identical to ``SyncVectorEnv`` over :class:`UavGridEnv`.
     """
 

@@ -80,7 +80,7 @@ class UavSensorEnv(UavGridEnv):
 
     Version History
     ---------------
-    * v0 (issue 13): the spec moved onto this class; the sensor observation moved to
+    * v0 (the env-spec clean-up): the spec moved onto this class; the sensor observation moved to
       :mod:`sim.envs.uav_grid_obs` unchanged.
     * v0: initial release.
     """

@@ -1,4 +1,4 @@
-"""The DQN row of the GridNav comparison (issue 7, item 6): a Q-network as a navigator.
+"""The DQN row of the GridNav comparison (DQN beside BC and DAgger): a Q-network as a navigator.
 
 :func:`train_gridnav_dqn` trains :func:`learning.dqn.train` on ``mjpath/GridNav-v0``
 with the feature layout as env arguments (``history``, ``visits``: the env's

@@ -1,4 +1,4 @@
-"""Imitation of the exact lattice expert on the 3-D UAV task (issue 7, item 5).
+"""Imitation of the exact lattice expert on the 3-D UAV task with a local 3x3x3 patch.
 
 The GridNav pipeline (:mod:`learning.imitation.gridnav`) carried to the UAV lattice of
 ``mjpath/UavSensor-v0``. With ``layout="d4", delta=0.5`` its scenes are, seed for
