@@ -100,7 +100,7 @@ def test_the_env_reports_the_optimal_steps_that_the_descent_takes(lattice):
     env.reset(seed=7)
     dist = lattice.goal_distances(env.goal, env.sigma)
     assert env.optimal_steps() == dist[lattice.index(env.home)] > 0
-    # among boxes it is the box-aware lattice's (issue 14): see
+    # among boxes it is the box-aware lattice's: see
     # tests/test_arm_dynamic_env.py::test_optimal_steps_among_boxes_is_the_lattice_policy_length
 
 

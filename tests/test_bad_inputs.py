@@ -1,5 +1,5 @@
 """Every CLI on bad input: exit non-zero, one line on stderr naming the field or file,
-no traceback, no output file, an answer within seconds (issue 12, item 7).
+no traceback, no output file, an answer within seconds.
 
 Each case runs ``mjpath <verb> ...`` in process (``mjpath.cli.main``) with a fresh
 output path; a few run as subprocesses where the environment itself is the bad
@@ -66,7 +66,7 @@ def files(tmp_path_factory) -> dict[str, Path]:
 
 
 def _arm_files(d: Path) -> dict[str, Path]:
-    """An arm scene (the golden's hand case) and a joint path file on it (issue 14)."""
+    """An arm scene (the golden's hand case) and a joint path file on it."""
     from planners.base import PlanResult
     from sim.arm_scene import save_arm_scene
     from sim.atomic import write_json_atomic
@@ -421,7 +421,7 @@ CASES = [
     ("unknown-verb", ["fly"], {}, "fly"),
 ]
 
-# -- the arm (issue 14): "{arm_scene}", "{arm_path}"; "armscene:k=v" / "armpath:k=v" edit them
+# -- the arm among boxes: "{arm_scene}", "{arm_path}"; "armscene:k=v" / "armpath:k=v" edit them
 ARM_CASES = [
     (
         "arm-uav-path-on-arm-scene",

@@ -1,4 +1,4 @@
-"""The Cubli yardstick (issue 18): the scripted controllers tip the cube, a face turn is one
+"""The Cubli yardstick: the scripted controllers tip the cube, a face turn is one
 edge, the env's reward is the thesis' weighted eq. 3.2 recomputed from MuJoCo state, and the
 margin figures of the env spec hold. Every check has a sibling that shows it can fail."""
 

@@ -38,7 +38,7 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
         assert (out / "astar.mp4").exists()
         assert (out / "point_vs_quadrotor.mp4").stat().st_size > 10_000
     assert "everything is in" in done.stdout
-    # the arm part (issue 14): its table, one execution report per planner, the film
+    # the arm part: its table, one execution report per planner, the film
     assert "| lattice " in (out / "arm_table.md").read_text()
     assert json.loads((out / "arm_replay_lattice.json").read_text())["n_contacts"] == 0
     if gl:

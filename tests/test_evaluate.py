@@ -113,7 +113,7 @@ def test_a_wall_bump_is_not_counted_as_a_move():
 
 
 def test_astar_baseline_is_the_grid_astar_and_can_be_refused():
-    # issue 12: the "astar" row was the BFS the optimum is computed from (ratio 1.0 and
+    # a past bug: the "astar" row was the BFS the optimum is computed from (ratio 1.0 and
     # found 100 % by construction); now it is planners.astar on the occupancy lattice
     seeds = trial_seeds(0, 0, 60)
     trials = run_trials("mjpath/UavGrid-D4-v0", LatticePlannerPolicy("astar"), seeds)

@@ -33,7 +33,7 @@ def _script_main(name: str):
 
 
 def test_issue_repro_scene_validate_names_workspace_and_allocates_nothing(tmp_path):
-    # issue 12: this died with a NumPy _ArrayMemoryError traceback asking for 6.94 EiB
+    # a past bug: this died with a NumPy _ArrayMemoryError traceback asking for 6.94 EiB
     path = tmp_path / "huge.json"
     path.write_text(json.dumps({**SMALL, "workspace": [1e6, 1e6, 1e6], "start": [0, 1, 1]}))
     t0 = time.perf_counter()

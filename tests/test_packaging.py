@@ -121,7 +121,7 @@ def _imported_top_level(roots: list[str]) -> set[str]:
 
 
 def test_every_imported_distribution_is_declared():
-    # issue 12: sim/render.py imported PIL while pyproject.toml did not declare Pillow
+    # a past bug: sim/render.py imported PIL while pyproject.toml did not declare Pillow
     declared = _declared()
     owners = importlib.metadata.packages_distributions()
     missing = {}
