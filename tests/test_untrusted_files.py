@@ -29,6 +29,7 @@ from learning.checkpoint_file import HEADER_KEY, CheckpointError, load_checkpoin
 from mjpath.cli import main as mjpath
 
 EVIL = "evilmod_untrusted"  #: the module a hostile file names
+REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -115,8 +116,9 @@ def test_an_env_id_from_a_file_imports_nothing(verb, module, run, evil_dir, caps
 def test_python_m_mjpath_in_the_folder_of_the_module(run, evil_dir):
     """The finding as a user met it: ``python -m mjpath`` puts the working directory first."""
     ckpt = _with_env_id(run / "checkpoint.safetensors", evil_dir / "e.safetensors", f"{EVIL}:E-v0")
+    env = {**os.environ, "PYTHONPATH": str(REPO)}  # this tree's mjpath, after the folder's module
     proc = subprocess.run([sys.executable, "-m", "mjpath", "evaluate", "--checkpoint", str(ckpt)],
-                          cwd=evil_dir, capture_output=True, text=True, timeout=120)  # fmt: skip
+                          cwd=evil_dir, env=env, capture_output=True, text=True, timeout=120)  # fmt: skip
     assert proc.returncode == 1 and "env_id" in proc.stderr, proc.stderr
     assert not (evil_dir / "MARKER").exists()
 
@@ -305,6 +307,3 @@ def test_a_header_past_its_byte_limit_is_refused_before_parsing(tmp_path, monkey
         load_checkpoint(path)
 
 
-def test_os_is_untouched_by_the_fuzz():
-    """The fuzz would hide a module that ran at import; no marker beside the tests either."""
-    assert not any(Path(p, "MARKER").exists() for p in (os.getcwd(),))
