@@ -13,19 +13,19 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.arm_planning import plan_arm_scene
-from sim.arm_replay import ArmReplayConfig, ee_polyline, replay_arm
-from sim.arm_scene import (
+from sim.arm.planning import plan_arm_scene
+from sim.arm.replay import ArmReplayConfig, ee_polyline, replay_arm
+from sim.arm.scene import (
     ArmScene,
     check_arm_scene,
     describe_arm,
     random_arm_scene,
     save_arm_scene,
 )
-from sim.atomic import write_json_atomic
-from sim.pathfile import load_path_file, path_file
-from sim.planning import PlanningError
-from sim.scene import SceneError
+from sim.core.pathfile import load_path_file, path_file
+from sim.core.scene import SceneError
+from sim.io.atomic import write_json_atomic
+from sim.uav.planning import PlanningError
 
 
 def scene_random(args: argparse.Namespace) -> str:
@@ -41,7 +41,7 @@ def scene_check(scene: ArmScene, command: str, name: str) -> str:
     """``validate`` / ``info`` of an arm scene."""
     arm = check_arm_scene(scene)
     if command == "validate":
-        from sim.arm_lattice import ArmLattice
+        from sim.arm.lattice import ArmLattice
 
         lattice = ArmLattice(arm, scene.delta, origin=np.asarray(scene.start_q))
         start, target = np.asarray(scene.start_q), np.asarray(scene.target)
@@ -106,7 +106,7 @@ def _compare_run(name: str, scene: ArmScene, arm, cfg_replay: ArmReplayConfig):
 
 def policy_path(checkpoint: str, scene: ArmScene) -> np.ndarray:
     """The greedy joint path (rad) of an arm policy checkpoint on ``scene`` (kinematic steps)."""
-    from learning.arm_baselines import ArmSceneAgent
+    from learning.evaluation.arm_baselines import ArmSceneAgent
 
     agent = ArmSceneAgent(checkpoint)
     try:
@@ -117,7 +117,7 @@ def policy_path(checkpoint: str, scene: ArmScene) -> np.ndarray:
 
 def render(scene: ArmScene, args: argparse.Namespace, cfg) -> object:
     """``mjpath render`` on an arm scene (``--path`` or ``--compare``): the VideoInfo."""
-    from sim.arm_video import render_arm_video
+    from sim.arm.video import render_arm_video
 
     arm = check_arm_scene(scene)
     replay_cfg = ArmReplayConfig()
@@ -137,7 +137,7 @@ def record_policy(args: argparse.Namespace, policy, trials, env_id: str, env_kwa
     """``mjpath render --checkpoint`` for an arm policy: each greedy episode's joint path
     executed by the servos among its boxes, one episode after another."""
     from learning.env_ids import make_env
-    from sim.arm_video import render_arm_video
+    from sim.arm.video import render_arm_video
 
     env = make_env(env_id, env_kwargs)
     task = env.unwrapped.task
@@ -164,9 +164,9 @@ def demo(out: Path, seed: int) -> int:
     dynamics, filmed side by side, its table printed; returns the exit status."""
     import imageio.v3 as iio
 
-    from sim.arm_video import arm_replay_frames, render_arm_video
-    from sim.gl import RenderError
-    from sim.video import RenderConfig
+    from sim.arm.video import arm_replay_frames, render_arm_video
+    from sim.render.gl import RenderError
+    from sim.render.video import RenderConfig
 
     scene = random_arm_scene(np.random.default_rng(seed))
     save_arm_scene(scene, out / "arm_scene.json")

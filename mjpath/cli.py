@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-from sim.atomic import OutputError
+from sim.io.atomic import OutputError
 
 #: verb -> (module in mjpath.commands, one line for ``mjpath --help``)
 VERBS: dict[str, tuple[str, str]] = {

@@ -3,7 +3,7 @@
 The grid model is :mod:`planners.astar`'s (see its docstring): a move changes ``k``
 coordinates by +-1 each and costs ``sqrt(k)`` or 1; without corner cutting it needs
 its axis-aligned intermediate cells free. These are the pieces the search and its
-callers share (``sim.planning`` checks swept segments with :func:`intermediate_cells`).
+callers share (``sim.uav.planning`` checks swept segments with :func:`intermediate_cells`).
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ MAX_MAP_CELLS = 8192 * 8192
 """Cells in one map. The largest MovingAI maps are 8192 wide in their widest
 dimension; the ALT search keeps ``landmarks + 2`` float64 tables of this size
 (~5 GB at the limit with 8 landmarks). Planners do not import ``sim``, so this
-bound lives here rather than in ``sim.limits``."""
+bound lives here rather than in ``sim.io.limits``."""
 MAX_MAP_BYTES = 2 * MAX_MAP_CELLS + 2**16
 """Bytes of a ``.map`` file: the cells, a line ending per row, the header."""
 MAX_SCEN_BYTES = 2**28

@@ -3,12 +3,12 @@
     python scripts/cubli_margin.py                         # the figures of the env spec
     python scripts/cubli_margin.py --checkpoint runs/X/checkpoint.safetensors runs/Y/checkpoint.safetensors --seed 2024
 
-Without ``--checkpoint``: the closed-loop :class:`sim.cubli_scripted.ThresholdController`
+Without ``--checkpoint``: the closed-loop :class:`sim.cubli.scripted.ThresholdController`
 on ``--seeds`` seeded episodes (reach rate, steps and seconds to y_goal, the period
 between brakes, faces per second, distance at the step limit) and the open-loop cycle
 swept over spin/brake lengths (which periods reach y_goal on each of ``--sweep-seeds``
 episodes). With ``--checkpoint``: each greedy policy and the scripted controller on the same
-``--repeats`` x ``--trials`` episodes (:func:`learning.cubli_yardstick.compare_to_scripted`),
+``--repeats`` x ``--trials`` episodes (:func:`learning.evaluation.cubli_yardstick.compare_to_scripted`),
 and the faces each tips forward in those episodes (``RollReport.faces``).
 ``--json`` writes the figures. Exit 0; 1 with one line on stderr for an unusable
 checkpoint or a checkpoint of another env; 2 for bad arguments.
@@ -24,15 +24,15 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from learning import runs
-from learning.cubli_yardstick import (
+from learning.evaluation.cubli_yardstick import (
     CUBLI,
     ControllerPolicy,
     compare_to_scripted,
     roll,
 )
-from learning.evaluate import QPolicy
-from sim.cubli_scripted import PeriodicController, ThresholdController, rollout
+from learning.evaluation.harness import QPolicy
+from learning.experiments import runs
+from sim.cubli.scripted import PeriodicController, ThresholdController, rollout
 from sim.envs.cubli import BRAKE
 
 

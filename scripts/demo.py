@@ -15,7 +15,7 @@
 4. The arm among boxes: one random arm-boxes scene planned on the box-aware joint
    lattice and by RRT-Connect, executed by the servos in MuJoCo, filmed side by
    side (``arm_compare.mp4``, a frame in ``arm_frame.png``), its table printed.
-5. ``index.html`` beside it all (:mod:`learning.report`): the table, the plots,
+5. ``index.html`` beside it all (:mod:`learning.experiments.report`): the table, the plots,
    the reward curve and the videos on one page, relative links only.
 
 Everything goes to ``--out`` (default runs/demo/); the script prints where.
@@ -33,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from learning.dqn import train
+from learning.dqn.presets import get_preset
+from learning.dqn.train import train
 from learning.env_ids import make_env
-from learning.evaluate import (
+from learning.evaluation.harness import (
     ContinuousPlanner,
     LatticePlannerPolicy,
     QPolicy,
@@ -43,18 +44,17 @@ from learning.evaluate import (
     run_trials,
     trial_seeds,
 )
-from learning.presets import get_preset
-from learning.report import ReportError, write_report
+from learning.experiments.report import ReportError, write_report
 from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
-from sim.atomic import write_json_atomic
-from sim.gl import RenderError
-from sim.layouts import describe
-from sim.limits import MAX_TRIALS, bounded_int
-from sim.plots import plot_path_3d
-from sim.replay import ReplayConfig, replay
-from sim.video import RenderConfig, render_compare_video, render_path_video
-from sim.world import World
+from sim.core.layouts import describe
+from sim.core.world import World
+from sim.flight.replay import ReplayConfig, replay
+from sim.io.atomic import write_json_atomic
+from sim.io.limits import MAX_TRIALS, bounded_int
+from sim.render.gl import RenderError
+from sim.render.plots import plot_path_3d
+from sim.render.video import RenderConfig, render_compare_video, render_path_video
 
 
 def _pct(x: float | None) -> str:

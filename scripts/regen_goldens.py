@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.arm_replay import replay_arm
-from sim.arm_scene import ArmScene
-from sim.replay import ReplayConfig, replay
-from sim.scene import Box, Cylinder, Scene
+from sim.arm.replay import replay_arm
+from sim.arm.scene import ArmScene
+from sim.core.scene import Box, Cylinder, Scene
+from sim.flight.replay import ReplayConfig, replay
 
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "tests" / "golden"
 STRIDE = 10
@@ -72,7 +72,7 @@ def arm_hand_case() -> tuple[ArmScene, np.ndarray]:
 
 def d4_quadrotor_case() -> tuple[Scene, np.ndarray]:
     """The D4 hand case for the quadrotor: the same path, the quadrotor's radius."""
-    from sim.replay_quadrotor import for_quadrotor
+    from sim.flight.replay_quadrotor import for_quadrotor
 
     scene, path = d4_hand_case()
     return for_quadrotor(scene), path

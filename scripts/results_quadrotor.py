@@ -29,10 +29,10 @@ import sys
 import time
 from pathlib import Path
 
-from learning import runs
-from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
-from learning.presets import get_preset
-from sim.quadrotor import quadrotor_radius
+from learning.dqn.presets import get_preset
+from learning.evaluation.harness import ContinuousPlanner, LatticePlannerPolicy, QPolicy, evaluate
+from learning.experiments import runs
+from sim.quadrotor.model import quadrotor_radius
 
 ENVS = {"d4": "mjpath/UavGrid-D4-v0", "d4t1": "mjpath/UavGrid-D4T1-v0"}
 

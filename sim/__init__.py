@@ -1,6 +1,6 @@
 """mjpath physics and tasks: scenes, the MuJoCo world, lattices, envs, replay, render."""
 
-from sim.gl import gl_problem
+from sim.render.gl import gl_problem
 
 if (_gl_problem := gl_problem()) is not None:
     # `import mujoco` (next line, through sim.envs) would die on this value with a

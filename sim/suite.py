@@ -4,19 +4,19 @@
 built the dm_control way, from a Physics and a Task:
 
 * the **Physics** wraps the very compiled model the gymnasium env uses -- for the
-  UAV the task's own :class:`sim.world.World` ``model`` *and* ``data``
+  UAV the task's own :class:`sim.core.world.World` ``model`` *and* ``data``
   (``Physics(wrapper.MjData(world.data))``, so a dynamic-mode flight is the
   Physics' state), for the arm ``Physics.from_model`` on
-  :attr:`sim.arm.ArmWorld.model` (a fresh ``MjData`` showing the task's pose);
+  :attr:`sim.arm.world.ArmWorld.model` (a fresh ``MjData`` showing the task's pose);
 * the **Task** is a thin dm_control face on the rules the gymnasium env runs,
-  :class:`sim.envs.uav_grid_task.UavGridTask` (observations
-  :mod:`sim.envs.uav_grid_obs`) and :class:`sim.envs.arm_reach_task.ArmReachTask`:
+  :class:`sim.uav.task.UavGridTask` (observations
+  :mod:`sim.uav.obs`) and :class:`sim.arm.task.ArmReachTask`:
   no rule is written twice, so a seeded episode here equals the gymnasium one step
   for step (``tests/test_suite.py``).
 
 One action is a whole waypoint move (UAV) or joint increment (arm), which the
 Task makes in ``before_step``: kinematically, or for ``mode="dynamic"`` by flying
-``flight_time`` s through :class:`sim.control.UavController` with ``mj_step``.
+``flight_time`` s through :class:`sim.uav.control.UavController` with ``mj_step``.
 The Physics' ``step`` therefore integrates nothing; it recomputes the derived
 quantities (``mj_forward``) of the pose the Task set, and ``n_sub_steps`` is 1.
 
@@ -52,8 +52,8 @@ episode ends in both cases (``StepType.LAST``) and the next ``step`` starts a ne
 one, as dm_env prescribes.
 
 ``task_kwargs``: ``random`` (an int seed, a ``np.random.Generator`` or None) and any
-field of the task's config (:class:`~sim.envs.uav_grid_config.UavGridConfig`,
-:class:`~sim.envs.arm_reach_task.ArmReachConfig`). A seed ``s`` draws the episodes
+field of the task's config (:class:`~sim.uav.config.UavGridConfig`,
+:class:`~sim.arm.task.ArmReachConfig`). A seed ``s`` draws the episodes
 gymnasium's ``reset(seed=s)`` followed by unseeded resets would draw.
 ``environment_kwargs`` go to :class:`dm_control.rl.control.Environment` (e.g.
 ``flat_observation=True``); its timing arguments (``time_limit``,
@@ -73,11 +73,11 @@ from dm_control.mujoco import Physics, wrapper
 from dm_control.rl import control
 from dm_env import specs
 
-from sim.arm import ARM_JOINTS, EE_SITE
-from sim.envs.arm_reach_task import ArmReachConfig, ArmReachTask
-from sim.envs.uav_grid_config import PRESETS, StepMode, UavGridConfig
-from sim.envs.uav_grid_obs import observation_for
-from sim.envs.uav_grid_task import UavGridTask, UavStep
+from sim.arm.task import ArmReachConfig, ArmReachTask
+from sim.arm.world import ARM_JOINTS, EE_SITE
+from sim.uav.config import PRESETS, StepMode, UavGridConfig
+from sim.uav.obs import observation_for
+from sim.uav.task import UavGridTask, UavStep
 
 _UAV_TASKS = {"d1": "D1", "d2": "D2", "d3": "D3", "d4": "D4", "d4t1": "D4T1", "sensor": "SENSOR"}
 _ARM_TASKS: dict[str, dict[str, Any]] = {"reach": {}, "reach_obstacles": {"n_boxes": 3}}
@@ -136,7 +136,7 @@ class ArmPhysics(PosedPhysics):
         return self.named.data.site_xpos[EE_SITE].copy()
 
     def set_joints(self, q: np.ndarray) -> None:
-        """Joint angles ``(3,)`` (rad) in :data:`sim.arm.ARM_JOINTS` order, at rest."""
+        """Joint angles ``(3,)`` (rad) in :data:`sim.arm.world.ARM_JOINTS` order, at rest."""
         qpos, dof = self._joints
         self.data.qpos[qpos] = q
         self.data.qvel[dof] = 0.0
@@ -181,7 +181,7 @@ class UavTask(control.Task):
     """The UAV waypoint task for dm_control: :class:`UavGridTask` behind dm_control's API.
 
     Args:
-        config: the task parameters (a preset of :mod:`sim.envs.uav_grid_config`).
+        config: the task parameters (a preset of :mod:`sim.uav.config`).
         random: seed or generator of every episode draw.
     """
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 # two xdist workers on two cores: a best-* preset's 2 torch threads each would
-# oversubscribe them (learning.dqn_config.DQNConfig.torch_threads); inherited by subprocesses
+# oversubscribe them (learning.dqn.config.DQNConfig.torch_threads); inherited by subprocesses
 os.environ.setdefault("MJPATH_MAX_TORCH_THREADS", "1")
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""sim.arm: forward kinematics, collision, clearance, IK and moving obstacles."""
+"""sim.arm.world: forward kinematics, collision, clearance, IK and moving obstacles."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.arm import ARM_JOINTS, ArmConfig, ArmWorld
-from sim.paths import model_path
-from sim.scene import Box
+from sim.arm.world import ARM_JOINTS, ArmConfig, ArmWorld
+from sim.core.paths import model_path
+from sim.core.scene import Box
 
 L0, L1, L2 = 0.20, 0.30, 0.25  # models/arm3/arm3.xml: base column, upper arm, forearm (m)
 LIMITS = np.array([[-math.pi, math.pi], [-math.pi / 2, math.pi / 2], [-2.5, 2.5]])
@@ -170,7 +170,7 @@ def _random_boxes(rng: np.random.Generator, n: int) -> list[Box]:
 
 
 def _raw_compile(boxes: list[Box]) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """The scene compiled by MjSpec with nothing of sim.arm: the reference."""
+    """The scene compiled by MjSpec with nothing of sim.arm.world: the reference."""
     spec = mujoco.MjSpec.from_file(str(model_path("arm3/scene.xml")))
     for i, box in enumerate(boxes):
         spec.worldbody.add_geom(

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import sim  # noqa: F401  (registers the mjpath ids)
-from learning.shaping import geodesic_progress
-from sim.arm_lattice import MOVES, bounded_box_lattice, lattice_for
+from learning.dqn.shaping import geodesic_progress
+from sim.arm.lattice import MOVES, bounded_box_lattice, lattice_for
 
 ENV_ID = "mjpath/ArmReachObstacles-v0"
 

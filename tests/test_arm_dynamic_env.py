@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import sim.envs  # noqa: F401  (registers the ids)
-from learning.arm_baselines import ArmLatticePolicy
-from learning.evaluate import evaluate
-from sim.scene import Box
+from learning.evaluation.arm_baselines import ArmLatticePolicy
+from learning.evaluation.harness import evaluate
+from sim.core.scene import Box
 
 
 def _env(mode: str, **kw):

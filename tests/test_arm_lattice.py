@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import sim  # noqa: F401  (registers the mjpath ids)
-from learning.shaping import ArmGeodesicProgress, geodesic_progress
-from sim.arm import ArmWorld
-from sim.arm_lattice import MOVES, ArmLattice
+from learning.dqn.shaping import ArmGeodesicProgress, geodesic_progress
+from sim.arm.lattice import MOVES, ArmLattice
+from sim.arm.world import ArmWorld
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +124,7 @@ class _Descent:
 
 
 def test_evaluate_scores_arm_paths_against_the_lattice_optimum(lattice):
-    from learning.evaluate import evaluate
+    from learning.evaluation.harness import evaluate
 
     report = evaluate("mjpath/ArmReach-v0", _Descent(lattice), trials=4, repeats=1, batch=2)
     assert report.found_path_rate == 1.0 and report.mean_path_ratio == pytest.approx(1.0)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim import arm_sweep
-from sim.arm_lattice import MOVES, ArmLattice
-from sim.arm_scene import ArmScene
-from sim.scene import Box
+from sim.arm import sweep as arm_sweep
+from sim.arm.lattice import MOVES, ArmLattice
+from sim.arm.scene import ArmScene
+from sim.core.scene import Box
 from tests.conftest import load_script
 
 ARM_CASE = load_script("regen_goldens").arm_hand_case

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import sim  # noqa: F401  (registers the mjpath ids)
-from learning.dqn_config import DQNConfig, validate_config
-from learning.shaping import ArmGeodesicProgress, geodesic_progress
-from sim.arm import ArmWorld
-from sim.arm_lattice import MOVES, ArmLattice
+from learning.dqn.config import DQNConfig, validate_config
+from learning.dqn.shaping import ArmGeodesicProgress, geodesic_progress
+from sim.arm.lattice import MOVES, ArmLattice
+from sim.arm.world import ArmWorld
 
 ENV_ID = "mjpath/ArmReachObstacles-v0"
 KWARGS = dict(delta=0.05, observe_blocked=True, reward_mode="progress", swept_clearance=0.005)

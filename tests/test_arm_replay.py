@@ -9,12 +9,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.arm import ARM_JOINTS
-from sim.arm_lattice import ArmLattice
-from sim.arm_replay import ArmReplayConfig, replay_arm
-from sim.arm_scene import arm_scene_from_dict
-from sim.paths import model_path
-from sim.replay import ReplayError
+from sim.arm.lattice import ArmLattice
+from sim.arm.replay import ArmReplayConfig, replay_arm
+from sim.arm.scene import arm_scene_from_dict
+from sim.arm.world import ARM_JOINTS
+from sim.core.paths import model_path
+from sim.flight.replay import ReplayError
 from tests.conftest import load_script
 
 GOLDEN = Path(__file__).resolve().parents[1] / "tests" / "golden" / "replay_arm.npz"

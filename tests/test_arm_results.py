@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.arm_baselines import ArmSceneAgent
-from learning.arm_results import run, segments_collide
+from learning.evaluation.arm_baselines import ArmSceneAgent
+from learning.experiments.arm_results import run, segments_collide
 from mjpath.cli import main as mjpath
-from sim.arm_scene import check_arm_scene, random_arm_scene
-from sim.scene import Box
+from sim.arm.scene import check_arm_scene, random_arm_scene
+from sim.core.scene import Box
 
 
 @pytest.fixture(scope="module")

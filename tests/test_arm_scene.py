@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mjpath.cli import main as mjpath
-from sim.arm_lattice import ArmLattice
-from sim.arm_scene import (
+from sim.arm.lattice import ArmLattice
+from sim.arm.scene import (
     ArmScene,
     arm_scene_from_dict,
     check_arm_scene,
@@ -17,8 +17,8 @@ from sim.arm_scene import (
     random_arm_scene,
     save_arm_scene,
 )
-from sim.pathfile import load_path_file
-from sim.scene import Scene, SceneError, load_scene, scene_from_dict
+from sim.core.pathfile import load_path_file
+from sim.core.scene import Scene, SceneError, load_scene, scene_from_dict
 from tests.conftest import load_script
 
 ARM_CASE = load_script("regen_goldens").arm_hand_case

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import sim  # noqa: F401  (registers the mjpath ids)
-from learning.shaping import ArmGeodesicProgress
-from sim.envs.arm_reach_task import ARM_MOVES, ArmReachConfig
-from sim.scene import Box
+from learning.dqn.shaping import ArmGeodesicProgress
+from sim.arm.task import ARM_MOVES, ArmReachConfig
+from sim.core.scene import Box
 
 ENV_ID = "mjpath/ArmReachObstacles-v0"
 TARGET = np.array([0.3, 0.0, 0.3])

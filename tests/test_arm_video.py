@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from mjpath.cli import main as mjpath
-from sim.arm_replay import replay_arm
-from sim.arm_scene import save_arm_scene
-from sim.arm_video import ARM_STYLE, arm_replay_frames, render_arm_video
-from sim.gl import gl_available
-from sim.render import FrameRenderer
-from sim.video import RenderConfig
+from sim.arm.replay import replay_arm
+from sim.arm.scene import save_arm_scene
+from sim.arm.video import ARM_STYLE, arm_replay_frames, render_arm_video
+from sim.render.frames import FrameRenderer
+from sim.render.gl import gl_available
+from sim.render.video import RenderConfig
 from tests.conftest import load_script
 
 _OK, _WHY = gl_available()

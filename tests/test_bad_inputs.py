@@ -39,8 +39,8 @@ class _Payload:
 @pytest.fixture(scope="module")
 def files(tmp_path_factory) -> dict[str, Path]:
     """Good inputs to spoil: a D4 scene, its A* path, a D1 DQN checkpoint and run."""
-    from learning.dqn import train
-    from learning.presets import get_preset
+    from learning.dqn.presets import get_preset
+    from learning.dqn.train import train
 
     d = tmp_path_factory.mktemp("good")
     assert (
@@ -68,9 +68,9 @@ def files(tmp_path_factory) -> dict[str, Path]:
 def _arm_files(d: Path) -> dict[str, Path]:
     """An arm scene (the golden's hand case) and a joint path file on it."""
     from planners.base import PlanResult
-    from sim.arm_scene import save_arm_scene
-    from sim.atomic import write_json_atomic
-    from sim.pathfile import path_file
+    from sim.arm.scene import save_arm_scene
+    from sim.core.pathfile import path_file
+    from sim.io.atomic import write_json_atomic
     from tests.conftest import load_script
 
     scene, q_path = load_script("regen_goldens").arm_hand_case()
@@ -444,7 +444,17 @@ CASES = [
     ),
     (
         "tune-too-many-samples",
-        ["tune", "--preset", "best-d1", "--space", "{bad}", "--samples", "100000", "--out", "{out}"],
+        [
+            "tune",
+            "--preset",
+            "best-d1",
+            "--space",
+            "{bad}",
+            "--samples",
+            "100000",
+            "--out",
+            "{out}",
+        ],
         {"bad": '{"gamma": {"uniform": [0.9, 0.99]}}'},
         "samples",
     ),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.buffers import NStepAccumulator, ReplayBuffer
+from learning.dqn.buffers import NStepAccumulator, ReplayBuffer
 
 
 def _fill(buffer: ReplayBuffer, start: int, n: int) -> None:

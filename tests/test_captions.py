@@ -7,7 +7,7 @@ import string
 import numpy as np
 import pytest
 
-from sim.captions import draw_caption, draw_caption_pillow
+from sim.render.captions import draw_caption, draw_caption_pillow
 
 FILM = [
     "hand | t =  0.00 s | to target 12.3 cm | contacts 0",

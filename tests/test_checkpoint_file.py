@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from learning.checkpoint_file import (
+from learning.experiments.checkpoint_file import (
     CheckpointError,
     check_network_size,
     load_checkpoint,
@@ -121,8 +121,8 @@ def _as_v1_pickle(tree: dict, path) -> None:
 
 
 def test_convert_needs_trust_and_keeps_every_value(tmp_path, capsys):
-    from learning import runs
-    from learning.dqn import train
+    from learning.dqn.train import train
+    from learning.experiments import runs
     from mjpath.commands import convert as convert_checkpoint
     from tests.test_dqn import TINY
 

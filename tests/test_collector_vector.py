@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import torch
 
-from learning import runs
-from learning.collector import Collector, VectorCollector, make_collector
-from learning.dqn import Learner, train
-from learning.presets import get_preset
+from learning.dqn.collector import Collector, VectorCollector, make_collector
+from learning.dqn.presets import get_preset
+from learning.dqn.train import Learner, train
+from learning.experiments import runs
 
 #: best-d4 (geodesic shaping, symmetry augmentation, 3-step targets, kept layouts), made small
 D4 = dataclasses.replace(

@@ -8,7 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.control import (
+from sim.core.paths import model_path
+from sim.uav.control import (
     ArmTracker,
     ArmTrackerConfig,
     Trajectory,
@@ -16,7 +17,6 @@ from sim.control import (
     UavController,
     simplify_polyline,
 )
-from sim.paths import model_path
 
 
 def test_simplify_polyline_merges_collinear_and_repeated_points():

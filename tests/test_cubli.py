@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 
 import sim.envs  # noqa: F401  (registers the mjpath/ ids)
-from sim.cubli_scripted import (
+from sim.core.paths import model_path
+from sim.cubli.scripted import (
     PeriodicController,
     ThresholdController,
     face_turns,
     rollout,
 )
 from sim.envs.cubli import BRAKE
-from sim.paths import model_path
 
 
 def _edge(env: gym.Env) -> float:
@@ -176,9 +176,9 @@ def test_fastest_reliable_open_loop_period_is_16_steps(spin, brake, reaches):
     assert r.success == reaches
 
 
-# --- the learned-policy yardstick (learning.cubli_yardstick) ------------------------
+# --- the learned-policy yardstick (learning.evaluation.cubli_yardstick) ------------------------
 def test_yardstick_rates_the_scripted_controller_as_fast_as_itself():
-    from learning.cubli_yardstick import ControllerPolicy, compare_to_scripted
+    from learning.evaluation.cubli_yardstick import ControllerPolicy, compare_to_scripted
 
     out = compare_to_scripted(ControllerPolicy(), trials=4, repeats=1)
     assert out["policy"]["reach_rate"] == 1.0 and out["speed_ratio"] == pytest.approx(1.0)
@@ -186,7 +186,7 @@ def test_yardstick_rates_the_scripted_controller_as_fast_as_itself():
 
 
 def test_yardstick_sees_a_slower_and_a_failing_policy():
-    from learning.cubli_yardstick import ControllerPolicy, compare_to_scripted, roll
+    from learning.evaluation.cubli_yardstick import ControllerPolicy, compare_to_scripted, roll
 
     # braking later (340 rad/s) costs 4 steps per face: 281 steps to y_goal instead of 225
     slow = compare_to_scripted(
@@ -204,8 +204,8 @@ def test_yardstick_sees_a_slower_and_a_failing_policy():
 def test_faces_forward_counts_what_the_phi_angle_counts_and_zero_for_no_tip():
     """The travel-based face count agrees with the roll angle's (Rollout.faces) episode by
     episode, and a controller that never brakes tips no face."""
-    from learning.cubli_yardstick import ControllerPolicy, faces_forward
-    from learning.evaluate import trial_seeds
+    from learning.evaluation.cubli_yardstick import ControllerPolicy, faces_forward
+    from learning.evaluation.harness import trial_seeds
 
     counted = faces_forward(ControllerPolicy(), trials=3, seed=7)
     env = gym.make("mjpath/Cubli-v0")
@@ -245,11 +245,11 @@ def test_observe_tip_folds_phi_onto_one_face():
     assert first[0] < -0.1 and first.min() > -math.pi / 4 - 1e-6 and first.max() > 0.1
 
 
-# --- best-b (learning.presets) -------------------------------------------------------
+# --- best-b (learning.dqn.presets) -------------------------------------------------------
 def test_best_b_keeps_the_thesis_task_and_only_adds_observations():
-    from learning.collector import max_episode_steps
-    from learning.dqn_config import validate_config
-    from learning.presets import get_preset
+    from learning.dqn.collector import max_episode_steps
+    from learning.dqn.config import validate_config
+    from learning.dqn.presets import get_preset
 
     cfg = get_preset("best-b").config
     assert cfg.env_id == "mjpath/Cubli-v0"
@@ -267,10 +267,10 @@ def test_best_b_keeps_the_thesis_task_and_only_adds_observations():
 @pytest.mark.slow
 def test_best_b_learns_to_roll_forward_at_80_percent_of_the_scripted_speed():
     # ~2 minutes on a quiet core (seed 0 of RESULTS.md's B rows)
-    from learning.cubli_yardstick import compare_to_scripted
-    from learning.dqn import train
-    from learning.evaluate import QPolicy
-    from learning.presets import get_preset
+    from learning.dqn.presets import get_preset
+    from learning.dqn.train import train
+    from learning.evaluation.cubli_yardstick import compare_to_scripted
+    from learning.evaluation.harness import QPolicy
 
     cfg = get_preset("best-b").config
     result = train(cfg)

@@ -6,8 +6,8 @@ import json
 import subprocess
 import sys
 
-from learning.report import check_report
-from sim.gl import gl_available
+from learning.experiments.report import check_report
+from sim.render.gl import gl_available
 from tests.conftest import REPO
 
 
@@ -58,8 +58,8 @@ def test_render_records_two_policy_episodes_from_a_checkpoint(tmp_path):
         pytest.skip(f"no OpenGL context: {gl_available()[1]}")
     import dataclasses
 
-    from learning.dqn import train
-    from learning.presets import get_preset
+    from learning.dqn.presets import get_preset
+    from learning.dqn.train import train
 
     cfg = dataclasses.replace(get_preset("best-d1").config, total_steps=3000, learning_starts=500)
     train(cfg, tmp_path / "run")

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import torch
 
-from learning import runs
-from learning.checkpoint_file import save_checkpoint
-from learning.dqn import train
-from learning.dqn_config import DQNConfig, EpsilonSchedule, epsilon_at, validate_config
-from learning.evaluate import QPolicy, evaluate
-from learning.presets import PRESETS, apply_overrides, get_preset
+from learning.dqn.config import DQNConfig, EpsilonSchedule, epsilon_at, validate_config
+from learning.dqn.presets import PRESETS, apply_overrides, get_preset
+from learning.dqn.train import train
+from learning.evaluation.harness import QPolicy, evaluate
+from learning.experiments import runs
+from learning.experiments.checkpoint_file import save_checkpoint
 
 TINY = DQNConfig(
     env_id="CartPole-v1", total_steps=1_200, num_envs=2, hidden=(16, 16), batch_size=16,

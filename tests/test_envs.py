@@ -16,9 +16,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
 
 import sim  # noqa: F401  (registers the ids)
+from sim.core.scene import Box
 from sim.envs import env_ids
 from sim.envs.cartpole import CartPoleEnv
-from sim.scene import Box
 
 IDS = env_ids()
 EXPECTED = {
@@ -163,7 +163,7 @@ def test_async_vector_env_steps(env_id):
 
 @pytest.mark.parametrize("env_id", [i for i in IDS if "GridNav" not in i])
 def test_rgb_array_render_gives_a_frame(env_id):
-    from sim.gl import gl_available
+    from sim.render.gl import gl_available
 
     ok, why = gl_available()
     if not ok:

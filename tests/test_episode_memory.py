@@ -1,4 +1,4 @@
-"""The arm's episode memory (learning/episode_memory.py): a Q-policy that cannot repeat a loop."""
+"""The arm's episode memory (learning/dqn/episode_memory.py): a Q-policy that cannot repeat a loop."""
 
 from __future__ import annotations
 
@@ -9,13 +9,13 @@ import torch
 from torch import nn
 
 import sim  # noqa: F401  (registers the mjpath ids)
-from learning import runs
-from learning.dqn import train
-from learning.dqn_config import DQNConfig, validate_config
-from learning.episode_memory import EpisodeMemoryPolicy, joints_section
-from learning.evaluate import QPolicy
-from learning.networks import ObsNormaliser, QNetwork
-from learning.policies import load_policy
+from learning.dqn.config import DQNConfig, validate_config
+from learning.dqn.episode_memory import EpisodeMemoryPolicy, joints_section
+from learning.dqn.networks import ObsNormaliser, QNetwork
+from learning.dqn.train import train
+from learning.evaluation.harness import QPolicy
+from learning.evaluation.policies import load_policy
+from learning.experiments import runs
 from mjpath.commands import evaluate as evaluate_cmd
 
 ARM = "mjpath/ArmReach-v0"

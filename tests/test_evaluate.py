@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from learning.env_ids import make_env
-from learning.evaluate import (
+from learning.evaluation.harness import (
     LatticePlannerPolicy,
     ScriptedPolicy,
     evaluate,
@@ -17,7 +17,7 @@ from learning.evaluate import (
     trial_seeds,
 )
 from planners.astar import astar
-from sim.lattice import Move
+from sim.core.lattice import Move
 
 D1 = "mjpath/UavGrid-D1-v0"
 

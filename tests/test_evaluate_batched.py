@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 import torch
 
-from learning.evaluate import (
+from learning.dqn.networks import ObsNormaliser, QNetwork
+from learning.evaluation.batched import batchable, evaluate_batched, run_trials_batched
+from learning.evaluation.harness import (
     LatticePlannerPolicy,
     QPolicy,
     ScriptedPolicy,
@@ -17,8 +19,6 @@ from learning.evaluate import (
     run_trials,
     trial_seeds,
 )
-from learning.evaluate_batched import batchable, evaluate_batched, run_trials_batched
-from learning.networks import ObsNormaliser, QNetwork
 from sim.envs.uav_grid import UavGridEnv
 
 D4 = "mjpath/UavGrid-D4-v0"

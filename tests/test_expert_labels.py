@@ -10,18 +10,18 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from learning.buffers import NStepAccumulator, ReplayBuffer, ReplaySamples
-from learning.collector import Collector, VectorCollector
-from learning.dqn import Learner, train
-from learning.dqn_config import validate_config
+from learning.dqn.buffers import NStepAccumulator, ReplayBuffer, ReplaySamples
+from learning.dqn.collector import Collector, VectorCollector
+from learning.dqn.config import validate_config
+from learning.dqn.expert_labels import vector_expert_actions
+from learning.dqn.networks import QNetwork
+from learning.dqn.presets import get_preset
+from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
+from learning.dqn.td_step import TDStep
+from learning.dqn.train import Learner, train
 from learning.env_ids import make_env
-from learning.expert_labels import vector_expert_actions
-from learning.networks import QNetwork
-from learning.presets import get_preset
-from learning.symmetry import BatchAugmenter, uav_symmetries
-from learning.td_step import TDStep
-from sim.lattice import THESIS_MOVES
-from sim.planning import lattice_distance_field, optimal_thesis_actions
+from sim.core.lattice import THESIS_MOVES
+from sim.uav.planning import lattice_distance_field, optimal_thesis_actions
 
 #: best-d4 made small, with the expert's labels and the margin loss on
 D4 = dataclasses.replace(

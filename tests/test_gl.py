@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from sim import gl
-from sim.gl import RenderError
+from sim.render import gl
+from sim.render.gl import RenderError
 
 
 def test_gl_problem_matches_mujocos_own_check():

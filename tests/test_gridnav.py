@@ -7,7 +7,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from sim.envs.gridnav import GridNavEnv
-from sim.gridmaps import (
+from sim.gridnav.maps import (
     DOWN,
     LEFT,
     MOVES,

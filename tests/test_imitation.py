@@ -19,7 +19,7 @@ from learning.imitation.gridnav.eval import (
 )
 from learning.imitation.gridnav.policy import PolicyMLP
 from learning.imitation.gridnav.train import DAggerConfig, collect_on_policy, dagger, train_bc
-from sim.gridmaps import DOWN, RIGHT, GridMap, ObsSpec, map_seeds, maps_from_seeds
+from sim.gridnav.maps import DOWN, RIGHT, GridMap, ObsSpec, map_seeds, maps_from_seeds
 
 torch.set_num_threads(1)
 
@@ -212,12 +212,12 @@ def test_cli_train_imitates_evaluates_and_rescores(cli_run, tmp_path):
 
 
 def test_mjpath_evaluate_scores_an_imitation_checkpoint_as_its_own_rollouts(cli_run, tmp_path):
-    # same trials (the maps env.reset(seed) draws for learning.evaluate's trial seeds),
+    # same trials (the maps env.reset(seed) draws for learning.evaluation.harness's trial seeds),
     # same masked greedy policy: the same found and collision figures, trial by trial
     import json
 
-    from learning.checkpoint_file import load_checkpoint
-    from learning.evaluate import evaluate, trial_seeds
+    from learning.evaluation.harness import evaluate, trial_seeds
+    from learning.experiments.checkpoint_file import load_checkpoint
     from learning.imitation.gridnav.policy import GridNavPolicy
     from mjpath.commands import evaluate as evaluate_cli
 
@@ -248,7 +248,7 @@ def test_mjpath_evaluate_scores_an_imitation_checkpoint_as_its_own_rollouts(cli_
 
 def test_free_moves_read_from_the_view_equal_the_simulators(maps):
     from learning.imitation.gridnav.policy import free_moves_from_view
-    from sim.gridmaps import GridNavSim
+    from sim.gridnav.maps import GridNavSim
 
     rng = np.random.default_rng(0)
     for spec in (ObsSpec(), ObsSpec(view=5, history=2, visits=True)):

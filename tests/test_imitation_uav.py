@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from learning import runs
 from learning.env_ids import make_env
-from learning.evaluate import QPolicy, run_trials, trial_seeds
+from learning.evaluation.harness import QPolicy, run_trials, trial_seeds
+from learning.experiments import runs
 from learning.imitation.fit import BCConfig, fit_policy
 from learning.imitation.uav.data import LatticeExpert, collect, optimal_actions, training_seeds
 from learning.imitation.uav.policy import (
@@ -24,7 +24,7 @@ from learning.imitation.uav.policy import (
     to_dqn_checkpoint,
 )
 from learning.imitation.uav.train import UavImitateConfig, imitate_uav
-from sim.lattice import THESIS_MOVES
+from sim.core.lattice import THESIS_MOVES
 
 torch.set_num_threads(1)
 SMALL_BC = BCConfig(hidden=(64, 64), dropout=0.0, lr=3e-3, batch_size=128, max_epochs=15,
@@ -192,7 +192,7 @@ def test_exported_dqn_checkpoint_acts_like_the_policy(small_run, tmp_path):
     with torch.no_grad():
         mine = net(torch.from_numpy(obs[:, :30].copy())).argmax(1).numpy()
     assert np.array_equal(qpolicy.act(obs, np.arange(20)), mine)
-    # and through learning.evaluate's rollouts: the same outcomes as collect's
+    # and through learning.evaluation.harness's rollouts: the same outcomes as collect's
     seeds = trial_seeds(0, 0, 30)
     trials = run_trials(ENV_ID, qpolicy, seeds, env_kwargs=D4_KWARGS)
     _, stats = collect(seeds, unmasked, net.features, beta=0.0,
@@ -236,7 +236,7 @@ def test_fit_policy_trains_any_logits_module():
 def test_gridnav_dqn_navigator_round_trips_and_scores(tmp_path):
     from learning.imitation.gridnav.dqn import GRIDNAV_DQN, QNavNet, train_gridnav_dqn
     from learning.imitation.gridnav.eval import evaluate_navigator
-    from sim.gridmaps import ObsSpec, map_seeds, maps_from_seeds
+    from sim.gridnav.maps import ObsSpec, map_seeds, maps_from_seeds
 
     spec = ObsSpec(history=2)
     base = replace(GRIDNAV_DQN, num_envs=2, learning_starts=200, buffer_size=2000,
@@ -286,7 +286,7 @@ def test_mjpath_evaluate_scores_a_memory_checkpoint_as_its_own_evaluator(memory_
     # --repeats 1 --seed <same> runs the same trials with the same masked memory policy
     import json
 
-    from learning.checkpoint_file import load_checkpoint
+    from learning.experiments.checkpoint_file import load_checkpoint
     from learning.imitation.uav.eval import evaluate_uav
     from mjpath.commands import evaluate as evaluate_cli
 
@@ -313,7 +313,7 @@ def test_mjpath_evaluate_scores_a_memory_checkpoint_as_its_own_evaluator(memory_
 
 
 def test_load_policy_restores_the_memory_policy(memory_run):
-    from learning.policies import load_policy
+    from learning.evaluation.policies import load_policy
 
     policy, payload = load_policy(memory_run / "checkpoint.safetensors")
     assert isinstance(policy, UavImitationPolicy)
@@ -323,8 +323,8 @@ def test_load_policy_restores_the_memory_policy(memory_run):
 
 
 def test_render_films_a_memory_policy_checkpoint(memory_run, tmp_path, capsys):
-    from learning.evaluate import run_trials, trial_seeds
-    from learning.policies import load_policy
+    from learning.evaluation.harness import run_trials, trial_seeds
+    from learning.evaluation.policies import load_policy
     from mjpath.commands import render as render_cli
 
     policy, payload = load_policy(memory_run / "checkpoint.safetensors")
@@ -341,7 +341,7 @@ def test_render_films_a_memory_policy_checkpoint(memory_run, tmp_path, capsys):
     if rc == 1 and "OpenGL" in text.err:
         pytest.skip(f"no off-screen GL: {text.err.strip()}")
     assert rc == 0 and out.stat().st_size > 0
-    # the memory policy flew as in learning.evaluate: it reached the goal in the video too
+    # the memory policy flew as in learning.evaluation.harness: it reached the goal in the video too
     assert "1 episodes (1 reached the goal)" in text.out
 
 

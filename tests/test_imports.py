@@ -1,7 +1,7 @@
 """Every project module imports on its own, first, in a fresh module cache.
 
 An import cycle only bites when a particular module is imported first (CI once met
-``learning.evaluate -> learning.dqn -> learning.train_log -> learning.evaluate``);
+``learning.evaluation.harness -> learning.dqn.train -> learning.dqn.train_log -> learning.evaluation.harness``);
 the test suite's usual order hid it. Here each module is imported with every project
 module dropped from ``sys.modules`` first (third-party packages stay loaded, so this
 is cheap), in one subprocess.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.lattice import MOVES_26, THESIS_MOVES, Lattice, Move
+from sim.core.lattice import MOVES_26, THESIS_MOVES, Lattice, Move
 
 
 def test_thesis_d4_is_31_cubed():

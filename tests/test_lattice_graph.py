@@ -7,7 +7,7 @@ import pytest
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components, shortest_path
 
-from sim.lattice_graph import component_labels, distance_field, steps
+from sim.core.lattice_graph import component_labels, distance_field, steps
 
 
 def _graph(forward: np.ndarray) -> sparse.csr_matrix:

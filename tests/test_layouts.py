@@ -7,8 +7,8 @@ from collections import deque
 import numpy as np
 import pytest
 
-from sim.lattice import THESIS_MOVES
-from sim.layouts import (
+from sim.core.lattice import THESIS_MOVES
+from sim.core.layouts import (
     Layout,
     LayoutConfig,
     components,
@@ -16,8 +16,8 @@ from sim.layouts import (
     random_layout,
     random_scene,
 )
-from sim.scene import Box, Cylinder, Scene
-from sim.world import World
+from sim.core.scene import Box, Cylinder, Scene
+from sim.core.world import World
 
 
 def _bfs_reaches(world, start, goal):

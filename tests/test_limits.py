@@ -12,9 +12,9 @@ import time
 import pytest
 
 from planners import movingai
-from sim import limits
-from sim.lattice import Lattice
-from sim.scene import SceneError, load_scene, scene_from_dict
+from sim.core.lattice import Lattice
+from sim.core.scene import SceneError, load_scene, scene_from_dict
+from sim.io import limits
 from tests.conftest import load_script
 
 SMALL = {
@@ -81,7 +81,7 @@ def test_scene_file_over_the_byte_limit_is_refused(tmp_path, monkeypatch):
     path = tmp_path / "s.json"
     path.write_text(json.dumps(SMALL) + " " * 100)
     assert load_scene(path).delta == 0.5
-    monkeypatch.setattr("sim.scene.MAX_SCENE_BYTES", 50)
+    monkeypatch.setattr("sim.core.scene.MAX_SCENE_BYTES", 50)
     with pytest.raises(SceneError, match=r"s\.json: a scene file this large exceeds the limit"):
         load_scene(path)
 
@@ -174,8 +174,9 @@ def test_dqn_sizes_are_refused_before_the_envs_and_buffer_are_built(
 ):
     import dataclasses
 
-    from learning import collector, dqn
-    from learning.presets import get_preset
+    from learning.dqn import collector
+    from learning.dqn import train as dqn
+    from learning.dqn.presets import get_preset
 
     built = []
     make_env = collector.make_env  # the one the DQN's Collector builds its envs with

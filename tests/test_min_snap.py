@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from sim.control import Trajectory
-from sim.min_snap import (
+from sim.flight.replay import polyline_distance
+from sim.quadrotor.min_snap import (
     N_COEFF,
     MinSnapConfig,
     min_snap_through,
@@ -15,7 +15,7 @@ from sim.min_snap import (
     snap_cost_matrix,
     solve_spline,
 )
-from sim.replay import polyline_distance
+from sim.uav.control import Trajectory
 
 G = 9.81
 F_MAX = 2.25 * G  # the quadrotor's maximum specific thrust (m/s^2)
@@ -96,7 +96,7 @@ def _mellinger_qp(points: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.nda
     """The explicit QP: min sum c^T Q c / T^7 s.t. waypoints, rest ends, C1..C4 only.
 
     Returns (coefficients (n*8, 3), constraint matrix, cost matrix)."""
-    from sim.min_snap import _deriv_row
+    from sim.quadrotor.min_snap import _deriv_row
 
     n = len(T)
     Q = scipy.linalg.block_diag(*[snap_cost_matrix() / t**7 for t in T])

@@ -13,8 +13,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.mjutil import warnings_of
-from sim.paths import model_path, models_dir
+from sim.core.mjutil import warnings_of
+from sim.core.paths import model_path, models_dir
 
 SCENES = sorted(p.parent.name for p in models_dir().glob("*/scene.xml"))
 G = 9.81

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from learning.networks import ObsNormaliser, QNetwork
+from learning.dqn.networks import ObsNormaliser, QNetwork
 
 
 @pytest.mark.parametrize("dueling", [False, True])

@@ -13,9 +13,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.control import simplify_polyline
-from sim.gl import RenderError
-from sim.overlays import (
+from sim.render.gl import RenderError
+from sim.render.overlays import (
     GeomBatch,
     Overlay,
     OverlayStyle,
@@ -27,6 +26,7 @@ from sim.overlays import (
     simplify_within,
     z_to,
 )
+from sim.uav.control import simplify_polyline
 
 _MODEL = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='.1'/></worldbody></mujoco>")
 _FIELDS = ("size", "pos", "mat", "rgba", "emission", "specular", "shininess", "reflectance")

@@ -17,10 +17,10 @@ from packaging.utils import canonicalize_name
 from tests.conftest import REPO
 
 _PROBE = """
-import pathlib, sys, mujoco, sim, sim.paths
+import pathlib, sys, mujoco, sim, sim.core.paths
 root = pathlib.Path(sys.argv[1]).resolve()
 assert pathlib.Path(sim.__file__).resolve().is_relative_to(root), sim.__file__
-models = sim.paths.models_dir()
+models = sim.core.paths.models_dir()
 assert models.is_relative_to(root), models
 scenes = sorted(models.glob("*/scene.xml"))
 for scene in scenes:
@@ -121,7 +121,7 @@ def _imported_top_level(roots: list[str]) -> set[str]:
 
 
 def test_every_imported_distribution_is_declared():
-    # a past bug: sim/render.py imported PIL while pyproject.toml did not declare Pillow
+    # a past bug: sim/render/frames.py imported PIL while pyproject.toml did not declare Pillow
     declared = _declared()
     owners = importlib.metadata.packages_distributions()
     missing = {}
@@ -134,7 +134,7 @@ def test_every_imported_distribution_is_declared():
 
 
 def test_installed_versions_are_inside_the_declared_ranges():
-    # the torch range is the tested one (learning/td_step.py's private kernels)
+    # the torch range is the tested one (learning/dqn/td_step.py's private kernels)
     from packaging.requirements import Requirement
 
     project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]

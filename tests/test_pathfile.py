@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from planners.base import PlanResult
-from sim.pathfile import (
+from sim.core.pathfile import (
     FIELDS,
     SCHEMA_VERSION,
     PathFileError,
@@ -18,7 +18,7 @@ from sim.pathfile import (
     path_file,
     path_from_dict,
 )
-from sim.scene import Scene
+from sim.core.scene import Scene
 
 SCENE = Scene((1.0, 1.0, 1.0), 0.25, (0.0, 0.5, 0.5), (1.0, 0.5, 0.5), ())
 PATH = np.array([[0.0, 0.5, 0.5], [0.5, 0.5, 0.5], [1.0, 0.5, 0.5]])

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 from planners.smoothing import densify
-from sim.lattice import THESIS_MOVES
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.planning import (
+from sim.core.lattice import THESIS_MOVES
+from sim.core.layouts import Layout, LayoutConfig, random_scene
+from sim.core.scene import Box, Cylinder, Scene, save_scene
+from sim.core.world import World
+from sim.uav.planning import (
     PlanningError,
     UavPlanner,
     forward_edges,
@@ -22,8 +24,6 @@ from sim.planning import (
     plan_lattice,
     plan_uav,
 )
-from sim.scene import Box, Cylinder, Scene, save_scene
-from sim.world import World
 
 SAMPLING = [p for p in UavPlanner if p not in (UavPlanner.ASTAR, UavPlanner.ASTAR26)]
 
@@ -123,7 +123,7 @@ def test_unknown_planner_is_one_clear_error(d4):
 
 
 def test_arm_path_is_free_and_reaches_the_target():
-    from sim.arm import ArmWorld
+    from sim.arm.world import ArmWorld
 
     arm = ArmWorld([Box((0.35, 0.2, 0.15), (0.1, 0.1, 0.3))])
     rng = np.random.default_rng(0)
@@ -150,7 +150,7 @@ def _plan_cli(*args):
 
 
 def test_plan_cli_writes_a_path_file_replay_accepts(tmp_path, d4):
-    from sim.pathfile import load_path_file
+    from sim.core.pathfile import load_path_file
 
     scene, _ = d4
     save_scene(scene, tmp_path / "s.json")

@@ -13,8 +13,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.mjutil import warnings_of
-from sim.quadrotor import (
+from sim.core.mjutil import warnings_of
+from sim.quadrotor.model import (
     ROTORS,
     Mixer,
     QuadrotorModelConfig,
@@ -22,7 +22,7 @@ from sim.quadrotor import (
     compile_quadrotor,
     quadrotor_spec,
 )
-from sim.se3_control import Se3Controller, Se3Gains, tilt_deg
+from sim.quadrotor.se3 import Se3Controller, Se3Gains, tilt_deg
 
 G = 9.81
 MASS = 0.027

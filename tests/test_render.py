@@ -10,16 +10,17 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim import gl, render, video
-from sim.cameras import three_quarter_camera
-from sim.gl import RenderError, gl_available
-from sim.overlays import Overlay
-from sim.plots import plot_path_3d
-from sim.render import FrameRenderer
-from sim.replay import replay
-from sim.scene import save_scene
-from sim.video import RenderConfig, render_path_video
-from sim.world import World
+from sim.core.scene import save_scene
+from sim.core.world import World
+from sim.flight.replay import replay
+from sim.render import frames as render
+from sim.render import gl, video
+from sim.render.cameras import three_quarter_camera
+from sim.render.frames import FrameRenderer
+from sim.render.gl import RenderError, gl_available
+from sim.render.overlays import Overlay
+from sim.render.plots import plot_path_3d
+from sim.render.video import RenderConfig, render_path_video
 from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]
@@ -227,8 +228,8 @@ def test_render_cli_films_a_policy_of_an_env_without_a_uav_scene(tmp_path, capsy
 
     import imageio.v2 as iio
 
-    from learning.dqn import train
-    from learning.presets import get_preset
+    from learning.dqn.presets import get_preset
+    from learning.dqn.train import train
     from mjpath.commands import render as cli
 
     cfg = dataclasses.replace(get_preset("thesis-a").config, total_steps=300, total_episodes=None,

@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.cameras import ChaseCamera
-from sim.gl import gl_available
-from sim.render import FrameRenderer
-from sim.replay import replay
-from sim.video import RenderConfig, model_for, replay_frames
-from sim.world import World
+from sim.core.world import World
+from sim.flight.replay import replay
+from sim.render.cameras import ChaseCamera
+from sim.render.frames import FrameRenderer
+from sim.render.gl import gl_available
+from sim.render.video import RenderConfig, model_for, replay_frames
 from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]
@@ -78,7 +78,7 @@ def test_render_cli_puts_point_mass_and_quadrotor_side_by_side(tmp_path, capsys)
 
     import imageio.v3 as iio
 
-    from sim.scene import save_scene
+    from sim.core.scene import save_scene
 
     scene, path = _regen.d4_quadrotor_case()
     save_scene(scene, tmp_path / "s.json")

@@ -9,18 +9,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.control import UavControlConfig
-from sim.mjutil import MujocoWarning
-from sim.reliability import evaluate_paths
-from sim.replay import (
+from sim.core.mjutil import MujocoWarning
+from sim.core.scene import Cylinder, Scene, save_scene, scene_from_dict
+from sim.core.world import World
+from sim.flight.reliability import evaluate_paths
+from sim.flight.replay import (
     OnWarning,
     ReplayConfig,
     ReplayError,
     polyline_distance,
     replay,
 )
-from sim.scene import Cylinder, Scene, save_scene, scene_from_dict
-from sim.world import World
+from sim.uav.control import UavControlConfig
 from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]

@@ -11,20 +11,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.min_snap import MinSnapConfig
-from sim.planning import plan_uav
-from sim.quadrotor import quadrotor_radius
-from sim.reliability import evaluate_paths
-from sim.replay import ReplayConfig, ReplayError, replay
-from sim.replay_quadrotor import (
+from sim.core.layouts import Layout, LayoutConfig, random_scene
+from sim.core.scene import Cylinder, Scene, save_scene, scene_from_dict
+from sim.core.world import World
+from sim.flight.reliability import evaluate_paths
+from sim.flight.replay import ReplayConfig, ReplayError, replay
+from sim.flight.replay_quadrotor import (
     QuadrotorReplayConfig,
     QuadrotorReplayReport,
     for_quadrotor,
     replay_quadrotor,
 )
-from sim.scene import Cylinder, Scene, save_scene, scene_from_dict
-from sim.world import World
+from sim.quadrotor.min_snap import MinSnapConfig
+from sim.quadrotor.model import quadrotor_radius
+from sim.uav.planning import plan_uav
 from tests.conftest import load_script
 
 REPO = Path(__file__).resolve().parents[1]
@@ -35,7 +35,7 @@ MASS_G = 0.027 * 9.81
 D4_QUAD = load_script("regen_goldens").d4_quadrotor_case
 
 #: reference times squeezed to a quarter of the allocation: 16x the accelerations
-#: the thrust and tilt limits allow (the rule of sim.min_snap skipped on purpose)
+#: the thrust and tilt limits allow (the rule of sim.quadrotor.min_snap skipped on purpose)
 TOO_FAST = QuadrotorReplayConfig(trajectory=MinSnapConfig(time_scale=0.25))
 
 
@@ -191,7 +191,7 @@ def test_quadrotor_replay_matches_golden_trajectory():
 def test_golden_check_would_catch_a_changed_gain():
     golden = np.load(GOLDEN)
     scene = scene_from_dict(json.loads(str(golden["scene_json"])))
-    from sim.se3_control import Se3Gains
+    from sim.quadrotor.se3 import Se3Gains
 
     cfg = QuadrotorReplayConfig(gains=Se3Gains(kx=48.0))
     report = replay_quadrotor(scene, golden["path"], cfg)
@@ -234,7 +234,7 @@ def test_replay_cli_flies_the_quadrotor(tmp_path, skim, capsys):
 
 
 def test_evaluate_dynamic_reports_the_quadrotor_figures():
-    from learning.evaluate import LatticePlannerPolicy, evaluate
+    from learning.evaluation.harness import LatticePlannerPolicy, evaluate
 
     kwargs = {"robot_radius": quadrotor_radius()}
     report = evaluate(

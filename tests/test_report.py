@@ -20,7 +20,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from learning.report import check_report, write_report
+from learning.experiments.report import check_report, write_report
 from mjpath.commands.report import main as report_main
 
 CHROMIUM = next(

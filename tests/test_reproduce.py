@@ -6,8 +6,13 @@ from __future__ import annotations
 import hashlib
 import math
 
-from learning.experiments import EXPERIMENTS, get_experiment, target_met
-from learning.results_table import SECTION, merge_section, publish_section, render_section
+from learning.experiments.registry import EXPERIMENTS, get_experiment, target_met
+from learning.experiments.results_table import (
+    SECTION,
+    merge_section,
+    publish_section,
+    render_section,
+)
 from mjpath.commands import reproduce
 from tests.conftest import REPO
 
@@ -109,7 +114,7 @@ def test_publish_appends_a_section_to_a_file_without_one(tmp_path):
 
 
 def test_every_experiment_names_presets_that_exist():
-    from learning.presets import PRESETS
+    from learning.dqn.presets import PRESETS
 
     for exp in EXPERIMENTS:
         assert set(exp.presets) <= set(PRESETS), exp.key

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from sim.scene import Box, Cylinder, Scene, SceneError, load_scene, save_scene, scene_from_dict
+from sim.core.scene import Box, Cylinder, Scene, SceneError, load_scene, save_scene, scene_from_dict
 
 GOOD = {
     "version": 1,

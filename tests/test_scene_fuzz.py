@@ -8,7 +8,7 @@ import math
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sim.scene import Scene, SceneError, load_scene, scene_from_dict
+from sim.core.scene import Scene, SceneError, load_scene, scene_from_dict
 
 FUZZ = settings(
     max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.dqn_config import DQNConfig, ProgressPotential, config_from_dict, config_to_dict
+from learning.dqn.config import DQNConfig, ProgressPotential, config_from_dict, config_to_dict
+from learning.dqn.shaping import GeodesicProgress
 from learning.env_ids import make_env
-from learning.evaluate import LatticePlannerPolicy
-from learning.shaping import GeodesicProgress
+from learning.evaluation.harness import LatticePlannerPolicy
 
 D4 = "mjpath/UavGrid-D4-v0"
 KWARGS = {"obs_mode": "relative", "reward_mode": "progress", "collision_penalty": 1.0}
@@ -62,7 +62,7 @@ def test_progress_potential_survives_the_config_round_trip():
 def test_geodesic_training_is_seeded_and_uses_the_geodesic_reward():
     import dataclasses
 
-    from learning.dqn import train
+    from learning.dqn.train import train
 
     cfg = DQNConfig(env_id=D4, env_kwargs={**KWARGS, "max_steps": 20}, total_steps=400, num_envs=4, hidden=(16, 16),
                     batch_size=16, buffer_size=1_000, learning_starts=100, checkpoint_interval=200,

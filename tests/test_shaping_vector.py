@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import sim  # noqa: F401  (registers the ids)
-from learning.shaping import GeodesicProgress
-from learning.shaping_vector import VectorGeodesicProgress
+from learning.dqn.shaping import GeodesicProgress
+from learning.dqn.shaping_vector import VectorGeodesicProgress
 
 ENV = "mjpath/UavGrid-D4-v0"
 KWARGS = {"obs_mode": "relative", "reward_mode": "progress", "collision_penalty": 1.0,

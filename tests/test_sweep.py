@@ -19,10 +19,17 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
-from learning import runs  # noqa: E402
-from learning.preset_file import load_preset_file  # noqa: E402
-from learning.sweep import SweepError, grid_cells, init_ray, load_grid, run_on_ray, run_serial  # noqa: E402
-from learning.tune import Search, run_search, write_best  # noqa: E402
+from learning.dqn.preset_file import load_preset_file  # noqa: E402
+from learning.experiments import runs  # noqa: E402
+from learning.experiments.sweep import (  # noqa: E402
+    SweepError,
+    grid_cells,
+    init_ray,
+    load_grid,
+    run_on_ray,
+    run_serial,
+)
+from learning.experiments.tune import Search, run_search, write_best  # noqa: E402
 from mjpath.cli import main as mjpath  # noqa: E402
 
 pytestmark = pytest.mark.xdist_group("ray")
@@ -148,7 +155,7 @@ def test_asha_stops_the_trial_with_the_lower_found_rate_at_its_first_rung(local_
     it (the sibling) both run their 1200 steps, so the check sees a scheduler that stops nothing."""
     from ray import tune
 
-    from learning.tune import METRIC, asha_scheduler
+    from learning.experiments.tune import METRIC, asha_scheduler
 
     def trainable(config):
         for step in range(300, 1201, 300):
@@ -204,12 +211,12 @@ def test_reproduce_on_ray_writes_the_serial_reproduce_json_and_table(local_ray, 
     ids=["preset", "field", "value", "env", "grid-key", "experiment", "seeds"],
 )
 def test_a_bad_grid_fails_in_one_line_before_ray_starts(grid, word, tmp_path, monkeypatch):
-    import learning.sweep
+    import learning.experiments.sweep
 
     def no_ray(*_a, **_k):
         raise AssertionError("Ray was started for a bad grid")
 
-    monkeypatch.setattr(learning.sweep, "init_ray", no_ray)
+    monkeypatch.setattr(learning.experiments.sweep, "init_ray", no_ray)
     path = tmp_path / "grid.json"
     path.write_text(json.dumps(grid))
     with pytest.raises(SweepError, match=word) as info:
@@ -222,8 +229,8 @@ def test_a_bad_grid_fails_in_one_line_before_ray_starts(grid, word, tmp_path, mo
 def test_a_killed_tune_trial_restarts_from_its_checkpoint_to_the_same_bytes(local_ray, tmp_path):
     """FailureConfig: the trial's actor is killed mid-run (the pid it reports); Tune restarts
     it from its last checkpoint and it ends where an uninterrupted run ends, byte for byte."""
-    from learning.dqn import train
-    from learning.tune import trial_config
+    from learning.dqn.train import train
+    from learning.experiments.tune import trial_config
 
     fixed = tuple(
         f"{k}={json.dumps(v)}"
@@ -299,7 +306,7 @@ def test_the_driver_of_a_ray_sweep_checks_a_grid_without_loading_torch(tmp_path)
     path.write_text(json.dumps(GRID))
     probe = (
         "import sys\nfrom pathlib import Path\nimport mjpath.commands.sweep\n"
-        "from learning.sweep import load_grid\n"
+        "from learning.experiments.sweep import load_grid\n"
         f"cells = load_grid(Path({str(path)!r}), Path({str(tmp_path / 'runs')!r}))\n"
         "print(len(cells), 'torch' in sys.modules)\n"
     )
@@ -307,6 +314,6 @@ def test_the_driver_of_a_ray_sweep_checks_a_grid_without_loading_torch(tmp_path)
     assert out.returncode == 0, out.stderr[-1000:]
     assert out.stdout.split() == ["4", "False"]
     # the probe can see torch: importing the trainer in the same way does load it
-    probe = probe.replace("import mjpath.commands.sweep", "import learning.cell")
+    probe = probe.replace("import mjpath.commands.sweep", "import learning.experiments.cell")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert out.stdout.split() == ["4", "True"]

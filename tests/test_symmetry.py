@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
+from learning.dqn.networks import ObsNormaliser
+from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
 from learning.env_ids import make_env
-from learning.networks import ObsNormaliser
-from learning.symmetry import BatchAugmenter, uav_symmetries
-from sim.scene import Box, Cylinder
+from sim.core.scene import Box, Cylinder
 
 
 def _mirror(scene, axis: int, lam: float):

@@ -8,10 +8,10 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from learning import td_step
-from learning.buffers import ReplaySamples
-from learning.networks import QNetwork
-from learning.td_step import PUBLIC, Kernels, TDStep, lerp_, make_adam
+from learning.dqn import td_step
+from learning.dqn.buffers import ReplaySamples
+from learning.dqn.networks import QNetwork
+from learning.dqn.td_step import PUBLIC, Kernels, TDStep, lerp_, make_adam
 
 
 def _autograd_step(q, target, optimizer, batch, double_dqn, max_grad_norm):

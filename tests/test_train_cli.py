@@ -166,7 +166,7 @@ def test_gridnav_dqn_trains_through_train_and_loads_in_evaluate(tmp_path):
 
 
 def test_evaluate_refuses_a_checkpoint_of_no_policy_format(tmp_path, capsys):
-    from learning.checkpoint_file import save_checkpoint
+    from learning.experiments.checkpoint_file import save_checkpoint
 
     path = tmp_path / "c.safetensors"
     save_checkpoint(path, {"format": "mjpath-dqn-resume-v2"})

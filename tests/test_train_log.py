@@ -11,13 +11,13 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from learning import runs
-from learning.dqn import train
-from learning.dqn_config import DQNConfig
-from learning.evaluate import QPolicy
-from learning.evaluate_batched import evaluate_batched
-from learning.presets import get_preset
-from learning.train_log import EVAL_SEED
+from learning.dqn.config import DQNConfig
+from learning.dqn.presets import get_preset
+from learning.dqn.train import train
+from learning.dqn.train_log import EVAL_SEED
+from learning.evaluation.batched import evaluate_batched
+from learning.evaluation.harness import QPolicy
+from learning.experiments import runs
 
 TINY = DQNConfig(
     env_id="CartPole-v1", total_steps=1_200, num_envs=2, hidden=(16, 16), batch_size=16,

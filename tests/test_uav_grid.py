@@ -11,12 +11,12 @@ from scipy import sparse
 from scipy.sparse.csgraph import shortest_path
 
 import sim  # noqa: F401  (registers the ids)
+from sim.core.lattice import THESIS_MOVES
+from sim.core.layouts import random_scene, solvable
+from sim.core.scene import Box, Cylinder, Scene
+from sim.core.world import World
 from sim.envs.uav_grid import UavGridEnv
 from sim.envs.uav_sensor import OBS_SIZE
-from sim.lattice import THESIS_MOVES
-from sim.layouts import random_scene, solvable
-from sim.scene import Box, Cylinder, Scene
-from sim.world import World
 
 UAV_IDS = [f"mjpath/UavGrid-D{k}-v0" for k in (1, 2, 3, 4)] + [
     "mjpath/UavGrid-D4T1-v0",
@@ -391,13 +391,13 @@ def _pd_flight(start, target, steps, kp, kd, speed_limit=math.inf, dt=0.002, m=0
 
 def test_dynamic_step_is_the_pd_flight_through_sim_control(monkeypatch):
     """One dynamic action equals the PD flight computed by hand, and every force comes
-    from sim.control.UavController (no second copy of the law in the env)."""
-    import sim.control
+    from sim.uav.control.UavController (no second copy of the law in the env)."""
+    import sim.uav.control
 
     calls = []
-    real = sim.control.UavController.hold_forces
+    real = sim.uav.control.UavController.hold_forces
     monkeypatch.setattr(
-        sim.control.UavController,
+        sim.uav.control.UavController,
         "hold_forces",
         lambda self, *a: calls.append(1) or real(self, *a),
     )

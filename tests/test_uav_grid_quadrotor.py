@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from sim.scene import Cylinder, Scene
+from sim.core.scene import Cylinder, Scene
 
 LAM = 3.0
 R = 0.065  # the quadrotor's collision radius

@@ -16,8 +16,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import sim  # noqa: F401  (registers the ids)
-from sim.envs.uav_grid_batch import vector_norm
 from sim.envs.uav_grid_vector import UavGridVectorEnv
+from sim.uav.batch import vector_norm
 
 # (id, env kwargs, vector steps): short horizons so that every case sees autoresets
 CASES = [

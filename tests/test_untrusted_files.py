@@ -25,7 +25,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from safetensors.numpy import save as save_arrays
 
-from learning.checkpoint_file import HEADER_KEY, CheckpointError, load_checkpoint, save_checkpoint
+from learning.experiments.checkpoint_file import (
+    HEADER_KEY,
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+)
 from mjpath.cli import main as mjpath
 
 EVIL = "evilmod_untrusted"  #: the module a hostile file names
@@ -35,8 +40,8 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def run(tmp_path_factory) -> Path:
     """A real (tiny) D1 DQN run folder: config.json, checkpoint and resume state."""
-    from learning.dqn import train
-    from learning.presets import get_preset
+    from learning.dqn.presets import get_preset
+    from learning.dqn.train import train
 
     d = tmp_path_factory.mktemp("good") / "run"
     cfg = dataclasses.replace(get_preset("best-d1").config, total_steps=300, learning_starts=100,
@@ -65,8 +70,8 @@ def _with_env_id(src: Path, dst: Path, env_id: str) -> Path:
 
 def _files(d: Path, run: Path, env_id: str) -> dict[str, Path]:
     """Every kind of settings file, each naming ``env_id``."""
-    from learning.preset_file import write_preset_file
-    from learning.presets import get_preset
+    from learning.dqn.preset_file import write_preset_file
+    from learning.dqn.presets import get_preset
 
     ckpt = _with_env_id(run / "checkpoint.safetensors", d / "evil.safetensors", env_id)
     write_preset_file(d / "preset.json", get_preset("best-d1"))
@@ -132,8 +137,8 @@ def test_an_unregistered_id_in_a_checkpoint_is_refused_with_the_file(run, tmp_pa
 
 def test_the_gate_accepts_what_the_project_registers():
     """The sibling: the ids every preset trains on pass the same check."""
+    from learning.dqn.presets import PRESETS
     from learning.env_ids import check_env_id, registered_ids
-    from learning.presets import PRESETS
 
     for preset in PRESETS.values():
         assert check_env_id(preset.config.env_id) == preset.config.env_id
@@ -248,7 +253,7 @@ FUZZ = settings(max_examples=150, deadline=None, database=None,
 @FUZZ
 @given(data=st.data())
 def test_any_header_and_tensors_give_only_the_checkpoint_error(data, real_header, tmp_path):
-    from learning.policies import load_policy
+    from learning.evaluation.policies import load_policy
 
     header, arrays = real_header
     mode = data.draw(st.sampled_from(["whole", "field", "tensors"]))
@@ -279,13 +284,13 @@ def test_any_header_and_tensors_give_only_the_checkpoint_error(data, real_header
 
 def test_the_fuzzed_loads_stay_within_the_memory_limits(real_header, tmp_path):
     """The biggest network a header may declare is refused by the weights limit, not built."""
-    from learning.checkpoint_file import MAX_LAYERS, MAX_WIDTH, check_network_size
+    from learning.experiments.checkpoint_file import MAX_LAYERS, MAX_WIDTH, check_network_size
 
     header, arrays = real_header
     big = _spoil(header, ["network", "hidden"], [MAX_WIDTH] * MAX_LAYERS)
     path = tmp_path / "big.safetensors"
     path.write_bytes(save_arrays(arrays, metadata={HEADER_KEY: json.dumps(big)}))
-    from learning.policies import load_policy
+    from learning.evaluation.policies import load_policy
 
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     with pytest.raises(CheckpointError, match="weights exceed the limit"):
@@ -296,7 +301,7 @@ def test_the_fuzzed_loads_stay_within_the_memory_limits(real_header, tmp_path):
 
 
 def test_a_header_past_its_byte_limit_is_refused_before_parsing(tmp_path, monkeypatch):
-    import learning.checkpoint_file as cf
+    import learning.experiments.checkpoint_file as cf
 
     path = tmp_path / "h.safetensors"
     path.write_bytes(save_arrays({"a0": np.zeros(1, np.float32)},
@@ -305,5 +310,3 @@ def test_a_header_past_its_byte_limit_is_refused_before_parsing(tmp_path, monkey
     monkeypatch.setattr(cf, "MAX_HEADER_BYTES", 1000)
     with pytest.raises(CheckpointError, match="exceeds the limit"):
         load_checkpoint(path)
-
-

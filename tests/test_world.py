@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.scene import Box, Cylinder, Scene
-from sim.world import World
+from sim.core.layouts import Layout, LayoutConfig, random_scene
+from sim.core.scene import Box, Cylinder, Scene
+from sim.core.world import World
 
 R = 0.05
 
@@ -155,7 +155,7 @@ def test_more_obstacles_than_slots_recompiles_and_stays_correct():
 
 def test_edges_free_agrees_with_segment_queries(mixed):
     _, world = mixed
-    from sim.lattice import THESIS_MOVES
+    from sim.core.lattice import THESIS_MOVES
 
     legal = world.edges_free(THESIS_MOVES)
     rng = np.random.default_rng(5)

@@ -8,13 +8,13 @@ holds (import from them; this package re-exports nothing):
   (:class:`~learning.imitation.fit.BCConfig`, :func:`~learning.imitation.fit.fit_policy`).
 * :mod:`learning.imitation.gridnav` -- ``mjpath/GridNav-v0``: ``data`` (A* expert,
   datasets, split by map), ``policy`` (the network, its checkpoint, the
-  ``learning.evaluate.Policy`` adapter), ``train`` (BC, DAgger, the experiment),
+  ``learning.evaluation.harness.Policy`` adapter), ``train`` (BC, DAgger, the experiment),
   ``eval`` (held-out-map metrics of any navigator), ``dqn`` (the DQN row of the
   comparison, scored by the same metrics).
 * :mod:`learning.imitation.uav` -- ``mjpath/UavSensor-v0``: ``policy`` (features,
   network, the memory policy, DQN export), ``data`` (lattice expert, seeds, rollouts),
   ``train`` (BC, DAgger), ``eval`` (held-out-scene metrics).
 
-Every checkpoint written here loads through :func:`learning.policies.load_policy`,
+Every checkpoint written here loads through :func:`learning.evaluation.policies.load_policy`,
 so ``mjpath evaluate --checkpoint`` and ``mjpath render --checkpoint`` take it.
 """

@@ -6,8 +6,8 @@ Targets: arm replay >= 50x real time; arm frames at least as fast as the UAV's
 (``arm / UAV >= 1``). The machine is shared and its GL is software (llvmpipe), so
 the two are timed interleaved, frame for frame, in one process -- the ratio, not the
 absolute fps, is the figure -- and the load average is printed beside them. Two
-pairs: the films' own frames (:func:`sim.arm_video.arm_replay_frames` against
-:func:`sim.video.replay_frames`, the trail growing) and single frames with the
+pairs: the films' own frames (:func:`sim.arm.video.arm_replay_frames` against
+:func:`sim.render.video.replay_frames`, the trail growing) and single frames with the
 whole flown trail drawn (the worst case, the figures of ``mjpath bench render``).
 """
 
@@ -22,17 +22,17 @@ import mujoco
 import numpy as np
 
 from mjpath.benchmarks.render import _d4_case
-from sim.arm import ARM_JOINTS
-from sim.arm_lattice import ArmLattice
-from sim.arm_replay import replay_arm
-from sim.arm_scene import random_arm_scene
-from sim.arm_video import ARM_STYLE, MAX_PATH_POINTS, arm_replay_frames, arm_three_quarter_camera
-from sim.cameras import three_quarter_camera
-from sim.gl import gl_available
-from sim.overlays import Overlay
-from sim.render import FrameRenderer
-from sim.replay import replay
-from sim.video import RenderConfig, replay_frames
+from sim.arm.lattice import ArmLattice
+from sim.arm.replay import replay_arm
+from sim.arm.scene import random_arm_scene
+from sim.arm.video import ARM_STYLE, MAX_PATH_POINTS, arm_replay_frames, arm_three_quarter_camera
+from sim.arm.world import ARM_JOINTS
+from sim.flight.replay import replay
+from sim.render.cameras import three_quarter_camera
+from sim.render.frames import FrameRenderer
+from sim.render.gl import gl_available
+from sim.render.overlays import Overlay
+from sim.render.video import RenderConfig, replay_frames
 
 
 def _interleaved(arm: Callable[[int], object], uav: Callable[[int], object], n: int) -> dict:

@@ -34,10 +34,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from learning.dqn import train
-from learning.dqn_config import DQNConfig, ProgressPotential
+from learning.dqn.config import DQNConfig, ProgressPotential
+from learning.dqn.presets import get_preset
+from learning.dqn.train import train
 from learning.env_ids import make_env
-from learning.presets import get_preset
 
 ENV_ID = "mjpath/UavGrid-D4-v0"
 
@@ -54,7 +54,7 @@ def common_config(steps: int) -> DQNConfig:
 
 
 def ours(cfg: DQNConfig, vector_env: bool | None = None) -> float:
-    """Env steps/s of :func:`learning.dqn.train` (its wall time includes making the envs);
+    """Env steps/s of :func:`learning.dqn.train.train` (its wall time includes making the envs);
     ``vector_env=False``: on the list of single envs."""
     result = train(cfg, vector_env=vector_env)
     return result.steps / result.wall_time

@@ -1,4 +1,4 @@
-"""The reliability test, sequential (``learning.evaluate``) against batched (``learning.evaluate_batched``).
+"""The reliability test, sequential (``learning.evaluation.harness``) against batched (``learning.evaluation.batched``).
 
 Both score the same deterministic policy on the same 3 x 1000 seeded D4 trials with
 best-d4's env kwargs; the benchmark checks that the two reports are identical (seconds
@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 import sim  # noqa: F401  (registers mjpath/ ids)
-from learning.evaluate import ScriptedPolicy, evaluate
-from learning.evaluate_batched import evaluate_batched
+from learning.evaluation.batched import evaluate_batched
+from learning.evaluation.harness import ScriptedPolicy, evaluate
 
 ENV_ID = "mjpath/UavGrid-D4-v0"
 ENV_KWARGS = {

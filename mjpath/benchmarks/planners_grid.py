@@ -27,7 +27,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from planners.astar import GridSearch, warm_up
 from planners.movingai import make_search, read_map, read_scenario, solve_scenario, summarize
-from sim.paths import external_data_dir
+from sim.core.paths import external_data_dir
 
 DATA = (external_data_dir() or Path("shared-data-not-found")) / "movingai"
 TARGETS = {"median_ms": 10.0, "total_s": 60.0, "lattice_ms": 2.0}

@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.planning import plan_uav
-from sim.world import World
+from sim.core.layouts import Layout, LayoutConfig, random_scene
+from sim.core.world import World
+from sim.uav.planning import plan_uav
 
 PLANNERS = ("astar", "astar26", "rrt_connect", "rrt", "prm")
 

@@ -6,7 +6,7 @@ radius) the lattice A* path is flown by the point mass and by the quadrotor,
 medians over all flights:
 
 * loop real-time factor: simulated seconds per wall second of the ``mj_step``
-  loop (``ReplayReport.wall_s``), the figure sim.replay reports;
+  loop (``ReplayReport.wall_s``), the figure sim.flight.replay reports;
 * end-to-end real-time factor: the same with everything ``replay`` does before the
   loop (the quadrotor's minimum-snap solve, time allocation and refinement);
 * ratio: point-mass wall time over quadrotor wall time for the same path.
@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.planning import plan_lattice
-from sim.quadrotor import quadrotor_radius
-from sim.replay import replay
-from sim.world import World
+from sim.core.layouts import Layout, LayoutConfig, random_scene
+from sim.core.world import World
+from sim.flight.replay import replay
+from sim.quadrotor.model import quadrotor_radius
+from sim.uav.planning import plan_lattice
 
 
 def _cases(seeds: range) -> list[tuple]:

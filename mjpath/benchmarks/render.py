@@ -17,15 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.cameras import three_quarter_camera
-from sim.gl import gl_available
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.overlays import Overlay
-from sim.planning import plan_lattice
-from sim.render import FrameRenderer, Quality
-from sim.replay import replay
-from sim.video import RenderConfig, VideoWriter, replay_frames
-from sim.world import World
+from sim.core.layouts import Layout, LayoutConfig, random_scene
+from sim.core.world import World
+from sim.flight.replay import replay
+from sim.render.cameras import three_quarter_camera
+from sim.render.frames import FrameRenderer, Quality
+from sim.render.gl import gl_available
+from sim.render.overlays import Overlay
+from sim.render.video import RenderConfig, VideoWriter, replay_frames
+from sim.uav.planning import plan_lattice
 
 
 def _d4_case():

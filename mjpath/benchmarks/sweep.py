@@ -31,7 +31,7 @@ ray.get(noop.remote())
 t2 = time.perf_counter()
 @ray.remote
 def warm():
-    import learning.dqn, learning.experiments, learning.seeding, torch
+    import learning.dqn.train, learning.experiments.registry, learning.seeding, torch
     torch.use_deterministic_algorithms(True)  # seed_everything's call imports torch._dynamo
     return 0
 ray.get(warm.remote())

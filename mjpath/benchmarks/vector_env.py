@@ -4,7 +4,7 @@ Three ways to step N UavGrid envs with the same pre-drawn random actions, each s
 with ``reset(seed=...)`` on the same seeds and auto-reset on episode end:
 
 * ``list`` -- N ``gymnasium.make`` envs stepped in a Python loop and reset by hand
-  (what ``learning.dqn`` does today);
+  (what ``learning.dqn.train`` does today);
 * ``sync`` -- ``gymnasium.make_vec(..., vectorization_mode="sync")``;
 * ``vector`` -- ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``
   (:class:`sim.envs.uav_grid_vector.UavGridVectorEnv`).

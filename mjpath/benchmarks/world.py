@@ -14,8 +14,8 @@ import time
 import mujoco
 import numpy as np
 
-from sim.layouts import Layout, LayoutConfig, random_scene
-from sim.world import World
+from sim.core.layouts import Layout, LayoutConfig, random_scene
+from sim.core.world import World
 
 
 def _median_time(fn, repeats: int) -> float:

@@ -15,7 +15,7 @@ import sys
 
 from mjpath import benchmarks
 from mjpath.parser import ArgumentParser
-from sim.atomic import write_json_atomic
+from sim.io.atomic import write_json_atomic
 
 
 def available() -> list[str]:

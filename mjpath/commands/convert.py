@@ -14,8 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from learning.checkpoint_file import CheckpointError
-from learning.checkpoint_legacy import convert
+from learning.experiments.checkpoint_file import CheckpointError
+from learning.experiments.checkpoint_legacy import convert
 from mjpath.parser import ArgumentParser
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from learning.imitation.gridnav.data import expert_dataset
 from mjpath.parser import ArgumentParser
-from sim.gridmaps import MapConfig, ObsSpec, map_seeds, maps_from_seeds
+from sim.gridnav.maps import MapConfig, ObsSpec, map_seeds, maps_from_seeds
 
 
 def add_spec_args(parser: argparse.ArgumentParser) -> None:

@@ -8,11 +8,11 @@
         --set-env robot_radius=0.065    # the rotor-level quadrotor, planned for its radius
 
 Trials are drawn from ``--seed``: the same seed gives every policy the same layouts,
-starts and goals (see learning/evaluate.py). A checkpoint of any learner -- DQN,
+starts and goals (see learning/evaluation/harness.py). A checkpoint of any learner -- DQN,
 GridNav or UAV imitation, memory policies included -- loads through
-``learning.policies.load_policy`` and brings its env id and kwargs; ``--env`` may
+``learning.evaluation.policies.load_policy`` and brings its env id and kwargs; ``--env`` may
 name another env with the same spaces (e.g. the T1 variant). Every report has the
-same keys, for planners and learners alike (``learning.evaluate.EvalReport``).
+same keys, for planners and learners alike (``learning.evaluation.harness.EvalReport``).
 Exit 0 on success; 1 with one line on stderr for a corrupt or mismatched checkpoint,
 an unknown env or an unavailable mode; 2 for bad arguments.
 """
@@ -25,15 +25,15 @@ from pathlib import Path
 
 import gymnasium as gym
 
-from learning import runs
-from learning.arm_baselines import ArmLatticePolicy
 from learning.env_ids import make_env
-from learning.evaluate import ContinuousPlanner, LatticePlannerPolicy, evaluate
+from learning.evaluation.arm_baselines import ArmLatticePolicy
+from learning.evaluation.harness import ContinuousPlanner, LatticePlannerPolicy, evaluate
+from learning.evaluation.policies import ACTINGS, check_fits, load_policy
+from learning.experiments import runs
 from learning.imitation.gridnav.data import ExpertPolicy
 from learning.imitation.gridnav.policy import ENV_ID as GRIDNAV_ID
-from learning.policies import ACTINGS, check_fits, load_policy
 from mjpath.parser import ArgumentParser, env_id_arg
-from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
+from sim.io.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     source.add_argument("--planner", choices=["astar", "optimal", "rrt_connect", "rrt_connect_smoothed", "rrt", "prm"],
                         help="baseline: astar = planners.astar on the occupancy lattice, optimal = the "
                         "exact lattice optimum (the path ratio's yardstick); the sampling planners "
-                        "are scored on their continuous path (learning/evaluate.py)")  # fmt: skip
+                        "are scored on their continuous path (learning/evaluation/harness.py)")  # fmt: skip
     parser.add_argument("--env", type=env_id_arg, help="gymnasium id (default: the checkpoint's)")
     parser.add_argument("--set-env", action="append", default=[], metavar="KEY=VALUE",
                         help="env keyword (JSON value); default: the checkpoint's env kwargs")  # fmt: skip
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
                         "(the arm among boxes builds its yardstick lattice in seconds a trial)")  # fmt: skip
     parser.add_argument("--acting", choices=ACTINGS, default=None,
                         help="a DQN checkpoint's acting rule: greedy, or greedy with the arm's "
-                        "episode memory (learning/episode_memory.py); default: the checkpoint's")  # fmt: skip
+                        "episode memory (learning/dqn/episode_memory.py); default: the checkpoint's")  # fmt: skip
     parser.add_argument("--json", type=Path, help="write the report here")
     args = parser.parse_args(argv)
     try:

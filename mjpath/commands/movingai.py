@@ -16,7 +16,7 @@ from pathlib import Path
 
 from mjpath.parser import ArgumentParser
 from planners import astar, movingai
-from sim.atomic import write_json_atomic
+from sim.io.atomic import write_json_atomic
 
 
 def _parse_args(argv: list[str] | None) -> argparse.Namespace:

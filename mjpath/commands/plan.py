@@ -21,12 +21,12 @@ import sys
 
 from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
-from sim.arm_scene import ArmScene, load_any_scene
-from sim.atomic import write_json_atomic
-from sim.pathfile import path_file
-from sim.planning import PlanningError, UavPlanner, plan_uav
-from sim.scene import SceneError
-from sim.world import check_scene
+from sim.arm.scene import ArmScene, load_any_scene
+from sim.core.pathfile import path_file
+from sim.core.scene import SceneError
+from sim.core.world import check_scene
+from sim.io.atomic import write_json_atomic
+from sim.uav.planning import PlanningError, UavPlanner, plan_uav
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@
 the point mass, with a closer chase camera; ``both`` puts the point mass and the
 quadrotor side by side (with ``--path`` or ``--compare``).
 
-The path is flown in MuJoCo dynamics first (sim.replay) and the video shows the
+The path is flown in MuJoCo dynamics first (sim.flight.replay) and the video shows the
 planned path, the flown trail, start/goal and a caption. ``--compare`` plans the
 scene with each named planner (any of mjpath plan's: astar = the thesis'
 lattice moves, astar26, the OMPL planners; seed 0), flies each and puts the videos
@@ -29,22 +29,22 @@ from typing import Any
 import numpy as np
 
 from mjpath.parser import ArgumentParser, env_id_arg
-from sim.arm_scene import ArmScene, load_any_scene
-from sim.cameras import CameraMode
-from sim.gl import RenderError
-from sim.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
-from sim.mjutil import MujocoWarning
-from sim.pathfile import load_path_file
-from sim.render import Quality
-from sim.replay import ReplayConfig, ReplayError, replay
-from sim.scene import Scene, SceneError
-from sim.video import RenderConfig
-from sim.world import World, check_scene
+from sim.arm.scene import ArmScene, load_any_scene
+from sim.core.mjutil import MujocoWarning
+from sim.core.pathfile import load_path_file
+from sim.core.scene import Scene, SceneError
+from sim.core.world import World, check_scene
+from sim.flight.replay import ReplayConfig, ReplayError, replay
+from sim.io.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
+from sim.render.cameras import CameraMode
+from sim.render.frames import Quality
+from sim.render.gl import RenderError
+from sim.render.video import RenderConfig
 
 
 def plan_for_compare(name: str, scene: Scene, world: World, seed: int = 0) -> np.ndarray:
     """Waypoints (m) from planner ``name`` on ``scene``; raises ReplayError on failure."""
-    from sim.planning import PlanningError, plan_uav
+    from sim.uav.planning import PlanningError, plan_uav
 
     try:
         result = plan_uav(world, name, seed=seed)
@@ -64,9 +64,9 @@ def record_env_frames(policy: Any, env_id: str, env_kwargs: dict, args: argparse
     Returns a summary line.
     """
     from learning.env_ids import make_env
-    from learning.evaluate import trial_seeds
-    from sim.captions import draw_caption
-    from sim.video import VideoWriter
+    from learning.evaluation.harness import trial_seeds
+    from sim.render.captions import draw_caption
+    from sim.render.video import VideoWriter
 
     env = make_env(env_id, {**env_kwargs, "render_mode": "rgb_array"})
     writer = VideoWriter(args.out, args.fps)
@@ -96,10 +96,10 @@ def record_policy(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     from learning.env_ids import make_env
-    from learning.evaluate import run_trials, trial_seeds
-    from learning.policies import check_fits, load_policy
-    from learning.runs import CheckpointError
-    from sim.video import render_episodes_video
+    from learning.evaluation.harness import run_trials, trial_seeds
+    from learning.evaluation.policies import check_fits, load_policy
+    from learning.experiments.runs import CheckpointError
+    from sim.render.video import render_episodes_video
 
     try:
         policy, payload = load_policy(args.checkpoint)  # any learner, memory policies included
@@ -158,7 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--path", help="path JSON (mjpath plan)")
     parser.add_argument("--compare", help="comma-separated planners, e.g. astar,rrt_connect")
     parser.add_argument("--checkpoint", help="record a trained policy (checkpoint.safetensors)")
-    parser.add_argument("--env", type=env_id_arg, help="env id for --checkpoint (default: the checkpoint's)")
+    parser.add_argument(
+        "--env", type=env_id_arg, help="env id for --checkpoint (default: the checkpoint's)"
+    )
     parser.add_argument(
         "--episodes", type=bounded_int(MAX_EPISODES), default=1, help="episodes for --checkpoint"
     )
@@ -183,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         return record_policy(args)
     if not args.scene or bool(args.path) == bool(args.compare):
         parser.error("give --scene and exactly one of --path or --compare")
-    from sim.video import render_compare_video, render_path_video
+    from sim.render.video import render_compare_video, render_path_video
 
     t0 = time.perf_counter()
     try:

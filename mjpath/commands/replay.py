@@ -22,15 +22,15 @@ import sys
 
 from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
-from sim.arm_replay import ArmReplayConfig
-from sim.arm_scene import ArmScene, load_any_scene
-from sim.atomic import write_json_atomic
-from sim.control import UavControlConfig
-from sim.mjutil import MujocoWarning
-from sim.pathfile import load_path_file
-from sim.replay import ReplayConfig, ReplayError, Vehicle, replay
-from sim.scene import SceneError
-from sim.world import check_scene
+from sim.arm.replay import ArmReplayConfig
+from sim.arm.scene import ArmScene, load_any_scene
+from sim.core.mjutil import MujocoWarning
+from sim.core.pathfile import load_path_file
+from sim.core.scene import SceneError
+from sim.core.world import check_scene
+from sim.flight.replay import ReplayConfig, ReplayError, Vehicle, replay
+from sim.io.atomic import write_json_atomic
+from sim.uav.control import UavControlConfig
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.takeoff:
             from dataclasses import replace
 
-            from sim.replay_quadrotor import QuadrotorReplayConfig
+            from sim.flight.replay_quadrotor import QuadrotorReplayConfig
 
             cfg = replace(QuadrotorReplayConfig.like(cfg), takeoff=True)
         report = replay(scene, plan.waypoints, cfg, world=world, vehicle=args.vehicle)

@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from learning.report import REPORT_NAME, ReportError, write_report
+from learning.experiments.report import REPORT_NAME, ReportError, write_report
 
 
 def main(argv: list[str] | None = None) -> int:

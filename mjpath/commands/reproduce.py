@@ -4,11 +4,11 @@
     mjpath reproduce                  # full budgets, 3 seeds, 3 x 1000 trials
     mjpath reproduce --only D4-T2 --seeds 0 1 2
     mjpath reproduce --only D1 --publish   # also merge the rows into RESULTS.md
-    mjpath reproduce --ray auto       # the cells as Ray tasks on a cluster (learning.sweep)
+    mjpath reproduce --ray auto       # the cells as Ray tasks on a cluster (learning.experiments.sweep)
 
 For every experiment and preset (thesis and ours) and every seed: train
-(:func:`learning.dqn.train`, run folder under ``--runs``), then the reliability test
-(:func:`learning.evaluate.evaluate`, greedy, trials drawn from ``--eval-seed``,
+(:func:`learning.dqn.train.train`, run folder under ``--runs``), then the reliability test
+(:func:`learning.evaluation.harness.evaluate`, greedy, trials drawn from ``--eval-seed``,
 A* on the same trials as the yardstick). RESULTS.md gets, per experiment, the
 thesis' figure next to ours (mean ± std over seeds), the training wall time, the
 reward plot of seed 0 and a 3-D plot of one found path among the obstacles.
@@ -17,7 +17,7 @@ Where it writes. By default everything stays in the run folder ``--runs``:
 ``reproduce.json`` (every row measured), ``RESULTS.md`` (the table of the cells
 run) and ``figures/``. The repository's RESULTS.md and ``docs/results/dqn/``
 change only with ``--publish``, which merges the rows of the cells run into the
-``## DQN`` table (:func:`learning.results_table.merge_section`) and keeps every
+``## DQN`` table (:func:`learning.experiments.results_table.merge_section`) and keeps every
 row, figure and paragraph it did not re-measure.
 """
 
@@ -32,14 +32,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from learning import runs
-from learning.cell import path_figure
-from learning.experiments import EXPERIMENTS, available, quick_config
-from learning.presets import get_preset
-from learning.results_table import publish_section, render_section
-from learning.sweep import Cell, SweepError, progress_printer, run_on_ray, run_serial
+from learning.dqn.presets import get_preset
+from learning.experiments import runs
+from learning.experiments.cell import path_figure
+from learning.experiments.registry import EXPERIMENTS, available, quick_config
+from learning.experiments.results_table import publish_section, render_section
+from learning.experiments.sweep import Cell, SweepError, progress_printer, run_on_ray, run_serial
 from mjpath.parser import ArgumentParser
-from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
+from sim.io.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,10 +17,10 @@ import numpy as np
 
 from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
-from sim.arm_scene import ArmScene, load_any_scene
-from sim.layouts import Layout, LayoutConfig, LayoutError, describe, random_scene, solvable
-from sim.scene import SceneError, save_scene
-from sim.world import check_scene
+from sim.arm.scene import ArmScene, load_any_scene
+from sim.core.layouts import Layout, LayoutConfig, LayoutError, describe, random_scene, solvable
+from sim.core.scene import SceneError, save_scene
+from sim.core.world import check_scene
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,7 +4,7 @@
     mjpath sweep --grid grid.json --ray            # Ray tasks on this machine's cores
     mjpath sweep --grid grid.json --ray auto       # on the cluster of `ray start --head`
 
-The grid format is :mod:`learning.sweep`'s. Each cell trains into
+The grid format is :mod:`learning.experiments.sweep`'s. Each cell trains into
 ``<runs>/<exp>__<preset>__<seed>[__v<i>]/`` and writes its ``eval.json``; the
 sweep writes ``<runs>/sweep.json`` (the grid and every row) and ``<runs>/SUMMARY.md``,
 prints progress as cells finish and the summary table at the end. A grid with an
@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from learning.sweep import (
+from learning.experiments.sweep import (
     SweepError,
     load_grid,
     progress_printer,
@@ -28,13 +28,15 @@ from learning.sweep import (
     summary_table,
 )
 from mjpath.parser import ArgumentParser
-from sim.atomic import write_bytes_atomic, write_json_atomic
-from sim.limits import bounded_int
+from sim.io.atomic import write_bytes_atomic, write_json_atomic
+from sim.io.limits import bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grid", type=Path, required=True, help="grid JSON (see learning.sweep)")
+    parser.add_argument(
+        "--grid", type=Path, required=True, help="grid JSON (see learning.experiments.sweep)"
+    )
     parser.add_argument("--runs", type=Path, default=Path("runs/sweep"),
                         help="run folder: one folder per cell, sweep.json, SUMMARY.md")  # fmt: skip
     parser.add_argument("--ray", nargs="?", const="local", metavar="auto|ADDRESS",

@@ -30,14 +30,14 @@ from pathlib import Path
 
 import gymnasium as gym
 
-from learning import runs
-from learning.dqn import train
-from learning.dqn_config import DQNConfig, config_from_dict
-from learning.evaluate import QPolicy, evaluate
-from learning.preset_file import load_preset_file
-from learning.presets import PRESETS, apply_overrides, get_preset
+from learning.dqn.config import DQNConfig, config_from_dict
+from learning.dqn.preset_file import load_preset_file
+from learning.dqn.presets import PRESETS, apply_overrides, get_preset
+from learning.dqn.train import train
+from learning.evaluation.harness import QPolicy, evaluate
+from learning.experiments import runs
 from mjpath.parser import ArgumentParser, env_id_arg
-from sim.limits import (
+from sim.io.limits import (
     MAX_EPISODES,
     MAX_REPEATS,
     MAX_SETTINGS_BYTES,

@@ -7,7 +7,7 @@
     mjpath train --env mjpath/GridNav-v0 --checkpoint C                   # re-score, no training
 
 Reached through ``mjpath train`` (not a verb of its own). ``--algo dqn`` trains
-learning.dqn with ``GRIDNAV_DQN`` (learning/imitation/gridnav/dqn.py; ``--set KEY=VALUE``
+learning.dqn.train with ``GRIDNAV_DQN`` (learning/imitation/gridnav/dqn.py; ``--set KEY=VALUE``
 overrides a field) on the same feature layout. A run writes
 ``runs/GridNav-v0__<algo>__<seed>__<time>/`` with checkpoint.safetensors (weights +
 feature layout + architecture; the DQN's run files), config.json and eval.json:
@@ -28,9 +28,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from learning import runs
-from learning.checkpoint_file import load_checkpoint, save_checkpoint
-from learning.evaluate import Policy, ScriptedPolicy, evaluate
+from learning.dqn.presets import apply_overrides
+from learning.evaluation.harness import Policy, ScriptedPolicy, evaluate
+from learning.experiments import runs
+from learning.experiments.checkpoint_file import load_checkpoint, save_checkpoint
 from learning.imitation.fit import BCConfig
 from learning.imitation.gridnav.data import ExpertPolicy
 from learning.imitation.gridnav.dqn import GRIDNAV_DQN, QNavNet, train_gridnav_dqn
@@ -43,14 +44,13 @@ from learning.imitation.gridnav.policy import (
     spec_kwargs,
 )
 from learning.imitation.gridnav.train import DAggerConfig, ImitateConfig, imitate
-from learning.presets import apply_overrides
 from learning.seeding import seed_everything
 from mjpath.commands.dataset import add_spec_args, spec_from_args
 from mjpath.parser import ArgumentParser
-from sim.atomic import write_json_atomic
-from sim.gridmaps import map_seeds, maps_from_seeds
-from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
-from sim.paths import external_data_dir
+from sim.core.paths import external_data_dir
+from sim.gridnav.maps import map_seeds, maps_from_seeds
+from sim.io.atomic import write_json_atomic
+from sim.io.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 LEARNERS, BASELINES = ("bc", "dagger", "dqn"), ("astar", "optimistic", "random")
 
@@ -110,7 +110,7 @@ def _load_net(path: Path) -> PolicyMLP | QNavNet:
 
 
 def _policy(algo: str, net: PolicyMLP | QNavNet | None, seed: int) -> Policy | None:
-    """The ``learning.evaluate`` policy of a navigator (None: the optimistic replanner,
+    """The ``learning.evaluation.harness`` policy of a navigator (None: the optimistic replanner,
     whose seen-map memory lives in ``GridNavSim`` only)."""
     if net is not None:
         # a DQN acts greedily without a mask, as mjpath evaluate's QPolicy does

@@ -31,9 +31,9 @@ from pathlib import Path
 
 import torch
 
-from learning import runs
-from learning.checkpoint_file import load_checkpoint, save_checkpoint
-from learning.evaluate import LatticePlannerPolicy, evaluate
+from learning.evaluation.harness import LatticePlannerPolicy, evaluate
+from learning.experiments import runs
+from learning.experiments.checkpoint_file import load_checkpoint, save_checkpoint
 from learning.imitation.fit import BCConfig
 from learning.imitation.uav.eval import evaluate_uav
 from learning.imitation.uav.policy import (
@@ -48,8 +48,8 @@ from learning.imitation.uav.policy import (
 from learning.imitation.uav.train import UavImitateConfig, imitate_uav
 from learning.seeding import seed_everything
 from mjpath.parser import ArgumentParser
-from sim.atomic import write_json_atomic
-from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
+from sim.io.atomic import write_json_atomic
+from sim.io.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 #: env ids a UAV learner trains on -> the UavSensor arguments they stand for
 #: (``None``: the ``--layout``/``--delta`` flags)
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
             unmasked = evaluate_uav(net, **trials, mask_blocked=False, mask_refused=False)
             bench["rollout_unmasked"] = unmasked["rollout"]
         bench["algo"] = algo
-        # the expert is learning.evaluate's exact lattice planner (the same BFS labels)
+        # the expert is learning.evaluation.harness's exact lattice planner (the same BFS labels)
         policy = LatticePlannerPolicy() if net is None else UavImitationPolicy(net, name=algo)
         report = evaluate(
             ENV_ID, policy, trials=args.eval_trials, repeats=args.eval_repeats,

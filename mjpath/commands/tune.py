@@ -5,7 +5,7 @@
     mjpath tune ... --resume                      # continue an interrupted search
     mjpath train --preset-file runs/tune/best.json   # train the winner
 
-The space file and the search are :mod:`learning.tune`'s. Each trial evaluates its
+The space file and the search are :mod:`learning.experiments.tune`'s. Each trial evaluates its
 greedy policy every ``--eval-every`` env steps on ``--eval-trials`` fixed trials;
 ASHA stops the weaker ones. ``<out>/<name>/`` holds Tune's experiment (what
 ``--resume`` restores) and ``search.json``; the best trial that ran its whole
@@ -18,17 +18,19 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from learning.presets import PRESETS
-from learning.sweep import SweepError
-from learning.tune import Search, TuneInterrupted, load_space, run_search, write_best
+from learning.dqn.presets import PRESETS
+from learning.experiments.sweep import SweepError
+from learning.experiments.tune import Search, TuneInterrupted, load_space, run_search, write_best
 from mjpath.parser import ArgumentParser
-from sim.limits import MAX_SEARCH_SAMPLES, MAX_STEPS, MAX_TRIALS, bounded_int
+from sim.io.limits import MAX_SEARCH_SAMPLES, MAX_STEPS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
-    parser.add_argument("--space", type=Path, required=True, help="space JSON (see learning.tune)")
+    parser.add_argument(
+        "--space", type=Path, required=True, help="space JSON (see learning.experiments.tune)"
+    )
     parser.add_argument("--samples", type=bounded_int(MAX_SEARCH_SAMPLES), default=8, help="trials")
     parser.add_argument(
         "--steps", type=bounded_int(MAX_STEPS), help="env steps per trial (default: the preset's)"

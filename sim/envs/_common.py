@@ -1,8 +1,8 @@
 """Pieces every mjpath env shares: the render hook and lattice shortest paths.
 
-Rendering belongs to :mod:`sim.render`; an env only keeps one long-lived
-``FrameRenderer`` and asks :func:`sim.render.render_frame` for frames (no GL is
-one :class:`sim.gl.RenderError`). sim.render is imported on the first frame,
+Rendering belongs to :mod:`sim.render.frames`; an env only keeps one long-lived
+``FrameRenderer`` and asks :func:`sim.render.frames.render_frame` for frames (no GL is
+one :class:`sim.render.gl.RenderError`). sim.render.frames is imported on the first frame,
 so envs without a render mode never load it.
 """
 
@@ -24,7 +24,7 @@ def check_render_mode(render_mode: str | None) -> str | None:
 
 
 class RenderHook:
-    """Frames of one model through :func:`sim.render.render_frame`.
+    """Frames of one model through :func:`sim.render.frames.render_frame`.
 
     Args:
         render_mode: None (``render()`` returns None) or ``"rgb_array"``.
@@ -48,7 +48,7 @@ class RenderHook:
         """An RGB frame ``(height, width, 3)`` uint8, or None without a render mode."""
         if self.render_mode is None:
             return None
-        from sim.render import FrameRenderer, render_frame
+        from sim.render.frames import FrameRenderer, render_frame
 
         if self._renderer is None or self._model is not model:
             self.close()

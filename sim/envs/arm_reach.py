@@ -1,7 +1,7 @@
 """``mjpath/ArmReach-v0`` and ``ArmReachObstacles-v0``: the gymnasium adapter of the arm reach task.
 
 The spec is the docstring of :class:`ArmReachEnv` (``help(env.unwrapped)``); the rules
-are :class:`sim.envs.arm_reach_task.ArmReachTask`; the dm_control twin is
+are :class:`sim.arm.task.ArmReachTask`; the dm_control twin is
 ``sim.suite.load("arm", "reach")``.
 """
 
@@ -13,9 +13,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from sim.arm import ARM_JOINTS
+from sim.arm.task import ArmReachConfig, ArmReachTask
+from sim.arm.world import ARM_JOINTS
 from sim.envs._common import RenderHook
-from sim.envs.arm_reach_task import ArmReachConfig, ArmReachTask
 
 
 def _of_task(name: str, doc: str) -> property:
@@ -31,7 +31,7 @@ class ArmReachEnv(gym.Env):
 
     Move the end-effector ``ee`` of the arm in ``models/arm3`` (base yaw, shoulder,
     elbow) to a goal by discrete joint increments (table 3.3, eq. 3.3). Geometry is
-    :class:`sim.arm.ArmWorld` (MuJoCo kinematics and contacts); the joints move
+    :class:`sim.arm.world.ArmWorld` (MuJoCo kinematics and contacts); the joints move
     kinematically, no dynamics are stepped. ``ArmReachObstacles-v0`` adds ``n_boxes``
     random boxes (3) and shows them in the observation.
 
@@ -121,7 +121,7 @@ class ArmReachEnv(gym.Env):
     not guaranteed. :meth:`optimal_steps` is the fewest moves from the start to within
     sigma of the goal (breadth-first search on the joint lattice, on demand; among boxes
     on the box-aware lattice whose moves are certified free over their whole swept
-    motion, built once per box layout in seconds, :mod:`sim.arm_lattice`). The kinematic
+    motion, built once per box layout in seconds, :mod:`sim.arm.lattice`). The kinematic
     step rule checks the new configuration only, as before; ``mode="dynamic"`` and
     ``mjpath evaluate --mode dynamic`` see what happens between configurations.
 
@@ -140,13 +140,13 @@ class ArmReachEnv(gym.Env):
     box layout serves, new goals in between; a seeded reset draws new boxes),
     ``swept_clearance`` (None: contacts checked at the new configuration only; a
     number s in m: a move is refused too unless its whole straight joint motion is
-    certified to stay s from every box, :func:`sim.arm_sweep.motion_free`; the bump
+    certified to stay s from every box, :func:`sim.arm.sweep.motion_free`; the bump
     sensor follows the same rule), ``observe_last_move`` (False: the previous action
     one-hot appended), ``refused_penalty`` (1: what a refused move costs in
     ``progress`` mode), ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
     ``"dynamic"``: each increment executed by the position servos in MuJoCo dynamics
     for ``step_time`` s, any contact a collision), ``step_time``; the fields of
-    :class:`sim.envs.arm_reach_task.ArmReachConfig`.
+    :class:`sim.arm.task.ArmReachConfig`.
 
     Version History
     ---------------
@@ -160,7 +160,7 @@ class ArmReachEnv(gym.Env):
       ``best-c-boxes`` preset's), and ``mode="dynamic"`` (off by default): the servos execute each
       increment in MuJoCo dynamics; kinematic episodes are unchanged.
     * v0 (the env-spec clean-up): the spec moved onto this class and the rules into
-      :class:`sim.envs.arm_reach_task.ArmReachTask` (shared with ``sim.suite``);
+      :class:`sim.arm.task.ArmReachTask` (shared with ``sim.suite``);
       observations, rewards and episodes are unchanged.
     * v0: initial release. Added since, all off by default: ``observe_joints``,
       ``observe_offset``, ``reward_mode="progress"``, ``optimal_steps``.
@@ -169,7 +169,7 @@ class ArmReachEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     # read-only views of the task and its config (the attributes this env always had)
-    arm = _of_task("arm", "The :class:`sim.arm.ArmWorld` (MuJoCo geometry).")
+    arm = _of_task("arm", "The :class:`sim.arm.world.ArmWorld` (MuJoCo geometry).")
     home = _of_task("home", "``(3,)`` start joint angles (rad).")
     q = _of_task("q", "``(3,)`` joint angles (rad) now.")
     ee = _of_task("ee", "``(3,)`` end-effector position (m) now.")

@@ -12,9 +12,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from sim.core.mjutil import raise_on_warnings
+from sim.core.paths import model_path
 from sim.envs._common import RenderHook
-from sim.mjutil import raise_on_warnings
-from sim.paths import model_path
 
 #: Bounds of the velocity entries (m/s, rad/s). Within an episode the servo holds
 #: |v| near ``cart_speed`` (<= 1 m/s) and |theta| < 24 deg keeps |omega| below

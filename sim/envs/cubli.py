@@ -12,9 +12,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from sim.core.mjutil import raise_on_warnings
+from sim.core.paths import model_path
 from sim.envs._common import RenderHook
-from sim.mjutil import raise_on_warnings
-from sim.paths import model_path
 
 CW, CCW, BRAKE, SPEED_UP, SLOW_DOWN = range(5)
 
@@ -123,7 +123,7 @@ class CubliEnv(gym.Env):
     y < ``y_min`` (-0.15 m: it rolled a face backwards); truncated after
     ``max_steps`` control steps (400 = 20 s; the thesis gives no length).
 
-    Margin (the scripted yardstick, :mod:`sim.cubli_scripted`; ``scripts/cubli_margin.py``).
+    Margin (the scripted yardstick, :mod:`sim.cubli.scripted`; ``scripts/cubli_margin.py``).
     The closed-loop ``ThresholdController`` (``SPEED_UP`` until the wheel turns >= 280 rad/s
     cw, then one ``BRAKE``) tips one face every 16 control steps (0.8 s, 1.25 faces/s,
     0.19 m/s): the servo's torque cap makes the spin-up to ~270 rad/s take 15 steps, and

@@ -1,7 +1,7 @@
 """``mjpath/GridNav-v0``: the gymnasium adapter of the seed's 2-D grid navigator.
 
 The spec is the docstring of :class:`GridNavEnv` (``help(env.unwrapped)``); maps,
-moves, features and the step rule live in :mod:`sim.gridmaps`.
+moves, features and the step rule live in :mod:`sim.gridnav.maps`.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from sim.gridmaps import GridMap, GridNavSim, MapConfig, ObsSpec, random_gridmap
+from sim.gridnav.maps import GridMap, GridNavSim, MapConfig, ObsSpec, random_gridmap
 
 
 def observation_bounds(spec: ObsSpec, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -29,7 +29,7 @@ class GridNavEnv(gym.Env):
 
     A robot on a grid of free and blocked cells sees only a small window around
     itself plus the vector to its goal, and moves one cell per step. Maps, moves,
-    features and the step rule live in :mod:`sim.gridmaps`; this class is the
+    features and the step rule live in :mod:`sim.gridnav.maps`; this class is the
     gymnasium adapter.
 
     Action Space
@@ -84,14 +84,14 @@ class GridNavEnv(gym.Env):
     -----------
     Terminated on reaching the goal; truncated after ``max_steps`` steps
     (100). ``info``: ``collision``, ``success`` (= ``is_success``, the key of
-    ``learning.evaluate``), ``optimal_steps`` (A* moves start -> goal), ``collisions``,
+    ``learning.evaluation.harness``), ``optimal_steps`` (A* moves start -> goal), ``collisions``,
     ``steps``, ``pos``, ``goal``, ``reward_terms``.
 
     Arguments
     ---------
     ``size``, ``density``, ``min_manhattan`` (map distribution,
-    :class:`sim.gridmaps.MapConfig`), ``max_steps``, ``view``, ``goal_delta``,
-    ``history``, ``visits``, ``memory`` (:class:`sim.gridmaps.ObsSpec`), the three
+    :class:`sim.gridnav.maps.MapConfig`), ``max_steps``, ``view``, ``goal_delta``,
+    ``history``, ``visits``, ``memory`` (:class:`sim.gridnav.maps.ObsSpec`), the three
     reward terms.
 
     Version History

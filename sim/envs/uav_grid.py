@@ -1,8 +1,8 @@
 """``mjpath/UavGrid-D1-v0`` .. ``UavGrid-D4-v0``: the gymnasium adapter of the UAV waypoint task.
 
 The spec is the docstring of :class:`UavGridEnv` (``help(env.unwrapped)``). The rules
-are :class:`sim.envs.uav_grid_task.UavGridTask`, the configuration
-:mod:`sim.envs.uav_grid_config`, the observations :mod:`sim.envs.uav_grid_obs`; the
+are :class:`sim.uav.task.UavGridTask`, the configuration
+:mod:`sim.uav.config`, the observations :mod:`sim.uav.obs`; the
 dm_control twin is ``sim.suite.load("uav", "d4")``.
 """
 
@@ -16,9 +16,9 @@ import mujoco
 import numpy as np
 
 from sim.envs._common import RenderHook
-from sim.envs.uav_grid_config import PRESETS, ObsMode, RewardMode, StepMode, UavGridConfig
-from sim.envs.uav_grid_obs import observation_for
-from sim.envs.uav_grid_task import UavGridTask
+from sim.uav.config import PRESETS, ObsMode, RewardMode, StepMode, UavGridConfig
+from sim.uav.obs import observation_for
+from sim.uav.task import UavGridTask
 
 __all__ = ["PRESETS", "ObsMode", "RewardMode", "StepMode", "UavGridConfig", "UavGridEnv"]
 
@@ -30,7 +30,7 @@ class UavGridEnv(gym.Env):
     of step ``delta`` inside the cube ``[0, lambda]^3`` among obstacles, one lattice
     step per action, from a start on the face x = 0 to a goal on the face x = lambda
     (thesis section 3.4, figure 3.5). Every collision question is answered by MuJoCo
-    through :class:`sim.world.World`; layouts come from :mod:`sim.layouts`.
+    through :class:`sim.core.world.World`; layouts come from :mod:`sim.core.layouts`.
 
     =========  ==========================  ======  ======  ============================  =====
     preset     id                          lambda  delta   obstacles                     steps
@@ -47,7 +47,7 @@ class UavGridEnv(gym.Env):
 
     Action Space
     ------------
-    ``Discrete(6)``, thesis table 3.7 (:data:`sim.lattice.THESIS_MOVES`); every entry
+    ``Discrete(6)``, thesis table 3.7 (:data:`sim.core.lattice.THESIS_MOVES`); every entry
     moves the waypoint by ``delta`` (m):
 
     ==  ========  ==================
@@ -100,11 +100,11 @@ class UavGridEnv(gym.Env):
     Step rule: ``mode="kinematic"`` (default) jumps to the next waypoint if it is inside
     the lattice and the sphere swept along the segment is free
     (``World.segment_free``; the lattice's edge table ``World.edges_free`` caches the
-    same MuJoCo answers, and its undirected edge set is the one :mod:`sim.layouts`
+    same MuJoCo answers, and its undirected edge set is the one :mod:`sim.core.layouts`
     uses to guarantee solvability). Otherwise the move is refused: the UAV stays, the
     step is charged, ``info["collision"]`` is True for an obstacle (counted in
     ``info["collisions"]``) and ``info["out_of_bounds"]`` for the workspace wall.
-    ``mode="dynamic"``: :class:`sim.control.UavController` drives the ``fx, fy, fz``
+    ``mode="dynamic"``: :class:`sim.uav.control.UavController` drives the ``fx, fy, fz``
     motors (PD with gravity feed-forward, stiffness ``kp``, critical damping) towards
     the waypoint for ``flight_time`` s of ``mj_step``; any contact of the UAV geom is
     a collision, and then the UAV is put back at rest at the waypoint it left. The
@@ -134,10 +134,10 @@ class UavGridEnv(gym.Env):
     training-speed option: with k > 1, a reset without ``seed`` (and without
     ``options["scene"]``) keeps the current obstacles while they have served fewer
     than k episodes in a row and draws only a new start and goal by the same rule
-    (:func:`sim.layouts.draw_endpoints`; a new layout if the drawn start reaches no
+    (:func:`sim.core.layouts.draw_endpoints`; a new layout if the drawn start reaches no
     goal). A reset with ``seed`` always draws a new layout, so seeded episodes are the
     same for every k; a scene given in ``options`` counts as an episode of its
-    obstacles. Evaluation (:mod:`learning.evaluate`) seeds every trial, so k does not
+    obstacles. Evaluation (:mod:`learning.evaluation.harness`) seeds every trial, so k does not
     change it.
 
     Episode End
@@ -153,7 +153,7 @@ class UavGridEnv(gym.Env):
     Arguments
     ---------
     ``preset`` (``"D4"``; the ids set it), ``render_mode`` (None or ``"rgb_array"``),
-    ``config`` (a whole :class:`~sim.envs.uav_grid_config.UavGridConfig`), and every
+    ``config`` (a whole :class:`~sim.uav.config.UavGridConfig`), and every
     field of ``UavGridConfig`` as a keyword overriding the preset: ``side`` (lambda,
     m), ``delta`` (m), ``layout``, ``cube_edge`` (m), ``cylinder_radius`` (Theta, m;
     0.3, the thesis gives none), ``n_cylinders``, ``density``, ``robot_radius`` (m;
@@ -166,8 +166,8 @@ class UavGridEnv(gym.Env):
     Version History
     ---------------
     * v0 (the env-spec clean-up): the spec moved onto this class; the rules moved to
-      :mod:`sim.envs.uav_grid_task` and the dynamic mode flies through
-      :class:`sim.control.UavController` with the same PD law and gains. Observations,
+      :mod:`sim.uav.task` and the dynamic mode flies through
+      :class:`sim.uav.control.UavController` with the same PD law and gains. Observations,
       rewards and episodes are unchanged (tests/test_uav_grid.py).
     * v0: initial release (thesis D1-D4, D4T1). Added since, all off by default, so
       the defaults never changed: ``obs_mode="relative"``, ``reward_mode="progress"``,

@@ -7,16 +7,16 @@
 ``info``, episode end, ``layout_episodes``) reset with the same seeds -- same
 observations, rewards, flags and ``info`` keys, bit for bit
 (``tests/test_uav_grid_vector.py``) -- but a step is one call of
-:func:`sim.envs.uav_grid_batch.step_batch` over N per-env edge tables instead of N
+:func:`sim.uav.batch.step_batch` over N per-env edge tables instead of N
 Python steps.
 
 What it keeps per env: its ``np.random.Generator`` (seeded exactly as
 ``UavGridEnv.reset(seed=)`` seeds ``np_random``), its layout's forward edge table and
 refused-move table, component labels (for ``layout_episodes`` > 1), waypoint, goal,
 obstacle parameters and counters. Resets run the single env's own layout rules
-(:func:`sim.layouts.random_layout`, :func:`sim.layouts.draw_endpoints`,
-:func:`sim.planning.forward_edges`, :func:`sim.envs.uav_grid.keeps_layout`), one env
-at a time, on one shared :class:`sim.world.World` (MuJoCo answers depend only on the
+(:func:`sim.core.layouts.random_layout`, :func:`sim.core.layouts.draw_endpoints`,
+:func:`sim.uav.planning.forward_edges`, :func:`sim.envs.uav_grid.keeps_layout`), one env
+at a time, on one shared :class:`sim.core.world.World` (MuJoCo answers depend only on the
 obstacles placed, so sharing changes no answer and saves N-1 compiled models). A kept
 layout (``layout_episodes`` > 1) costs only a :func:`draw_endpoints`.
 
@@ -40,7 +40,7 @@ bool mask ``_key`` of the envs that reported ``key``; ``optimal_steps`` and
 ``optimal_length`` only where an episode ended (built by :mod:`sim.envs.uav_grid_vector_info`).
 
 Per-env task state for training-side code (read-only; e.g. a geodesic shaper as in
-:mod:`learning.shaping`): ``edge_tables`` ``(N, nx, ny, nz, 3)`` (``task.plus``),
+:mod:`learning.dqn.shaping`): ``edge_tables`` ``(N, nx, ny, nz, 3)`` (``task.plus``),
 ``waypoint_index``, ``start_index``, ``goal_index`` and ``step_end_index`` (the waypoint
 each episode ended on, before a same-step autoreset), int64 ``(N, 3)``;
 ``reset_seconds`` (time spent in resets, for benchmarks).
@@ -61,13 +61,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sim.envs import uav_grid_batch as kernel
+from sim.core.layouts import Layout, draw_endpoints, random_layout
 from sim.envs.uav_grid import UavGridEnv
-from sim.envs.uav_grid_config import ObsMode, StepMode, UavGridConfig
-from sim.envs.uav_grid_task import blocked_table, keeps_layout
 from sim.envs.uav_grid_vector_info import add_optimal, merge_reset_info, step_info
-from sim.layouts import Layout, draw_endpoints, random_layout
-from sim.planning import forward_edges, lattice_steps
+from sim.uav import batch as kernel
+from sim.uav.config import ObsMode, StepMode, UavGridConfig
+from sim.uav.planning import forward_edges, lattice_steps
+from sim.uav.task import blocked_table, keeps_layout
 
 
 class UavGridVectorEnv(VectorEnv):

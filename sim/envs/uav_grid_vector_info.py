@@ -4,7 +4,7 @@ gymnasium's vector convention, as ``SyncVectorEnv`` merges its sub-envs' ``info`
 a dict of ``(N,)`` arrays, one fresh array per key, with a bool mask ``_key`` of the
 envs that reported ``key``. Step keys are those of
 :class:`sim.envs.uav_grid.UavGridEnv` (:data:`INFO_KEYS`, read off the output rows of
-:func:`sim.envs.uav_grid_batch.step_batch`); ``optimal_steps`` and ``optimal_length``
+:func:`sim.uav.batch.step_batch`); ``optimal_steps`` and ``optimal_length``
 only where an episode ended; a reset reports ``distance`` and ``collisions`` only.
 """
 
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.envs import uav_grid_batch as kernel
+from sim.uav import batch as kernel
 
 #: info keys of step_batch's output rows: float rows O_DISTANCE..O_TERMS + 4, bool rows
 #: B_COLLISION..B_SUCCESS, then the collision count

@@ -1,7 +1,7 @@
 """``mjpath/UavSensor-v0``: the UAV waypoint task among random clutter, seen through sensors.
 
 The spec is the docstring of :class:`UavSensorEnv`; the observation is
-:class:`sim.envs.uav_grid_obs.SensorObservation`.
+:class:`sim.uav.obs.SensorObservation`.
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 from typing import Any
 
 from sim.envs.uav_grid import UavGridEnv
-from sim.envs.uav_grid_config import PRESETS, ObsMode, UavGridConfig
-from sim.envs.uav_grid_obs import RAY_DIRECTIONS, SENSOR_OBS_SIZE
+from sim.uav.config import PRESETS, ObsMode, UavGridConfig
+from sim.uav.obs import RAY_DIRECTIONS, SENSOR_OBS_SIZE
 
 OBS_SIZE = SENSOR_OBS_SIZE  # the observation's length (44)
 
@@ -22,7 +22,7 @@ class UavSensorEnv(UavGridEnv):
 
     Beyond the thesis: the same task, step rule, reward and episode end as
     :class:`sim.envs.uav_grid.UavGridEnv`, but among a random number of boxes and
-    cylinders (:data:`sim.layouts.Layout.CLUTTER`, drawn until their summed volume
+    cylinders (:data:`sim.core.layouts.Layout.CLUTTER`, drawn until their summed volume
     reaches ``density`` of the workspace), and an observation of fixed size whatever
     the obstacle count: the goal vector plus what on-board sensors would see.
 
@@ -73,7 +73,7 @@ class UavSensorEnv(UavGridEnv):
 
     Arguments
     ---------
-    Every field of :class:`sim.envs.uav_grid_config.UavGridConfig` (``density``,
+    Every field of :class:`sim.uav.config.UavGridConfig` (``density``,
     ``ray_range`` (m), ``delta`` (m), ...), ``config`` and ``render_mode``.
     ``obs_mode`` is always ``sensor``; any layout is allowed (``layout="d4"`` gives the
     thesis' D4 seen through sensors); ``observe_blocked`` is refused.
@@ -81,7 +81,7 @@ class UavSensorEnv(UavGridEnv):
     Version History
     ---------------
     * v0 (the env-spec clean-up): the spec moved onto this class; the sensor observation moved to
-      :mod:`sim.envs.uav_grid_obs` unchanged.
+      :mod:`sim.uav.obs` unchanged.
     * v0: initial release.
     """
 

@@ -1,7 +1,7 @@
 """GridNav expert data: the A* expert, its datasets, and the split by map.
 
 * **Dataset** (:func:`expert_dataset`): one sample per expert step on each map: the
-  features of :class:`sim.gridmaps.ObsSpec` at the current cell (history and visits
+  features of :class:`sim.gridnav.maps.ObsSpec` at the current cell (history and visits
   as the expert produced them), the label = the A* path's next move (4-connected,
   ``planners.astar.GridSearch``), and the set of *all* optimal moves from the
   distance field (``(N, 4)`` bool), because several moves are often equally short.
@@ -9,7 +9,7 @@
   ``shared/data/robot_navigation/*.npz`` plus map ids, seeds and optimal moves.
 * **Expert** (:class:`Expert`): A*'s next move and the optimal-move set from any
   cell of a set of maps (DAgger labels learner states with it).
-* **Expert policy** (:class:`ExpertPolicy`): the same A* as a ``learning.evaluate``
+* **Expert policy** (:class:`ExpertPolicy`): the same A* as a ``learning.evaluation.harness``
   policy on ``mjpath/GridNav-v0`` (``mjpath evaluate --planner astar``).
 * **Split** (:func:`split_by_map`): train/val/test by map, never by sample: the
   samples of one map are correlated.
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from planners.astar import GridSearch
-from sim.gridmaps import MOVES, GridMap, GridNavSim, ObsSpec, optimal_moves
+from sim.gridnav.maps import MOVES, GridMap, GridNavSim, ObsSpec, optimal_moves
 
 
 @dataclass
@@ -141,7 +141,7 @@ class Expert:
 
 
 class ExpertPolicy:
-    """A* as a batched ``learning.evaluate.Policy`` on ``mjpath/GridNav-v0``.
+    """A* as a batched ``learning.evaluation.harness.Policy`` on ``mjpath/GridNav-v0``.
 
     At reset it plans start -> goal on the episode's map (``env.unwrapped.map``) and
     then plays the moves in order; none is refused, since the grid is the geometry.

@@ -1,8 +1,8 @@
 """The DQN row of the GridNav comparison (DQN beside BC and DAgger): a Q-network as a navigator.
 
-:func:`train_gridnav_dqn` trains :func:`learning.dqn.train` on ``mjpath/GridNav-v0``
+:func:`train_gridnav_dqn` trains :func:`learning.dqn.train.train` on ``mjpath/GridNav-v0``
 with the feature layout as env arguments (``history``, ``visits``: the env's
-observation is :class:`sim.gridmaps.ObsSpec`'s, the very features the imitation
+observation is :class:`sim.gridnav.maps.ObsSpec`'s, the very features the imitation
 learners see), and :class:`QNavNet` wraps the trained Q-network (its normaliser
 inside) as a ``features -> scores`` module with a ``spec``, so every metric of
 :mod:`learning.imitation.gridnav.eval` (masked and unmasked rollouts on the held-out maps,
@@ -21,14 +21,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from learning import runs
-from learning.dqn import train
-from learning.dqn_config import DQNConfig, EpsilonSchedule
+from learning.dqn.config import DQNConfig, EpsilonSchedule
+from learning.dqn.networks import ObsNormaliser, QNetwork
+from learning.dqn.train import train
+from learning.experiments import runs
 from learning.imitation.gridnav.policy import ENV_ID, spec_kwargs
-from learning.networks import ObsNormaliser, QNetwork
-from sim.gridmaps import ObsSpec
+from sim.gridnav.maps import ObsSpec
 
-#: Settings chosen for GridNav, not tuned (nor a preset of learning.presets): 8 envs,
+#: Settings chosen for GridNav, not tuned (nor a preset of learning.dqn.presets): 8 envs,
 #: 2 gradient steps per vector step, 3-step returns, Double DQN, linear exploration
 #: over 40 % of the budget.
 GRIDNAV_DQN = DQNConfig(

@@ -1,6 +1,6 @@
 """Metrics of GridNav navigators: goal success, path efficiency, collisions, accuracy, time.
 
-A *navigator* maps a :class:`sim.gridmaps.GridNavSim` to the moves of its
+A *navigator* maps a :class:`sim.gridnav.maps.GridNavSim` to the moves of its
 unfinished episodes (:data:`Navigator`); the A* expert, a random walker and a
 trained :class:`learning.imitation.gridnav.policy.PolicyMLP` are all navigators, so one rollout
 function (:func:`rollout`, every map stepped in lockstep) scores them all.
@@ -36,7 +36,7 @@ import torch
 from learning.imitation.gridnav.data import Expert, NavDataset, expert_dataset
 from learning.imitation.gridnav.policy import PolicyMLP, policy_actions
 from planners.astar import distance_field
-from sim.gridmaps import GridMap, GridNavSim, ObsSpec, optimal_moves
+from sim.gridnav.maps import GridMap, GridNavSim, ObsSpec, optimal_moves
 
 #: ``navigator(sim, rows) -> moves (len(rows),)`` for the episodes ``rows`` not done.
 Navigator = Callable[[GridNavSim, np.ndarray], np.ndarray]
@@ -120,7 +120,7 @@ class RolloutStats:
                 np.sum(self.on_policy_optimal * self.steps) / max(self.steps.sum(), 1)
             ),
             "mean_steps": float(self.steps.mean()),
-            # the keys of learning.evaluate's report, for one table with the DQN
+            # the keys of learning.evaluation.harness's report, for one table with the DQN
             "found_path_rate": float(ok.mean()),
             "collision_rate": float((self.collisions > 0).mean()),
             "mean_path_ratio": float(np.mean(1.0 / eff)) if ok.any() else None,

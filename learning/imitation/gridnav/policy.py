@@ -3,9 +3,9 @@
 * :class:`PolicyMLP`: ``features (B, F) -> logits (B, 4)`` (the seed's 11-64-32-4
   by default), input scaling inside, so a checkpoint carries its normalisation.
 * :func:`policy_actions`: greedy moves, optionally masked to the free ones.
-* :class:`GridNavPolicy`: a trained net as a ``learning.evaluate.Policy``
+* :class:`GridNavPolicy`: a trained net as a ``learning.evaluation.harness.Policy``
   (``reset(slot, env, obs, info)`` / ``act(obs, slots)``) on ``mjpath/GridNav-v0``,
-  whose observation *is* the feature vector of :class:`sim.gridmaps.ObsSpec`
+  whose observation *is* the feature vector of :class:`sim.gridnav.maps.ObsSpec`
   (history and visits are kept by the env, so the policy itself holds no memory).
 """
 
@@ -19,10 +19,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from learning.checkpoint_file import check_network_size, load_weights
-from sim.gridmaps import MOVES, ObsSpec
+from learning.experiments.checkpoint_file import check_network_size, load_weights
+from sim.gridnav.maps import MOVES, ObsSpec
 
-#: ``format`` of a GridNav imitation checkpoint (a :mod:`learning.checkpoint_file`)
+#: ``format`` of a GridNav imitation checkpoint (a :mod:`learning.experiments.checkpoint_file`)
 CHECKPOINT_FORMAT = "mjpath-imitation-gridnav-v2"
 ENV_ID = "mjpath/GridNav-v0"
 
@@ -113,7 +113,7 @@ def free_moves_from_view(obs: np.ndarray, spec: ObsSpec) -> np.ndarray:
 
 
 class GridNavPolicy:
-    """A trained ``features -> scores`` net as a batched ``learning.evaluate.Policy``.
+    """A trained ``features -> scores`` net as a batched ``learning.evaluation.harness.Policy``.
 
     Greedy on the env's observation; with ``mask_blocked`` it never picks a move the
     view shows blocked (as the held-out rollouts of :mod:`.eval` do by default).

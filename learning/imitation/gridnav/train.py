@@ -30,7 +30,7 @@ import torch
 from learning.imitation.fit import BCConfig, BCResult, fit_policy
 from learning.imitation.gridnav.data import Expert, NavDataset, expert_dataset, split_by_map
 from learning.imitation.gridnav.policy import PolicyMLP, policy_actions
-from sim.gridmaps import GridMap, GridNavSim, ObsSpec, map_seeds, maps_from_seeds
+from sim.gridnav.maps import GridMap, GridNavSim, ObsSpec, map_seeds, maps_from_seeds
 
 # ----------------------------------------------------------------------------- BC
 
@@ -211,7 +211,7 @@ class ImitateConfig:
     Attributes:
         algo: ``"bc"`` or ``"dagger"``.
         train_maps: maps drawn for train + validation + test (seeds
-            ``sim.gridmaps.map_seeds(map_root, train_maps)``).
+            ``sim.gridnav.maps.map_seeds(map_root, train_maps)``).
         map_root: seed root of those maps (held-out evaluation uses another root).
         split: (train, val, test) fractions, by map.
         split_seed: Generator seed of the split.

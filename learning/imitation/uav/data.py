@@ -13,7 +13,7 @@ import numpy as np
 from torch import nn
 
 from learning.env_ids import make_env
-from learning.evaluate import trial_seeds
+from learning.evaluation.harness import trial_seeds
 from learning.imitation.uav.policy import (
     D4_KWARGS,
     ENV_ID,
@@ -21,8 +21,8 @@ from learning.imitation.uav.policy import (
     UavFeatures,
     UavImitationPolicy,
 )
-from sim.planning import lattice_distance_field, thesis_action_towards
-from sim.planning import optimal_thesis_actions as optimal_actions  # the expert's label set
+from sim.uav.planning import lattice_distance_field, thesis_action_towards
+from sim.uav.planning import optimal_thesis_actions as optimal_actions  # the expert's label set
 
 # ----------------------------------------------------------------------------- expert
 
@@ -125,7 +125,7 @@ class EpisodeStats:
                 np.sum(self.on_policy_optimal * self.steps) / max(self.steps.sum(), 1)
             ),
             "mean_steps": float(self.steps.mean()),
-            # learning.evaluate's keys, for one table with the DQN and A*
+            # learning.evaluation.harness's keys, for one table with the DQN and A*
             "found_path_rate": float(ok.mean()),
             "collision_rate": float((self.collisions > 0).mean()),
             "mean_path_ratio": float(np.mean(1.0 / eff)) if ok.any() else None,

@@ -1,6 +1,6 @@
 """Held-out metrics of a UAV imitation policy (or the expert) on ``mjpath/UavSensor-v0``.
 
-:func:`evaluate_uav` runs greedy episodes on the trials of ``learning.evaluate``'s
+:func:`evaluate_uav` runs greedy episodes on the trials of ``learning.evaluation.harness``'s
 first repeat (``trial_seeds(eval_seed, 0, trials)``), so its success and refusal
 figures are those of ``mjpath evaluate --checkpoint C --repeats 1 --seed eval_seed``
 for the same policy and masks (tests/test_imitation_uav.py checks it), and adds what
@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from learning.env_ids import make_env
-from learning.evaluate import trial_seeds
+from learning.evaluation.harness import trial_seeds
 from learning.imitation.uav.data import UavDataset, collect
 from learning.imitation.uav.policy import (
     D4_KWARGS,
@@ -25,7 +25,7 @@ from learning.imitation.uav.policy import (
     UavImitationPolicy,
     UavPolicyNet,
 )
-from sim.planning import lattice_distance_field
+from sim.uav.planning import lattice_distance_field
 
 
 def evaluate_uav(

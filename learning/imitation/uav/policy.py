@@ -14,11 +14,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from learning.checkpoint_file import check_network_size, load_weights
-from learning.networks import ObsNormaliser, QNetwork
-from sim.lattice import THESIS_MOVES
+from learning.dqn.networks import ObsNormaliser, QNetwork
+from learning.experiments.checkpoint_file import check_network_size, load_weights
+from sim.core.lattice import THESIS_MOVES
 
-#: ``format`` of a UAV imitation checkpoint (a :mod:`learning.checkpoint_file`)
+#: ``format`` of a UAV imitation checkpoint (a :mod:`learning.experiments.checkpoint_file`)
 CHECKPOINT_FORMAT = "mjpath-imitation-uav-v2"
 
 ENV_ID = "mjpath/UavSensor-v0"
@@ -144,7 +144,7 @@ def to_dqn_checkpoint(
     argmax on every observation: same affine input map, same layers (dropout is
     the identity at evaluation), ray columns given zero weight when unused.
     """
-    from learning import runs
+    from learning.experiments import runs
 
     if not net.features.memoryless:
         raise ValueError("only a memoryless policy fits the DQN checkpoint (no history/visits)")
@@ -181,10 +181,10 @@ class _Memory:
 
 
 class UavImitationPolicy:
-    """A trained :class:`UavPolicyNet` as a ``learning.evaluate.Policy`` (greedy).
+    """A trained :class:`UavPolicyNet` as a ``learning.evaluation.harness.Policy`` (greedy).
 
     Works on ``mjpath/UavSensor-v0`` (any layout; the patch comes from its
-    observation) in ``learning.evaluate.evaluate`` / ``run_trials``. It reads the
+    observation) in ``learning.evaluation.harness.evaluate`` / ``run_trials``. It reads the
     waypoint index from ``env.unwrapped.task`` for the visit channel only.
     ``mask_blocked``: never pick a move whose target waypoint the patch shows as
     occupied or outside (local information). A segment that clips an obstacle

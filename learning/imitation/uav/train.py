@@ -24,27 +24,27 @@ generator); only the observation differs.
   =============  ========  ======================================================
 
 * **Expert** (:class:`LatticeExpert`): the breadth-first distance field of
-  :func:`sim.planning.lattice_distance_field` on the episode's own edge table
+  :func:`sim.uav.planning.lattice_distance_field` on the episode's own edge table
   (``task.plus``: swept segments checked by MuJoCo, the step rule's edges); the
-  label is :func:`sim.planning.thesis_action_towards` (first optimal action in
+  label is :func:`sim.uav.planning.thesis_action_towards` (first optimal action in
   action order) and every action that goes one move closer is *optimal*.
 * **Data** (:func:`collect`): episodes on env seeds, ``beta`` = probability that
   the expert's action is executed (1 = expert demonstrations, BC; below 1 = DAgger
   rollouts); every visited state is labelled by the expert from where it is.
 * **Learner** (:class:`UavPolicyNet`, trained by :func:`learning.imitation.fit.fit_policy`),
-  **policy** (:class:`UavImitationPolicy`, the ``learning.evaluate.Policy``
+  **policy** (:class:`UavImitationPolicy`, the ``learning.evaluation.harness.Policy``
   protocol: ``reset(slot, env, obs, info)`` / ``act(obs, slots)``, with the
   history and visit memory per slot), and :func:`to_dqn_checkpoint`: a memoryless
   policy exported as a DQN checkpoint (logits as Q-values). The policy's own
   checkpoint (``mjpath-imitation-uav-v2``, memory included) loads through
-  :func:`learning.policies.load_policy` in ``mjpath evaluate --checkpoint`` and
+  :func:`learning.evaluation.policies.load_policy` in ``mjpath evaluate --checkpoint`` and
   ``mjpath render --checkpoint``.
 * **Modules**: :mod:`.policy` (features, network, policy, export), :mod:`.data`
   (expert, seeds, datasets, :func:`collect`), :mod:`.eval` (held-out metrics,
   :func:`~learning.imitation.uav.eval.evaluate_uav`); this module runs the
   experiment (:func:`imitate_uav`).
 * **Seeds**: :func:`training_seeds` never returns a seed of the evaluation trials
-  (``learning.evaluate.trial_seeds(eval_seed, r, eval_trials)`` for r < 3).
+  (``learning.evaluation.harness.trial_seeds(eval_seed, r, eval_trials)`` for r < 3).
 """
 
 from __future__ import annotations

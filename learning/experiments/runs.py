@@ -1,0 +1,204 @@
+"""Run folders, atomic writes and checkpoint IO.
+
+A run folder ``runs/<env>__<algo>__<seed>__<time>/`` holds ``config.json``,
+``metrics.csv`` (one row per episode, append-only), TensorBoard events
+(:mod:`learning.dqn.train_log`), ``checkpoint.safetensors`` (what a policy
+needs: network weights, network shape, config, env id and kwargs, normalisation),
+``resume.safetensors`` (what an exact resume needs on top: target network,
+optimiser, replay buffer, RNG states, counters), ``reward.png`` and ``eval.json``.
+Both checkpoints are :mod:`learning.experiments.checkpoint_file` files: tensors and JSON,
+nothing pickled.
+Every file but ``metrics.csv`` is written to a temporary sibling and renamed, so a
+killed run never leaves a half-written file behind. ``metrics.csv`` grows by the rows
+of each sync point (:func:`append_metrics_csv`), so a long run does not rewrite its
+history; a killed run may leave rows past its last sync point (or a torn last row),
+which :func:`resume_metrics_csv` cuts off before the resumed run appends its own.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.dqn.networks import ObsNormaliser, QNetwork
+from learning.experiments.checkpoint_file import (
+    CheckpointError,
+    check_network_size,
+    load_checkpoint,
+    load_weights,
+    save_checkpoint,
+)
+from sim.io.atomic import write_bytes_atomic, write_json_atomic  # noqa: F401 (run-folder API)
+
+#: the ``format`` of a policy checkpoint (v1 was a torch pickle, no longer read)
+CHECKPOINT_FORMAT = "mjpath-dqn-v2"
+#: the ``format`` of the resume state beside it
+RESUME_FORMAT = "mjpath-dqn-resume-v2"
+CHECKPOINT_NAME, RESUME_NAME = "checkpoint.safetensors", "resume.safetensors"
+
+#: metrics.csv columns, in order.
+METRIC_FIELDS = ("episode", "step", "return", "length", "epsilon", "loss", "success", "collisions")
+
+
+def default_run_dir(
+    env_id: str, algo: str, seed: int, root: str | os.PathLike[str] = "runs"
+) -> Path:
+    """``<root>/<env>__<algo>__<seed>__<unix time>`` with ``/`` in the env id made ``-``."""
+    return Path(root) / f"{env_id.replace('/', '-')}__{algo}__{seed}__{int(time.time())}"
+
+
+def _csv_text(rows: Sequence[dict[str, Any]], header: bool) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=METRIC_FIELDS, lineterminator="\n")
+    if header:
+        writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row[k] for k in METRIC_FIELDS})
+    return out.getvalue()
+
+
+def write_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
+    """A new metrics.csv holding ``rows`` (a fresh run: the header alone), atomically."""
+    write_bytes_atomic(path, _csv_text(rows, header=True).encode())
+
+
+def append_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
+    """Append episode rows to a metrics.csv that :func:`write_metrics_csv` started."""
+    if rows:
+        with open(path, "a", newline="") as f:
+            f.write(_csv_text(rows, header=False))
+
+
+def resume_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> None:
+    """Make metrics.csv hold exactly ``rows`` (a sync point's episodes) before a resume.
+
+    The file's first ``len(rows)`` rows are kept as they are and anything after them
+    (rows the killed run wrote past its sync point, a torn last line) is truncated
+    away; rows the file lacks are appended. A file without our header is replaced.
+    """
+    path = Path(path)
+    header = _csv_text([], header=True).encode()
+    data = path.read_bytes() if path.is_file() else b""
+    if not data.startswith(header):
+        write_metrics_csv(path, rows)
+        return
+    end, kept = len(header), 0
+    while kept < len(rows):
+        newline = data.find(b"\n", end)
+        if newline < 0:  # a torn last row: cut it
+            break
+        end, kept = newline + 1, kept + 1
+    os.truncate(path, end)
+    append_metrics_csv(path, rows[kept:])
+
+
+def read_metrics_csv(path: str | os.PathLike[str]) -> list[dict[str, float]]:
+    with open(path, newline="") as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def save_policy_checkpoint(
+    path: str | os.PathLike[str],
+    q_network: QNetwork,
+    normaliser: ObsNormaliser,
+    *,
+    hidden: Sequence[int],
+    config: dict[str, Any],
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    extra: dict[str, Any] | None = None,
+) -> None:
+    """``checkpoint.safetensors``: everything :func:`load_policy_checkpoint` needs to act."""
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "algo": "dqn",
+        "env_id": env_id,
+        "env_kwargs": dict(env_kwargs),
+        "config": config,
+        "network": {
+            "obs_dim": q_network.obs_dim,
+            "n_actions": q_network.n_actions,
+            "hidden": list(hidden),
+            "dueling": q_network.dueling,
+        },
+        "normalisation": normaliser.to_dict(),
+        "state_dict": q_network.state_dict(),
+        **(extra or {}),
+    }
+    save_checkpoint(path, payload)
+
+
+def load_policy_checkpoint(
+    path: str | os.PathLike[str],
+) -> tuple[QNetwork, ObsNormaliser, dict[str, Any]]:
+    """The Q-network (eval mode), its observation normaliser and the checkpoint dict.
+
+    Raises:
+        CheckpointError: missing, unreadable, foreign or inconsistent file.
+    """
+    payload = load_checkpoint(path, kind=CHECKPOINT_FORMAT)
+    try:
+        net = payload["network"]
+        check_network_size(net["obs_dim"], net["n_actions"], net["hidden"])
+        q = QNetwork(
+            int(net["obs_dim"]),
+            int(net["n_actions"]),
+            tuple(net["hidden"]),
+            dueling=bool(net["dueling"]),
+        )
+        load_weights(q, payload["state_dict"])
+        normaliser = ObsNormaliser.from_dict(payload["normalisation"])
+        if normaliser.offset.shape != (q.obs_dim,) or normaliser.scale.shape != (q.obs_dim,):
+            raise ValueError(f"normalisation shape {normaliser.offset.shape} != ({q.obs_dim},)")
+    except (KeyError, TypeError, RuntimeError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint {path} is inconsistent: {exc}") from None
+    q.eval()
+    return q, normaliser, payload
+
+
+def check_checkpoint_fits(
+    payload: dict[str, Any], obs_dim: int, n_actions: int, env_id: str
+) -> None:
+    """Raise CheckpointError when a checkpoint's network does not fit an env's spaces."""
+    net = payload["network"]
+    if (net["obs_dim"], net["n_actions"]) != (obs_dim, n_actions):
+        raise CheckpointError(
+            f"checkpoint was trained on {payload['env_id']} with obs_dim={net['obs_dim']}, "
+            f"n_actions={net['n_actions']}; {env_id} has obs_dim={obs_dim}, n_actions={n_actions}"
+        )
+
+
+def plot_rewards(
+    path: str | os.PathLike[str], returns: Sequence[float], *, title: str, window: int = 50
+) -> None:
+    """Return per episode and its moving average (the thesis' figures 3.2a-3.9a)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    returns = np.asarray(returns, dtype=np.float64)
+    fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
+    episodes = np.arange(1, len(returns) + 1)
+    ax.plot(episodes, returns, lw=0.6, alpha=0.45, label="return")
+    if len(returns) >= 2:
+        w = max(1, min(window, len(returns) // 5 or 1))
+        avg = np.convolve(returns, np.ones(w) / w, mode="valid")
+        ax.plot(episodes[w - 1 :], avg, lw=1.8, label=f"moving average ({w})")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("return")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    write_bytes_atomic(path, buffer.getvalue())
