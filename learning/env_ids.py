@@ -67,17 +67,19 @@ def make_vec_env(
     env_kwargs: Mapping[str, Any] | None = None,
     *,
     field: str = "env_id",
+    mode: str = "vector_entry_point",
     **vec_kwargs: Any,
 ) -> gym.vector.VectorEnv:
-    """``gymnasium.make_vec`` on the batched ``vector_entry_point`` of a checked id.
+    """``gymnasium.make_vec`` of a checked id: its batched ``vector_entry_point``, or
+    ``mode="sync"`` (``SyncVectorEnv``, any id).
 
-    ``vec_kwargs`` are ``make_vec``'s own (``vector_kwargs``, ...); ``env_kwargs`` go
-    to the env.
+    ``vec_kwargs`` are ``make_vec``'s own (``vector_kwargs``, or the vector entry point's
+    ``autoreset_mode``); ``env_kwargs`` go to the env.
     """
     return gym.make_vec(
         check_env_id(env_id, field),
         num_envs,
-        vectorization_mode="vector_entry_point",
+        vectorization_mode=mode,
         **vec_kwargs,
         **_kwargs(env_kwargs, field),
     )

@@ -84,6 +84,8 @@ class QNetwork(nn.Module):
         n_actions: discrete actions.
         hidden: hidden layer widths, e.g. ``(64, 64)`` for the thesis' table 3.8.
         dueling: split the head into value and advantage streams.
+        layer_norm: a LayerNorm after every hidden Linear, before its ReLU (PQN's network,
+            :mod:`learning.pqn`: it keeps TD learning without a target network stable).
     """
 
     def __init__(
@@ -93,6 +95,7 @@ class QNetwork(nn.Module):
         hidden: Sequence[int] = (64, 64),
         *,
         dueling: bool = False,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         if obs_dim < 1 or n_actions < 1 or not hidden or min(hidden) < 1:
@@ -100,7 +103,14 @@ class QNetwork(nn.Module):
                 f"bad network shape: obs_dim={obs_dim}, n_actions={n_actions}, hidden={hidden}"
             )
         self.obs_dim, self.n_actions, self.dueling = obs_dim, n_actions, dueling
-        self.body = nn.Sequential(mlp([obs_dim, *hidden]), nn.ReLU())
+        self.layer_norm = layer_norm
+        if layer_norm:
+            layers: list[nn.Module] = []
+            for a, b in zip([obs_dim, *hidden[:-1]], hidden, strict=True):
+                layers += [nn.Linear(a, b), nn.LayerNorm(b), nn.ReLU()]
+            self.body = nn.Sequential(*layers)
+        else:  # the DQN's layout (its checkpoints' tensor names)
+            self.body = nn.Sequential(mlp([obs_dim, *hidden]), nn.ReLU())
         if dueling:
             self.value = nn.Linear(hidden[-1], 1)
             self.advantage = nn.Linear(hidden[-1], n_actions)

@@ -127,6 +127,7 @@ def save_policy_checkpoint(
             "n_actions": q_network.n_actions,
             "hidden": list(hidden),
             "dueling": q_network.dueling,
+            **({"layer_norm": True} if q_network.layer_norm else {}),
         },
         "normalisation": normaliser.to_dict(),
         "state_dict": q_network.state_dict(),
@@ -152,6 +153,7 @@ def load_policy_checkpoint(
             int(net["n_actions"]),
             tuple(net["hidden"]),
             dueling=bool(net["dueling"]),
+            layer_norm=net.get("layer_norm", False) is True,
         )
         load_weights(q, payload["state_dict"])
         normaliser = ObsNormaliser.from_dict(payload["normalisation"])

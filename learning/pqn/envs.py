@@ -1,0 +1,121 @@
+"""PQN's envs: ``num_envs`` of one id stepped together, same-step autoreset, shaped rewards.
+
+:class:`VecSource` builds the batched UavGrid vector env where the id has one
+(:mod:`sim.envs.uav_grid_vector`: one numba call a step), else gymnasium's
+``SyncVectorEnv`` over single envs, both with ``autoreset_mode="same_step"`` so that a
+step's true final observation (``info["final_obs"]``) is at hand for the Q(lambda)
+bootstrap of a truncated episode. It keeps the observations normalised, applies the
+geodesic potential on UavGrid (:class:`learning.dqn.shaping_vector.VectorGeodesicProgress`)
+and the running episode statistics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+
+from learning.dqn.networks import ObsNormaliser
+from learning.dqn.shaping_vector import VectorGeodesicProgress
+from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
+from learning.env_ids import make_env, make_vec_env
+from learning.pqn.config import PQNConfig
+
+
+@dataclass
+class Step:
+    """One vector step: what the learner needs of it, normalised, ``(N, ...)`` arrays."""
+
+    reward: np.ndarray  #: float32, shaped
+    terminated: np.ndarray  #: bool
+    truncated: np.ndarray  #: bool
+    final_obs: np.ndarray  #: the ended envs' true last observations ``(k, obs_dim)``
+    ended: np.ndarray  #: int64 indices of the envs whose episode ended (the rows of final_obs)
+    finished: list[tuple[int, float, int, int, int]]  #: (env, return, length, success, collisions)
+
+
+class VecSource:
+    """The vector env of a run, its normaliser, shaper and episode statistics."""
+
+    def __init__(self, cfg: PQNConfig) -> None:
+        single = make_env(cfg.env_id, cfg.env_kwargs)
+        if not isinstance(single.action_space, gym.spaces.Discrete):
+            raise ValueError(f"PQN needs a Discrete action space, {cfg.env_id} has {single.action_space}")
+        space = single.observation_space
+        if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"PQN needs a 1-D Box observation space, got {space}")
+        self.obs_dim, self.n_actions = int(space.shape[0]), int(single.action_space.n)
+        self.normalise = ObsNormaliser.from_space(space, enabled=cfg.normalize_obs)
+        spec = gym.registry[cfg.env_id]
+        self.augment = None
+        if cfg.symmetry_augmentation:
+            try:  # the UavGrid envs' mirror/rotation group; other envs have none
+                self.augment = BatchAugmenter(uav_symmetries(single))
+            except ValueError:
+                pass
+        single.close()
+        self.batched = spec.vector_entry_point is not None
+        if self.batched:
+            self.envs = make_vec_env(cfg.env_id, cfg.num_envs, cfg.env_kwargs,
+                                     autoreset_mode="same_step")  # fmt: skip
+        else:
+            self.envs = make_vec_env(cfg.env_id, cfg.num_envs, cfg.env_kwargs, mode="sync",
+                                     vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP})  # fmt: skip
+        self.shaper = VectorGeodesicProgress(self.envs) if cfg.geodesic_potential and self.batched else None
+        n = cfg.num_envs
+        self.obs = np.zeros((n, self.obs_dim), np.float32)
+        self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)
+        self.ep_success, self.ep_collisions = np.zeros(n, bool), np.zeros(n, np.int64)
+
+    def reset_all(self, seeds: np.ndarray) -> None:
+        """A sync point: every env reset from ``seeds`` (one per env), statistics cleared."""
+        obs, _ = self.envs.reset(seed=[int(s) for s in seeds])
+        if self.shaper is not None:
+            self.shaper.reset()
+        self.obs = self.normalise(obs)
+        self.ep_return[:], self.ep_length[:] = 0, 0
+        self.ep_success[:], self.ep_collisions[:] = False, 0
+
+    def step(self, actions: np.ndarray) -> Step:
+        """Step every env; ``self.obs`` moves on to the next (possibly reset) observations."""
+        obs, reward, terminated, truncated, info = self.envs.step(actions.astype(np.int64))
+        if self.shaper is not None:
+            reward = self.shaper.reward(reward, info)
+        done = terminated | truncated
+        ended = np.flatnonzero(done)
+        final = (
+            self.normalise(np.stack(info["final_obs"][ended]))
+            if len(ended)
+            else np.zeros((0, self.obs_dim), np.float32)
+        )
+        self.ep_return += reward
+        self.ep_length += 1
+        self.ep_success |= _step_info(info, "is_success", done, bool)
+        self.ep_collisions += _step_info(info, "collision", done, np.int64)
+        finished = [(int(e), float(self.ep_return[e]), int(self.ep_length[e]),
+                     int(self.ep_success[e]), int(self.ep_collisions[e])) for e in ended]  # fmt: skip
+        self.ep_return[ended], self.ep_length[ended] = 0, 0
+        self.ep_success[ended], self.ep_collisions[ended] = False, 0
+        self.obs = self.normalise(obs)
+        return Step(np.asarray(reward, np.float32), np.asarray(terminated, bool),
+                    np.asarray(truncated, bool), final, ended, finished)  # fmt: skip
+
+    def close(self) -> None:
+        self.envs.close()
+
+
+def _step_info(info: dict[str, Any], key: str, ended: np.ndarray, dtype: type) -> np.ndarray:
+    """A step ``info`` key of every env under same-step autoreset (an ended env's value is
+    in ``final_info``); zeros where no env reports it (envs without that key)."""
+    n = len(ended)
+    now = info.get(key)
+    now = np.zeros(n, dtype) if now is None else np.where(info.get(f"_{key}", True), now, 0)
+    if not ended.any() or "final_info" not in info:
+        return now.astype(dtype)
+    final = info["final_info"].get(key)
+    if final is None:
+        return now.astype(dtype)
+    return np.where(ended, final, now).astype(dtype)
