@@ -34,7 +34,7 @@ memory (optional)       ``3 m * m``   egocentric ``m x m`` crop of what the robo
 ======================  ============  ==============================================
 
 ``ObsSpec()`` (3x3 view + goal delta, 11 features) is the layout of
-``shared/data/robot_navigation/large_training_dataset.npz``;
+``tests/data/robot_navigation/large_training_dataset.npz``;
 ``ObsSpec(view=5, goal_delta=False, history=3)`` (37 features) is the layout of
 ``small_training_dataset.npz`` (verified in tests/test_gridnav.py).
 """

@@ -1,4 +1,4 @@
-"""Where the MJCF models live, in a source checkout and in an installed wheel.
+"""Where the MJCF models and the external test data live, in a checkout and in a wheel.
 
 In a wheel, ``models/`` ships as ``sim/models/``; in an editable install or a plain
 checkout it is ``<repo>/models/``. Nothing here depends on the working directory.
@@ -36,14 +36,24 @@ def model_path(relative: str) -> Path:
 def external_data_dir() -> Path | None:
     """The external ground truth (MovingAI maps, the peer navigator dataset), or None.
 
-    ``$MJPATH_DATA`` when set; else ``shared/data`` beside a source checkout (the
-    team's layout: ``<checkout>/../shared/data``); else None, and the comparisons
-    that need it are skipped with a note.
+    ``$MJPATH_DATA`` when set (a folder holding ``movingai/`` and ``robot_navigation/``);
+    else ``tests/data`` of a source checkout, where the repository carries these files
+    (see its MANIFEST.md); else None: an installed wheel has no ``tests/``, and then
+    ``mjpath bench planners_grid`` skips its MovingAI part, saying so in one line, and
+    ``mjpath train --env mjpath/GridNav-v0`` leaves out its external comparison. The
+    tests treat None or a missing file as a failure, not a skip.
     """
     import os
 
     env = os.environ.get("MJPATH_DATA")
     if env:
         return Path(env)
-    beside = _HERE.parent.parent / "shared" / "data"
-    return beside if beside.is_dir() else None
+    in_checkout = _HERE.parent / "tests" / "data"
+    return in_checkout if in_checkout.is_dir() else None
+
+
+def external_data_file(relative: str) -> Path | None:
+    """``external_data_dir() / relative`` when that file exists, else None."""
+    root = external_data_dir()
+    path = root / relative if root is not None else None
+    return path if path is not None and path.is_file() else None

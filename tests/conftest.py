@@ -1,4 +1,4 @@
-"""Shared fixtures. ``SHARED_DATA`` is the external ground truth beside the repo."""
+"""Shared fixtures, and :func:`data_file`: the external ground truth in ``tests/data``."""
 
 from __future__ import annotations
 
@@ -12,15 +12,27 @@ import pytest
 os.environ.setdefault("MJPATH_MAX_TORCH_THREADS", "1")
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_DATA = REPO.parent / "shared" / "data"
 
 
-@pytest.fixture
-def shared_data() -> Path:
-    """``../shared/data``; skips the test with a reason when it is absent."""
-    if not SHARED_DATA.is_dir():
-        pytest.skip(f"external ground truth not found at {SHARED_DATA}")
-    return SHARED_DATA
+def data_file(relative: str) -> Path:
+    """``tests/data/<relative>`` (or ``$MJPATH_DATA/<relative>``), through the same lookup
+    as the code (:func:`sim.paths.external_data_dir`).
+
+    A missing file fails the test instead of skipping it: the data is in the repository
+    (tests/data/MANIFEST.md), so a missing file means a broken checkout or a wrong
+    ``$MJPATH_DATA``, and a skip would hide the exactness evidence.
+    """
+    from sim.paths import external_data_dir
+
+    root = external_data_dir()
+    path = (root if root is not None else REPO / "tests" / "data") / relative
+    if not path.is_file():
+        pytest.fail(
+            f"test data missing: {path} (tests/data is part of the repository, see "
+            "tests/data/MANIFEST.md; $MJPATH_DATA, when set, must hold the same files)",
+            pytrace=False,
+        )
+    return path
 
 
 def load_script(name: str):

@@ -20,6 +20,7 @@ from sim.gridmaps import (
     maps_from_seeds,
     random_gridmap,
 )
+from tests.conftest import data_file
 
 ENV_OPTIONS = [
     {},
@@ -70,20 +71,20 @@ def check_trajectories(X, y, ids, view: int, goal_col: int | None, hist_col: int
         np.testing.assert_array_equal(X[last, goal_col : goal_col + 2], MOVES[y[last]])
 
 
-def external(shared_data, name):
-    d = np.load(shared_data / "robot_navigation" / f"{name}_training_dataset.npz")
+def external(name):
+    d = np.load(data_file(f"robot_navigation/{name}_training_dataset.npz"))
     ids = np.repeat(d["env_indices"], d["path_lengths"] - 1)
     return d["X_train"], d["y_train"].astype(np.int64), ids
 
 
-def test_external_large_dataset_follows_our_convention(shared_data):
-    X, y, ids = external(shared_data, "large")
+def test_external_large_dataset_follows_our_convention():
+    X, y, ids = external("large")
     assert X.shape[1] == ObsSpec().size == 11
     check_trajectories(X, y, ids, view=3, goal_col=9, hist_col=None)
 
 
-def test_external_small_dataset_is_5x5_view_plus_three_actions(shared_data):
-    X, y, ids = external(shared_data, "small")
+def test_external_small_dataset_is_5x5_view_plus_three_actions():
+    X, y, ids = external("small")
     spec = ObsSpec(view=5, goal_delta=False, history=3)
     assert X.shape[1] == spec.size == 37
     starts = np.r_[0, np.flatnonzero(ids[1:] != ids[:-1]) + 1]

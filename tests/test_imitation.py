@@ -20,6 +20,7 @@ from learning.imitation.gridnav.eval import (
 from learning.imitation.gridnav.policy import PolicyMLP
 from learning.imitation.gridnav.train import DAggerConfig, collect_on_policy, dagger, train_bc
 from sim.gridmaps import DOWN, RIGHT, GridMap, ObsSpec, map_seeds, maps_from_seeds
+from tests.conftest import data_file
 
 torch.set_num_threads(1)
 
@@ -62,11 +63,11 @@ def test_split_has_no_map_in_two_parts(data):
     assert len(sub) == np.isin(data.map_ids, va).sum()
 
 
-def test_saved_file_has_the_external_key_layout(data, tmp_path, shared_data):
+def test_saved_file_has_the_external_key_layout(data, tmp_path):
     path = tmp_path / "d.npz"
     data.save(path)
     ours = np.load(path)
-    ext = np.load(shared_data / "robot_navigation" / "large_training_dataset.npz")
+    ext = np.load(data_file("robot_navigation/large_training_dataset.npz"))
     for key in ext.files:
         assert ours[key].dtype == ext[key].dtype, key
         assert ours[key].shape[1:] == ext[key].shape[1:], key

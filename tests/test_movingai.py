@@ -18,9 +18,8 @@ from planners.movingai import (
     solve_scenario,
     summarize,
 )
+from tests import conftest
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data" / "movingai"
 SMALL = [
     ("random-32-32-10.map", "random-32-32-10-random-1.scen"),
     ("random-32-32-20.map", "random-32-32-20-random-1.scen"),
@@ -30,10 +29,8 @@ SMALL = [
 
 
 def data_file(name: str) -> Path:
-    path = DATA / name
-    if not path.exists():
-        pytest.skip(f"MovingAI data not found at {path} (shared/data is not checked out)")
-    return path
+    """``tests/data/movingai/<name>``; fails (never skips) when it is missing."""
+    return conftest.data_file(f"movingai/{name}")
 
 
 def cli_main():

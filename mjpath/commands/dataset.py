@@ -4,7 +4,7 @@
     mjpath dataset --maps 100 --view 5 --no-goal-delta --history 3 --out small.npz
 
 Keys: X_train (float32), y_train (int8), env_indices, path_lengths, obstacle_counts,
-obstacle_densities (as in shared/data/robot_navigation), plus map_ids, map_seeds,
+obstacle_densities (as in tests/data/robot_navigation), plus map_ids, map_seeds,
 optimal_moves (N, 4 bool), starts, goals, occupancy, obs_spec. Map i is drawn from
 ``np.random.default_rng(root * 10**6 + i)``. Exit 1 with one line on a user error.
 """

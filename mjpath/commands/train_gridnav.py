@@ -50,7 +50,7 @@ from mjpath.parser import ArgumentParser
 from sim.atomic import write_json_atomic
 from sim.gridmaps import map_seeds, maps_from_seeds
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
-from sim.paths import external_data_dir
+from sim.paths import external_data_file
 
 LEARNERS, BASELINES = ("bc", "dagger", "dqn"), ("astar", "optimistic", "random")
 
@@ -207,7 +207,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _external_dataset() -> Path | None:
-    """The peer's navigator dataset (``$MJPATH_DATA`` or ../shared/data), when present."""
-    root = external_data_dir()
-    path = root / "robot_navigation" / "large_training_dataset.npz" if root else None
-    return path if path is not None and path.is_file() else None
+    """The peer's navigator dataset (``$MJPATH_DATA`` or the checkout's tests/data), when present."""
+    return external_data_file("robot_navigation/large_training_dataset.npz")

@@ -48,7 +48,7 @@ class GridNavEnv(gym.Env):
     Observation Space
     -----------------
     ``Box``, float32 (unitless), default ``view=3, goal_delta=True``: 11 features,
-    the layout of ``shared/data/robot_navigation/large_training_dataset.npz``:
+    the layout of ``tests/data/robot_navigation/large_training_dataset.npz``:
 
     =====  ==================  =====================================  ==========
     index  name                meaning                                range

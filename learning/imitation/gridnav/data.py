@@ -6,7 +6,7 @@
   ``planners.astar.GridSearch``), and the set of *all* optimal moves from the
   distance field (``(N, 4)`` bool), because several moves are often equally short.
   :class:`NavDataset` saves the ``.npz`` layout of
-  ``shared/data/robot_navigation/*.npz`` plus map ids, seeds and optimal moves.
+  ``tests/data/robot_navigation/*.npz`` plus map ids, seeds and optimal moves.
 * **Expert** (:class:`Expert`): A*'s next move and the optimal-move set from any
   cell of a set of maps (DAgger labels learner states with it).
 * **Expert policy** (:class:`ExpertPolicy`): the same A* as a ``learning.evaluate``
