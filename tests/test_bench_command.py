@@ -42,3 +42,30 @@ def test_an_option_a_benchmark_does_not_take_is_one_line_and_no_file(
     assert exit_info.value.code != 0 and not out.exists()
     err = capsys.readouterr().err.strip()
     assert "plain takes no options" in err and "\n" not in err
+
+
+def test_planners_grid_without_its_map_says_so_in_one_line_and_still_writes_json(
+    monkeypatch, tmp_path, capsys
+):
+    from mjpath.benchmarks import planners_grid
+
+    small = planners_grid.lattice_benchmark
+    monkeypatch.setattr(planners_grid, "lattice_benchmark", lambda: small(9, 3, 1))
+    monkeypatch.setenv("MJPATH_DATA", str(tmp_path / "empty"))
+    out = tmp_path / "bench.json"
+    assert bench.main(["planners_grid", "--json", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    skipped = [line for line in lines if "skipped" in line]
+    assert len(skipped) == 1 and "AcrosstheCape.map" in skipped[0] and "MJPATH_DATA" in skipped[0]
+    result = json.loads(out.read_text())["planners_grid"]
+    assert set(result["movingai"]) == {"map", "skipped"}
+    assert result["lattice3d"]["conn26"]["median_ms"] > 0
+    assert lines[-1].startswith("targets: 3-D queries")  # no MovingAI target claimed
+
+
+def test_planners_grid_finds_its_map_in_the_checkout(monkeypatch):
+    from mjpath.benchmarks import planners_grid
+
+    monkeypatch.delenv("MJPATH_DATA", raising=False)
+    grid, scen = planners_grid.movingai_files()
+    assert grid.parent.parts[-3:] == ("tests", "data", "movingai") and scen.is_file()

@@ -11,6 +11,10 @@ heuristic) on 5, all on the same graph and checked against the file's lengths.
 3-D: a 31^3 lattice (0.1 m cells) with a 1.5 m (15-cell) cube in the middle; A*
 detour queries across the cube, 26- and 6-connected. JIT loading is done before
 any timing (``planners.astar.warm_up``).
+
+The map comes from ``tests/data/movingai`` of a checkout or ``$MJPATH_DATA/movingai``
+(:func:`sim.paths.external_data_dir`); without it (an installed wheel) the MovingAI
+part is skipped with one line saying where to put the files, and the 3-D part runs.
 """
 
 from __future__ import annotations
@@ -27,9 +31,9 @@ from scipy.sparse.csgraph import dijkstra
 
 from planners.astar import GridSearch, warm_up
 from planners.movingai import make_search, read_map, read_scenario, solve_scenario, summarize
-from sim.paths import external_data_dir
+from sim.paths import external_data_file
 
-DATA = (external_data_dir() or Path("shared-data-not-found")) / "movingai"
+MAP = "AcrosstheCape.map"
 TARGETS = {"median_ms": 10.0, "total_s": 60.0, "lattice_ms": 2.0}
 
 
@@ -60,9 +64,24 @@ def _ms(values: list[float]) -> float:
     return float(np.median(values) * 1e3)
 
 
-def movingai_benchmark(name: str = "AcrosstheCape.map") -> dict[str, Any]:
-    grid = read_map(DATA / name)
-    queries = read_scenario(DATA / f"{name}.scen")
+def movingai_files(name: str = MAP) -> tuple[Path, Path] | None:
+    """The map and its scenario file, or None when either is not there."""
+    grid, scen = external_data_file(f"movingai/{name}"), external_data_file(f"movingai/{name}.scen")
+    return (grid, scen) if grid is not None and scen is not None else None
+
+
+def movingai_benchmark(name: str = MAP) -> dict[str, Any]:
+    """Every query of ``name`` by our A* (ALT and plain), SciPy and networkx, or
+    ``{"map": name, "skipped": why}`` when the files are not found."""
+    files = movingai_files(name)
+    if files is None:
+        return {
+            "map": name,
+            "skipped": f"movingai/{name}(.scen) not found: run from a checkout (tests/data) "
+            "or set MJPATH_DATA to a folder holding movingai/",
+        }
+    grid = read_map(files[0])
+    queries = read_scenario(files[1])
     search = make_search(grid)
     results = solve_scenario(grid, queries, search=search)
     ours = summarize(results, preprocess_s=search.preprocess_s)
@@ -142,8 +161,9 @@ def run() -> dict[str, Any]:
     return {"movingai": movingai_benchmark(), "lattice3d": lattice_benchmark()}
 
 
-def format_table(result: dict[str, Any]) -> str:
-    m, lat = result["movingai"], result["lattice3d"]
+def _movingai_lines(m: dict[str, Any]) -> list[str]:
+    if "skipped" in m:
+        return [f"MovingAI {m['map']}: skipped, {m['skipped']}"]
     o, p = m["ours_alt8"], m["ours_plain_astar"]
     lines = [
         f"MovingAI {m['map']} (8-conn, no corner cutting)",
@@ -158,6 +178,12 @@ def format_table(result: dict[str, Any]) -> str:
     ):
         r = m[key]
         lines.append(f"{label:32s} {r['queries']:7d} {r['mismatches']:5d} {r['median_ms']:10.3f}")
+    return lines
+
+
+def format_table(result: dict[str, Any]) -> str:
+    m, lat = result["movingai"], result["lattice3d"]
+    lines = _movingai_lines(m)
     lines.append(
         f"3-D lattice {lat['shape']} with a {lat['cube_cells']}-cell cube, {lat['queries']} detour queries"
     )
@@ -167,14 +193,15 @@ def format_table(result: dict[str, Any]) -> str:
         lines.append(
             f"  A* {conn:2d}-connected: median {r['median_ms']:.3f} ms, max {r['max_ms']:.3f} ms [{per}]"
         )
-    checks = {
-        "lengths exact": o["mismatches"] == 0,
-        f"median <= {TARGETS['median_ms']} ms": o["median_ms"] <= TARGETS["median_ms"],
-        f"total <= {TARGETS['total_s']} s": o["total_s"] <= TARGETS["total_s"],
-        f"3-D queries <= {TARGETS['lattice_ms']} ms": all(
-            lat[f"conn{c}"]["max_ms"] <= TARGETS["lattice_ms"] for c in (26, 6)
-        ),
-    }
+    checks = {}
+    if "skipped" not in m:
+        o = m["ours_alt8"]
+        checks["lengths exact"] = o["mismatches"] == 0
+        checks[f"median <= {TARGETS['median_ms']} ms"] = o["median_ms"] <= TARGETS["median_ms"]
+        checks[f"total <= {TARGETS['total_s']} s"] = o["total_s"] <= TARGETS["total_s"]
+    checks[f"3-D queries <= {TARGETS['lattice_ms']} ms"] = all(
+        lat[f"conn{c}"]["max_ms"] <= TARGETS["lattice_ms"] for c in (26, 6)
+    )
     lines.append("targets: " + "; ".join(f"{k}: {'yes' if v else 'NO'}" for k, v in checks.items()))
     return "\n".join(lines)
 
