@@ -3,19 +3,55 @@ PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
+LOCK    := requirements.lock
+# how the locks are made (by make upgrade): every package of the default and dev extras,
+# the build backend too, hashed; no index or find-links written in (pip's config says)
+COMPILE := $(BIN)/pip-compile -q --generate-hashes --allow-unsafe --strip-extras \
+           --no-emit-find-links --no-emit-index-url --no-emit-trusted-host
 
-.PHONY: setup browser test test-slow demo bench lint clean
+.PHONY: setup upgrade browser test test-slow demo bench lint clean
 
 setup: $(STAMP)
 
-# torch is pinned and installed first: that wheel is a CPU build on local disk,
-# whereas an unpinned `torch` requirement would pull a multi-GB CUDA build.
-$(STAMP): pyproject.toml
+# Exactly the lock, every file checked against its hash, then mjpath itself with no
+# dependency resolution (--no-build-isolation: the locked setuptools builds it).
+# The installer is uv (itself hash-locked in requirements-uv.lock), reading pip's
+# configured sources (scripts/pip_sources.py); `make setup INSTALLER=pip` installs the
+# same lock with pip alone, ~4x slower. The lock's torch is 2.13.0+cpu: it comes from a
+# configured find-links or an index of CPU wheels (PIP_EXTRA_INDEX_URL=https://download.pytorch.org/whl/cpu).
+INSTALLER ?= uv
+$(STAMP): $(LOCK) requirements-uv.lock pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[dev]'
+ifeq ($(INSTALLER),uv)
+	$(BIN)/pip install -q --require-hashes -r requirements-uv.lock
+	$(BIN)/uv pip install -q --python $(BIN)/python $$($(BIN)/python scripts/pip_sources.py) \
+	  --require-hashes -r $(LOCK)
+	$(BIN)/uv pip install -q --python $(BIN)/python --no-deps --no-build-isolation -e .
+else
+	$(BIN)/pip install -q --require-hashes -r $(LOCK)
+	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
+endif
 	touch $(STAMP)
+
+# Re-resolve the lock to the newest versions pyproject's ranges allow (MuJoCo is pinned
+# there: moving it is an edit to pyproject first), install it, rerun the goldens and the
+# lock test, and print what moved: packages, then the headline numbers before vs after.
+UPG := $(VENV)/upgrade
+upgrade: setup
+	rm -rf $(UPG) && mkdir -p $(UPG) && cp $(LOCK) $(UPG)/before.lock
+	$(BIN)/python scripts/upgrade_check.py headline $(UPG)/before
+	$(COMPILE) --extra dev --all-build-deps --upgrade -o $(LOCK) pyproject.toml
+	$(COMPILE) -o requirements-uv.lock requirements-uv.in  # uv moves by editing its .in
+	rm -f $(STAMP) && $(MAKE) setup
+	status=0; \
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests/test_lock.py tests/test_movingai.py \
+	  || status=1; \
+	$(BIN)/python -m pytest -q -p no:cacheprovider -k golden tests/test_replay.py \
+	  tests/test_arm_replay.py tests/test_replay_quadrotor.py || status=1; \
+	$(BIN)/python scripts/upgrade_check.py headline $(UPG)/after || status=1; \
+	$(BIN)/python scripts/upgrade_check.py lock-diff $(UPG)/before.lock $(LOCK); \
+	$(BIN)/python scripts/upgrade_check.py compare $(UPG)/before $(UPG)/after || status=1; \
+	exit $$status
 
 # tests/test_report.py opens the demo's index.html in Debian's headless Chromium and
 # skips those checks (saying why) without one. apt-get needs root; CI machines start bare.
