@@ -4,7 +4,9 @@ the committed results alone unless asked."""
 from __future__ import annotations
 
 import hashlib
+import json
 import math
+import os
 
 from learning.experiments import EXPERIMENTS, get_experiment, target_met
 from learning.results_table import SECTION, merge_section, publish_section, render_section
@@ -78,6 +80,9 @@ def test_a_partial_reproduce_leaves_results_and_docs_byte_identical(tmp_path):
     args = ["--quick", "--only", "D1", "--presets", "best-d1", "--seeds", "11", "--trials", "5"]
     assert reproduce.main([*args, "--runs", str(tmp_path / "r")]) == 0
     assert digest() == before
+    machine = json.loads((tmp_path / "r" / "reproduce.json").read_text())["header"]["machine"]
+    assert machine["cores"] == os.cpu_count() and machine["simd"] and machine["cpu_model"]
+    assert machine["load_average_1min_end"] >= 0
     assert sorted(p.name for p in (REPO / "docs").rglob("*")) == sorted(p.name for p in watched[1:])
     local = (tmp_path / "r" / "RESULTS.md").read_text()
     assert local.count("| D1 | `best-d1` |") == 1 and "](figures/D1__best-d1__reward.png)" in local

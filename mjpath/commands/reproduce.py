@@ -38,6 +38,7 @@ from learning.experiments import EXPERIMENTS, available, quick_config
 from learning.presets import get_preset
 from learning.results_table import publish_section, render_section
 from learning.sweep import Cell, SweepError, progress_printer, run_on_ray, run_serial
+from mjpath.machine import describe, machine_facts
 from mjpath.parser import ArgumentParser
 from sim.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
@@ -79,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     trials = args.trials or (100 if args.quick else 1000)
     repeats = args.repeats or (1 if args.quick else 3)
     t0 = time.perf_counter()
+    start = machine_facts()
     results: dict[str, Any] = {}
     previous = args.runs / "reproduce.json"
     if args.merge and previous.is_file():
@@ -137,9 +139,12 @@ def main(argv: list[str] | None = None) -> int:
             if path_figure(get_preset(name).config, seed0, path_png, args.eval_seed):
                 _add_figure(results[exp.key], path_png.name)
     seconds = time.perf_counter() - t0
+    end = machine_facts()
+    note = (f"{describe(start)} at start, {end['load_average_1min']} at end: "
+            "wall times are upper bounds when other jobs run")  # fmt: skip
     header = {"quick": args.quick, "date": time.strftime("%Y-%m-%d"), "seconds": seconds, "seeds": seeds,
-              "trials": trials, "repeats": repeats, "eval_seed": args.eval_seed,
-              "note": "2 shared CPU cores, other jobs running: wall times are upper bounds",
+              "trials": trials, "repeats": repeats, "eval_seed": args.eval_seed, "note": note,
+              "machine": {**start, "load_average_1min_end": end["load_average_1min"]},
               "thesis_fraction": args.thesis_fraction}  # fmt: skip
     if args.merge:
         header["note"] += "; experiments run in parts (--merge), the time is the last part's"
