@@ -43,7 +43,9 @@ class VecSource:
     def __init__(self, cfg: PQNConfig) -> None:
         single = make_env(cfg.env_id, cfg.env_kwargs)
         if not isinstance(single.action_space, gym.spaces.Discrete):
-            raise ValueError(f"PQN needs a Discrete action space, {cfg.env_id} has {single.action_space}")
+            raise ValueError(
+                f"PQN needs a Discrete action space, {cfg.env_id} has {single.action_space}"
+            )
         space = single.observation_space
         if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
             raise ValueError(f"PQN needs a 1-D Box observation space, got {space}")
@@ -64,7 +66,9 @@ class VecSource:
         else:
             self.envs = make_vec_env(cfg.env_id, cfg.num_envs, cfg.env_kwargs, mode="sync",
                                      vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP})  # fmt: skip
-        self.shaper = VectorGeodesicProgress(self.envs) if cfg.geodesic_potential and self.batched else None
+        self.shaper = (
+            VectorGeodesicProgress(self.envs) if cfg.geodesic_potential and self.batched else None
+        )
         n = cfg.num_envs
         self.obs = np.zeros((n, self.obs_dim), np.float32)
         self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)

@@ -167,7 +167,9 @@ def train(
                 q_now = q(torch.from_numpy(source.obs))
                 values = q_now.max(dim=1).values.numpy().copy()
                 if len(step.ended):
-                    values[step.ended] = q(torch.from_numpy(step.final_obs)).max(dim=1).values.numpy()
+                    values[step.ended] = (
+                        q(torch.from_numpy(step.final_obs)).max(dim=1).values.numpy()
+                    )
                 rewards[t], next_values[t] = step.reward, values
                 terminated[t], truncated[t] = step.terminated, step.truncated
                 for e, ret, length, success, collisions in step.finished:
@@ -180,7 +182,9 @@ def train(
                     })  # fmt: skip
                     log.episode(ret, success, collisions)
                 run.step += n
-        targets = q_lambda_targets(rewards, terminated, truncated, next_values, cfg.gamma, cfg.q_lambda)
+        targets = q_lambda_targets(
+            rewards, terminated, truncated, next_values, cfg.gamma, cfg.q_lambda
+        )
 
         # --- learn: epochs of shuffled minibatches, then the rollout is dropped ----------
         q.train()
@@ -249,7 +253,9 @@ def _restore(path: Path, cfg: PQNConfig, q: QNetwork, optimizer: torch.optim.Opt
     saved = state.get("config")
     if saved != ours:
         diff = sorted(k for k in ours if not isinstance(saved, dict) or saved.get(k) != ours[k])
-        raise CheckpointError(f"{path}: resume config differs from the saved run in: {', '.join(diff)}")
+        raise CheckpointError(
+            f"{path}: resume config differs from the saved run in: {', '.join(diff)}"
+        )
     try:
         load_weights(q, state["q_network"], "q_network")
         optimizer.load_state_dict(state["optimizer"])

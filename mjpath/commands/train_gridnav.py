@@ -47,7 +47,7 @@ from learning.imitation.gridnav.train import DAggerConfig, ImitateConfig, imitat
 from learning.seeding import seed_everything
 from mjpath.commands.dataset import add_spec_args, spec_from_args
 from mjpath.parser import ArgumentParser
-from sim.core.paths import external_data_dir
+from sim.core.paths import external_data_file
 from sim.gridnav.maps import map_seeds, maps_from_seeds
 from sim.io.atomic import write_json_atomic
 from sim.io.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
@@ -207,7 +207,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _external_dataset() -> Path | None:
-    """The peer's navigator dataset (``$MJPATH_DATA`` or ../shared/data), when present."""
-    root = external_data_dir()
-    path = root / "robot_navigation" / "large_training_dataset.npz" if root else None
-    return path if path is not None and path.is_file() else None
+    """The peer's navigator dataset (``$MJPATH_DATA`` or the checkout's tests/data), when present."""
+    return external_data_file("robot_navigation/large_training_dataset.npz")
