@@ -42,7 +42,7 @@ def lock_diff(old: dict[str, str], new: dict[str, str]) -> list[str]:
 def movingai_exactness() -> dict[str, int]:
     """``{map: mismatching queries}`` over every query of each carried scenario."""
     sys.path.insert(0, str(REPO))
-    from sim.paths import external_data_dir
+    from sim.core.paths import external_data_dir
 
     from planners.movingai import read_map, read_scenario, solve_scenario, summarize
 

@@ -16,13 +16,13 @@ REPO = Path(__file__).resolve().parents[1]
 
 def data_file(relative: str) -> Path:
     """``tests/data/<relative>`` (or ``$MJPATH_DATA/<relative>``), through the same lookup
-    as the code (:func:`sim.paths.external_data_dir`).
+    as the code (:func:`sim.core.paths.external_data_dir`).
 
     A missing file fails the test instead of skipping it: the data is in the repository
     (tests/data/MANIFEST.md), so a missing file means a broken checkout or a wrong
     ``$MJPATH_DATA``, and a skip would hide the exactness evidence.
     """
-    from sim.paths import external_data_dir
+    from sim.core.paths import external_data_dir
 
     root = external_data_dir()
     path = (root if root is not None else REPO / "tests" / "data") / relative

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 
 import pytest
-from sim.paths import external_data_dir, external_data_file
+from sim.core.paths import external_data_dir, external_data_file
 
 from tests.conftest import REPO, data_file
 
