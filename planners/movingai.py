@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.astar import GridCost, GridSearch
+from planners.astar import GridSearch
+from planners.grid_moves import GridCost
 
 __all__ = [
     "MovingAIFormatError",

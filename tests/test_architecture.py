@@ -16,6 +16,7 @@ cannot outlive the problem it names.
 from __future__ import annotations
 
 import ast
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,6 +52,8 @@ class Module:
     lines: int = 1
     doc: str | None = "doc"
     package: bool = False  # an __init__.py
+    #: names the module binds at its top level by ``from X import name``: name -> X
+    imported: dict[str, str] = field(default_factory=dict)
 
 
 Graph = dict[str, Module]
@@ -106,7 +109,21 @@ def _parse(name: str, package: bool, source: str, modules: set[str]) -> Module:
                 target = bound[head] + (f".{rest}" if rest else "")
                 if target in modules:
                     uses.append(Use(target, node.attr, node.lineno))
-    return Module(uses, len(source.splitlines()), ast.get_docstring(tree), package)
+    imported = {}
+    top = list(tree.body)
+    while top:  # module level, through if/try blocks but not into functions or classes
+        node = top.pop()
+        if isinstance(node, ast.If | ast.Try):
+            top += node.body + node.orelse + getattr(node, "finalbody", [])
+            top += [s for h in getattr(node, "handlers", []) for s in h.body]
+        elif isinstance(node, ast.ImportFrom):
+            for use in uses:
+                if use.line == node.lineno and use.name is not None:
+                    imported[use.name] = use.target
+            for alias in node.names:
+                if alias.asname and alias.name in imported:
+                    imported[alias.asname] = imported.pop(alias.name)
+    return Module(uses, len(source.splitlines()), ast.get_docstring(tree), package, imported)
 
 
 def import_graph(repo: Path = REPO) -> Graph:
@@ -305,6 +322,21 @@ def packages_say_what_they_hold(graph: Graph) -> list[str]:
     )
 
 
+def names_come_from_home(graph: Graph) -> list[str]:
+    """(i) no shims: a name is imported from the module that defines it, not from one that
+    itself imported it (``from harness import LatticePlannerPolicy`` where the harness took
+    it from planner_policies)."""
+    return sorted(
+        {
+            f"{mod}:{use.line}: {use.name} from {use.target}, "
+            f"whose home is {graph[use.target].imported[use.name]}"
+            for mod, info in graph.items()
+            for use in info.uses
+            if use.target in graph and use.name in graph[use.target].imported
+        }
+    )
+
+
 RULES = {
     "planners": planners_are_mujoco_free,
     "layers": sim_is_below_learning,
@@ -314,7 +346,11 @@ RULES = {
     "length": modules_are_short,
     "learning-only": experiment_tools_stay_in_learning,
     "docstrings": packages_say_what_they_hold,
+    "shims": names_come_from_home,
 }
+
+_CLI = "mjpath/* (the command line) has its owner"
+_FLIGHT = "sim/flight/* is being rewritten into one flight loop by its owner"
 
 #: rule -> violations left in files other developers own, each with why. The tree test
 #: fails if one of these is no longer a violation: delete the entry then.
@@ -322,26 +358,52 @@ KNOWN: dict[str, dict[str, str]] = {
     "planners": {},
     "layers": {},
     "adapters": {
-        "sim.cubli.scripted:": "to fix on this branch: the Cubli physics moves out of the env",
+        "sim.cubli.scripted: imports the adapter sim.envs.cubli": "to fix on this branch",
     },
     "cycles": {
-        "learning.evaluation.harness -> learning.evaluation.planner_policies": "to fix",
-        "sim.flight.replay -> sim.flight.replay_quadrotor -> sim.flight.replay": (
-            "sim/flight/* is being rewritten into one flight loop by its owner"
-        ),
+        "sim.flight.replay -> sim.flight.replay_quadrotor -> sim.flight.replay": _FLIGHT,
     },
     "private": {
-        "mjpath.benchmarks.arm:": "mjpath/* has its owner: takes render's _d4_case",
+        "mjpath.benchmarks.arm: mjpath.benchmarks.render._d4_case": _CLI,
         "planners.astar:": "to fix",
         "sim.arm.scene:": "to fix",
         "sim.arm.video:": "to fix",
     },
     "length": {
         "sim.arm.task:": "to fix",
-        "sim.flight.replay:": "sim/flight/* is being rewritten into one flight loop by its owner",
+        "sim.flight.replay:": _FLIGHT,
     },
     "learning-only": {},
     "docstrings": {"learning:": "to fix"},
+    "shims": {
+        # learning.evaluation.harness re-exports the planner baselines for these two
+        **{
+            f"mjpath.commands.{verb}: {name} from learning.evaluation.harness": _CLI
+            for verb, name in [
+                ("evaluate", "ContinuousPlanner"),
+                ("evaluate", "LatticePlannerPolicy"),
+                ("train_uav", "LatticePlannerPolicy"),
+            ]
+        },
+        # learning.experiments.runs re-exports the atomic writers and CheckpointError for these
+        **{
+            f"mjpath.commands.{verb}: {name} from learning.experiments.runs": _CLI
+            for verb, name in [
+                ("evaluate", "CheckpointError"),
+                ("evaluate", "write_json_atomic"),
+                ("render", "CheckpointError"),
+                ("reproduce", "write_json_atomic"),
+                ("reproduce", "write_bytes_atomic"),
+                ("train", "write_json_atomic"),
+                ("train", "CheckpointError"),
+            ]
+        },
+        "learning.experiments.arm_results: CheckpointError from learning.experiments.runs": (
+            "learning/experiments/arm_results.py has its owner"
+        ),
+        "mjpath.commands.train: ENV_ID from mjpath.commands.train_gridnav": _CLI,
+        "sim.flight.replay: CONTACT_TOLERANCE from sim.core.world": _FLIGHT,
+    },
 }
 
 
@@ -360,12 +422,18 @@ def test_the_graph_sees_the_tree(graph):
     uses = graph["sim.envs.uav_grid"].uses
     assert any(u.target == "sim.uav.task" for u in uses), uses
     assert any(u.target.startswith("mujoco") for m in graph.values() for u in m.uses)
+    assert graph["learning.evaluation.harness"].imported["TrialResult"] == (
+        "learning.evaluation.trial"
+    )
 
 
 def against_known(found: list[str], known: dict[str, str]) -> tuple[list[str], list[str]]:
-    """(violations no known entry covers, known entries that cover no violation)."""
-    new = [v for v in found if not any(v.startswith(k) for k in known)]
-    stale = [k for k in known if not any(v.startswith(k) for v in found)]
+    """(violations no known entry covers, known entries that cover no violation). An entry
+    covers a violation that starts with it once the line number is dropped (``mod:12: x`` is
+    ``mod: x``), so an owner's edits elsewhere in the file do not break the list."""
+    bare = [re.sub(r"^([\w.]+):\d+:", r"\1:", v) for v in found]
+    new = [v for v, b in zip(found, bare, strict=True) if not any(b.startswith(k) for k in known)]
+    stale = [k for k in known if not any(b.startswith(k) for b in bare)]
     return new, stale
 
 
@@ -377,9 +445,11 @@ def test_the_tree_keeps_the_rule(graph, rule):
 
 
 def test_a_known_exception_that_is_fixed_fails():
-    known = {"sim.a:": "owned elsewhere"}
+    known = {"sim.a: x": "owned elsewhere"}
     assert against_known(["sim.a:3: x", "sim.b:1: y"], known) == (["sim.b:1: y"], [])
-    assert against_known([], known) == ([], ["sim.a:"])
+    assert against_known(["sim.a:9: x from y"], known) == ([], [])  # the line may move
+    assert against_known(["sim.a:3: z"], known) == (["sim.a:3: z"], ["sim.a: x"])
+    assert against_known([], known) == ([], ["sim.a: x"])
 
 
 # ---------------------------------------------------------------------------- the siblings
@@ -464,6 +534,17 @@ def test_docstring_rule_fails_on_a_bare_package():
     assert not packages_say_what_they_hold(
         {"sim.a": Module(doc="Holds a.", package=True), "sim.b": Module(doc=None)}
     )
+
+
+def test_shim_rule_fails_on_a_name_taken_through_a_module_that_imported_it():
+    g = {
+        "a.home": Module(),
+        "a.shim": Module([Use("a.home", "Thing", 1)], imported={"Thing": "a.home"}),
+        "a.user": Module([Use("a.shim", "Thing", 3), Use("a.shim", "own", 4)]),
+    }
+    assert names_come_from_home(g) == ["a.user:3: Thing from a.shim, whose home is a.home"]
+    g["a.user"].uses = [Use("a.home", "Thing", 3)]
+    assert not names_come_from_home(g)
 
 
 def test_the_parser_resolves_imports(tmp_path):

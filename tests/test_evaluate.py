@@ -10,12 +10,12 @@ import pytest
 
 from learning.env_ids import make_env
 from learning.evaluation.harness import (
-    LatticePlannerPolicy,
     ScriptedPolicy,
     evaluate,
     run_trials,
     trial_seeds,
 )
+from learning.evaluation.planner_policies import LatticePlannerPolicy
 from planners.astar import astar
 from sim.core.lattice import Move
 

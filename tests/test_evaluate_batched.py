@@ -12,13 +12,13 @@ import torch
 from learning.dqn.networks import ObsNormaliser, QNetwork
 from learning.evaluation.batched import batchable, evaluate_batched, run_trials_batched
 from learning.evaluation.harness import (
-    LatticePlannerPolicy,
     QPolicy,
     ScriptedPolicy,
     evaluate,
     run_trials,
     trial_seeds,
 )
+from learning.evaluation.planner_policies import LatticePlannerPolicy
 from sim.envs.uav_grid import UavGridEnv
 
 D4 = "mjpath/UavGrid-D4-v0"

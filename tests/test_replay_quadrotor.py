@@ -234,7 +234,8 @@ def test_replay_cli_flies_the_quadrotor(tmp_path, skim, capsys):
 
 
 def test_evaluate_dynamic_reports_the_quadrotor_figures():
-    from learning.evaluation.harness import LatticePlannerPolicy, evaluate
+    from learning.evaluation.harness import evaluate
+    from learning.evaluation.planner_policies import LatticePlannerPolicy
 
     kwargs = {"robot_radius": quadrotor_radius()}
     report = evaluate(

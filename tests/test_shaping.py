@@ -8,7 +8,7 @@ import pytest
 from learning.dqn.config import DQNConfig, ProgressPotential, config_from_dict, config_to_dict
 from learning.dqn.shaping import GeodesicProgress
 from learning.env_ids import make_env
-from learning.evaluation.harness import LatticePlannerPolicy
+from learning.evaluation.planner_policies import LatticePlannerPolicy
 
 D4 = "mjpath/UavGrid-D4-v0"
 KWARGS = {"obs_mode": "relative", "reward_mode": "progress", "collision_penalty": 1.0}

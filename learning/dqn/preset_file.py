@@ -15,8 +15,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from learning.dqn.config import DQNConfig, config_from_dict, config_to_dict, validate_config
-from learning.dqn.presets import Preset
+from learning.dqn.config import (
+    DQNConfig,
+    Preset,
+    config_from_dict,
+    config_to_dict,
+    validate_config,
+)
 from sim.io.atomic import write_json_atomic
 from sim.io.limits import MAX_SETTINGS_BYTES, read_json_file
 

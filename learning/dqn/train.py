@@ -56,6 +56,7 @@ from learning.experiments.checkpoint_file import (
     save_checkpoint,
 )
 from learning.seeding import seed_everything
+from sim.io.atomic import write_json_atomic
 
 
 @dataclass
@@ -238,7 +239,7 @@ def train(
         else:
             runs.write_metrics_csv(run_dir / "metrics.csv", [])
         run.csv_rows = len(run.metrics)
-        runs.write_json_atomic(run_dir / "config.json", config_to_dict(cfg))
+        write_json_atomic(run_dir / "config.json", config_to_dict(cfg))
     elif resume:
         raise ValueError("resume needs a run_dir")
     log = TrainLog(cfg, run_dir, run.step, purge_step=run.step if resume else None)

@@ -37,11 +37,11 @@ from learning.evaluation.harness import (
     Policy,
     QPolicy,
     ScriptedPolicy,
-    TrialResult,
     evaluate,
     run_trials,
     trial_seeds,
 )
+from learning.evaluation.trial import TrialResult
 
 
 def batchable(env_id: str, policy: Policy, record_waypoints: bool = False) -> bool:

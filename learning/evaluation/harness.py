@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
 import gymnasium as gym
@@ -41,7 +41,11 @@ import torch
 
 from learning.dqn.networks import ObsNormaliser, QNetwork
 from learning.env_ids import make_env
-from learning.evaluation.planner_policies import ContinuousPlanner, LatticePlannerPolicy  # noqa: F401 (the harness's baselines, imported with it)
+
+# LatticePlannerPolicy is re-exported only for mjpath/commands/{evaluate,train_uav}.py and
+# scripts/{demo,results_quadrotor}.py (their owners move them to planner_policies)
+from learning.evaluation.planner_policies import ContinuousPlanner, LatticePlannerPolicy  # noqa: F401
+from learning.evaluation.trial import TrialResult
 from learning.experiments import runs
 from sim.arm.reliability import evaluate_arm_paths
 from sim.arm.scene import ArmScene
@@ -95,20 +99,6 @@ class ScriptedPolicy:
 
     def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
         return np.array([self.fn(o) for o in obs], dtype=np.int64)
-
-
-@dataclass
-class TrialResult:
-    """One trial's outcome."""
-
-    seed: int
-    found: bool
-    collided: bool
-    ret: float
-    steps: int
-    moves: float  #: moves made (steps minus those refused by an obstacle or the wall); planners: length / delta
-    optimal_steps: float  #: lattice-optimal moves from the start (nan if unknown)
-    waypoints: list[list[float]] = field(default_factory=list)  #: visited positions (m)
 
 
 @dataclass

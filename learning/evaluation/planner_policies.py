@@ -8,17 +8,15 @@ grid A*, or the exact optimum that is the path ratio's yardstick);
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from learning.evaluation.trial import TrialResult
 from planners.astar import astar
 from sim.core.lattice import THESIS_MOVES
 from sim.uav.planning import PlanningError, lattice_distance_field, plan_uav, thesis_action_towards
-
-if TYPE_CHECKING:
-    from learning.evaluation.harness import TrialResult
 
 
 class LatticePlannerPolicy:
@@ -102,10 +100,6 @@ class ContinuousPlanner:
         self.name = f"{planner}_smoothed" if smoothed else planner
 
     def trial(self, env: gym.Env, seed: int) -> TrialResult:
-        from learning.evaluation.harness import (
-            TrialResult,  # the harness's record (it imports this module)
-        )
-
         env.reset(seed=seed)
         base = env.unwrapped
         task = getattr(base, "task", None)

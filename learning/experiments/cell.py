@@ -17,13 +17,14 @@ from learning.dqn.config import DQNConfig
 from learning.dqn.train import train
 from learning.env_ids import make_env
 from learning.evaluation.harness import (
-    LatticePlannerPolicy,
     QPolicy,
     evaluate,
     run_trials,
     trial_seeds,
 )
+from learning.evaluation.planner_policies import LatticePlannerPolicy
 from learning.experiments import runs
+from sim.io.atomic import write_json_atomic
 
 
 def run_cell(
@@ -41,7 +42,7 @@ def run_cell(
                       repeats=repeats, seed=eval_seed, env_kwargs=cfg.env_kwargs)  # fmt: skip
     out = {**report.to_dict(), "train_wall_time_s": result.wall_time, "train_steps": result.steps,
            "train_episodes": result.episodes, "run_dir": str(run_dir), "load_average": load}  # fmt: skip
-    runs.write_json_atomic(run_dir / "eval.json", out)
+    write_json_atomic(run_dir / "eval.json", out)
     return out
 
 

@@ -47,6 +47,7 @@ from learning.dqn.config import (
 )
 from learning.dqn.presets import apply_overrides, get_preset
 from learning.experiments.registry import EXPERIMENTS, available, get_experiment, quick_config
+from sim.io.atomic import write_json_atomic
 from sim.io.limits import (
     MAX_GRID_CELLS,
     MAX_GRID_SEEDS,
@@ -339,7 +340,7 @@ def _cell_task(payload: dict[str, Any], token: str) -> dict[str, Any]:
     if not pids:  # an older run's sync point is not this sweep's
         (run_dir / runs.RESUME_NAME).unlink(missing_ok=True)
     pids = [*pids, os.getpid()]
-    runs.write_json_atomic(run_dir / ATTEMPTS_NAME, {"token": token, "pids": pids})
+    write_json_atomic(run_dir / ATTEMPTS_NAME, {"token": token, "pids": pids})
     cfg = config_from_dict(payload["config"])
     row = run_cell(cfg, run_dir, payload["trials"], payload["repeats"], payload["eval_seed"],
                    resume=resume)  # fmt: skip

@@ -33,14 +33,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from learning.dqn.config import config_from_dict, config_to_dict, validate_config
+from learning.dqn.config import Preset, config_from_dict, config_to_dict, validate_config
 from learning.dqn.preset_file import write_preset_file
-from learning.dqn.presets import Preset, apply_overrides, get_preset
+from learning.dqn.presets import apply_overrides, get_preset
 from learning.dqn.train import train
 from learning.env_ids import EnvIdError, check_env_id
 from learning.evaluation.harness import QPolicy, evaluate
 from learning.experiments import runs
 from learning.experiments.sweep import SweepError, init_ray
+from sim.io.atomic import write_json_atomic
 from sim.io.limits import (
     MAX_SEARCH_SAMPLES,
     MAX_SETTINGS_BYTES,
@@ -269,7 +270,7 @@ def run_search(
     best = max(full, key=lambda t: (t["found_rate"], t["mean_return"]))
     summary = {"preset": search.preset, "space": {k: {kind: a} for k, (kind, a) in search.space.items()},
                "samples": search.samples, "trials": trials, "best": best, "path": str(path)}  # fmt: skip
-    runs.write_json_atomic(path / "search.json", summary)
+    write_json_atomic(path / "search.json", summary)
     return summary
 
 
