@@ -42,14 +42,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from planners.astar_kernels import _search, _trace
+from planners.astar_kernels import search_grid, trace_parents
 from planners.base import PlanResult
 from planners.grid_moves import (
     GridCost,
-    _heuristic_weights,
-    _max_changed,
     grid_moves,
+    heuristic_weights,
     intermediate_cells,
+    max_changed,
     valid_connectivities,
 )
 
@@ -105,7 +105,7 @@ class GridSearch:
         self.connectivity = connectivity
         self.cost = GridCost(cost)
         self.corner_cutting = corner_cutting
-        k = _max_changed(self.ndim, connectivity)
+        k = max_changed(self.ndim, connectivity)
         offsets, self._costs = grid_moves(self.ndim, connectivity, self.cost)
 
         # One blocked border cell on every side: neighbours never leave the array.
@@ -124,7 +124,7 @@ class GridSearch:
         for i, cells in enumerate(inter):
             for j, cell in enumerate(cells):
                 self._checks[i, j] = cell @ strides
-        self._w, self._alpha = _heuristic_weights(self.ndim, k, self.cost)
+        self._w, self._alpha = heuristic_weights(self.ndim, k, self.cost)
 
         n = self._free.size
         self._g = np.empty(n, np.float64)
@@ -195,7 +195,7 @@ class GridSearch:
         return self._qid
 
     def _run(self, start: int, goal: int) -> tuple[bool, int]:
-        return _search(
+        return search_grid(
             self._free,
             self._offsets,
             self._moves,
@@ -236,7 +236,7 @@ class GridSearch:
         t0 = time.perf_counter()
         found, expanded = self._run(s, t)
         if found:
-            flat = _trace(self._parent, t)
+            flat = trace_parents(self._parent, t)
             path = np.stack(np.unravel_index(flat, self._padded_shape), axis=1).astype(np.int64) - 1
             cost = float(self._g[t])
         else:

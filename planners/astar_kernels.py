@@ -34,7 +34,7 @@ def _heuristic(vc, goal_c, w, alpha, a):
 
 
 @numba.njit(cache=True)
-def _search(
+def search_grid(
     free,
     offsets,
     moves,
@@ -191,7 +191,8 @@ def _search(
 
 
 @numba.njit(cache=True)
-def _trace(parent, goal):
+def trace_parents(parent, goal):
+    """The flat indices from the search's start to ``goal``, start first, read off ``parent``."""
     n = 0
     v = goal
     while v >= 0:

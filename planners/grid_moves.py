@@ -32,7 +32,7 @@ def valid_connectivities(ndim: int) -> tuple[int, ...]:
     return tuple(sorted(values))
 
 
-def _max_changed(ndim: int, connectivity: int) -> int:
+def max_changed(ndim: int, connectivity: int) -> int:
     """Largest number of coordinates one move may change (the ``k`` above)."""
     if connectivity not in valid_connectivities(ndim):
         raise ValueError(
@@ -54,7 +54,7 @@ def grid_moves(
         ``(offsets, costs)``: ``(M, ndim)`` int64 cell offsets in {-1, 0, 1} and their
         ``(M,)`` float64 costs in cells. ``M == connectivity``.
     """
-    k = _max_changed(ndim, connectivity)
+    k = max_changed(ndim, connectivity)
     cost = GridCost(cost)
     moves = [m for m in itertools.product((-1, 0, 1), repeat=ndim) if 0 < np.count_nonzero(m) <= k]
     offsets = np.array(moves, dtype=np.int64)
@@ -75,7 +75,7 @@ def intermediate_cells(move: np.ndarray) -> list[np.ndarray]:
     return cells
 
 
-def _heuristic_weights(ndim: int, k: int, cost: GridCost) -> tuple[np.ndarray, float]:
+def heuristic_weights(ndim: int, k: int, cost: GridCost) -> tuple[np.ndarray, float]:
     """``(w, alpha)`` of ``h = max(w . sorted_desc(|dx|), alpha * L1)`` (see module doc)."""
     w = np.zeros(ndim)
     if cost is GridCost.UNIT:

@@ -365,9 +365,6 @@ KNOWN: dict[str, dict[str, str]] = {
     },
     "private": {
         "mjpath.benchmarks.arm: mjpath.benchmarks.render._d4_case": _CLI,
-        "planners.astar:": "to fix",
-        "sim.arm.scene:": "to fix",
-        "sim.arm.video:": "to fix",
     },
     "length": {
         "sim.arm.task:": "to fix",

@@ -223,9 +223,9 @@ def test_deterministic_and_reusable():
 @pytest.mark.parametrize(("ndim", "conn", "k"), CASES)
 def test_heuristic_is_admissible_and_consistent(ndim, conn, k, cost):
     """h <= the true free-space cost-to-go, and h changes by at most a move's cost."""
-    from planners.grid_moves import GridCost, _heuristic_weights
+    from planners.grid_moves import GridCost, heuristic_weights
 
-    w, alpha = _heuristic_weights(ndim, k, GridCost(cost))
+    w, alpha = heuristic_weights(ndim, k, GridCost(cost))
 
     def h(delta: np.ndarray) -> np.ndarray:
         a = -np.sort(-np.abs(delta), axis=-1)

@@ -45,12 +45,12 @@ from sim.core.scene import (
     Box,
     Scene,
     SceneError,
-    _number,
-    _obstacle_from_dict,
-    _short,
-    _vec3,
+    obstacle_from_dict,
+    read_number,
     read_scene_json,
+    read_vec3,
     scene_from_dict,
+    short_repr,
 )
 from sim.io.atomic import write_json_atomic
 
@@ -82,7 +82,7 @@ class ArmScene:
 
     def __post_init__(self) -> None:
         for field in ("sigma", "delta"):
-            if not _number(getattr(self, field), field) > 0:
+            if not read_number(getattr(self, field), field) > 0:
                 raise SceneError(f"{field}: must be > 0, got {getattr(self, field)}")
         if len(self.boxes) > MAX_ARM_BOXES:
             raise SceneError(f"obstacles: {len(self.boxes)} boxes, at most {MAX_ARM_BOXES}")
@@ -125,38 +125,40 @@ def arm_scene_from_dict(raw: Any) -> ArmScene:
         raise SceneError(f"scene: expected a JSON object, got {type(raw).__name__}")
     if raw.get("robot") != ROBOT:
         raise SceneError(
-            f"robot: expected {ROBOT!r} for an arm scene, got {_short(raw.get('robot'))}"
+            f"robot: expected {ROBOT!r} for an arm scene, got {short_repr(raw.get('robot'))}"
         )
     unknown = sorted(set(raw) - set(_KEYS))
     if unknown:
-        raise SceneError(f"scene: unknown field(s) {_short(unknown)} (known: {', '.join(_KEYS)})")
+        raise SceneError(
+            f"scene: unknown field(s) {short_repr(unknown)} (known: {', '.join(_KEYS)})"
+        )
     for key in ("target", "start_q"):
         if key not in raw:
             raise SceneError(f"{key}: missing")
     version = raw.get("version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
-        raise SceneError(f"version: unsupported scene version {_short(version)} (expected 1)")
+        raise SceneError(f"version: unsupported scene version {short_repr(version)} (expected 1)")
     obstacles = raw.get("obstacles", [])
     if not isinstance(obstacles, list):
-        raise SceneError(f"obstacles: expected a list, got {_short(obstacles)}")
+        raise SceneError(f"obstacles: expected a list, got {short_repr(obstacles)}")
     if len(obstacles) > MAX_ARM_BOXES:
         raise SceneError(f"obstacles: {len(obstacles)} boxes, at most {MAX_ARM_BOXES}")
     boxes = []
     for i, o in enumerate(obstacles):
         if isinstance(o, dict) and o.get("type") not in (None, "box"):
             raise SceneError(
-                f"obstacles[{i}].type: an arm scene holds boxes only, got {_short(o.get('type'))}"
+                f"obstacles[{i}].type: an arm scene holds boxes only, got {short_repr(o.get('type'))}"
             )
-        boxes.append(_obstacle_from_dict(o, f"obstacles[{i}]"))
+        boxes.append(obstacle_from_dict(o, f"obstacles[{i}]"))
     name = raw.get("name", "")
     if not isinstance(name, str):
-        raise SceneError(f"name: expected a string, got {_short(name)}")
+        raise SceneError(f"name: expected a string, got {short_repr(name)}")
     return ArmScene(
         boxes=tuple(boxes),
-        target=_vec3(raw["target"], "target"),
-        start_q=_vec3(raw["start_q"], "start_q"),
-        sigma=_number(raw.get("sigma", 0.05), "sigma"),
-        delta=_number(raw.get("delta", 0.1), "delta"),
+        target=read_vec3(raw["target"], "target"),
+        start_q=read_vec3(raw["start_q"], "start_q"),
+        sigma=read_number(raw.get("sigma", 0.05), "sigma"),
+        delta=read_number(raw.get("delta", 0.1), "delta"),
         name=name,
     )
 
@@ -173,7 +175,9 @@ def load_arm_scene(path: str | os.PathLike[str]) -> ArmScene:
     """Read an arm scene file; a UAV scene is refused with a ``robot:`` message."""
     raw = read_scene_json(path)
     if isinstance(raw, dict) and raw.get("robot", "uav") != ROBOT:
-        raise SceneError(f"{path}: robot: {_short(raw.get('robot', 'uav'))} is not an arm scene")
+        raise SceneError(
+            f"{path}: robot: {short_repr(raw.get('robot', 'uav'))} is not an arm scene"
+        )
     return arm_scene_from_dict(raw)
 
 

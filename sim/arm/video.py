@@ -24,7 +24,7 @@ from sim.arm.world import ARM_JOINTS, ArmWorld
 from sim.render.cameras import CameraMode, ChaseCamera
 from sim.render.frames import FrameRenderer
 from sim.render.overlays import Overlay, OverlayStyle
-from sim.render.video import RenderConfig, VideoInfo, _write_video
+from sim.render.video import RenderConfig, VideoInfo, write_video
 
 #: arm-sized overlay: the UAV's markers are 8 cm spheres on a 3 m workspace
 ARM_STYLE = OverlayStyle(
@@ -127,7 +127,7 @@ def render_arm_video(
                 arm.set_boxes(scene.boxes)
                 yield from arm_replay_frames(arm, scene, report, cfg, label=label)
 
-        return _write_video(out, cfg, frames())
+        return write_video(out, cfg, frames())
     arm.set_boxes(runs[0][1].boxes)
     streams = [iter(arm_replay_frames(arm, s, r, cfg, label=n)) for n, s, r in runs]
     longest = max(float(r.t[-1]) for _, _, r in runs)
@@ -140,7 +140,7 @@ def render_arm_video(
                 last[j] = next(stream, last[j])
             yield np.concatenate(last, axis=1)
 
-    info = _write_video(out, cfg, panels())
+    info = write_video(out, cfg, panels())
     for stream in streams:
         stream.close()  # type: ignore[attr-defined]
     return VideoInfo(

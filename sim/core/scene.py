@@ -132,7 +132,7 @@ class Scene:
 
     def with_endpoints(self, start: Vec3, goal: Vec3) -> Scene:
         """The same obstacles with another start and goal."""
-        return replace(self, start=_vec3(start, "start"), goal=_vec3(goal, "goal"))
+        return replace(self, start=read_vec3(start, "start"), goal=read_vec3(goal, "goal"))
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -152,7 +152,8 @@ class Scene:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _number(value: Any, where: str) -> float:
+def read_number(value: Any, where: str) -> float:
+    """A finite JSON number as a float, or a :class:`SceneError` naming the field ``where``."""
     # an int beyond float range (JSON allows 1e400 written as digits) is not finite either;
     # math.isfinite would raise OverflowError on it
     if (
@@ -160,22 +161,23 @@ def _number(value: Any, where: str) -> float:
         or not isinstance(value, int | float)
         or abs(value) > sys.float_info.max
     ):
-        raise SceneError(f"{where}: expected a finite number, got {_short(value)}")
+        raise SceneError(f"{where}: expected a finite number, got {short_repr(value)}")
     if not math.isfinite(value):
         raise SceneError(f"{where}: expected a finite number, got {value!r}")
     return float(value)
 
 
-def _short(value: Any) -> str:
+def short_repr(value: Any) -> str:
     """``repr`` cut to 60 characters: a message stays one readable line."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _vec3(value: Any, where: str) -> Vec3:
+def read_vec3(value: Any, where: str) -> Vec3:
+    """Three finite JSON numbers as ``(x, y, z)``, or a :class:`SceneError` naming ``where``."""
     if not isinstance(value, list | tuple) or len(value) != 3:
-        raise SceneError(f"{where}: expected 3 numbers [x, y, z], got {_short(value)}")
-    x, y, z = (_number(v, where) for v in value)
+        raise SceneError(f"{where}: expected 3 numbers [x, y, z], got {short_repr(value)}")
+    x, y, z = (read_number(v, where) for v in value)
     return (x, y, z)
 
 
@@ -189,10 +191,10 @@ def validate(scene: Scene) -> None:
     Collision of start/goal with obstacles needs geometry and is checked by
     :func:`sim.core.world.check_scene`.
     """
-    workspace = _vec3(scene.workspace, "workspace")
+    workspace = read_vec3(scene.workspace, "workspace")
     if min(workspace) <= 0:
         raise SceneError(f"workspace: every side must be > 0, got {list(workspace)}")
-    delta = _number(scene.delta, "delta")
+    delta = read_number(scene.delta, "delta")
     if delta <= 0:
         raise SceneError(f"delta: must be > 0, got {delta}")
     # bound the lattice before dividing it up: round() of an infinite step count raises,
@@ -208,11 +210,11 @@ def validate(scene: Scene) -> None:
     for side, step in zip(workspace, steps, strict=True):
         if abs(step - round(step)) > 1e-6:
             raise SceneError(f"delta: {delta} m does not divide the workspace side {side} m")
-    radius = _number(scene.robot_radius, "robot_radius")
+    radius = read_number(scene.robot_radius, "robot_radius")
     if radius <= 0:
         raise SceneError(f"robot_radius: must be > 0, got {radius}")
     for name in ("start", "goal"):
-        point = _vec3(getattr(scene, name), name)
+        point = read_vec3(getattr(scene, name), name)
         if not _inside(point, workspace):
             raise SceneError(f"{name}: {list(point)} is outside the workspace {list(workspace)}")
     n = len(scene.obstacles)
@@ -221,14 +223,14 @@ def validate(scene: Scene) -> None:
         where = f"obstacles[{i}]"
         if not isinstance(obstacle, Box | Cylinder):
             raise SceneError(f"{where}: unknown obstacle {obstacle!r}")
-        center = _vec3(obstacle.center, f"{where}.center")
+        center = read_vec3(obstacle.center, f"{where}.center")
         if isinstance(obstacle, Box):
-            size = _vec3(obstacle.size, f"{where}.size")
+            size = read_vec3(obstacle.size, f"{where}.size")
             if min(size) <= 0:
                 raise SceneError(f"{where}.size: every edge must be > 0, got {list(size)}")
         else:
             for attr in ("radius", "height"):
-                if _number(getattr(obstacle, attr), f"{where}.{attr}") <= 0:
+                if read_number(getattr(obstacle, attr), f"{where}.{attr}") <= 0:
                     raise SceneError(f"{where}.{attr}: must be > 0, got {getattr(obstacle, attr)}")
         half = obstacle.half_extents
         low = tuple(c - h for c, h in zip(center, half, strict=True))
@@ -240,22 +242,25 @@ def validate(scene: Scene) -> None:
             )
 
 
-def _obstacle_from_dict(raw: Any, where: str) -> Obstacle:
+def obstacle_from_dict(raw: Any, where: str) -> Obstacle:
+    """A box or cylinder from its JSON object, or a :class:`SceneError` naming ``where``."""
     if not isinstance(raw, dict):
-        raise SceneError(f"{where}: expected an object, got {_short(raw)}")
+        raise SceneError(f"{where}: expected an object, got {short_repr(raw)}")
     kind = raw.get("type")
     if kind == "box":
         _require(raw, ("type", "center", "size"), where)
-        return Box(_vec3(raw["center"], f"{where}.center"), _vec3(raw["size"], f"{where}.size"))
+        return Box(
+            read_vec3(raw["center"], f"{where}.center"), read_vec3(raw["size"], f"{where}.size")
+        )
     if kind == "cylinder":
         _require(raw, ("type", "center", "radius", "height"), where)
         return Cylinder(
-            _vec3(raw["center"], f"{where}.center"),
-            _number(raw["radius"], f"{where}.radius"),
-            _number(raw["height"], f"{where}.height"),
+            read_vec3(raw["center"], f"{where}.center"),
+            read_number(raw["radius"], f"{where}.radius"),
+            read_number(raw["height"], f"{where}.height"),
         )
     raise SceneError(
-        f"{where}.type: unknown obstacle type {_short(kind)} (expected 'box' or 'cylinder')"
+        f"{where}.type: unknown obstacle type {short_repr(kind)} (expected 'box' or 'cylinder')"
     )
 
 
@@ -265,7 +270,7 @@ def _require(raw: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
         raise SceneError(f"{where}: missing field(s) {missing}")
     unknown = sorted(set(raw) - set(keys))
     if unknown:
-        raise SceneError(f"{where}: unknown field(s) {_short(unknown)}")
+        raise SceneError(f"{where}: unknown field(s) {short_repr(unknown)}")
 
 
 _SCENE_KEYS = (
@@ -288,33 +293,33 @@ def scene_from_dict(raw: Any) -> Scene:
     robot = raw.get("robot", "uav")
     if robot != "uav":  # "robot" came with arm scenes; a file without it is a UAV scene
         raise SceneError(
-            f"robot: {_short(robot)} is not a UAV scene (this reads 'uav'; arm scenes are "
+            f"robot: {short_repr(robot)} is not a UAV scene (this reads 'uav'; arm scenes are "
             "read by sim.arm.scene)"
         )
     unknown = sorted(set(raw) - set(_SCENE_KEYS))
     if unknown:
-        raise SceneError(f"scene: unknown field(s) {_short(unknown)}")
+        raise SceneError(f"scene: unknown field(s) {short_repr(unknown)}")
     for key in ("workspace", "delta", "start", "goal"):
         if key not in raw:
             raise SceneError(f"{key}: missing")
     version = raw.get("version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
-        raise SceneError(f"version: unsupported scene version {_short(version)} (expected 1)")
+        raise SceneError(f"version: unsupported scene version {short_repr(version)} (expected 1)")
     obstacles = raw.get("obstacles", [])
     if not isinstance(obstacles, list):
-        raise SceneError(f"obstacles: expected a list, got {_short(obstacles)}")
+        raise SceneError(f"obstacles: expected a list, got {short_repr(obstacles)}")
     n = len(obstacles)
     check_count("obstacles", n, MAX_OBSTACLES, f"a list of {n} obstacles", SceneError)
     name = raw.get("name", "")
     if not isinstance(name, str):
-        raise SceneError(f"name: expected a string, got {_short(name)}")
+        raise SceneError(f"name: expected a string, got {short_repr(name)}")
     return Scene(
-        workspace=_vec3(raw["workspace"], "workspace"),
-        delta=_number(raw["delta"], "delta"),
-        start=_vec3(raw["start"], "start"),
-        goal=_vec3(raw["goal"], "goal"),
-        obstacles=tuple(_obstacle_from_dict(o, f"obstacles[{i}]") for i, o in enumerate(obstacles)),
-        robot_radius=_number(raw.get("robot_radius", 0.05), "robot_radius"),
+        workspace=read_vec3(raw["workspace"], "workspace"),
+        delta=read_number(raw["delta"], "delta"),
+        start=read_vec3(raw["start"], "start"),
+        goal=read_vec3(raw["goal"], "goal"),
+        obstacles=tuple(obstacle_from_dict(o, f"obstacles[{i}]") for i, o in enumerate(obstacles)),
+        robot_radius=read_number(raw.get("robot_radius", 0.05), "robot_radius"),
         name=name,
     )
 

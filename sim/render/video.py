@@ -251,7 +251,7 @@ def render_path_video(
     if report is None:
         report = replay(scene, path, replay_cfg or ReplayConfig(), world=world, vehicle=vehicle)
     model = model_for(world, scene, report)
-    return _write_video(out, cfg, replay_frames(model, scene, report, cfg, label=label))
+    return write_video(out, cfg, replay_frames(model, scene, report, cfg, label=label))
 
 
 def render_compare_video(
@@ -329,10 +329,10 @@ def render_episodes_video(
             model = model_for(world, scene, report)
             yield from replay_frames(model, scene, report, cfg, label=label)
 
-    return _write_video(out, cfg, frames())
+    return write_video(out, cfg, frames())
 
 
-def _write_video(
+def write_video(
     out: str | os.PathLike[str], cfg: RenderConfig, frames: Iterable[np.ndarray]
 ) -> VideoInfo:
     """Encode ``frames`` to ``out`` (atomically) and say where the time went."""
