@@ -357,9 +357,7 @@ _FLIGHT = "sim/flight/* is being rewritten into one flight loop by its owner"
 KNOWN: dict[str, dict[str, str]] = {
     "planners": {},
     "layers": {},
-    "adapters": {
-        "sim.cubli.scripted: imports the adapter sim.envs.cubli": "to fix on this branch",
-    },
+    "adapters": {},
     "cycles": {
         "sim.flight.replay -> sim.flight.replay_quadrotor -> sim.flight.replay": _FLIGHT,
     },

@@ -13,13 +13,13 @@ import pytest
 
 import sim.envs  # noqa: F401  (registers the mjpath/ ids)
 from sim.core.paths import model_path
+from sim.cubli.physics import BRAKE
 from sim.cubli.scripted import (
     PeriodicController,
     ThresholdController,
     face_turns,
     rollout,
 )
-from sim.envs.cubli import BRAKE
 
 
 def _edge(env: gym.Env) -> float:

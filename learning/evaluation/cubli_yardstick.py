@@ -23,8 +23,8 @@ import numpy as np
 
 from learning.env_ids import make_env
 from learning.evaluation.harness import Policy, run_trials, trial_seeds
+from sim.cubli.physics import CUBE_EDGE
 from sim.cubli.scripted import Controller, ThresholdController
-from sim.envs.cubli import CUBE_EDGE
 
 CUBLI = "mjpath/Cubli-v0"
 

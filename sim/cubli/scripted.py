@@ -28,7 +28,7 @@ from typing import Protocol
 import gymnasium as gym
 import numpy as np
 
-from sim.envs.cubli import BRAKE, SPEED_UP
+from sim.cubli.physics import BRAKE, SPEED_UP
 
 #: Closed-loop defaults: braking once the wheel turns >= 280 rad/s cw. On the thesis
 #: task (seeds 0-99) every threshold in [270, 340] rad/s reaches y_goal in 225-226 control

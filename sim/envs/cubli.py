@@ -14,23 +14,17 @@ import numpy as np
 
 from sim.core.mjutil import raise_on_warnings
 from sim.core.paths import model_path
+from sim.cubli.physics import (
+    BRAKE,
+    CCW,
+    CUBE_EDGE,
+    CW,
+    SPEED_UP,
+    VY_MAX,
+    WHEEL_MARGIN,
+    euler_zyx,
+)
 from sim.envs._common import RenderHook
-
-CW, CCW, BRAKE, SPEED_UP, SLOW_DOWN = range(5)
-
-#: Observation bounds. The servo caps the wheel at 350 rad/s (plus the cube's own
-#: turn rate, ~10 rad/s while tipping); a tip reaches ~1 m/s; an episode ends
-#: within one control step (< 0.1 m of travel) of y_goal or y_min.
-WHEEL_MARGIN, VY_MAX, CUBE_EDGE = 50.0, 5.0, 0.15
-
-
-def euler_zyx(quat: np.ndarray) -> tuple[float, float, float]:
-    """(phi, theta, psi) (rad): roll about x, pitch about y, yaw about z of ``quat`` (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in quat)
-    phi = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    theta = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    psi = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return phi, theta, psi
 
 
 class CubliEnv(gym.Env):
