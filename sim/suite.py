@@ -53,7 +53,7 @@ one, as dm_env prescribes.
 
 ``task_kwargs``: ``random`` (an int seed, a ``np.random.Generator`` or None) and any
 field of the task's config (:class:`~sim.uav.config.UavGridConfig`,
-:class:`~sim.arm.task.ArmReachConfig`). A seed ``s`` draws the episodes
+:class:`~sim.arm.reach_config.ArmReachConfig`). A seed ``s`` draws the episodes
 gymnasium's ``reset(seed=s)`` followed by unseeded resets would draw.
 ``environment_kwargs`` go to :class:`dm_control.rl.control.Environment` (e.g.
 ``flat_observation=True``); its timing arguments (``time_limit``,
@@ -73,7 +73,8 @@ from dm_control.mujoco import Physics, wrapper
 from dm_control.rl import control
 from dm_env import specs
 
-from sim.arm.task import ArmReachConfig, ArmReachTask
+from sim.arm.reach_config import ArmReachConfig
+from sim.arm.task import ArmReachTask
 from sim.arm.world import ARM_JOINTS, EE_SITE
 from sim.uav.config import PRESETS, StepMode, UavGridConfig
 from sim.uav.obs import observation_for

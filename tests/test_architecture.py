@@ -365,11 +365,10 @@ KNOWN: dict[str, dict[str, str]] = {
         "mjpath.benchmarks.arm: mjpath.benchmarks.render._d4_case": _CLI,
     },
     "length": {
-        "sim.arm.task:": "to fix",
         "sim.flight.replay:": _FLIGHT,
     },
     "learning-only": {},
-    "docstrings": {"learning:": "to fix"},
+    "docstrings": {},
     "shims": {
         # learning.evaluation.harness re-exports the planner baselines for these two
         **{

@@ -9,7 +9,7 @@ import pytest
 
 import sim  # noqa: F401  (registers the mjpath ids)
 from learning.dqn.shaping import ArmGeodesicProgress
-from sim.arm.task import ARM_MOVES, ArmReachConfig
+from sim.arm.reach_config import ARM_MOVES, ArmReachConfig
 from sim.core.scene import Box
 
 ENV_ID = "mjpath/ArmReachObstacles-v0"

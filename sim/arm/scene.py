@@ -246,7 +246,7 @@ def random_arm_scene(
     Raises :class:`SceneError` when ``max_tries`` draws gave no solvable scene.
     """
     from sim.arm.lattice import ArmLattice  # the lattice imports this module's ArmScene users
-    from sim.arm.task import BOX_EDGE, BOX_RADIUS, BOX_TOP
+    from sim.arm.reach_config import BOX_EDGE, BOX_RADIUS, BOX_TOP
 
     if n_boxes < 0 or n_boxes > MAX_ARM_BOXES:
         raise SceneError(f"boxes: expected 0..{MAX_ARM_BOXES}, got {n_boxes}")

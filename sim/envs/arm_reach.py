@@ -13,7 +13,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from sim.arm.task import ArmReachConfig, ArmReachTask
+from sim.arm.reach_config import ArmReachConfig
+from sim.arm.task import ArmReachTask
 from sim.arm.world import ARM_JOINTS
 from sim.envs._common import RenderHook
 
@@ -146,7 +147,7 @@ class ArmReachEnv(gym.Env):
     ``progress`` mode), ``render_mode`` (None or ``"rgb_array"``), ``mode`` (``"kinematic"`` or
     ``"dynamic"``: each increment executed by the position servos in MuJoCo dynamics
     for ``step_time`` s, any contact a collision), ``step_time``; the fields of
-    :class:`sim.arm.task.ArmReachConfig`.
+    :class:`sim.arm.reach_config.ArmReachConfig`.
 
     Version History
     ---------------
