@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import importlib.metadata
 import os
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -29,14 +30,20 @@ print(len(scenes), models)
 """
 
 
-def _build_wheel(out_dir) -> str:
+#: what the wheel is built from; copied, so that no stale build/ folder of the checkout can
+#: add a file the configuration would not
+_SOURCES = ("pyproject.toml", "README.md", "models", "sim", "learning", "planners", "mjpath")
+_SOURCE_ROOTS = ("sim", "learning", "planners", "mjpath")
+
+
+def _build_wheel(out_dir, source=REPO) -> str:
     subprocess.run(
         [
             sys.executable,
             "-m",
             "pip",
             "wheel",
-            str(REPO),
+            str(source),
             "--no-deps",
             "--no-build-isolation",
             "-q",
@@ -51,8 +58,48 @@ def _build_wheel(out_dir) -> str:
     return str(wheel)
 
 
-def test_wheel_ships_models_that_load(tmp_path):
-    wheel = _build_wheel(tmp_path / "dist")
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> str:
+    """One wheel for the module's fast tests, built from a clean copy of the sources."""
+    src = tmp_path_factory.mktemp("src")
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for name in _SOURCES:
+        if (REPO / name).is_dir():
+            shutil.copytree(REPO / name, src / name, symlinks=True, ignore=ignore)
+        else:
+            shutil.copy2(REPO / name, src / name)
+    return _build_wheel(tmp_path_factory.mktemp("dist"), src)
+
+
+def test_wheel_holds_every_package_and_model(wheel):
+    # packages are found, not listed: one missing from the wheel would import in the
+    # checkout and fail only once installed
+    names = set(zipfile.ZipFile(wheel).namelist())
+    packages = sorted(
+        init.parent.relative_to(REPO).as_posix()
+        for root in _SOURCE_ROOTS
+        for init in (REPO / root).rglob("__init__.py")
+    )
+    assert len(packages) > 20 and "learning/imitation/uav" in packages
+    missing = [p for p in packages if f"{p}/__init__.py" not in names]
+    assert not missing, f"packages left out of the wheel: {missing}"
+    modules = sorted(
+        p.relative_to(REPO).as_posix()
+        for root in _SOURCE_ROOTS
+        for p in (REPO / root).rglob("*.py")
+    )
+    left_out = [m for m in modules if m not in names]
+    assert not left_out, f"modules left out of the wheel: {left_out}"
+    models = sorted(
+        p.relative_to(REPO / "models").as_posix() for p in (REPO / "models").rglob("*.xml")
+    )
+    assert len(models) >= 10
+    missing = [m for m in models if f"sim/models/{m}" not in names]
+    assert not missing, f"models left out of the wheel (as sim/models/...): {missing}"
+    assert not [n for n in names if n.startswith(("tests/", "scripts/", "models/"))]
+
+
+def test_wheel_ships_models_that_load(tmp_path, wheel):
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
     result = subprocess.run(

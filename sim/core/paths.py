@@ -1,7 +1,8 @@
 """Where the MJCF models live, in a source checkout and in an installed wheel.
 
-In a wheel, ``models/`` ships as ``sim/models/``; in an editable install or a plain
-checkout it is ``<repo>/models/``. Nothing here depends on the working directory.
+In a wheel, ``models/`` ships as ``sim/models/``; in a checkout ``sim/models`` is a link to
+``<repo>/models/`` (the link is what the wheel build packs), and ``<repo>/models/`` itself is
+the fallback. Nothing here depends on the working directory.
 """
 
 from __future__ import annotations
