@@ -12,7 +12,7 @@ import torch
 from learning.dqn.collector import Collector, VectorCollector, make_collector
 from learning.dqn.presets import get_preset
 from learning.dqn.train import Learner, train
-from learning.experiments import runs
+from tests.oracles import read_metrics_csv
 
 #: best-d4 (geodesic shaping, symmetry augmentation, 3-step targets, kept layouts), made small
 D4 = dataclasses.replace(
@@ -132,7 +132,7 @@ def test_resume_on_the_vector_collector_equals_the_uninterrupted_run(tmp_path):
     assert (tmp_path / "killed" / "metrics.csv").read_bytes() == (
         tmp_path / "whole" / "metrics.csv"
     ).read_bytes()
-    assert len(runs.read_metrics_csv(tmp_path / "killed" / "metrics.csv")) == whole.episodes
+    assert len(read_metrics_csv(tmp_path / "killed" / "metrics.csv")) == whole.episodes
 
 
 def test_learner_shapes_fit_the_vector_collector():

@@ -15,6 +15,7 @@ from learning.dqn.train import train
 from learning.evaluation.harness import QPolicy, evaluate
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import save_checkpoint
+from tests.oracles import read_metrics_csv
 
 TINY = DQNConfig(
     env_id="CartPole-v1", total_steps=1_200, num_envs=2, hidden=(16, 16), batch_size=16,
@@ -151,7 +152,7 @@ def test_resume_equals_uninterrupted(tmp_path, cfg):
 
     with pytest.raises(_Killed):
         train(cfg, tmp_path / "killed", on_sync=kill)
-    partial = runs.read_metrics_csv(tmp_path / "killed" / "metrics.csv")
+    partial = read_metrics_csv(tmp_path / "killed" / "metrics.csv")
     assert 0 < len(partial) < whole.episodes
     resumed = train(cfg, tmp_path / "killed", resume=True)
     assert _strip(resumed.metrics) == _strip(whole.metrics)
@@ -160,7 +161,7 @@ def test_resume_equals_uninterrupted(tmp_path, cfg):
         resumed.q_network.state_dict().values(), whole.q_network.state_dict().values(), strict=True
     ):
         assert torch.equal(x, y)
-    on_disk = runs.read_metrics_csv(tmp_path / "killed" / "metrics.csv")
+    on_disk = read_metrics_csv(tmp_path / "killed" / "metrics.csv")
     assert len(on_disk) == whole.episodes
     killed, uninterrupted = (tmp_path / d / "metrics.csv" for d in ("killed", "whole"))
     assert killed.read_bytes() == uninterrupted.read_bytes()

@@ -10,7 +10,6 @@ import torch
 
 from learning.env_ids import make_env
 from learning.evaluation.harness import QPolicy, run_trials, trial_seeds
-from learning.experiments import runs
 from learning.imitation.fit import BCConfig, fit_policy
 from learning.imitation.uav.data import LatticeExpert, collect, optimal_actions, training_seeds
 from learning.imitation.uav.policy import (
@@ -185,7 +184,7 @@ def test_exported_dqn_checkpoint_acts_like_the_policy(small_run, tmp_path):
     to_dqn_checkpoint(net, str(path), ENV_ID, D4_KWARGS, {})
     qpolicy, payload = QPolicy.from_checkpoint(str(path))
     env = make_env(ENV_ID, payload["env_kwargs"])
-    runs.check_checkpoint_fits(payload, 44, 6, ENV_ID)
+    assert (payload["network"]["obs_dim"], payload["network"]["n_actions"]) == (44, 6)
     obs = np.stack([env.reset(seed=s)[0] for s in range(20)])
     obs[:, 30:] = np.random.default_rng(0).random((20, 14))  # rays: ignored by this policy
     unmasked = UavImitationPolicy(net, mask_blocked=False, mask_refused=False)

@@ -12,10 +12,10 @@ from sim.quadrotor.min_snap import (
     MinSnapConfig,
     min_snap_through,
     reference_demand,
-    snap_cost_matrix,
     solve_spline,
 )
 from sim.uav.control import Trajectory
+from tests.oracles import snap_cost_matrix
 
 G = 9.81
 F_MAX = 2.25 * G  # the quadrotor's maximum specific thrust (m/s^2)

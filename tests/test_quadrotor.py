@@ -23,6 +23,7 @@ from sim.quadrotor.model import (
     quadrotor_spec,
 )
 from sim.quadrotor.se3 import Se3Controller, Se3Gains, tilt_deg
+from tests.oracles import se3_thrusts, se3_wrench
 
 G = 9.81
 MASS = 0.027
@@ -201,7 +202,7 @@ def test_compiled_controller_matches_the_numpy_law(quad):
         qpos[3:] /= np.linalg.norm(qpos[3:])
         ref = rng.normal(size=(3, 3)) * [[0.3], [1.0], [3.0]]
         jerk = rng.normal(size=3) * 10
-        slow, sat_slow = ctl.thrusts(*ref, qpos[:3], qpos[3:], qvel[:3], qvel[3:], jerk)
+        slow, sat_slow = se3_thrusts(ctl, *ref, qpos[:3], qpos[3:], qvel[:3], qvel[3:], jerk)
         slow = slow.copy()
         fast, sat_fast = ctl.step(*ref, qpos, qvel, jerk)
         np.testing.assert_allclose(fast, slow, atol=1e-15)
@@ -216,8 +217,10 @@ def test_jerk_feedforward_commands_the_turn_rate_of_b3d(quad):
     ctl = Se3Controller(p)
     hover = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     zero = np.zeros(3)
-    _, still = ctl.wrench(zero, zero, zero, zero, hover[3:], zero, zero)
-    _, turning = ctl.wrench(zero, zero, zero, zero, hover[3:], zero, zero, np.array([0, 2.0, 0]))
+    _, still = se3_wrench(ctl, zero, zero, zero, zero, hover[3:], zero, zero)
+    _, turning = se3_wrench(
+        ctl, zero, zero, zero, zero, hover[3:], zero, zero, np.array([0, 2.0, 0])
+    )
     assert np.abs(still).max() < 1e-15
     expected = -p.inertia[0] * ctl.gains.kW * 2.0 / p.gravity
     assert turning[0] == pytest.approx(expected, rel=1e-9)

@@ -18,6 +18,7 @@ from learning.dqn.train_log import EVAL_SEED
 from learning.evaluation.batched import evaluate_batched
 from learning.evaluation.harness import QPolicy
 from learning.experiments import runs
+from tests.oracles import read_metrics_csv
 
 TINY = DQNConfig(
     env_id="CartPole-v1", total_steps=1_200, num_envs=2, hidden=(16, 16), batch_size=16,
@@ -145,4 +146,4 @@ def test_resume_metrics_csv_keeps_appends_and_replaces(tmp_path):
     path.write_text("something else\n")
     runs.resume_metrics_csv(path, rows)  # not ours: replaced
     assert path.read_bytes() == full
-    assert runs.read_metrics_csv(path)[3]["step"] == 40.0
+    assert read_metrics_csv(path)[3]["step"] == 40.0

@@ -99,11 +99,6 @@ def resume_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, An
     append_metrics_csv(path, rows[kept:])
 
 
-def read_metrics_csv(path: str | os.PathLike[str]) -> list[dict[str, float]]:
-    with open(path, newline="") as f:
-        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-
-
 def save_policy_checkpoint(
     path: str | os.PathLike[str],
     q_network: QNetwork,
@@ -161,18 +156,6 @@ def load_policy_checkpoint(
         raise CheckpointError(f"checkpoint {path} is inconsistent: {exc}") from None
     q.eval()
     return q, normaliser, payload
-
-
-def check_checkpoint_fits(
-    payload: dict[str, Any], obs_dim: int, n_actions: int, env_id: str
-) -> None:
-    """Raise CheckpointError when a checkpoint's network does not fit an env's spaces."""
-    net = payload["network"]
-    if (net["obs_dim"], net["n_actions"]) != (obs_dim, n_actions):
-        raise CheckpointError(
-            f"checkpoint was trained on {payload['env_id']} with obs_dim={net['obs_dim']}, "
-            f"n_actions={net['n_actions']}; {env_id} has obs_dim={obs_dim}, n_actions={n_actions}"
-        )
 
 
 def plot_rewards(

@@ -101,17 +101,6 @@ def _deriv_row(k: int, tau: float) -> np.ndarray:
     return row
 
 
-def snap_cost_matrix() -> np.ndarray:
-    """``(8, 8)`` Q with ``c^T Q c = int_0^1 (d^4 p / d tau^4)^2 d tau``."""
-    q = np.zeros((N_COEFF, N_COEFF))
-    for i in range(4, N_COEFF):
-        for j in range(4, N_COEFF):
-            ci = factorial(i) / factorial(i - 4)
-            cj = factorial(j) / factorial(j - 4)
-            q[i, j] = ci * cj / (i + j - 7)
-    return q
-
-
 def solve_spline(waypoints: np.ndarray, durations: np.ndarray) -> np.ndarray:
     """Minimum-snap coefficients ``(n, 8, d)`` through ``waypoints`` ``(n + 1, d)``.
 

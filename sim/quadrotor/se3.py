@@ -33,7 +33,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import mujoco
 import numba
 import numpy as np
 
@@ -95,7 +94,6 @@ class Se3Controller:
         self.params = params
         self.gains = gains
         self.mixer = Mixer(params)
-        self._R = np.zeros(9)
         self._J = params.inertia.copy()
         s = np.array([1.0, 1.0, gains.kyaw])
         self._kR = gains.kR * s
@@ -117,60 +115,6 @@ class Se3Controller:
         hover = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         self.step(np.zeros(3), np.zeros(3), np.zeros(3), hover, np.zeros(6))
 
-    def wrench(
-        self,
-        p_ref: np.ndarray,
-        v_ref: np.ndarray,
-        a_ref: np.ndarray,
-        pos: np.ndarray,
-        quat: np.ndarray,
-        vel: np.ndarray,
-        omega: np.ndarray,
-        j_ref: np.ndarray | None = None,
-    ) -> tuple[float, np.ndarray]:
-        """Collective thrust (N) and body moment ``(3,)`` (N m) before mixing.
-
-        Args:
-            p_ref, v_ref, a_ref: reference position (m), velocity (m/s), accel (m/s^2).
-            pos, vel: world position (m) and velocity (m/s).
-            quat: attitude quaternion ``(w, x, y, z)`` (MuJoCo's order).
-            omega: body-frame angular velocity (rad/s), MuJoCo's free-joint qvel[3:6].
-            j_ref: reference jerk (m/s^3) for the angular-velocity feed-forward.
-        """
-        g = self.gains
-        acc = g.kx * (p_ref - pos) + g.kv * (v_ref - vel) + a_ref
-        acc[2] += self.params.gravity
-        # tilt limit: keep the vertical demand, shrink the horizontal one
-        horiz = math.hypot(acc[0], acc[1])
-        vert = max(acc[2], 1e-3)
-        clamped = horiz > self._tan_tilt * vert
-        if clamped:
-            k = self._tan_tilt * vert / horiz
-            acc[0] *= k
-            acc[1] *= k
-            acc[2] = vert
-        mujoco.mju_quat2Mat(self._R, quat)
-        R = self._R.reshape(3, 3)
-        b3 = R[:, 2]
-        force = self.params.mass * acc
-        thrust = min(max(float(force @ b3), self._f_min), self._f_max)
-        b3d = acc / math.sqrt(float(acc @ acc))
-        b2d = np.cross(b3d, self._b1c)
-        b2d /= math.sqrt(float(b2d @ b2d))
-        b1d = np.cross(b2d, b3d)
-        Rd = np.column_stack((b1d, b2d, b3d))
-        E = Rd.T @ R
-        # e_R = 1/2 vee(Rd^T R - R^T Rd); E - E^T is skew, read its vee directly
-        e_R = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-        e_W = omega.copy()
-        if j_ref is not None and not clamped:
-            w_d = np.cross(b3d, j_ref) / math.sqrt(float(acc @ acc))
-            e_W -= R.T @ w_d
-        J = self._J
-        Jw = J * omega
-        moment = J * (-self._kR * e_R - self._kW * e_W) + np.cross(omega, Jw)
-        return thrust, moment
-
     def step(
         self,
         p_ref: np.ndarray,
@@ -180,32 +124,23 @@ class Se3Controller:
         qvel: np.ndarray,
         j_ref: np.ndarray | None = None,
     ) -> tuple[np.ndarray, bool]:
-        """:meth:`thrusts` from a free joint's ``qpos`` ``(7,)`` and ``qvel`` ``(6,)``.
+        """Rotor thrusts ``(4,)`` (N) and whether the mixer saturated, from a free joint's
+        ``qpos`` ``(7,)`` and ``qvel`` ``(6,)`` (MuJoCo's order: position, quaternion
+        ``(w, x, y, z)``; world velocity, body angular velocity).
 
-        The replay's hot path: the same law compiled with numba (about 2 us a call
-        against 200 us for the NumPy version, which the tests hold it to). The
-        returned array is reused by the next call.
+        Args:
+            p_ref, v_ref, a_ref: reference position (m), velocity (m/s), accel (m/s^2).
+            j_ref: reference jerk (m/s^3) for the angular-velocity feed-forward.
+
+        The replay's hot path: the law compiled with numba (about 2 us a call; the tests
+        hold it to a NumPy oracle, ``tests/oracles.py``). The returned array is reused by
+        the next call.
         """
         jerk = self._zero if j_ref is None else j_ref
         sat = _control_kernel(
             p_ref, v_ref, a_ref, jerk, qpos, qvel, self._prm, self.mixer.inverse, self._out
         )
         return self._out, sat
-
-    def thrusts(
-        self,
-        p_ref: np.ndarray,
-        v_ref: np.ndarray,
-        a_ref: np.ndarray,
-        pos: np.ndarray,
-        quat: np.ndarray,
-        vel: np.ndarray,
-        omega: np.ndarray,
-        j_ref: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, bool]:
-        """Rotor thrusts ``(4,)`` (N) and whether the mixer saturated; args as :meth:`wrench`."""
-        thrust, moment = self.wrench(p_ref, v_ref, a_ref, pos, quat, vel, omega, j_ref)
-        return self.mixer.mix(thrust, moment)
 
 
 @numba.njit(cache=True)
@@ -221,7 +156,8 @@ def _max_step(b: np.ndarray, d: np.ndarray, lo: float, hi: float) -> float:
 
 @numba.njit(cache=True)
 def _control_kernel(p_ref, v_ref, a_ref, j_ref, qpos, qvel, prm, inv, out):
-    """Scalar form of :meth:`Se3Controller.wrench` + :meth:`Mixer.mix`; writes ``out``."""
+    """Scalar form of the law (module docstring) + :meth:`Mixer.mix`; writes ``out``. Its NumPy
+    oracle is ``tests/oracles.py``."""
     mass, g, kx, kv = prm[0], prm[1], prm[2], prm[3]
     ax = kx * (p_ref[0] - qpos[0]) + kv * (v_ref[0] - qvel[0]) + a_ref[0]
     ay = kx * (p_ref[1] - qpos[1]) + kv * (v_ref[1] - qvel[1]) + a_ref[1]
