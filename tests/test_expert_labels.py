@@ -20,8 +20,9 @@ from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
 from learning.dqn.td_step import TDStep
 from learning.dqn.train import Learner, train
 from learning.env_ids import make_env
+from sim.core import lattice_graph
 from sim.core.lattice import THESIS_MOVES
-from sim.uav.planning import lattice_distance_field, optimal_thesis_actions
+from sim.uav.planning import optimal_thesis_actions
 
 #: best-d4 made small, with the expert's labels and the margin loss on
 D4 = dataclasses.replace(
@@ -43,7 +44,7 @@ def _d4_envs(n, seed):
 def _tables(envs, rng):
     """Fields, edge tables and random waypoints (the goal among them) of ``envs``."""
     tasks = [env.unwrapped.task for env in envs]
-    fields = np.stack([lattice_distance_field(t.plus, tuple(t.goal_index)) for t in tasks])
+    fields = np.stack([lattice_graph.distance_field(t.plus, tuple(t.goal_index)) for t in tasks])
     tables = np.stack([t.plus for t in tasks])
     shape = np.array(fields.shape[1:])
     here = rng.integers(0, shape, size=(len(envs), 3))
@@ -83,7 +84,7 @@ def test_labels_walk_an_optimal_path():
     """Following any labelled action from the start reaches the goal in the optimal steps."""
     env = _d4_envs(1, seed=5)[0]
     task = env.unwrapped.task
-    field = lattice_distance_field(task.plus, tuple(task.goal_index))
+    field = lattice_graph.distance_field(task.plus, tuple(task.goal_index))
     here, steps = np.array(task.index), 0
     while tuple(here) != tuple(task.goal_index):
         labels = vector_expert_actions(field.reshape(1, -1), task.plus[None], here[None])[0]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from planners.smoothing import densify
+from sim.core import lattice_graph
 from sim.core.lattice import THESIS_MOVES
 from sim.core.layouts import Layout, LayoutConfig, random_scene
 from sim.core.scene import Box, Cylinder, Scene, save_scene
@@ -18,8 +19,6 @@ from sim.uav.planning import (
     PlanningError,
     UavPlanner,
     forward_edges,
-    lattice_distance_field,
-    lattice_steps,
     plan_arm,
     plan_lattice,
     plan_uav,
@@ -47,7 +46,9 @@ def test_thesis_lattice_path_is_legal_and_optimal(d4):
     assert all(any((s == m).all() for m in THESIS_MOVES) for s in steps)  # one thesis move each
     assert world.segments_free(result.path[:-1], result.path[1:]).all()
     lat = world.lattice
-    expected = lattice_steps(forward_edges(world), lat.index(scene.start), lat.index(scene.goal))
+    expected = lattice_graph.steps(
+        forward_edges(world), lat.index(scene.start), lat.index(scene.goal)
+    )
     assert len(result.path) - 1 == expected
     assert result.cost == pytest.approx(expected * scene.delta)
 
@@ -56,10 +57,10 @@ def test_distance_field_matches_early_exit_search(d4):
     scene, world = d4
     forward = forward_edges(world)
     goal = tuple(world.lattice.index(scene.goal))
-    field = lattice_distance_field(forward, goal)
+    field = lattice_graph.distance_field(forward, goal)
     rng = np.random.default_rng(0)
     for index in rng.integers(0, 31, size=(20, 3)):
-        assert field[tuple(index)] == lattice_steps(forward, tuple(index), goal)
+        assert field[tuple(index)] == lattice_graph.steps(forward, tuple(index), goal)
 
 
 def test_a_pole_between_waypoints_blocks_the_lattice_move():

@@ -7,7 +7,7 @@ right move (back out of a pocket, round a cylinder) is paid -1 and the trap is p
 paid direction is a dead end; its remaining failures on D4 are exactly such loops.
 :class:`GeodesicProgress` swaps that one term for the drop in *geodesic* distance
 (fewest lattice moves to the goal on the episode's own edge graph, the breadth-first
-distance field of :func:`sim.uav.planning.lattice_distance_field`):
+distance field of :func:`sim.core.lattice_graph.distance_field`):
 ``reward - info["reward_progress"] + (D(s) - D(s'))``, i.e. +1 for a move one step
 closer, -1 for one step farther, 0 for a refused move; a move refused by the
 workspace wall also pays ``collision_penalty`` (see :meth:`GeodesicProgress.reward`). It is the PointNav reward
@@ -40,7 +40,7 @@ import gymnasium as gym
 import numpy as np
 
 from sim.arm.lattice import MOVES, ArmLattice, bounded_box_lattice, lattice_for
-from sim.uav.planning import lattice_distance_field
+from sim.core import lattice_graph
 
 
 def geodesic_progress(
@@ -97,7 +97,7 @@ class GeodesicProgress:
     def reset(self, env: gym.Env) -> None:
         task = env.unwrapped.task
         self._task = task
-        self._field = lattice_distance_field(task.plus, tuple(task.goal_index))
+        self._field = lattice_graph.distance_field(task.plus, tuple(task.goal_index))
         self._penalty = float(env.unwrapped.config.collision_penalty)
         self._previous = int(self._field[tuple(task.index)])
 
@@ -250,7 +250,7 @@ def exploring_start(env: gym.Env, rng: np.random.Generator) -> tuple[np.ndarray,
     """
     base = env.unwrapped
     task = base.task
-    field = lattice_distance_field(task.plus, tuple(task.goal_index))
+    field = lattice_graph.distance_field(task.plus, tuple(task.goal_index))
     candidates = np.flatnonzero(field.reshape(-1) > 0)
     index = np.unravel_index(candidates[rng.integers(len(candidates))], field.shape)
     start = tuple(float(base.config.delta * i) for i in index)

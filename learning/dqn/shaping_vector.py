@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from sim.uav.planning import lattice_distance_field
+from sim.core import lattice_graph
 
 
 class VectorGeodesicProgress:
@@ -62,7 +62,7 @@ class VectorGeodesicProgress:
         env = self._env
         envs = range(env.num_envs) if mask is None else np.flatnonzero(mask)
         for e in envs:
-            field = lattice_distance_field(env.edge_tables[e], tuple(env.goal_index[e]))
+            field = lattice_graph.distance_field(env.edge_tables[e], tuple(env.goal_index[e]))
             self._fields[e] = field.reshape(-1)
         here = env.waypoint_index @ self._strides
         rows = self._rows if mask is None else np.flatnonzero(mask)

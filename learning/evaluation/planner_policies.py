@@ -15,8 +15,9 @@ import numpy as np
 
 from learning.evaluation.trial import TrialResult
 from planners.astar import astar
+from sim.core import lattice_graph
 from sim.core.lattice import THESIS_MOVES
-from sim.uav.planning import PlanningError, lattice_distance_field, plan_uav, thesis_action_towards
+from sim.uav.planning import PlanningError, plan_uav, thesis_action_towards
 
 
 class LatticePlannerPolicy:
@@ -58,7 +59,7 @@ class LatticePlannerPolicy:
             )
         self.tasks[slot] = task
         if self.planner == "optimal":
-            self.fields[slot] = lattice_distance_field(task.plus, tuple(task.goal_index))
+            self.fields[slot] = lattice_graph.distance_field(task.plus, tuple(task.goal_index))
             return
         result = astar(task.world.occupancy(), tuple(task.index), tuple(task.goal_index),
                        connectivity=6, cost="unit")  # fmt: skip

@@ -61,12 +61,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from sim.core import lattice_graph
 from sim.core.layouts import Layout, draw_endpoints, random_layout
 from sim.envs.uav_grid import UavGridEnv
 from sim.envs.uav_grid_vector_info import add_optimal, merge_reset_info, step_info
 from sim.uav import batch as kernel
 from sim.uav.config import ObsMode, StepMode, UavGridConfig
-from sim.uav.planning import forward_edges, lattice_steps
+from sim.uav.planning import forward_edges
 from sim.uav.task import blocked_table, keeps_layout
 
 
@@ -247,7 +248,7 @@ class UavGridVectorEnv(VectorEnv):
         """Fewest moves from env ``e``'s start to its goal (UavGridTask.optimal_steps)."""
         row = self._state[e]
         start, goal = kernel.S_START, kernel.S_GOAL
-        return lattice_steps(
+        return lattice_graph.steps(
             self._plus[e], tuple(row[start : start + 3]), tuple(row[goal : goal + 3])
         )
 

@@ -67,31 +67,12 @@ def forward_edges(world: World) -> np.ndarray:
     return world.edges_free(FORWARD_MOVES)
 
 
-def lattice_distance_field(
-    forward: np.ndarray, goal: tuple[int, int, int], stop_at: tuple[int, int, int] | None = None
-) -> np.ndarray:
-    """Fewest thesis moves from every waypoint to ``goal``; -1 where unreachable (int32).
-
-    ``forward`` is :func:`forward_edges`; a breadth-first search
-    (:func:`sim.core.lattice_graph.distance_field`). With ``stop_at``, the search ends once
-    every waypoint as close to the goal as that one is labelled; farther ones stay -1.
-    """
-    return lattice_graph.distance_field(forward, goal, stop_at)
-
-
-def lattice_steps(
-    forward: np.ndarray, start: tuple[int, int, int], goal: tuple[int, int, int]
-) -> int:
-    """Fewest thesis moves from ``start`` to ``goal``; -1 if unreachable."""
-    return lattice_graph.steps(forward, start, goal)
-
-
 def optimal_thesis_actions(
     forward: np.ndarray, dist: np.ndarray, here: tuple[int, int, int]
 ) -> np.ndarray:
     """``(6,)`` bool: the legal thesis actions from ``here`` that go one move closer.
 
-    ``dist`` is :func:`lattice_distance_field`; all False at the goal or where unreachable.
+    ``dist`` is :func:`sim.core.lattice_graph.distance_field`; all False at the goal or where unreachable.
     """
     out = np.zeros(len(THESIS_MOVES), bool)
     if dist[here] <= 0:
@@ -113,7 +94,7 @@ def thesis_action_towards(
 ) -> int | None:
     """The first thesis action (in action order) that goes one move closer to the goal.
 
-    ``dist`` is :func:`lattice_distance_field`; None at the goal or where unreachable.
+    ``dist`` is :func:`sim.core.lattice_graph.distance_field`; None at the goal or where unreachable.
     """
     best = np.flatnonzero(optimal_thesis_actions(forward, dist, here))
     return int(best[0]) if len(best) else None
@@ -121,7 +102,7 @@ def thesis_action_towards(
 
 def _lattice_bfs_path(world: World, start: tuple, goal: tuple) -> tuple[np.ndarray | None, int]:
     forward = forward_edges(world)
-    dist = lattice_distance_field(forward, goal, stop_at=start)
+    dist = lattice_graph.distance_field(forward, goal, stop_at=start)
     if dist[start] < 0:
         return None, int((dist >= 0).sum())
     path = [start]

@@ -20,6 +20,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from sim.core import lattice_graph
 from sim.core.lattice import THESIS_MOVES
 from sim.core.layouts import Layout, components, draw_endpoints, random_layout
 from sim.core.mjutil import raise_on_warnings
@@ -27,7 +28,7 @@ from sim.core.scene import Scene
 from sim.core.world import World, check_scene
 from sim.uav.config import ObsMode, RewardMode, StepMode, UavGridConfig
 from sim.uav.control import Trajectory, UavControlConfig, UavController
-from sim.uav.planning import forward_edges, lattice_steps
+from sim.uav.planning import forward_edges
 
 #: action -> (axis, sign, column of the +axis edge table); edge columns are +z, +y, +x
 ACTION_AXES: tuple[tuple[int, int, int], ...] = tuple(
@@ -351,5 +352,5 @@ class UavGridTask:
     def optimal_steps(self) -> int:
         """Fewest moves from this episode's start to its goal (computed once)."""
         if self._optimal is None:
-            self._optimal = lattice_steps(self.plus, self.start_index, self.goal_index)
+            self._optimal = lattice_graph.steps(self.plus, self.start_index, self.goal_index)
         return self._optimal

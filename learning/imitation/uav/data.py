@@ -21,8 +21,9 @@ from learning.imitation.uav.policy import (
     UavFeatures,
     UavImitationPolicy,
 )
-from sim.uav.planning import lattice_distance_field, thesis_action_towards
+from sim.core import lattice_graph
 from sim.uav.planning import optimal_thesis_actions as optimal_actions  # the expert's label set
+from sim.uav.planning import thesis_action_towards
 
 # ----------------------------------------------------------------------------- expert
 
@@ -32,7 +33,7 @@ class LatticeExpert:
 
     def __init__(self, task: Any) -> None:
         self.task = task
-        self.dist = lattice_distance_field(task.plus, tuple(task.goal_index))
+        self.dist = lattice_graph.distance_field(task.plus, tuple(task.goal_index))
 
     def label(self) -> int:
         """The expert's action from the task's current waypoint (not at the goal)."""

@@ -25,7 +25,7 @@ from learning.imitation.uav.policy import (
     UavImitationPolicy,
     UavPolicyNet,
 )
-from sim.uav.planning import lattice_distance_field
+from sim.core import lattice_graph
 
 
 def evaluate_uav(
@@ -81,7 +81,7 @@ def _timing(net: UavPolicyNet | None, demo: UavDataset, kw: dict) -> dict:
     t = []
     for _ in range(50):
         t0 = time.perf_counter()
-        lattice_distance_field(task.plus, tuple(task.goal_index))
+        lattice_graph.distance_field(task.plus, tuple(task.goal_index))
         t.append(time.perf_counter() - t0)
     out = {"lattice_bfs_s": float(np.median(t)), "torch_threads": torch.get_num_threads()}
     t = []

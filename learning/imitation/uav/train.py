@@ -24,7 +24,7 @@ generator); only the observation differs.
   =============  ========  ======================================================
 
 * **Expert** (:class:`LatticeExpert`): the breadth-first distance field of
-  :func:`sim.uav.planning.lattice_distance_field` on the episode's own edge table
+  :func:`sim.core.lattice_graph.distance_field` on the episode's own edge table
   (``task.plus``: swept segments checked by MuJoCo, the step rule's edges); the
   label is :func:`sim.uav.planning.thesis_action_towards` (first optimal action in
   action order) and every action that goes one move closer is *optimal*.
