@@ -9,9 +9,9 @@ from sim.arm import sweep as arm_sweep
 from sim.arm.lattice import MOVES, ArmLattice
 from sim.arm.scene import ArmScene
 from sim.core.scene import Box
-from tests.conftest import load_script
+from tests.golden_cases import arm_hand_case
 
-ARM_CASE = load_script("regen_goldens").arm_hand_case
+ARM_CASE = arm_hand_case
 FINE = 200  #: configurations per edge in the independent check
 
 

@@ -15,10 +15,10 @@ from sim.arm.scene import arm_scene_from_dict
 from sim.arm.world import ARM_JOINTS
 from sim.core.paths import model_path
 from sim.flight.replay import ReplayError
-from tests.conftest import load_script
+from tests.golden_cases import arm_hand_case
 
 GOLDEN = Path(__file__).resolve().parents[1] / "tests" / "golden" / "replay_arm.npz"
-ARM_CASE = load_script("regen_goldens").arm_hand_case
+ARM_CASE = arm_hand_case
 
 #: max |q - q_ref| (rad) of a feasible execution (measured ~0.005 rad at 1 rad/s, 4 rad/s^2)
 FEASIBLE_TRACKING = 0.02

@@ -19,9 +19,9 @@ from sim.arm.scene import (
 )
 from sim.core.pathfile import load_path_file
 from sim.core.scene import Scene, SceneError, load_scene, scene_from_dict
-from tests.conftest import load_script
+from tests.golden_cases import arm_hand_case
 
-ARM_CASE = load_script("regen_goldens").arm_hand_case
+ARM_CASE = arm_hand_case
 
 
 def test_round_trip_and_dispatch(tmp_path):

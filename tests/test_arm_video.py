@@ -13,11 +13,11 @@ from sim.arm.video import ARM_STYLE, arm_replay_frames, render_arm_video
 from sim.render.frames import FrameRenderer
 from sim.render.gl import gl_available
 from sim.render.video import RenderConfig
-from tests.conftest import load_script
+from tests.golden_cases import arm_hand_case
 
 _OK, _WHY = gl_available()
 pytestmark = pytest.mark.skipif(not _OK, reason=f"no off-screen GL: {_WHY}")
-ARM_CASE = load_script("regen_goldens").arm_hand_case
+ARM_CASE = arm_hand_case
 W, H = 320, 240
 
 

@@ -71,9 +71,9 @@ def _arm_files(d: Path) -> dict[str, Path]:
     from sim.arm.scene import save_arm_scene
     from sim.core.pathfile import path_file
     from sim.io.atomic import write_json_atomic
-    from tests.conftest import load_script
+    from tests.golden_cases import arm_hand_case
 
-    scene, q_path = load_script("regen_goldens").arm_hand_case()
+    scene, q_path = arm_hand_case()
     save_arm_scene(scene, d / "arm.json")
     result = PlanResult(q_path, True, 1.0, 0, 0.0, "hand")
     write_json_atomic(d / "arm_p.json", path_file(scene, result))

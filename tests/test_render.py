@@ -21,10 +21,9 @@ from sim.render.gl import RenderError, gl_available
 from sim.render.overlays import Overlay
 from sim.render.plots import plot_path_3d
 from sim.render.video import RenderConfig, render_path_video
-from tests.conftest import load_script
+from tests.golden_cases import d4_hand_case
 
 REPO = Path(__file__).resolve().parents[1]
-_regen = load_script("regen_goldens")
 
 _OK, _WHY = gl_available()
 needs_gl = pytest.mark.skipif(not _OK, reason=f"no OpenGL context for off-screen rendering: {_WHY}")
@@ -32,7 +31,7 @@ needs_gl = pytest.mark.skipif(not _OK, reason=f"no OpenGL context for off-screen
 
 @pytest.fixture(scope="module")
 def case():
-    scene, path = _regen.d4_hand_case()
+    scene, path = d4_hand_case()
     world = World(scene)
     world.reset_physics()
     return scene, path, world

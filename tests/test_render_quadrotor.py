@@ -13,10 +13,9 @@ from sim.render.cameras import ChaseCamera
 from sim.render.frames import FrameRenderer
 from sim.render.gl import gl_available
 from sim.render.video import RenderConfig, model_for, replay_frames
-from tests.conftest import load_script
+from tests.golden_cases import d4_hand_case, d4_quadrotor_case
 
 REPO = Path(__file__).resolve().parents[1]
-_regen = load_script("regen_goldens")
 
 _OK, _WHY = gl_available()
 pytestmark = pytest.mark.skipif(not _OK, reason=f"no OpenGL context: {_WHY}")
@@ -24,7 +23,7 @@ pytestmark = pytest.mark.skipif(not _OK, reason=f"no OpenGL context: {_WHY}")
 
 @pytest.fixture(scope="module")
 def flight():
-    scene, path = _regen.d4_quadrotor_case()
+    scene, path = d4_quadrotor_case()
     world = World(scene)
     return scene, world, replay(scene, path, world=world, vehicle="quadrotor")
 
@@ -58,7 +57,7 @@ def test_quadrotor_is_drawn_with_its_model_and_props(flight):
 
 def test_point_mass_has_a_magenta_marker_and_no_extra_collision(flight):
     scene, world, _ = flight
-    report = replay(scene, _regen.d4_hand_case()[1], world=world)
+    report = replay(scene, d4_hand_case()[1], world=world)
     frame, _ = _frame_at(world.model, scene, report, 15)
     px = frame.reshape(-1, 3).astype(int)
     magenta = (px[:, 0] > 180) & (px[:, 2] > 160) & (px[:, 1] < 90)
@@ -80,7 +79,7 @@ def test_render_cli_puts_point_mass_and_quadrotor_side_by_side(tmp_path, capsys)
 
     from sim.core.scene import save_scene
 
-    scene, path = _regen.d4_quadrotor_case()
+    scene, path = d4_quadrotor_case()
     save_scene(scene, tmp_path / "s.json")
     (tmp_path / "p.json").write_text(
         json.dumps({"waypoints": path.tolist(), "planner": "hand", "scene_sha256": scene.digest()})

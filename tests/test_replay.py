@@ -21,13 +21,13 @@ from sim.flight.replay import (
     replay,
 )
 from sim.uav.control import UavControlConfig
-from tests.conftest import load_script
+from tests.golden_cases import d4_hand_case
 
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN = REPO / "tests" / "golden" / "replay_d4.npz"
 
 
-D4 = load_script("regen_goldens").d4_hand_case
+D4 = d4_hand_case
 
 #: aggressive enough that the motors saturate (m * 40 m/s^2 = 20 N > 10 N) and the
 #: UAV overshoots corners: the reference is infeasible on purpose

@@ -25,14 +25,14 @@ from sim.flight.replay_quadrotor import (
 from sim.quadrotor.min_snap import MinSnapConfig
 from sim.quadrotor.model import quadrotor_radius
 from sim.uav.planning import plan_uav
-from tests.conftest import load_script
+from tests.golden_cases import d4_quadrotor_case
 
 REPO = Path(__file__).resolve().parents[1]
 GOLDEN = REPO / "tests" / "golden" / "replay_quadrotor_d4.npz"
 MASS_G = 0.027 * 9.81
 
 
-D4_QUAD = load_script("regen_goldens").d4_quadrotor_case
+D4_QUAD = d4_quadrotor_case
 
 #: reference times squeezed to a quarter of the allocation: 16x the accelerations
 #: the thrust and tilt limits allow (the rule of sim.quadrotor.min_snap skipped on purpose)
