@@ -332,7 +332,7 @@ def names_come_from_home(graph: Graph) -> list[str]:
             f"whose home is {graph[use.target].imported[use.name]}"
             for mod, info in graph.items()
             for use in info.uses
-            if use.target in graph and use.name in graph[use.target].imported
+            if use.target in graph and use.target != mod and use.name in graph[use.target].imported
         }
     )
 

@@ -35,6 +35,9 @@ from learning.experiments.checkpoint_file import (
     load_weights,
     save_checkpoint,
 )
+
+# re-exported only for mjpath/commands/* (their owner moves them to sim.io.atomic);
+# tests/test_architecture.py's KNOWN lists each caller
 from sim.io.atomic import write_bytes_atomic, write_json_atomic  # noqa: F401 (run-folder API)
 
 #: the ``format`` of a policy checkpoint (v1 was a torch pickle, no longer read)
