@@ -42,9 +42,8 @@ def lock_diff(old: dict[str, str], new: dict[str, str]) -> list[str]:
 def movingai_exactness() -> dict[str, int]:
     """``{map: mismatching queries}`` over every query of each carried scenario."""
     sys.path.insert(0, str(REPO))
-    from sim.core.paths import external_data_dir
-
     from planners.movingai import read_map, read_scenario, solve_scenario, summarize
+    from sim.core.paths import external_data_dir
 
     root = external_data_dir()
     if root is None:

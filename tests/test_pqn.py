@@ -114,7 +114,9 @@ def test_same_seed_same_bytes_other_seed_other_weights(tmp_path):
     assert (tmp_path / "a" / "checkpoint.safetensors").read_bytes() == (
         tmp_path / "b" / "checkpoint.safetensors"
     ).read_bytes()
-    assert (tmp_path / "a" / "metrics.csv").read_bytes() == (tmp_path / "b" / "metrics.csv").read_bytes()
+    assert (tmp_path / "a" / "metrics.csv").read_bytes() == (
+        tmp_path / "b" / "metrics.csv"
+    ).read_bytes()
     assert a.steps == b.steps == 3_072 and a.episodes > 0
     assert not all(torch.equal(x, y) for x, y in zip(a.q_network.state_dict().values(),
                                                      c.q_network.state_dict().values(), strict=True))  # fmt: skip

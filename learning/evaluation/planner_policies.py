@@ -8,17 +8,16 @@ grid A*, or the exact optimum that is the path ratio's yardstick);
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from learning.evaluation.trial import TrialResult
 from planners.astar import astar
+from sim.core import lattice_graph
 from sim.core.lattice import THESIS_MOVES
-from sim.uav.planning import PlanningError, lattice_distance_field, plan_uav, thesis_action_towards
-
-if TYPE_CHECKING:
-    from learning.evaluation.harness import TrialResult
+from sim.uav.planning import PlanningError, plan_uav, thesis_action_towards
 
 
 class LatticePlannerPolicy:
@@ -60,7 +59,7 @@ class LatticePlannerPolicy:
             )
         self.tasks[slot] = task
         if self.planner == "optimal":
-            self.fields[slot] = lattice_distance_field(task.plus, tuple(task.goal_index))
+            self.fields[slot] = lattice_graph.distance_field(task.plus, tuple(task.goal_index))
             return
         result = astar(task.world.occupancy(), tuple(task.index), tuple(task.goal_index),
                        connectivity=6, cost="unit")  # fmt: skip
@@ -102,10 +101,6 @@ class ContinuousPlanner:
         self.name = f"{planner}_smoothed" if smoothed else planner
 
     def trial(self, env: gym.Env, seed: int) -> TrialResult:
-        from learning.evaluation.harness import (
-            TrialResult,  # the harness's record (it imports this module)
-        )
-
         env.reset(seed=seed)
         base = env.unwrapped
         task = getattr(base, "task", None)

@@ -51,6 +51,7 @@ from learning.pqn.config import PQNConfig, config_to_dict, epsilon_at, validate_
 from learning.pqn.envs import VecSource
 from learning.pqn.returns import q_lambda_targets
 from learning.seeding import seed_everything
+from sim.io.atomic import write_json_atomic
 
 #: the ``format`` of a PQN resume state
 RESUME_FORMAT = "mjpath-pqn-resume-v1"
@@ -127,7 +128,7 @@ def train(
         else:
             runs.write_metrics_csv(run_dir / "metrics.csv", [])
         run.csv_rows = len(run.metrics)
-        runs.write_json_atomic(run_dir / "config.json", {"algo": "pqn", **config_to_dict(cfg)})
+        write_json_atomic(run_dir / "config.json", {"algo": "pqn", **config_to_dict(cfg)})
     elif resume:
         raise ValueError("resume needs a run_dir")
     log = _Log(run_dir, run.step if resume else None)
