@@ -14,7 +14,7 @@ from sim.arm.replay import ArmReplayConfig, replay_arm
 from sim.arm.scene import arm_scene_from_dict
 from sim.arm.world import ARM_JOINTS
 from sim.core.paths import model_path
-from sim.flight.replay import ReplayError
+from sim.flight.loop import ReplayError
 from tests.conftest import load_script
 
 GOLDEN = Path(__file__).resolve().parents[1] / "tests" / "golden" / "replay_arm.npz"

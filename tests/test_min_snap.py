@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from sim.flight.replay import polyline_distance
+from sim.flight.loop import polyline_distance
 from sim.quadrotor.min_snap import (
     N_COEFF,
     MinSnapConfig,

@@ -12,14 +12,9 @@ import pytest
 from sim.core.mjutil import MujocoWarning
 from sim.core.scene import Cylinder, Scene, save_scene, scene_from_dict
 from sim.core.world import World
+from sim.flight.loop import OnWarning, ReplayError, polyline_distance
 from sim.flight.reliability import evaluate_paths
-from sim.flight.replay import (
-    OnWarning,
-    ReplayConfig,
-    ReplayError,
-    polyline_distance,
-    replay,
-)
+from sim.flight.replay import ReplayConfig, replay
 from sim.uav.control import UavControlConfig
 from tests.conftest import load_script
 

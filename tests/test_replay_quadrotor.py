@@ -14,8 +14,9 @@ import pytest
 from sim.core.layouts import Layout, LayoutConfig, random_scene
 from sim.core.scene import Cylinder, Scene, save_scene, scene_from_dict
 from sim.core.world import World
+from sim.flight.loop import ReplayError
 from sim.flight.reliability import evaluate_paths
-from sim.flight.replay import ReplayConfig, ReplayError, replay
+from sim.flight.replay import ReplayConfig, replay
 from sim.flight.replay_quadrotor import (
     QuadrotorReplayConfig,
     QuadrotorReplayReport,

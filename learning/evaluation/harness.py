@@ -320,7 +320,7 @@ def _physics(
 ) -> dict[str, Any]:
     """Fly the found paths: rebuild each trial's scene from its seed (same layout).
 
-    Besides :class:`sim.flight.replay.PhysicsReliability`'s figures: the vehicle, the mean
+    Besides :class:`sim.flight.reliability.PhysicsReliability`'s figures: the vehicle, the mean
     time to goal of the physics-found trials, and for the quadrotor the mean and
     largest max tilt (deg) and the mean fraction of time at thrust saturation.
     """

@@ -34,7 +34,8 @@ from sim.core.mjutil import MujocoWarning
 from sim.core.pathfile import load_path_file
 from sim.core.scene import Scene, SceneError
 from sim.core.world import World, check_scene
-from sim.flight.replay import ReplayConfig, ReplayError, replay
+from sim.flight.loop import ReplayError
+from sim.flight.replay import ReplayConfig, replay
 from sim.io.limits import MAX_EPISODES, MAX_VIDEO_FPS, MAX_VIDEO_SIDE, bounded_int
 from sim.render.cameras import CameraMode
 from sim.render.frames import Quality

@@ -28,7 +28,8 @@ from sim.core.mjutil import MujocoWarning
 from sim.core.pathfile import load_path_file
 from sim.core.scene import SceneError
 from sim.core.world import check_scene
-from sim.flight.replay import ReplayConfig, ReplayError, Vehicle, replay
+from sim.flight.loop import ReplayError
+from sim.flight.replay import ReplayConfig, Vehicle, replay
 from sim.io.atomic import write_json_atomic
 from sim.uav.control import UavControlConfig
 

@@ -18,8 +18,8 @@ import numpy as np
 from sim.arm.replay import ArmReplayConfig, replay_arm
 from sim.arm.scene import ArmScene
 from sim.arm.world import ArmConfig, ArmWorld
+from sim.flight.loop import OnWarning
 from sim.flight.reliability import PhysicsReliability, batch_figures
-from sim.flight.replay import OnWarning
 
 _DEFAULT = ArmReplayConfig()
 

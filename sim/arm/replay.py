@@ -35,7 +35,7 @@ from sim.arm.scene import ArmScene, check_joints
 from sim.arm.world import ARM_JOINTS, EE_SITE, ArmWorld
 from sim.core.mjutil import MujocoWarning, raise_on_warnings, warnings_of
 from sim.core.scene import SceneError
-from sim.flight.replay import Contact, OnWarning, ReplayError, append_contacts, polyline_distance
+from sim.flight.loop import Contact, OnWarning, ReplayError, append_contacts, polyline_distance
 from sim.uav.control import Trajectory
 
 EE_POLYLINE_STEP = 0.01  #: rad, joint spacing at which a planned joint segment is drawn in ee space

@@ -1,4 +1,4 @@
-"""Flying a waypoint path in MuJoCo dynamics (point mass, rotor-level quadrotor) and the
-report of what really happened; reliability batches of many paths.
-Imports sim.core, sim.uav, sim.quadrotor.
+"""The one flight loop (loop.fly: a small vehicle object along its reference in mj_step; contacts,
+clearance, settle, divergence), the UAV's point-mass and quadrotor vehicles and their report,
+reliability batches. Imports sim.core, sim.uav, sim.quadrotor; other robots' vehicles import it.
 """

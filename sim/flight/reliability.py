@@ -17,7 +17,8 @@ import numpy as np
 
 from sim.core.scene import Scene
 from sim.core.world import World
-from sim.flight.replay import OnWarning, ReplayConfig, Vehicle, replay
+from sim.flight.loop import OnWarning
+from sim.flight.replay import ReplayConfig, Vehicle, replay
 
 _DEFAULT = ReplayConfig()  # frozen: one shared default is safe
 

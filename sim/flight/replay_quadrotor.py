@@ -10,8 +10,9 @@ scene's obstacles, in the same slots :class:`sim.core.world.World` gives the poi
 The flight starts hovering at rest at the path's first waypoint (the thesis flew
 after take-off).
 
-The report (:class:`QuadrotorReplayReport`) has every key of
-:class:`sim.flight.replay.ReplayReport` plus what only a rotorcraft has: max tilt, the
+The flight is :func:`sim.flight.loop.fly` with the :class:`Quadrotor` vehicle. The
+report (:class:`QuadrotorReplayReport`) has every key of
+:class:`sim.flight.report.ReplayReport` plus what only a rotorcraft has: max tilt, the
 fraction of control steps at thrust saturation, RMS / max position error against
 the reference, peak speed and the integral of total thrust (N s, an energy proxy).
 Clearance is the quadrotor's own (its collision sphere, ``QUADROTOR_RADIUS``), and
@@ -22,8 +23,6 @@ Deterministic: same scene, path and config, same bytes.
 
 from __future__ import annotations
 
-import math
-import time
 import weakref
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -31,25 +30,18 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from sim.core.mjutil import MujocoWarning, raise_on_warnings, warnings_of
 from sim.core.obstacles import Slots, place_obstacles
 from sim.core.scene import Scene
 from sim.core.world import World
-from sim.flight.replay import (
-    Contact,
-    OnWarning,
-    ReplayConfig,
-    ReplayReport,
-    append_contacts,
-    flight_setup,
-    polyline_distance,
-)
+from sim.flight.loop import OnWarning, fly
+from sim.flight.report import FlightSettings, ReplayReport, flight_setup, uav_report_fields
 from sim.quadrotor.min_snap import MinSnapConfig, MinSnapTrajectory, min_snap_through
 from sim.quadrotor.model import (
     COLLISION_GEOM,
     QuadrotorModelConfig,
     QuadrotorParams,
     compile_quadrotor,
+    quadrotor_radius,
 )
 from sim.quadrotor.se3 import Se3Controller, Se3Gains
 
@@ -70,7 +62,8 @@ class QuadrotorReplayConfig:
             for this flight) and climb to the start first; the default starts
             hovering at the start, as the thesis' flights did after take-off.
         goal_tolerance, settle_speed, extra_time, start_tolerance, clearance_every,
-        on_warning: as :class:`sim.flight.replay.ReplayConfig`.
+        on_warning: as :class:`sim.flight.replay.ReplayConfig` (every UAV flight's
+            :class:`sim.flight.report.FlightSettings`).
     """
 
     gains: Se3Gains = field(default_factory=Se3Gains)
@@ -87,8 +80,9 @@ class QuadrotorReplayConfig:
     on_warning: OnWarning = OnWarning.RAISE
 
     @classmethod
-    def like(cls, cfg: ReplayConfig) -> QuadrotorReplayConfig:
-        """The quadrotor defaults with the replay settings shared with a point-mass config."""
+    def like(cls, cfg: FlightSettings) -> QuadrotorReplayConfig:
+        """The quadrotor defaults with the replay settings of ``cfg`` (a point-mass
+        :class:`sim.flight.replay.ReplayConfig`) that every UAV flight shares."""
         shared = ("goal_tolerance", "settle_speed", "extra_time", "start_tolerance")
         return cls(
             **{k: getattr(cfg, k) for k in shared},
@@ -99,7 +93,7 @@ class QuadrotorReplayConfig:
 
 @dataclass(frozen=True)
 class QuadrotorReplayReport(ReplayReport):
-    """:class:`sim.flight.replay.ReplayReport` of a quadrotor flight, plus its own figures.
+    """:class:`sim.flight.report.ReplayReport` of a quadrotor flight, plus its own figures.
 
     ``qpos``/``qvel`` are the body position (m) and world velocity (m/s), ``(T, 3)``;
     ``ctrl`` is ``(T, 4)`` rotor thrust commands (N); ``reference`` the min-snap
@@ -208,6 +202,93 @@ def quadrotor_reference(
     )
 
 
+class Quadrotor:
+    """The rotor-level quadrotor as a :class:`sim.flight.loop.FlightVehicle`.
+
+    Flies ``waypoints`` ``(N, 3)`` (m; with a point on the floor below the first for a
+    take-off: :attr:`flown`) on the minimum-snap :attr:`reference` with the SE(3)
+    controller and four rotor thrusts in ``world``'s cached quadrotor model
+    (:func:`physics_for`); clearance and free-space answers come from ``world``
+    (planned for ``scene.robot_radius``, shifted to the quadrotor's own sphere). Its records are
+    the full ``qpos`` ``(T, 7)``, ``qvel`` ``(T, 6)``, thrust commands ``(T, 4)`` (N)
+    and the mixer's saturation flags; it integrates the applied thrust (N s).
+    """
+
+    name = "quadrotor replay"
+    actuators = slice(None)
+
+    def __init__(
+        self,
+        scene: Scene,
+        world: World,
+        waypoints: np.ndarray,
+        cfg: QuadrotorReplayConfig,
+    ) -> None:
+        phys = physics_for(world, cfg.model)
+        self.world, self.phys = world, phys
+        self.model, self.data, self.params = phys.model, phys.data, phys.params
+        self.dt = float(self.model.opt.timestep)
+        self.obstacle_ids = {int(g) for g in phys.place(scene)}
+        self.measures_clearance = bool(self.obstacle_ids)
+        radius = self.params.radius
+        self.radius_shift = scene.robot_radius - radius  # world.clearance is for robot_radius
+        self.model.geom_conaffinity[self.model.geom("floor").id] = 1 if cfg.takeoff else 0
+        self.on_ground = bool(cfg.takeoff and waypoints[0][2] > radius)
+        self.flown = waypoints
+        if self.on_ground:  # climb from the floor below the start first
+            ground = np.array([waypoints[0][0], waypoints[0][1], radius])
+            self.flown = np.vstack([ground, waypoints])
+        self.reference = quadrotor_reference(scene, self.flown, cfg, world, self.params)
+        self.duration = self.reference.duration
+        self.controller = Se3Controller(self.params, cfg.gains)
+        self.goal = np.asarray(scene.goal, dtype=np.float64)
+        self.goal_tolerance = cfg.goal_tolerance
+        self.feedforward = cfg.feedforward
+        self.thrust_integral = 0.0
+
+    def reset(self, steps: int) -> None:
+        model, data = self.model, self.data
+        dt = float(model.opt.timestep)
+        ref = self.reference.derivatives(np.arange(steps) * dt, 3)
+        self.ref_p, self.ref_v, self.ref_a, self.ref_j = ref
+        if not self.feedforward:
+            self.ref_j = np.zeros_like(self.ref_j)
+        self.q, self.v = np.empty((steps, 7)), np.empty((steps, 6))
+        self.u, self.sat = np.empty((steps, 4)), np.zeros(steps, dtype=bool)
+        self.thrust_integral = 0.0
+        mujoco.mj_resetDataKeyframe(model, data, model.key("hover").id)
+        data.qpos[:3] = self.flown[0]
+        if self.on_ground:
+            data.ctrl[:] = 0.0  # on the ground, rotors idle
+            if data.act.size:
+                data.act[:] = 0.0
+        mujoco.mj_forward(model, data)
+        self._qpos, self._qvel, self._step = data.qpos, data.qvel, self.controller.step
+
+    def observe(self, step: int) -> tuple[np.ndarray, float]:
+        qpos, qvel = self._qpos, self._qvel
+        thrusts, sat = self._step(
+            self.ref_p[step], self.ref_v[step], self.ref_a[step], qpos, qvel, self.ref_j[step]
+        )
+        self.q[step], self.v[step], self.u[step], self.sat[step] = qpos, qvel, thrusts, sat
+        goal = self.goal
+        dx, dy, dz = qpos[0] - goal[0], qpos[1] - goal[1], qpos[2] - goal[2]
+        return thrusts, dx * dx + dy * dy + dz * dz
+
+    def speed2(self, step: int) -> float:
+        v = self.v[step]
+        return v[0] ** 2 + v[1] ** 2 + v[2] ** 2
+
+    def clearance(self, step: int) -> float:
+        return self.world.clearance(self.q[step, :3]) + self.radius_shift
+
+    def counts(self, g1: int, g2: int) -> bool:  # the quadrotor against an obstacle
+        return self.phys.geom in (g1, g2) and bool({g1, g2} & self.obstacle_ids)
+
+    def after_step(self) -> None:
+        self.thrust_integral += float(self.data.actuator_force.sum()) * self.dt
+
+
 def replay_quadrotor(
     scene: Scene,
     path: np.ndarray,
@@ -230,131 +311,51 @@ def replay_quadrotor(
         MujocoWarning: a MuJoCo warning fired and ``cfg.on_warning`` is RAISE.
     """
     waypoints, world = flight_setup(scene, path, cfg.start_tolerance, world)
-    phys = physics_for(world, cfg.model)
-    obstacle_ids = {int(g) for g in phys.place(scene)}
-    model, data, params = phys.model, phys.data, phys.params
-    quad_geom = phys.geom
-
-    def counts(g1: int, g2: int) -> bool:  # the quadrotor against an obstacle
-        return quad_geom in (g1, g2) and bool({g1, g2} & obstacle_ids)
-
-    radius_shift = scene.robot_radius - params.radius  # world.clearance is for robot_radius
-    flown = waypoints
-    floor = model.geom("floor").id
-    model.geom_conaffinity[floor] = 1 if cfg.takeoff else 0
-    if cfg.takeoff and waypoints[0][2] > params.radius:
-        ground = np.array([waypoints[0][0], waypoints[0][1], params.radius])
-        flown = np.vstack([ground, waypoints])
-    reference = quadrotor_reference(scene, flown, cfg, world, params)
-    controller = Se3Controller(params, cfg.gains)
-    goal = np.asarray(scene.goal, dtype=np.float64)
-
-    dt = float(model.opt.timestep)
-    max_steps = math.ceil((reference.duration + cfg.extra_time) / dt)
-    ref_p, ref_v, ref_a, ref_j = reference.derivatives(np.arange(max_steps + 1) * dt, 3)
-    if not cfg.feedforward:
-        ref_j = np.zeros_like(ref_j)
-    t_rec = np.empty(max_steps + 1)
-    q_rec = np.empty((max_steps + 1, 7))
-    v_rec = np.empty((max_steps + 1, 6))
-    u_rec = np.empty((max_steps + 1, 4))
-    sat_rec = np.zeros(max_steps + 1, dtype=bool)
-    contacts: list[Contact] = []
-    min_clearance = math.inf
-    tol2, settle2 = cfg.goal_tolerance**2, cfg.settle_speed**2
-    time_to_goal = math.nan
-    thrust_integral = 0.0
-
-    mujoco.mj_resetDataKeyframe(model, data, model.key("hover").id)
-    data.qpos[:3] = flown[0]
-    if flown is not waypoints:
-        data.ctrl[:] = 0.0  # on the ground, rotors idle
-        if data.act.size:
-            data.act[:] = 0.0
-    mujoco.mj_forward(model, data)
-    qpos, qvel = data.qpos, data.qvel
-    step_control = controller.step
-    wall0 = time.perf_counter()
-    n = 0
-    for step in range(max_steps + 1):
-        thrusts, sat = step_control(ref_p[step], ref_v[step], ref_a[step], qpos, qvel, ref_j[step])
-        t = data.time
-        t_rec[n], q_rec[n], v_rec[n], u_rec[n], sat_rec[n] = t, qpos, qvel, thrusts, sat
-        n += 1
-        dx, dy, dz = qpos[0] - goal[0], qpos[1] - goal[1], qpos[2] - goal[2]
-        d2 = dx * dx + dy * dy + dz * dz
-        if d2 <= tol2 and math.isnan(time_to_goal):
-            time_to_goal = float(t)
-        if step % cfg.clearance_every == 0 and obstacle_ids:
-            min_clearance = min(min_clearance, world.clearance(qpos[:3]) + radius_shift)
-        if t >= reference.duration and d2 <= tol2:
-            if qvel[0] ** 2 + qvel[1] ** 2 + qvel[2] ** 2 <= settle2:
-                break
-        if step == max_steps:
-            break
-        data.ctrl[:] = thrusts
-        mujoco.mj_step(model, data)
-        thrust_integral += float(data.actuator_force.sum()) * dt
-        append_contacts(data, model, counts, contacts)
-        if step % 50 == 0 and data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            if cfg.on_warning is OnWarning.RAISE:
-                raise_on_warnings(data, "quadrotor replay")
-            break  # NaN accelerations: MuJoCo reset the state; nothing after is real
-    wall = time.perf_counter() - wall0
-    found = warnings_of(data)
-    if found and cfg.on_warning is OnWarning.RAISE:
-        raise MujocoWarning(f"MuJoCo warnings (quadrotor replay): {found} at t={data.time:.4f} s")
-    pos = q_rec[:n, :3].copy()
-    if obstacle_ids:
-        min_clearance = min(min_clearance, world.clearance(pos[-1]) + radius_shift)
-    else:
-        min_clearance = 10.0
-    if contacts:
-        min_clearance = min(min_clearance, -max(c.depth for c in contacts))
-    quat = q_rec[:n, 3:7].copy()
-    vel = v_rec[:n, :3].copy()
-    ref = ref_p[:n].copy()
-    dev = polyline_distance(pos, flown)
+    quad = Quadrotor(scene, world, waypoints, cfg)
+    log = fly(
+        quad,
+        settle_speed=cfg.settle_speed,
+        extra_time=cfg.extra_time,
+        clearance_every=cfg.clearance_every,
+        on_warning=cfg.on_warning,
+    )
+    n = log.steps
+    pos, quat, vel = quad.q[:n, :3].copy(), quad.q[:n, 3:7].copy(), quad.v[:n, :3].copy()
+    ref = quad.ref_p[:n].copy()
     err = np.linalg.norm(pos - ref, axis=1)
     cos_tilt = 1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2) / np.sum(quat**2, axis=1)
-    final = pos[-1] - goal
     return QuadrotorReplayReport(
-        t=t_rec[:n].copy(),
-        qpos=pos,
-        qvel=vel,
-        ctrl=u_rec[:n].copy(),
-        reference=ref,
-        planned=flown,
-        reached_goal=bool(float(final @ final) <= tol2),
-        time_to_goal=time_to_goal,
-        rms_deviation=float(np.sqrt(np.mean(dev**2))),
-        max_deviation=float(dev.max()),
-        min_clearance=float(min_clearance),
-        contacts=tuple(contacts),
-        warnings=found,
-        duration=reference.duration,
-        wall_s=wall,
+        **uav_report_fields(
+            log,
+            qpos=pos,
+            qvel=vel,
+            ctrl=quad.u[:n].copy(),
+            reference=ref,
+            planned=quad.flown,
+            goal=quad.goal,
+            goal_tolerance=cfg.goal_tolerance,
+            duration=quad.duration,
+        ),
         quat=quat,
-        omega=v_rec[:n, 3:6].copy(),
-        saturated=sat_rec[:n].copy(),
+        omega=quad.v[:n, 3:6].copy(),
+        saturated=quad.sat[:n].copy(),
         max_tilt_deg=float(np.degrees(np.arccos(np.clip(cos_tilt, -1, 1))).max()),
-        saturation_fraction=float(sat_rec[:n].mean()),
+        saturation_fraction=float(quad.sat[:n].mean()),
         rms_position_error=float(np.sqrt(np.mean(err**2))),
         max_position_error=float(err.max()),
         peak_speed=float(np.linalg.norm(vel, axis=1).max()),
-        thrust_integral=thrust_integral,
-        reference_factor=reference.time_factor,
+        thrust_integral=quad.thrust_integral,
+        reference_factor=quad.reference.time_factor,
     )
 
 
 def for_quadrotor(scene: Scene) -> Scene:
     """``scene`` with ``robot_radius`` = the quadrotor's collision radius, for planning."""
-    from sim.quadrotor.model import quadrotor_radius
-
     return replace(scene, robot_radius=quadrotor_radius())
 
 
 __all__ = [
+    "Quadrotor",
     "QuadrotorPhysics",
     "QuadrotorReplayConfig",
     "QuadrotorReplayReport",

@@ -153,7 +153,7 @@ def replay_frames(
     label: str = "",
     renderer: FrameRenderer | None = None,
 ) -> Iterable[np.ndarray]:
-    """Frames of a :class:`~sim.flight.replay.ReplayReport` flown in ``scene``.
+    """Frames of a :class:`~sim.flight.report.ReplayReport` flown in ``scene``.
 
     ``world_model`` is the World's physics model (its obstacles placed for
     ``scene``). A fresh :class:`FrameRenderer` is made for the episode unless one
@@ -237,7 +237,7 @@ def render_path_video(
         out: ``.mp4`` or ``.gif`` file, written atomically.
         cfg: size, fps, camera, quality.
         label: planner or policy name for the caption.
-        report: a :class:`~sim.flight.replay.ReplayReport` already flown for this path.
+        report: a :class:`~sim.flight.report.ReplayReport` already flown for this path.
         replay_cfg: :class:`~sim.flight.replay.ReplayConfig` when flying here.
         world: a :class:`~sim.core.world.World` to reuse.
         vehicle: ``"point"`` or ``"quadrotor"`` when flying here.
