@@ -12,6 +12,7 @@ import pytest
 from sim.arm.lattice import ArmLattice
 from sim.arm.replay import ArmReplayConfig, replay_arm
 from sim.arm.scene import arm_scene_from_dict
+from sim.arm.servo import ArmTracker
 from sim.arm.world import ARM_JOINTS
 from sim.core.paths import model_path
 from sim.flight.loop import ReplayError
@@ -151,6 +152,26 @@ def test_too_fast_time_scaling_breaks_tracking(case):
     slow = replay_arm(scene, path, arm=arm)
     assert slow.tracking_max < FEASIBLE_TRACKING < INFEASIBLE_TRACKING < fast.tracking_max
     assert fast.force_limited_fraction > 0.1 > slow.force_limited_fraction
+
+
+def test_arm_tracker_reaches_joint_waypoints():
+    model = _arm_model()
+    data = mujoco.MjData(model)
+    q_goal = np.array([0.6, 0.5, -0.8])
+    tracker = ArmTracker(model)
+    trajectory = tracker.trajectory(np.array([[0.0, 0.0, 0.0], [0.3, 0.2, 0.0], q_goal]))
+    dt = model.opt.timestep
+    _, commands = tracker.commands(
+        trajectory, np.arange(int((trajectory.duration + 1.5) / dt)) * dt
+    )
+    for u in commands:
+        data.ctrl[tracker.actuator_ids] = u
+        mujoco.mj_step(model, data)
+    joints = [model.joint(n).qposadr[0] for n in ARM_JOINTS]
+    np.testing.assert_allclose(data.qpos[joints], q_goal, atol=0.02)
+    assert not np.isnan(data.qpos).any()
+    with pytest.raises(ValueError, match="max_joint_speed"):
+        ArmTracker(model, max_joint_speed=-1.0)
 
 
 def test_velocity_lead_reduces_lag(case):

@@ -1,4 +1,4 @@
-"""Trajectory time parametrisation, the UAV position PD and the arm joint tracker."""
+"""Trajectory time parametrisation and the UAV position PD (the arm's tracker: test_arm_replay)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,6 @@ import pytest
 
 from sim.core.paths import model_path
 from sim.uav.control import (
-    ArmTracker,
-    ArmTrackerConfig,
     Trajectory,
     UavControlConfig,
     UavController,
@@ -124,19 +122,3 @@ def test_hold_forces_is_the_same_law_as_force_from_reference():
 def test_bad_gains_are_refused():
     with pytest.raises(ValueError, match="kp"):
         UavControlConfig(kp=0.0)
-    with pytest.raises(ValueError, match="max_joint_speed"):
-        ArmTrackerConfig(max_joint_speed=-1.0)
-
-
-def test_arm_tracker_reaches_joint_waypoints():
-    model = mujoco.MjModel.from_xml_path(str(model_path("arm3/scene.xml")))
-    data = mujoco.MjData(model)
-    q_goal = np.array([0.6, 0.5, -0.8])
-    tracker = ArmTracker(model, np.array([[0.0, 0.0, 0.0], [0.3, 0.2, 0.0], q_goal]))
-    joints = [model.joint(n).qposadr[0] for n in ("base_yaw", "shoulder", "elbow")]
-    steps = int((tracker.trajectory.duration + 1.5) / model.opt.timestep)
-    for _ in range(steps):
-        data.ctrl[tracker.actuator_ids] = tracker.ctrl(data.time)
-        mujoco.mj_step(model, data)
-    np.testing.assert_allclose(data.qpos[joints], q_goal, atol=0.02)
-    assert not np.isnan(data.qpos).any()

@@ -1,4 +1,4 @@
-"""The 3-DOF arm: its world (kinematics, collision, IK), scenes among boxes, the joint lattice
-and its searches, swept-motion certification, the reach task's rules, servo execution,
-reliability and film. Imports sim.core, sim.render, planners.
+"""The 3-DOF arm: world (kinematics, collision, IK), scenes among boxes, joint lattice and searches,
+swept-motion certification, the reach task's rules, the servo law and its flight-loop vehicle,
+reliability, film. Imports sim.core, sim.io, sim.flight, sim.uav, sim.render, planners.
 """

@@ -2,9 +2,10 @@
 
 :class:`ArmServoStepper` keeps a MuJoCo state of the arm (its own ``MjData`` on the
 task's model, gravity on) and executes each commanded joint increment as
-:func:`sim.arm.replay.replay_arm` executes a path: a rest-to-rest trapezoid from the
-previous command to the new one within the joint speed/acceleration limits, tracked
-by the position servos with the velocity lead, ``mj_step`` for a fixed ``step_time``
+:func:`sim.arm.replay.replay_arm` executes a path, through the same
+:class:`sim.arm.servo.ArmTracker`: a rest-to-rest trapezoid from the previous command
+to the new one within the joint speed/acceleration limits, tracked by the position
+servos with the velocity lead, ``mj_step`` for a fixed ``step_time``
 per increment (long enough for the reference to arrive). Any contact of an arm geom
 deeper than ``CONTACT_TOLERANCE`` during the increment is a collision; the arm is not
 teleported back, it stays where the physics left it.
@@ -17,10 +18,10 @@ import math
 import mujoco
 import numpy as np
 
+from sim.arm.servo import ArmTracker
 from sim.arm.world import ARM_JOINTS, EE_SITE, ArmWorld
 from sim.core.mjutil import raise_on_warnings
 from sim.core.probes import CONTACT_TOLERANCE
-from sim.uav.control import Trajectory
 
 
 class ArmServoStepper:
@@ -44,15 +45,11 @@ class ArmServoStepper:
         if not step_time > 0:
             raise ValueError(f"step_time: must be > 0, got {step_time}")
         self.arm, self.step_time = arm, float(step_time)
-        self.max_joint_speed, self.max_joint_accel = float(max_joint_speed), float(max_joint_accel)
         m = arm.model
         self.model, self.data = m, mujoco.MjData(m)
-        self._act = np.array([m.actuator(n).id for n in ARM_JOINTS])
+        self.tracker = ArmTracker(m, float(max_joint_speed), float(max_joint_accel))
+        self._act = self.tracker.actuator_ids
         self._qadr = np.array([m.joint(n).qposadr[0] for n in ARM_JOINTS])
-        self._dadr = np.array([m.joint(n).dofadr[0] for n in ARM_JOINTS])
-        self._lead = -m.actuator_biasprm[self._act, 2] / m.actuator_gainprm[self._act, 0]
-        self._low = m.actuator_ctrlrange[self._act, 0]
-        self._high = m.actuator_ctrlrange[self._act, 1]
         self._site = m.site(EE_SITE).id
         self._is_arm = np.zeros(m.ngeom, dtype=bool)
         self._is_arm[arm.arm_geoms] = True
@@ -80,14 +77,11 @@ class ArmServoStepper:
     def move(self, q_target: np.ndarray) -> bool:
         """Execute the increment from the last command to ``q_target`` (rad); True on contact."""
         m, d = self.model, self.data
-        traj = Trajectory.through(
-            np.array([self.command, q_target]), self.max_joint_speed, self.max_joint_accel
-        )
+        traj = self.tracker.trajectory(np.array([self.command, q_target]))
         dt = float(m.opt.timestep)
         n = math.ceil(self.step_time / dt)
         t = d.time + 0.0
-        ref_p, ref_v, _ = traj.sample_many(np.arange(n) * dt)
-        commands = np.clip(ref_p + self._lead * ref_v, self._low, self._high)
+        _, commands = self.tracker.commands(traj, np.arange(n) * dt)
         contact = False
         for k in range(n):
             d.ctrl[self._act] = commands[k]

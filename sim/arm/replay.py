@@ -1,16 +1,12 @@
 """Execute an arm joint path in MuJoCo dynamics and report what really happened.
 
-:func:`replay_arm` puts the arm at rest on the first joint waypoint, time-parametrises
-the joint path (:class:`sim.uav.control.Trajectory`: rest-to-rest trapezoid per straight
-joint segment, ``|dq/dt| <= max_joint_speed`` and ``|d2q/dt2| <= max_joint_accel``
-as Euclidean norms over the joints, so every single joint obeys them too) and tracks
-it with the model's own position servos (``models/arm3``: kp 100, critical damping at
+:func:`replay_arm` puts the arm at rest on the first joint waypoint and flies the
+:class:`ArmServos` vehicle through the one flight loop (:func:`sim.flight.loop.fly`):
+the joint path is time-parametrised and commanded to the model's own position servos
+by :class:`sim.arm.servo.ArmTracker` (``models/arm3``: kp 100, critical damping at
 qpos0, gravity feed-forward through ``actuatorgravcomp``, joint actuation capped by
-``actuatorfrcrange``), gravity on, ``mj_step``. The command to each servo is
-``q_ref + (kv / kp) dq_ref``: a position servo ``kp (u - q) - kv dq`` then applies
-``kp (q_ref - q) + kv (dq_ref - dq)``, a PD law on the reference instead of one that
-lags the moving reference by ``kv dq_ref / kp``. Contacts are real: a box pushes back,
-nothing is refused.
+``actuatorfrcrange``; the command leads the reference by ``(kv / kp) dq_ref``), gravity
+on, ``mj_step``. Contacts are real: a box pushes back, nothing is refused.
 
 The report (:class:`ArmReplayReport`) has the UAV report's fields where they mean
 the same (reached_goal, time_to_goal, rms/max_deviation of the end-effector from the
@@ -24,7 +20,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,11 +27,10 @@ import mujoco
 import numpy as np
 
 from sim.arm.scene import ArmScene, check_joints
+from sim.arm.servo import ArmTracker
 from sim.arm.world import ARM_JOINTS, EE_SITE, ArmWorld
-from sim.core.mjutil import MujocoWarning, raise_on_warnings, warnings_of
 from sim.core.scene import SceneError
-from sim.flight.loop import Contact, OnWarning, ReplayError, append_contacts, polyline_distance
-from sim.uav.control import Trajectory
+from sim.flight.loop import Contact, OnWarning, ReplayError, fly, polyline_distance
 
 EE_POLYLINE_STEP = 0.01  #: rad, joint spacing at which a planned joint segment is drawn in ee space
 
@@ -201,6 +195,78 @@ def as_joint_path(path: Any, arm: ArmWorld, where: str = "path") -> np.ndarray:
     return q
 
 
+class ArmServos:
+    """The arm's position servos as a :class:`sim.flight.loop.FlightVehicle`.
+
+    Executes the joint path ``q_path`` ``(N, 3)`` (rad) of ``scene`` on ``arm``'s model
+    (a fresh ``MjData``) with :class:`sim.arm.servo.ArmTracker`'s commands. The goal
+    point is the end-effector, the goal tolerance the scene's sigma (m), the settle
+    speed a joint speed (rad/s); the clearance is the whole arm's to anything it can
+    hit (boxes, floor, its own base), so there is always one to measure. Its records are
+    joint angles and speeds, joint actuation (N m) and end-effector positions (m).
+    """
+
+    name = "arm replay"
+    measures_clearance = True
+
+    def __init__(
+        self, scene: ArmScene, arm: ArmWorld, q_path: np.ndarray, cfg: ArmReplayConfig
+    ) -> None:
+        model = arm.model
+        self.arm, self.model, self.data, self.q_path = arm, model, mujoco.MjData(model), q_path
+        self.tracker = ArmTracker(
+            model,
+            cfg.max_joint_speed,
+            cfg.max_joint_accel,
+            velocity_feedforward=cfg.velocity_feedforward,
+        )
+        self.trajectory = self.tracker.trajectory(q_path)
+        self.duration = self.trajectory.duration
+        self.actuators = self.tracker.actuator_ids
+        self.qadr = np.array([model.joint(n).qposadr[0] for n in ARM_JOINTS])
+        self.dadr = np.array([model.joint(n).dofadr[0] for n in ARM_JOINTS])
+        joints = [model.joint(n).id for n in ARM_JOINTS]
+        self.frc_limit = np.where(
+            model.jnt_actfrclimited[joints] == 1, model.jnt_actfrcrange[joints, 1], np.inf
+        )
+        self.site = model.site(EE_SITE).id
+        self.is_arm = np.zeros(model.ngeom, dtype=bool)
+        self.is_arm[arm.arm_geoms] = True
+        self.target = np.asarray(scene.target, dtype=float)
+        self.goal_tolerance = scene.sigma
+
+    def reset(self, steps: int) -> None:
+        model, data = self.model, self.data
+        dt = float(model.opt.timestep)
+        self.reference, self.ctrl = self.tracker.commands(self.trajectory, np.arange(steps) * dt)
+        self.q, self.v, self.qfrc, self.ee = (np.empty((steps, 3)) for _ in range(4))
+        data.qpos[self.qadr] = self.q_path[0]
+        data.ctrl[self.actuators] = self.ctrl[0]
+        mujoco.mj_forward(model, data)
+
+    def observe(self, step: int) -> tuple[np.ndarray, float]:
+        data = self.data
+        self.q[step] = data.qpos[self.qadr]
+        self.v[step] = data.qvel[self.dadr]
+        self.ee[step] = data.site_xpos[self.site]
+        self.qfrc[step] = data.qfrc_actuator[self.dadr]
+        to_goal = self.ee[step] - self.target
+        return self.ctrl[step], float(to_goal @ to_goal)
+
+    def speed2(self, step: int) -> float:
+        v = self.v[step]
+        return float(v @ v)
+
+    def clearance(self, step: int) -> float:
+        return self.arm.clearance_arm(self.q[step])
+
+    def counts(self, g1: int, g2: int) -> bool:  # any arm geom against anything
+        return bool(self.is_arm[g1] or self.is_arm[g2])
+
+    def after_step(self) -> None:
+        pass
+
+
 def replay_arm(
     scene: ArmScene,
     path: np.ndarray,
@@ -226,106 +292,43 @@ def replay_arm(
             f"path: first waypoint {q_path[0].tolist()} is {gap:.3g} rad from the scene's "
             f"start_q {list(scene.start_q)}"
         )
-    model = arm.model
-    data = mujoco.MjData(model)
-    trajectory = Trajectory.through(q_path, cfg.max_joint_speed, cfg.max_joint_accel)
-    act = np.array([model.actuator(n).id for n in ARM_JOINTS])
-    qadr = np.array([model.joint(n).qposadr[0] for n in ARM_JOINTS])
-    dadr = np.array([model.joint(n).dofadr[0] for n in ARM_JOINTS])
-    kp = model.actuator_gainprm[act, 0]
-    kv = -model.actuator_biasprm[act, 2]
-    lead = kv / kp if cfg.velocity_feedforward else np.zeros(3)
-    low, high = model.actuator_ctrlrange[act, 0], model.actuator_ctrlrange[act, 1]
-    frc_limit = np.where(
-        model.jnt_actfrclimited[[model.joint(n).id for n in ARM_JOINTS]] == 1,
-        model.jnt_actfrcrange[[model.joint(n).id for n in ARM_JOINTS], 1],
-        np.inf,
+    servos = ArmServos(scene, arm, q_path, cfg)
+    log = fly(
+        servos,
+        settle_speed=cfg.settle_speed,
+        extra_time=cfg.extra_time,
+        clearance_every=cfg.clearance_every,
+        on_warning=cfg.on_warning,
     )
-    site = model.site(EE_SITE).id
-    is_arm = np.zeros(model.ngeom, dtype=bool)
-    is_arm[arm.arm_geoms] = True
-    target = np.asarray(scene.target, dtype=float)
-    sigma2 = scene.sigma**2
-    settle2 = cfg.settle_speed**2
-
-    dt = float(model.opt.timestep)
-    max_steps = math.ceil((trajectory.duration + cfg.extra_time) / dt)
-    ref_p, ref_v, _ = trajectory.sample_many(np.arange(max_steps + 1) * dt)
-    commands = np.clip(ref_p + lead * ref_v, low, high)
-    t_rec = np.empty(max_steps + 1)
-    q_rec = np.empty((max_steps + 1, 3))
-    v_rec = np.empty((max_steps + 1, 3))
-    f_rec = np.empty((max_steps + 1, 3))
-    ee_rec = np.empty((max_steps + 1, 3))
-    contacts: list[Contact] = []
-    min_clearance = math.inf
-    time_to_goal = math.nan
-
-    data.qpos[qadr] = q_path[0]
-    data.ctrl[act] = commands[0]
-    mujoco.mj_forward(model, data)
-    wall0 = time.perf_counter()
-    n = 0
-    for step in range(max_steps + 1):
-        q = data.qpos[qadr]
-        v = data.qvel[dadr]
-        ee = data.site_xpos[site]
-        t_rec[n], q_rec[n], v_rec[n], ee_rec[n] = data.time, q, v, ee
-        f_rec[n] = data.qfrc_actuator[dadr]
-        n += 1
-        to_goal = ee - target
-        d2 = float(to_goal @ to_goal)
-        if d2 <= sigma2 and math.isnan(time_to_goal):
-            time_to_goal = float(data.time)
-        if step % cfg.clearance_every == 0:
-            min_clearance = min(min_clearance, arm.clearance_arm(q_rec[n - 1]))
-        if data.time >= trajectory.duration and d2 <= sigma2 and float(v @ v) <= settle2:
-            break
-        if step == max_steps:
-            break
-        data.ctrl[act] = commands[step]
-        mujoco.mj_step(model, data)
-        append_contacts(data, model, lambda g1, g2: bool(is_arm[g1] or is_arm[g2]), contacts)
-        if step % 50 == 0 and data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-            if cfg.on_warning is OnWarning.RAISE:
-                raise_on_warnings(data, "arm replay")
-            break
-    wall = time.perf_counter() - wall0
-    found = warnings_of(data)
-    if found and cfg.on_warning is OnWarning.RAISE:
-        raise MujocoWarning(f"MuJoCo warnings (arm replay): {found} at t={data.time:.4f} s")
-    min_clearance = min(min_clearance, arm.clearance_arm(q_rec[n - 1]))
-    if contacts:
-        min_clearance = min(min_clearance, -max(c.depth for c in contacts))
-    qpos, ee = q_rec[:n].copy(), ee_rec[:n].copy()
-    err = np.linalg.norm(qpos - ref_p[:n], axis=1)
-    planned_ee = ee_polyline(arm, trajectory.waypoints)
+    n = log.steps
+    qpos, qvel, ee = servos.q[:n].copy(), servos.v[:n].copy(), servos.ee[:n].copy()
+    err = np.linalg.norm(qpos - servos.reference[:n], axis=1)
+    planned_ee = ee_polyline(arm, servos.trajectory.waypoints)
     dev = polyline_distance(ee, planned_ee)
-    final = ee[-1] - target
-    qfrc = f_rec[:n].copy()
-    at_limit = np.any(np.abs(qfrc) >= frc_limit - 1e-9, axis=1)
+    final = ee[-1] - servos.target
+    qfrc = servos.qfrc[:n].copy()
+    at_limit = np.any(np.abs(qfrc) >= servos.frc_limit - 1e-9, axis=1)
+    settled = float(qvel[-1] @ qvel[-1]) <= cfg.settle_speed**2
     return ArmReplayReport(
-        t=t_rec[:n].copy(),
+        t=log.t,
         qpos=qpos,
-        qvel=v_rec[:n].copy(),
-        ctrl=commands[:n].copy(),
+        qvel=qvel,
+        ctrl=servos.ctrl[:n].copy(),
         qfrc=qfrc,
-        reference=ref_p[:n].copy(),
+        reference=servos.reference[:n].copy(),
         ee=ee,
         planned=q_path,
         planned_ee=planned_ee,
-        reached_goal=bool(
-            float(final @ final) <= sigma2 and float(v_rec[n - 1] @ v_rec[n - 1]) <= settle2
-        ),
-        time_to_goal=time_to_goal,
+        reached_goal=bool(float(final @ final) <= scene.sigma**2 and settled),
+        time_to_goal=log.time_to_goal,
         tracking_rms=float(np.sqrt(np.mean(err**2))),
         tracking_max=float(err.max()),
         rms_deviation=float(np.sqrt(np.mean(dev**2))),
         max_deviation=float(dev.max()),
-        min_clearance=float(min_clearance),
-        contacts=tuple(contacts),
+        min_clearance=log.min_clearance,
+        contacts=log.contacts,
         force_limited_fraction=float(at_limit.mean()),
-        warnings=found,
-        duration=trajectory.duration,
-        wall_s=wall,
+        warnings=log.warnings,
+        duration=servos.duration,
+        wall_s=log.wall_s,
     )

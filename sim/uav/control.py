@@ -1,10 +1,10 @@
-"""Waypoint-tracking controllers: UAV position PD and arm joint-space tracker.
+"""Waypoint tracking: the trapezoid :class:`Trajectory` and the UAV position PD.
 
-Both follow a :class:`Trajectory`, a time parametrisation of a polyline of
-waypoints. Each segment has its own trapezoidal speed profile (accelerate at
-``max_accel``, cruise at ``max_speed``, decelerate; a triangle when the segment
-is too short to reach cruise speed) and the reference comes to rest at every
-corner. Stopping at corners is deliberate: a planner certified the straight
+The controller follows a :class:`Trajectory`, a time parametrisation of a polyline of
+waypoints (the arm's servos follow one in joint space: :mod:`sim.arm.servo`). Each
+segment has its own trapezoidal speed profile (accelerate at ``max_accel``, cruise at
+``max_speed``, decelerate; a triangle when the segment is too short to reach cruise
+speed) and the reference comes to rest at every corner. Stopping at corners is deliberate: a planner certified the straight
 segments, not the rounded curve a blended profile would fly, so the reference
 never cuts a corner. Consecutive collinear segments (a lattice path walking
 straight) are merged first, so a straight run is one segment, not many stops.
@@ -18,10 +18,6 @@ three force motors, ctrlrange +-10 N)::
 Unclipped this is exactly the PD law ``m a_ref + kp e + kd de/dt`` with gravity
 feed-forward; the clip on ``v_cmd`` is the speed limit, so a large tracking error
 (e.g. after a contact) is recovered at a bounded speed rather than with a lunge.
-
-Arm (``models/arm3``): its actuators are position servos with gravity
-compensation, so the tracker only time-parametrises the joint waypoints and
-sends ``q_ref(t)`` (clipped to the ctrlrange) as the control.
 """
 
 from __future__ import annotations
@@ -252,51 +248,3 @@ class UavController:
             min(max(gy + kd * (cy - vy), ly), hy),
             min(max(gz + kd * (cz - vz), lz), hz),
         )
-
-
-@dataclass(frozen=True)
-class ArmTrackerConfig:
-    """Limits of the arm's joint-space trajectory (defaults suit models/arm3).
-
-    Attributes:
-        max_joint_speed: bound on ``|dq/dt|`` (Euclidean over the joints, rad/s),
-            so every single joint is bounded by it too.
-        max_joint_accel: acceleration of the reference (rad/s^2).
-    """
-
-    max_joint_speed: float = 1.0
-    max_joint_accel: float = 4.0
-
-    def __post_init__(self) -> None:
-        for name in ("max_joint_speed", "max_joint_accel"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"ArmTrackerConfig.{name} must be > 0, got {getattr(self, name)}")
-
-
-class ArmTracker:
-    """Joint-space tracker for the position-servo arm.
-
-    Args:
-        model: a model holding the arm's position actuators.
-        q_waypoints: ``(N, 3)`` joint waypoints (rad), in ``actuators`` order.
-        cfg: speed and acceleration limits.
-        actuators: actuator names; default the arm3 servos.
-    """
-
-    def __init__(
-        self,
-        model: mujoco.MjModel,
-        q_waypoints: np.ndarray,
-        cfg: ArmTrackerConfig = ArmTrackerConfig(),
-        actuators: tuple[str, ...] = ("base_yaw", "shoulder", "elbow"),
-    ) -> None:
-        ids = [model.actuator(name).id for name in actuators]
-        self.actuator_ids = np.array(ids)
-        rng = model.actuator_ctrlrange[ids]
-        self.low, self.high = rng[:, 0].copy(), rng[:, 1].copy()
-        self.trajectory = Trajectory.through(q_waypoints, cfg.max_joint_speed, cfg.max_joint_accel)
-
-    def ctrl(self, t: float) -> np.ndarray:
-        """Position targets ``(3,)`` (rad) at time ``t`` (s)."""
-        q_ref, _, _ = self.trajectory.sample(t)
-        return np.clip(q_ref, self.low, self.high)
