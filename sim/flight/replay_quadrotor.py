@@ -23,26 +23,19 @@ Deterministic: same scene, path and config, same bytes.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from sim.core.obstacles import Slots, place_obstacles
 from sim.core.scene import Scene
 from sim.core.world import World
 from sim.flight.loop import OnWarning, fly
 from sim.flight.report import FlightSettings, ReplayReport, flight_setup, uav_report_fields
 from sim.quadrotor.min_snap import MinSnapConfig, MinSnapTrajectory, min_snap_through
-from sim.quadrotor.model import (
-    COLLISION_GEOM,
-    QuadrotorModelConfig,
-    QuadrotorParams,
-    compile_quadrotor,
-    quadrotor_radius,
-)
+from sim.quadrotor.model import QuadrotorModelConfig, QuadrotorParams, quadrotor_radius
+from sim.quadrotor.physics import physics_for
 from sim.quadrotor.se3 import Se3Controller, Se3Gains
 
 
@@ -141,42 +134,6 @@ class QuadrotorReplayReport(ReplayReport):
         return out
 
 
-class QuadrotorPhysics:
-    """The quadrotor model with a World's obstacle slots; obstacles follow the World's scene."""
-
-    def __init__(self, world: World, model_cfg: QuadrotorModelConfig) -> None:
-        self.capacity = world.capacity
-        self.model_cfg = model_cfg
-        self.model = compile_quadrotor(model_cfg, *world.capacity)
-        self.data = mujoco.MjData(self.model)
-        self.params = QuadrotorParams.of(self.model)
-        self.slots = Slots.of(self.model, *world.capacity)
-        self.geom = self.model.geom(COLLISION_GEOM).id
-        self.scene: Scene | None = None
-
-    def place(self, scene: Scene) -> np.ndarray:
-        """Put ``scene``'s obstacles into the slots; returns their geom ids."""
-        if self.scene is None or self.scene.obstacles != scene.obstacles:
-            place_obstacles(self.model, self.slots, scene.obstacles)
-        self.scene = scene
-        return self.slots.ids(scene.obstacles)
-
-
-# one quadrotor model per World (and lag setting): a batch of flights compiles once
-_PHYSICS: weakref.WeakKeyDictionary[World, dict[QuadrotorModelConfig, QuadrotorPhysics]] = (
-    weakref.WeakKeyDictionary()
-)
-
-
-def physics_for(world: World, model_cfg: QuadrotorModelConfig) -> QuadrotorPhysics:
-    """The cached :class:`QuadrotorPhysics` of ``world`` (recompiled if its slots grew)."""
-    per_world = _PHYSICS.setdefault(world, {})
-    phys = per_world.get(model_cfg)
-    if phys is None or phys.capacity != world.capacity:
-        phys = per_world[model_cfg] = QuadrotorPhysics(world, model_cfg)
-    return phys
-
-
 def quadrotor_reference(
     scene: Scene,
     waypoints: np.ndarray,
@@ -208,10 +165,11 @@ class Quadrotor:
     Flies ``waypoints`` ``(N, 3)`` (m; with a point on the floor below the first for a
     take-off: :attr:`flown`) on the minimum-snap :attr:`reference` with the SE(3)
     controller and four rotor thrusts in ``world``'s cached quadrotor model
-    (:func:`physics_for`); clearance and free-space answers come from ``world``
-    (planned for ``scene.robot_radius``, shifted to the quadrotor's own sphere). Its records are
-    the full ``qpos`` ``(T, 7)``, ``qvel`` ``(T, 6)``, thrust commands ``(T, 4)`` (N)
-    and the mixer's saturation flags; it integrates the applied thrust (N s).
+    (:func:`sim.quadrotor.physics.physics_for`). Clearance and free-space answers come
+    from ``world`` (planned for ``scene.robot_radius``, shifted to the quadrotor's own
+    sphere). Its records are the full ``qpos`` ``(T, 7)``, ``qvel`` ``(T, 6)``, thrust
+    commands ``(T, 4)`` (N) and the mixer's saturation flags; it integrates the applied
+    thrust (N s).
     """
 
     name = "quadrotor replay"
@@ -356,11 +314,9 @@ def for_quadrotor(scene: Scene) -> Scene:
 
 __all__ = [
     "Quadrotor",
-    "QuadrotorPhysics",
     "QuadrotorReplayConfig",
     "QuadrotorReplayReport",
     "for_quadrotor",
-    "physics_for",
     "quadrotor_reference",
     "replay_quadrotor",
 ]

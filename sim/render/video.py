@@ -205,12 +205,12 @@ def replay_frames(
 
 def model_for(world, scene, report) -> mujoco.MjModel:
     """The model that draws ``report``: the World's for the point mass, and for a
-    quadrotor flight the World's quadrotor twin (:func:`sim.flight.replay_quadrotor.physics_for`)
+    quadrotor flight the World's quadrotor twin (:func:`sim.quadrotor.physics.physics_for`)
     with ``scene``'s obstacles placed."""
     if getattr(report, "quat", None) is None:
         return world.model
-    from sim.flight.replay_quadrotor import physics_for
     from sim.quadrotor.model import QuadrotorModelConfig
+    from sim.quadrotor.physics import physics_for
 
     phys = physics_for(world, QuadrotorModelConfig())
     phys.place(scene)

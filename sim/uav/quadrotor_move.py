@@ -5,7 +5,7 @@
 minimum-snap reference (:func:`sim.quadrotor.min_snap.min_snap_through`, timed by its
 thrust/tilt rule) flown by the SE(3) controller for ``max(flight_time, reference
 duration + settle_time)`` seconds on the World's quadrotor model
-(:func:`sim.flight.replay_quadrotor.physics_for`). Any contact of the quadrotor's sphere
+(:func:`sim.quadrotor.physics.physics_for`). Any contact of the quadrotor's sphere
 with an obstacle refuses the move, and the vehicle is put back hovering at rest at
 the waypoint it left, as the point mass is.
 
@@ -23,9 +23,9 @@ import numpy as np
 from sim.core.mjutil import raise_on_warnings
 from sim.core.scene import Scene
 from sim.core.world import World
-from sim.flight.replay_quadrotor import physics_for
 from sim.quadrotor.min_snap import MinSnapConfig, min_snap_through
 from sim.quadrotor.model import QuadrotorModelConfig
+from sim.quadrotor.physics import physics_for
 from sim.quadrotor.se3 import Se3Controller, Se3Gains
 
 
