@@ -4,10 +4,11 @@ The controller follows a :class:`Trajectory`, a time parametrisation of a polyli
 waypoints (the arm's servos follow one in joint space: :mod:`sim.arm.servo`). Each
 segment has its own trapezoidal speed profile (accelerate at ``max_accel``, cruise at
 ``max_speed``, decelerate; a triangle when the segment is too short to reach cruise
-speed) and the reference comes to rest at every corner. Stopping at corners is deliberate: a planner certified the straight
-segments, not the rounded curve a blended profile would fly, so the reference
-never cuts a corner. Consecutive collinear segments (a lattice path walking
-straight) are merged first, so a straight run is one segment, not many stops.
+speed) and the reference comes to rest at every corner. Stopping at corners is
+deliberate: a planner certified the straight segments, not the rounded curve a blended
+profile would fly, so the reference never cuts a corner. Consecutive collinear segments
+(a lattice path walking straight) are merged first, so a straight run is one segment,
+not many stops.
 
 UAV (``models/uav/uav.xml``: a 0.5 kg sphere on x/y/z slide joints driven by
 three force motors, ctrlrange +-10 N)::
