@@ -161,15 +161,21 @@ def test_arm_tracker_reaches_joint_waypoints():
     tracker = ArmTracker(model)
     trajectory = tracker.trajectory(np.array([[0.0, 0.0, 0.0], [0.3, 0.2, 0.0], q_goal]))
     dt = model.opt.timestep
-    _, commands = tracker.commands(
-        trajectory, np.arange(int((trajectory.duration + 1.5) / dt)) * dt
-    )
-    for u in commands:
-        data.ctrl[tracker.actuator_ids] = u
-        mujoco.mj_step(model, data)
+    t = np.arange(int((trajectory.duration + 1.5) / dt)) * dt
+    _, commands = tracker.commands(trajectory, t)
     joints = [model.joint(n).qposadr[0] for n in ARM_JOINTS]
-    np.testing.assert_allclose(data.qpos[joints], q_goal, atol=0.02)
-    assert not np.isnan(data.qpos).any()
+
+    def end(offset: float) -> np.ndarray:
+        mujoco.mj_resetData(model, data)
+        for u in commands:
+            data.ctrl[tracker.actuator_ids] = u + offset
+            mujoco.mj_step(model, data)
+        assert not np.isnan(data.qpos).any()
+        return data.qpos[joints].copy()
+
+    np.testing.assert_allclose(end(0.0), q_goal, atol=0.02)
+    # sibling: a command law off by 0.05 rad is caught by the same tolerance
+    assert np.abs(end(0.05) - q_goal).max() > 0.02
     with pytest.raises(ValueError, match="max_joint_speed"):
         ArmTracker(model, max_joint_speed=-1.0)
 
