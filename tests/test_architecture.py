@@ -350,7 +350,6 @@ RULES = {
 }
 
 _CLI = "mjpath/* (the command line) has its owner"
-_FLIGHT = "sim/flight/* is being rewritten into one flight loop by its owner"
 
 #: rule -> violations left in files other developers own, each with why. The tree test
 #: fails if one of these is no longer a violation: delete the entry then.
@@ -358,15 +357,11 @@ KNOWN: dict[str, dict[str, str]] = {
     "planners": {},
     "layers": {},
     "adapters": {},
-    "cycles": {
-        "sim.flight.replay -> sim.flight.replay_quadrotor -> sim.flight.replay": _FLIGHT,
-    },
+    "cycles": {},
     "private": {
         "mjpath.benchmarks.arm: mjpath.benchmarks.render._d4_case": _CLI,
     },
-    "length": {
-        "sim.flight.replay:": _FLIGHT,
-    },
+    "length": {},
     "learning-only": {},
     "docstrings": {},
     "shims": {
@@ -396,7 +391,6 @@ KNOWN: dict[str, dict[str, str]] = {
             "learning/experiments/arm_results.py has its owner"
         ),
         "mjpath.commands.train: ENV_ID from mjpath.commands.train_gridnav": _CLI,
-        "sim.flight.replay: CONTACT_TOLERANCE from sim.core.world": _FLIGHT,
     },
 }
 

@@ -153,7 +153,7 @@ def replay_frames(
     label: str = "",
     renderer: FrameRenderer | None = None,
 ) -> Iterable[np.ndarray]:
-    """Frames of a :class:`~sim.flight.replay.ReplayReport` flown in ``scene``.
+    """Frames of a :class:`~sim.flight.report.ReplayReport` flown in ``scene``.
 
     ``world_model`` is the World's physics model (its obstacles placed for
     ``scene``). A fresh :class:`FrameRenderer` is made for the episode unless one
@@ -205,12 +205,12 @@ def replay_frames(
 
 def model_for(world, scene, report) -> mujoco.MjModel:
     """The model that draws ``report``: the World's for the point mass, and for a
-    quadrotor flight the World's quadrotor twin (:func:`sim.flight.replay_quadrotor.physics_for`)
+    quadrotor flight the World's quadrotor twin (:func:`sim.quadrotor.physics.physics_for`)
     with ``scene``'s obstacles placed."""
     if getattr(report, "quat", None) is None:
         return world.model
-    from sim.flight.replay_quadrotor import physics_for
     from sim.quadrotor.model import QuadrotorModelConfig
+    from sim.quadrotor.physics import physics_for
 
     phys = physics_for(world, QuadrotorModelConfig())
     phys.place(scene)
@@ -237,7 +237,7 @@ def render_path_video(
         out: ``.mp4`` or ``.gif`` file, written atomically.
         cfg: size, fps, camera, quality.
         label: planner or policy name for the caption.
-        report: a :class:`~sim.flight.replay.ReplayReport` already flown for this path.
+        report: a :class:`~sim.flight.report.ReplayReport` already flown for this path.
         replay_cfg: :class:`~sim.flight.replay.ReplayConfig` when flying here.
         world: a :class:`~sim.core.world.World` to reuse.
         vehicle: ``"point"`` or ``"quadrotor"`` when flying here.
