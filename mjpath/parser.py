@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import NoReturn
 
+from learning.dqn.presets import get_preset
 from learning.env_ids import EnvIdError, check_env_id
 
 
@@ -28,3 +29,11 @@ def env_id_arg(text: str) -> str:
         return check_env_id(text, "--env")
     except EnvIdError as exc:
         raise argparse.ArgumentTypeError(str(exc).removeprefix("--env = ")) from None
+
+
+def preset_arg(name: str) -> str:
+    """argparse ``type`` of ``--preset``: any preset, the superseded research steps included."""
+    try:
+        return get_preset(name).name
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

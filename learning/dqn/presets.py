@@ -187,12 +187,58 @@ PRESETS: dict[str, Preset] = {
 }
 
 
+#: What ``mjpath train --help`` lists, per experiment: the thesis' presets, then the one to
+#: pick (``best-d4`` beside ``best-d4-margin``: the default and the demo's, half the time).
+FRONT: dict[str, tuple[str, ...]] = {
+    "A  CartPole": ("thesis-a", "best-a"),
+    "B  Cubli": ("thesis-b", "best-b"),
+    "C  ArmReach": ("thesis-c-t1", "thesis-c-t2", "thesis-c-t3", "best-c"),
+    "C  among boxes": ("best-c-boxes-refusal",),
+    "D1 UAV 0.5 m": ("thesis-d1", "best-d1"),
+    "D2 UAV 2 m": ("thesis-d2", "best-d2"),
+    "D3 UAV one box": ("thesis-d3", "best-d3"),
+    "D4 T2 delta 0.5": ("thesis-d4-t2", "best-d4-margin", "best-d4"),
+    "D4 T1 delta 0.1": ("thesis-d4-t1", "best-d4-t1-margin"),
+}
+#: The research's steps, superseded: name -> (the preset that replaced it, what the step was).
+#: ``--preset NAME`` still trains each with its config unchanged (checkpoints and published
+#: figures name them); ``mjpath train --experimental`` lists them.
+EXPERIMENTAL: dict[str, tuple[str, str]] = {
+    "best-c-boxes": ("best-c-boxes-refusal", "best-c among boxes: bump flags, box potential"),
+    "best-c-boxes-swept": ("best-c-boxes-refusal", "+ the swept step rule, 5 mm of room"),
+    "best-c-boxes-swept-repair": ("best-c-boxes-refusal", "+ the potential repaired for that rule"),
+    "best-c-boxes-last-move": ("best-c-boxes-refusal", "+ the previous action observed"),
+    "best-c-boxes-memory": ("best-c-boxes-refusal", "+ acting with the episode memory"),
+    "best-d4-t1": ("best-d4-t1-margin", "D4 T1 without the expert margin loss"),
+}
+
+
+def front_listing() -> str:
+    """The preset lines of ``mjpath train --help``: one line per experiment."""
+    width = max(map(len, FRONT))
+    return "\n".join(f"  {exp:<{width}}  {', '.join(names)}" for exp, names in FRONT.items())
+
+
+def experimental_listing() -> str:
+    """The superseded presets, one a line: name, what replaced it, where it came from."""
+    width = max(map(len, EXPERIMENTAL))
+    return "\n".join(
+        f"  {name:<{width}}  {EXPERIMENTAL[name][1]} (-> {EXPERIMENTAL[name][0]})"
+        for name in PRESETS
+        if name in EXPERIMENTAL
+    )
+
+
 def get_preset(name: str) -> Preset:
     """The preset called ``name``; a ValueError lists the known names otherwise."""
     try:
         return PRESETS[name]
     except KeyError:
-        raise ValueError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}") from None
+        front = ", ".join(n for names in FRONT.values() for n in names)
+        raise ValueError(
+            f"unknown preset {name!r}; known: {front} (and the superseded ones of "
+            "mjpath train --experimental)"
+        ) from None
 
 
 def _parse_value(text: str) -> Any:
@@ -253,4 +299,14 @@ def preset_table() -> list[dict[str, Any]]:
     return rows
 
 
-__all__ = ["PRESETS", "Preset", "apply_overrides", "get_preset", "preset_table"]
+__all__ = [
+    "EXPERIMENTAL",
+    "FRONT",
+    "PRESETS",
+    "Preset",
+    "apply_overrides",
+    "experimental_listing",
+    "front_listing",
+    "get_preset",
+    "preset_table",
+]

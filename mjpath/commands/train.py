@@ -6,6 +6,13 @@
     mjpath train --algo bc|dagger|dqn --env mjpath/GridNav-v0 [...]       # train_gridnav.py
     mjpath train --algo bc|dagger --env mjpath/UavSensor-v0|mjpath/UavGrid-D4-v0 [...]  # train_uav.py
     mjpath train --preset-file runs/tune/best.json   # a preset file (mjpath tune)
+    mjpath train --experimental [--help]   # the superseded research presets, still runnable
+
+``--help`` lists, per experiment, the thesis' presets and the one to pick
+(:data:`learning.dqn.presets.FRONT`); the research's steps toward those
+(:data:`learning.dqn.presets.EXPERIMENTAL`) are listed by ``--experimental`` and
+train by name with their configs unchanged, so a checkpoint's or figure's command
+still runs.
 
 ``--algo dqn`` (the default) on any env but GridNav is the preset path below.
 ``--env mjpath/GridNav-v0`` (any algo) and ``--algo bc|dagger`` on the UAV go to
@@ -32,11 +39,16 @@ import gymnasium as gym
 
 from learning.dqn.config import DQNConfig, config_from_dict
 from learning.dqn.preset_file import load_preset_file
-from learning.dqn.presets import PRESETS, apply_overrides, get_preset
+from learning.dqn.presets import (
+    apply_overrides,
+    experimental_listing,
+    front_listing,
+    get_preset,
+)
 from learning.dqn.train import train
 from learning.evaluation.harness import QPolicy, evaluate
 from learning.experiments import runs
-from mjpath.parser import ArgumentParser, env_id_arg
+from mjpath.parser import ArgumentParser, env_id_arg, preset_arg
 from sim.io.limits import (
     MAX_EPISODES,
     MAX_REPEATS,
@@ -133,6 +145,55 @@ def learner_module(algo: str, env: str | None, checkpoint: bool = False):
     return None
 
 
+def make_parser(experimental: bool = False) -> ArgumentParser:
+    """The DQN path's parser; its epilog lists the presets (``experimental``: the superseded too)."""
+    listing = f"presets (--preset NAME; default {DEFAULT_PRESET}):\n{front_listing()}\n"
+    if experimental:
+        listing += f"superseded research steps, runnable as they were:\n{experimental_listing()}\n"
+    else:
+        listing += "superseded research steps: mjpath train --experimental [--help]\n"
+    parser = ArgumentParser(
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=listing + "bc/dagger: mjpath train --algo bc --env mjpath/GridNav-v0 --help",
+    )
+    parser.add_argument("--algo", choices=["dqn", "bc", "dagger"], default="dqn",
+                        help="bc/dagger: on mjpath/GridNav-v0 or the UAV envs (see below)")  # fmt: skip
+    parser.add_argument("--env", type=env_id_arg, help="gymnasium id (default: the preset's)")
+    parser.add_argument("--preset", type=preset_arg, metavar="NAME", help="see the list below")
+    parser.add_argument("--experimental", action="store_true",
+                        help="list the superseded research presets too")  # fmt: skip
+    parser.add_argument("--preset-file", type=Path, metavar="FILE",
+                        help="a preset JSON (mjpath tune's best.json)")  # fmt: skip
+    parser.add_argument("--seed", type=int, help="default 0")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="run folder (default runs/<env>__dqn__<seed>__<time>)",
+    )
+    budget = parser.add_mutually_exclusive_group()
+    budget.add_argument("--episodes", type=bounded_int(MAX_EPISODES), metavar="N",
+                        help="budget in episodes")  # fmt: skip
+    budget.add_argument(
+        "--steps", type=bounded_int(MAX_STEPS), metavar="N", help="budget in env steps"
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a DQNConfig field (JSON value); env_kwargs.NAME=VALUE for the env",
+    )
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out")
+    parser.add_argument("--eval-trials", type=bounded_int(MAX_TRIALS, minimum=0), default=1000,
+                        metavar="N", help="0 skips eval.json")  # fmt: skip
+    parser.add_argument("--eval-repeats", type=bounded_int(MAX_REPEATS), default=1, metavar="N")
+    parser.add_argument("--eval-seed", type=int, default=12345, metavar="N")
+    parser.add_argument("--no-progress", action="store_true")
+    return parser
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     pre = argparse.ArgumentParser(add_help=False)
@@ -147,40 +208,11 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if module is not None:
         return module.main(argv)
-    parser = ArgumentParser(
-        description=__doc__.splitlines()[0],
-        epilog="bc/dagger: mjpath train --algo bc --env mjpath/GridNav-v0 --help "
-        "(or --env mjpath/UavSensor-v0) lists the imitation flags",
-    )
-    parser.add_argument("--algo", choices=["dqn", "bc", "dagger"], default="dqn",
-                        help="bc/dagger: on mjpath/GridNav-v0 or the UAV envs (see above)")  # fmt: skip
-    parser.add_argument("--env", type=env_id_arg, help="gymnasium id (default: the preset's)")
-    parser.add_argument("--preset", choices=list(PRESETS), help=f"default {DEFAULT_PRESET}")
-    parser.add_argument("--preset-file", type=Path, help="a preset JSON (mjpath tune's best.json)")
-    parser.add_argument("--seed", type=int, help="default 0")
-    parser.add_argument(
-        "--out", type=Path, help="run folder (default runs/<env>__dqn__<seed>__<time>)"
-    )
-    budget = parser.add_mutually_exclusive_group()
-    budget.add_argument("--episodes", type=bounded_int(MAX_EPISODES), help="budget in episodes")
-    budget.add_argument("--steps", type=bounded_int(MAX_STEPS), help="budget in env steps")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a DQNConfig field (JSON value); env_kwargs.NAME=VALUE for the env",
-    )
-    parser.add_argument("--resume", action="store_true", help="continue the run in --out")
-    parser.add_argument(
-        "--eval-trials",
-        type=bounded_int(MAX_TRIALS, minimum=0),
-        default=1000,
-        help="0 skips eval.json",
-    )
-    parser.add_argument("--eval-repeats", type=bounded_int(MAX_REPEATS), default=1)
-    parser.add_argument("--eval-seed", type=int, default=12345)
-    parser.add_argument("--no-progress", action="store_true")
+    experimental = "--experimental" in argv
+    parser = make_parser(experimental)
+    if experimental and not {"-h", "--help"} & set(argv):
+        print(experimental_listing())  # the listing is the answer, as --help's is
+        return 0
     args = parser.parse_args(argv)  # fmt: skip
     try:
         if args.resume:

@@ -18,16 +18,16 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from learning.dqn.presets import PRESETS
 from learning.experiments.sweep import SweepError
 from learning.experiments.tune import Search, TuneInterrupted, load_space, run_search, write_best
-from mjpath.parser import ArgumentParser
+from mjpath.parser import ArgumentParser, preset_arg
 from sim.io.limits import MAX_SEARCH_SAMPLES, MAX_STEPS, MAX_TRIALS, bounded_int
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", default="best-d4", choices=list(PRESETS))
+    parser.add_argument("--preset", default="best-d4", type=preset_arg, metavar="NAME",
+                        help="any preset of mjpath train (--experimental ones too)")  # fmt: skip
     parser.add_argument(
         "--space", type=Path, required=True, help="space JSON (see learning.experiments.tune)"
     )
