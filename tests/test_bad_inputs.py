@@ -489,6 +489,8 @@ CASES = [
         "gamma",
     ),
     ("unknown-verb", ["fly"], {}, "fly"),
+    ("report-not-a-folder", ["report", "{missing}"], {}, "not a folder"),
+    ("report-bad-page-name", ["report", "{run}", "--name", "page.txt"], {}, "name"),
 ]
 
 # -- the arm among boxes: "{arm_scene}", "{arm_path}"; "armscene:k=v" / "armpath:k=v" edit them
@@ -681,5 +683,5 @@ def test_bad_environment_variables(env, argv, word, files, tmp_path):
 def test_the_cases_cover_every_cli():
     verbs = {c[1][0] for c in CASES}
     assert {"scene", "plan", "replay", "render", "train", "evaluate", "movingai",
-            "reproduce", "convert", "sweep", "tune"} <= verbs  # fmt: skip
+            "reproduce", "convert", "sweep", "tune", "report"} <= verbs  # fmt: skip
     assert len(CASES) >= 30

@@ -159,7 +159,7 @@ def test_cli_writes_the_page_and_refuses_what_it_cannot_report(tmp_path, capsys)
     ):
         assert report_main(argv) == 1
         err = capsys.readouterr().err
-        assert err.startswith("error: ") and message in err and err.count("\n") == 1
+        assert err.startswith("mjpath report: error: ") and message in err and err.count("\n") == 1
     assert not (empty / "index.html").exists()
     (run / "reliability.json").write_text("{broken")
     (run / "index.html").unlink()

@@ -6,7 +6,10 @@ and writes one self-contained page beside it: the reliability table
 plot (``paths.png``), the reward curves (every ``reward*.png``, e.g.
 ``train/reward.png``), any other figure, and every video playing inline
 (``<video>``, ``compare.mp4`` first). Links are relative and the CSS is inline,
-so the folder can be copied or served as it is.
+so the folder can be copied or served as it is. The learners' own records (each
+``eval.json``, a tune ``search.json``, every ``metrics.csv`` as curves) are read by
+:mod:`learning.experiments.report_runs`, so a DQN or BC / DAgger run, a sweep, a tune
+search and a reproduce folder each get a page.
 
 Before the page is written, :func:`check_links` parses it and checks that every
 ``src``/``href`` is a relative path to a file inside the folder; the same check
@@ -15,6 +18,7 @@ reads a page already on disk (:func:`check_report`).
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import json
 import math
@@ -26,6 +30,7 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 from urllib.parse import quote, unquote, urlsplit
 
+from learning.experiments import report_runs
 from sim.io.atomic import write_bytes_atomic
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".gif", ".svg", ".webp")
@@ -52,6 +57,11 @@ class RunContents:
         path_plots, reward_curves, figures: images (``paths*.png``, ``reward*.png``, others).
         videos: ``compare.mp4`` first, then the others by name.
         data: JSON, CSV and Markdown files, linked.
+        evaluations: per ``eval.json`` (the run's own, a sweep's or reproduce's cells), by
+            folder, its row (:func:`learning.experiments.report_runs.eval_row`).
+        searches: per tune ``search.json``, one row per trial.
+        presets: per preset file (``mjpath tune``'s ``best.json``), name, notes and result.
+        metrics: every ``metrics.csv``, drawn as curves.
     """
 
     run_dir: Path
@@ -62,12 +72,17 @@ class RunContents:
     figures: tuple[PurePosixPath, ...]
     videos: tuple[PurePosixPath, ...]
     data: tuple[PurePosixPath, ...]
+    evaluations: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
+    searches: dict[str, list[dict[str, Any]]] = dataclasses.field(default_factory=dict)
+    presets: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
+    metrics: tuple[PurePosixPath, ...] = ()
 
     @property
     def empty(self) -> bool:
         return not (
             self.reliability or self.flights or self.path_plots or self.reward_curves
-            or self.figures or self.videos
+            or self.figures or self.videos or self.evaluations or self.searches or self.presets
+            or self.metrics
         )  # fmt: skip
 
 
@@ -116,6 +131,21 @@ def collect(run_dir: str | os.PathLike[str], report_name: str = REPORT_NAME) -> 
                 raw = _read_json(run_dir / rel)
                 if isinstance(raw, dict):
                     flights[rel.stem.removeprefix("replay_")] = raw
+    evaluations, searches, presets = {}, {}, {}
+    for rel in files:
+        if rel.name == "eval.json":
+            raw = _read_json(run_dir / rel)
+            if isinstance(raw, dict):
+                name = run_dir.resolve().name if rel.parent == PurePosixPath(".") else rel.parent
+                evaluations[str(name)] = report_runs.eval_row(raw)
+        elif rel.name == "search.json":
+            raw = _read_json(run_dir / rel)
+            if isinstance(raw, dict) and report_runs.tune_rows(raw):
+                searches[str(rel)] = report_runs.tune_rows(raw)
+        elif rel.suffix == ".json" and rel.parent == PurePosixPath("."):
+            raw = _read_json(run_dir / rel) if rel.name == "best.json" else None
+            if isinstance(raw, dict) and raw.get("format") == "mjpath-preset-v1":
+                presets[str(rel)] = {k: raw.get(k) for k in ("name", "notes", "result")}
     images = [f for f in files if f.suffix.lower() in IMAGE_SUFFIXES]
     videos = [f for f in files if f.suffix.lower() in VIDEO_SUFFIXES]
     videos.sort(key=lambda f: (f != PurePosixPath("compare.mp4"), str(f)))
@@ -128,6 +158,10 @@ def collect(run_dir: str | os.PathLike[str], report_name: str = REPORT_NAME) -> 
         figures=tuple(f for f in images if not f.name.startswith(("paths", "reward"))),
         videos=tuple(videos),
         data=tuple(f for f in files if f.suffix.lower() in DATA_SUFFIXES),
+        evaluations=evaluations,
+        searches=searches,
+        presets=presets,
+        metrics=tuple(f for f in files if f.name == "metrics.csv"),
     )
 
 
@@ -241,6 +275,26 @@ def render_html(contents: RunContents, title: str | None = None) -> str:
             parts.append(f"<p>{html.escape(about)}</p>")
         rows = [r for r in rel["rows"] if isinstance(r, dict)]
         parts.append(_table("reliability", rows, RELIABILITY_COLUMNS))
+    if contents.evaluations:
+        parts.append("<h2>Evaluations</h2>")
+        rows = [{"run": name, **row} for name, row in contents.evaluations.items()]
+        cols = report_runs.columns(report_runs.EVAL_KEYS)
+        parts.append(_table("evaluations", rows, cols, first="run"))
+    for rel, rows in contents.searches.items():
+        parts.append(f"<h2>Tune search: {html.escape(rel)}</h2>")
+        parts.append(_table("search", rows, report_runs.columns(report_runs.TUNE_KEYS)))
+    for rel, preset in contents.presets.items():
+        parts.append(f"<h2>Preset file: {html.escape(rel)}</h2>")
+        about = f"{preset['name']}: {preset['notes']}; result {json.dumps(preset['result'])}"
+        parts.append(f"<p>{html.escape(about)}</p>")
+    if contents.metrics:
+        try:
+            curves = report_runs.curves_html(contents.run_dir, contents.metrics)
+        except (OSError, ValueError) as exc:
+            raise ReportError(str(exc)) from None
+        if curves:
+            parts.append("<h2>Training curves (metrics.csv)</h2>")
+            parts += curves
     if contents.flights:
         parts.append("<h2>Flights in MuJoCo dynamics</h2>")
         rows = [{"path": name, **summary} for name, summary in contents.flights.items()]
@@ -322,7 +376,8 @@ def write_report(
     contents = collect(run_dir, name)
     if contents.empty:
         raise ReportError(
-            f"{run_dir}: nothing to report (no reliability.json, replay_*.json, images or videos)"
+            f"{run_dir}: nothing to report (no eval.json, metrics.csv, search.json, "
+            "reliability.json, replay_*.json, images or videos)"
         )
     page = render_html(contents, title)
     problems = check_links(page, contents.run_dir)
