@@ -106,11 +106,13 @@ def test_evaluate_cli_writes_the_report(tmp_path):
     assert all({"found_path_rate", "collision_rate"} <= set(r) for r in report["repeats"])
 
 
-def test_scripts_have_help():
-    for module in (train_cli, evaluate_cli):
-        with pytest.raises(SystemExit) as exc:
-            module.main(["--help"])
-        assert exc.value.code == 0
+def test_evaluate_help_names_every_planner_and_the_envs_they_serve(capsys):
+    with pytest.raises(SystemExit) as exc:
+        evaluate_cli.main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert exc.value.code == 0
+    assert all(name in text for name in evaluate_cli.PLANNERS)
+    assert "ArmReach*: lattice" in text and "UavGrid: astar" in text
 
 
 @pytest.mark.parametrize(

@@ -2,6 +2,8 @@
 
     mjpath evaluate --checkpoint runs/X/checkpoint.safetensors --trials 1000 --repeats 3 --json out.json
     mjpath evaluate --planner astar --env mjpath/UavGrid-D4-v0 --json astar.json
+    mjpath evaluate --planner lattice --env mjpath/ArmReachObstacles-v0 --mode dynamic --trials 20
+    mjpath evaluate --planner rrt_connect --env mjpath/ArmReachObstacles-v0 --mode dynamic
     mjpath evaluate --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
     mjpath evaluate --checkpoint C --acting greedy   # an arm checkpoint without its episode memory
     mjpath evaluate --checkpoint C --mode dynamic --vehicle quadrotor \
@@ -27,6 +29,7 @@ import gymnasium as gym
 
 from learning.env_ids import make_env
 from learning.evaluation.arm_baselines import ArmLatticePolicy
+from learning.evaluation.arm_sampling import SAMPLING, ArmSamplingPlanner
 from learning.evaluation.harness import ContinuousPlanner, LatticePlannerPolicy, evaluate
 from learning.evaluation.policies import ACTINGS, check_fits, load_policy
 from learning.experiments import runs
@@ -40,10 +43,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--checkpoint", type=Path, help="checkpoint.safetensors of any learner")
-    source.add_argument("--planner", choices=["astar", "optimal", "rrt_connect", "rrt_connect_smoothed", "rrt", "prm"],
-                        help="baseline: astar = planners.astar on the occupancy lattice, optimal = the "
-                        "exact lattice optimum (the path ratio's yardstick); the sampling planners "
-                        "are scored on their continuous path (learning/evaluation/harness.py)")  # fmt: skip
+    source.add_argument("--planner", choices=PLANNERS, metavar="|".join(PLANNERS),
+                        help="baseline. UavGrid: astar = planners.astar on the occupancy lattice, "
+                        "optimal = the exact lattice optimum (the path ratio's yardstick); ArmReach*: "
+                        "lattice (= optimal) = the fewest-move joint-lattice path, boxes certified; "
+                        "sampling planners (OMPL) are scored on their continuous path, in the "
+                        "workspace (UAV) or joint space (arm)")  # fmt: skip
     parser.add_argument("--env", type=env_id_arg, help="gymnasium id (default: the checkpoint's)")
     parser.add_argument("--set-env", action="append", default=[], metavar="KEY=VALUE",
                         help="env keyword (JSON value); default: the checkpoint's env kwargs")  # fmt: skip
@@ -71,19 +76,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError("--acting is a checkpoint's acting rule; a planner has none")
             if args.env is None:
                 raise ValueError("--planner needs --env")
-            if args.env == GRIDNAV_ID:  # the grid is the geometry: its own A* expert
-                policy = _gridnav_planner(args.planner)(args.planner)
-            elif args.planner in LatticePlannerPolicy.PLANNERS:
-                policy = LatticePlannerPolicy(args.planner)
-            elif args.planner.endswith("_smoothed"):
-                policy = ContinuousPlanner(args.planner.removesuffix("_smoothed"), smoothed=True)
-            else:
-                policy = ContinuousPlanner(args.planner)
+            policy = planner_policy(args.planner, args.env)
             payload, env_id, env_kwargs = None, args.env, {}
-            if args.env.startswith("mjpath/ArmReach"):  # the joint lattice's optimum
-                if args.planner != "optimal":
-                    raise ValueError("on the arm envs --planner is 'optimal' (the joint lattice)")
-                policy = ArmLatticePolicy()
         for item in args.set_env:
             key, _, value = item.partition("=")
             try:
@@ -127,10 +121,33 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _gridnav_planner(name: str):
-    if name != "astar":
-        raise ValueError(f"--planner {name}: mjpath/GridNav-v0 has only the astar baseline")
-    return lambda _name: ExpertPolicy()
+#: --planner's choices: the UAV's, the arm's lattice and the OMPL planners of both
+PLANNERS = ["astar", "optimal", "lattice", "rrt_connect", "rrt_connect_smoothed", "rrt", "rrt_star",
+            "informed_rrt_star", "bit_star", "prm", "prm_star"]  # fmt: skip
+#: sampling planners the UAV baselines take (sim.uav.planning.plan_uav)
+UAV_SAMPLING = ("rrt_connect", "rrt", "prm")
+
+
+def planner_policy(name: str, env_id: str):
+    """The baseline ``--planner name`` on ``env_id``; ValueError where it does not apply."""
+    smoothed, base = name.endswith("_smoothed"), name.removesuffix("_smoothed")
+    if env_id == GRIDNAV_ID:  # the grid is the geometry: its own A* expert
+        if name != "astar":
+            raise ValueError(f"--planner {name}: mjpath/GridNav-v0 has only the astar baseline")
+        return ExpertPolicy()
+    if env_id.startswith("mjpath/ArmReach"):
+        if name in ("optimal", "lattice"):  # the joint lattice's fewest-move path
+            return ArmLatticePolicy()
+        if base in SAMPLING:
+            return ArmSamplingPlanner(base, smoothed=smoothed)
+        raise ValueError(f"--planner {name}: on the arm envs one of lattice, optimal, "
+                         f"{', '.join(SAMPLING)} (and _smoothed)")  # fmt: skip
+    if name in LatticePlannerPolicy.PLANNERS:
+        return LatticePlannerPolicy(name)
+    if base in UAV_SAMPLING:
+        return ContinuousPlanner(base, smoothed=smoothed)
+    raise ValueError(f"--planner {name}: on {env_id} one of {', '.join(LatticePlannerPolicy.PLANNERS)}, "
+                     f"{', '.join(UAV_SAMPLING)} (and rrt_connect_smoothed); lattice is the arm's")  # fmt: skip
 
 
 if __name__ == "__main__":
