@@ -23,6 +23,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "reproduce": ("reproduce", "the thesis' experiments A-D, thesis presets and ours"),
     "sweep": ("sweep", "a grid of presets x seeds x overrides, serially or as Ray tasks"),
     "tune": ("tune", "hyperparameter search on Ray Tune (ASHA), best config as a preset file"),
+    "results": ("results", "RESULTS' tables: arm planners, quadrotor flights, the Cubli yardstick"),
     "report": ("report", "write index.html for a run folder (tables, plots, videos inline)"),
     "movingai": ("movingai", "solve MovingAI scenarios and check their optimal lengths"),
     "dataset": ("dataset", "A*-expert datasets for the 2-D navigator"),

@@ -490,6 +490,30 @@ CASES = [
     ),
     ("unknown-verb", ["fly"], {}, "fly"),
     ("report-not-a-folder", ["report", "{missing}"], {}, "not a folder"),
+    (
+        "results-arm-bad-planner",
+        ["results", "arm", "--planners", "astar", "--json", "{out}"],
+        {},
+        "--planners",
+    ),
+    (
+        "results-arm-zero-scenes",
+        ["results", "arm", "--scenes", "0", "--json", "{out}"],
+        {},
+        "scenes",
+    ),
+    (
+        "results-quadrotor-no-checkpoint",
+        ["results", "quadrotor", "--out", "{out}"],
+        {},
+        "--checkpoint",
+    ),
+    (
+        "results-cubli-dqn-of-d1",
+        ["results", "cubli", "--checkpoint", "{ckpt}", "--json", "{out}"],
+        {},
+        "not mjpath/Cubli-v0",
+    ),
     ("report-bad-page-name", ["report", "{run}", "--name", "page.txt"], {}, "name"),
 ]
 
@@ -683,5 +707,5 @@ def test_bad_environment_variables(env, argv, word, files, tmp_path):
 def test_the_cases_cover_every_cli():
     verbs = {c[1][0] for c in CASES}
     assert {"scene", "plan", "replay", "render", "train", "evaluate", "movingai",
-            "reproduce", "convert", "sweep", "tune", "report"} <= verbs  # fmt: skip
+            "reproduce", "convert", "sweep", "tune", "report", "results"} <= verbs  # fmt: skip
     assert len(CASES) >= 30

@@ -280,15 +280,13 @@ def test_best_b_learns_to_roll_forward_at_80_percent_of_the_scripted_speed():
 
 
 def test_cubli_margin_cli_refuses_a_missing_checkpoint(tmp_path, capsys):
-    import importlib.util
-    from pathlib import Path
+    from mjpath.cli import main as mjpath
 
-    path = Path(__file__).resolve().parents[1] / "scripts" / "cubli_margin.py"
-    spec = importlib.util.spec_from_file_location("cubli_margin", path)
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
     out = tmp_path / "out.json"
-    assert cli.main(["--checkpoint", str(tmp_path / "nope.pt"), "--json", str(out)]) == 1
+    assert (
+        mjpath(["results", "cubli", "--checkpoint", str(tmp_path / "nope.pt"), "--json", str(out)])
+        == 1
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nope.pt" in err[0] and not out.exists()
 

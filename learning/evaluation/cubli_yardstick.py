@@ -7,6 +7,8 @@ the mean time to get there (s, steps x control period, so envs with another
 :class:`sim.cubli.scripted.ThresholdController` on the env with its thesis
 defaults (the finest control period, 0.05 s); ``speed_ratio`` = the scripted
 time / the policy's time (1 = as fast, the target asks >= 0.8).
+:func:`margin` measures the scripted figures of the env spec and :func:`compare_checkpoints`
+puts checkpoints beside the controller (``mjpath results cubli``).
 :func:`faces_forward` counts what a policy that never reaches ``y_goal`` still does:
 the faces it tips forward in an episode (the thesis' "some complete turns").
 """
@@ -22,9 +24,10 @@ import gymnasium as gym
 import numpy as np
 
 from learning.env_ids import make_env
-from learning.evaluation.harness import Policy, run_trials, trial_seeds
-from sim.cubli.scripted import Controller, ThresholdController
-from sim.envs.cubli import CUBE_EDGE
+from learning.evaluation.harness import Policy, QPolicy, run_trials, trial_seeds
+from learning.experiments.checkpoint_file import CheckpointError
+from sim.cubli.scripted import Controller, PeriodicController, ThresholdController, rollout
+from sim.envs.cubli import BRAKE, CUBE_EDGE
 
 CUBLI = "mjpath/Cubli-v0"
 
@@ -141,3 +144,70 @@ __all__ = [
     "faces_forward",
     "roll",
 ]
+
+
+def margin(seeds: int, sweep_seeds: int, spins: range, brakes: range) -> dict:
+    """The scripted controller on the thesis task: reach rate, steps and seconds to y_goal over
+    ``seeds`` episodes, the brake period, faces per second, the distance at the step limit;
+    and the open-loop cycle over ``spins`` x ``brakes`` (steps each) on ``sweep_seeds`` episodes."""
+    env = gym.make(CUBLI)
+    rolls = [rollout(env, ThresholdController(), seed=s) for s in range(seeds)]
+    reached = [r for r in rolls if r.success]
+    steps = [r.steps for r in reached]
+    periods = np.concatenate([np.diff(np.flatnonzero(r.actions == BRAKE)) for r in rolls])
+    dt = rolls[0].control_dt
+    long = rollout(gym.make(CUBLI, y_goal=1e3), ThresholdController(), seed=0)
+    sweep = []
+    for spin in spins:
+        for brake in brakes:
+            rs = [rollout(env, PeriodicController(spin, brake), seed=s) for s in range(sweep_seeds)]
+            ok = [r.steps for r in rs if r.success]
+            sweep.append({"spin": spin, "brake": brake, "period": spin + brake,
+                          "reach_rate": len(ok) / sweep_seeds, "max_steps": max(ok) if ok else None})  # fmt: skip
+    reliable = [row for row in sweep if row["reach_rate"] == 1.0]
+    fastest = min(reliable, key=lambda row: (row["max_steps"], row["period"])) if reliable else None
+    return {
+        "seeds": seeds,
+        "sweep_seeds": sweep_seeds,
+        "control_dt_s": dt,
+        "reach_rate": len(reached) / seeds,
+        "steps_to_goal": [min(steps), float(np.mean(steps)), max(steps)] if steps else None,
+        "time_to_goal_s": float(np.mean([r.seconds for r in reached])) if reached else None,
+        "brake_period_steps": sorted({int(p) for p in periods}),
+        "faces_per_s": 1.0 / (float(np.median(periods)) * dt),
+        "at_step_limit": {"steps": long.steps, "faces": long.faces, "distance_m": long.distance},
+        "open_loop_sweep": sweep,
+        "open_loop_fastest_reliable": fastest,
+    }
+
+
+def compare_checkpoints(paths: list, trials: int, repeats: int, seed: int) -> dict:
+    """Each Cubli checkpoint's greedy policy against the scripted controller on the same
+    ``repeats`` x ``trials`` episodes, with the faces it tips forward in them.
+
+    Every checkpoint is loaded first, so a bad one fails before any rollout.
+
+    Raises:
+        CheckpointError: an unusable checkpoint, or one of another env.
+    """
+    policies = []
+    for path in paths:
+        try:
+            policy, payload = QPolicy.from_checkpoint(str(path))
+        except (ValueError, KeyError) as exc:
+            raise CheckpointError(f"{path}: {exc}") from None
+        if payload["env_id"] != CUBLI:
+            raise CheckpointError(f"{path} is a {payload['env_id']} policy, not {CUBLI}")
+        policies.append((path, policy, payload["env_kwargs"]))
+    spec = {"trials": trials, "repeats": repeats, "seed": seed}
+    scripted = roll(ControllerPolicy(), None, **spec)
+    out: dict = {"checkpoints": []}
+    for path, policy, env_kwargs in policies:
+        row = compare_to_scripted(policy, env_kwargs, **spec, scripted=scripted)
+        faces = np.asarray(row["policy"]["faces"])  # the same episodes' travel
+        row["faces_forward"] = {"mean": float(faces.mean()), "max": int(faces.max()),
+                                "episodes_with_a_face": float(np.mean(faces > 0)),
+                                "counts": np.bincount(faces - faces.min()).tolist(),
+                                "min": int(faces.min())}  # fmt: skip
+        out["checkpoints"].append({"checkpoint": str(path), **row})
+    return out

@@ -3,7 +3,7 @@
 Random arm-boxes scenes, each planned by the box-aware joint lattice and by RRT-Connect
 (and optionally a learned policy), kinematic and physics figures side by side.
 
-    python -m learning.experiments.arm_results --scenes 1000 --seed 0 --json arm_table.json
+    mjpath results arm --scenes 1000 --seed 0 --json arm_table.json
 
 Per planner and scene:
 
@@ -23,23 +23,19 @@ Scenes come from ``mjpath scene random --layout arm-boxes`` with seeds
 checkpoint ``C`` on each scene (:class:`learning.evaluation.arm_baselines.ArmSceneAgent`, at the
 policy's own delta; ``--acting memory`` for its episode memory), scored by the same checks.
 
-    python -m learning.experiments.arm_results --scenes 100 --checkpoint best-c-boxes=runs/x/checkpoint.safetensors
+    mjpath results arm --scenes 100 --checkpoint best-c-boxes=runs/x/checkpoint.safetensors
 """
 
 from __future__ import annotations
 
-import argparse
 import itertools
-import sys
 import time
 
 import numpy as np
 
-from learning.experiments import runs
 from sim.arm.planning import plan_arm_scene
 from sim.arm.reliability import evaluate_arm_paths
 from sim.arm.scene import check_arm_scene, random_arm_scene
-from sim.io.atomic import write_json_atomic
 
 FINE_STEP = 0.002  #: rad between the configurations of the kinematic collision check
 PLANNERS = ("lattice", "rrt_connect")
@@ -116,47 +112,3 @@ def table(result: dict) -> str:
             f"{r['mean_plan_s']:.2f} |"
         )
     return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> int:
-    from learning.evaluation.policies import ACTINGS
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenes", type=int, default=1000)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--checkpoint", action="append", default=[], metavar="NAME=PATH",
-                        help="a learned row: an arm policy checkpoint, named NAME")  # fmt: skip
-    parser.add_argument("--planners", default=",".join(PLANNERS),
-                        help=f"comma-separated, of {', '.join(PLANNERS)}; '' for none")  # fmt: skip
-    parser.add_argument("--acting", choices=ACTINGS, default=None,
-                        help="the checkpoints' acting rule (default: each checkpoint's)")  # fmt: skip
-    parser.add_argument("--json")
-    args = parser.parse_args(argv)
-    planners = tuple(p for p in args.planners.split(",") if p)
-    if any(p not in PLANNERS for p in planners):
-        print(f"arm_results: error: --planners: expected some of {PLANNERS}", file=sys.stderr)
-        return 2
-    if args.scenes < 1:
-        print("arm_results: error: --scenes must be >= 1", file=sys.stderr)
-        return 2
-    checkpoints = dict(item.partition("=")[::2] for item in args.checkpoint)
-    if any(not name or not path for name, path in checkpoints.items()):
-        print("arm_results: error: --checkpoint takes NAME=PATH", file=sys.stderr)
-        return 2
-    if not planners and not checkpoints:
-        print("arm_results: error: no rows: give --planners or --checkpoint", file=sys.stderr)
-        return 2
-    try:
-        result = run(args.scenes, args.seed, checkpoints, planners, args.acting)
-    except (ValueError, runs.CheckpointError) as exc:
-        print(f"arm_results: error: {exc}", file=sys.stderr)
-        return 1
-    if args.json:
-        write_json_atomic(args.json, result)
-    print(table(result))
-    print(f"{args.scenes} scenes, seed {args.seed}, {result['seconds']:.0f} s")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

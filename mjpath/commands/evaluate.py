@@ -30,7 +30,8 @@ import gymnasium as gym
 from learning.env_ids import make_env
 from learning.evaluation.arm_baselines import ArmLatticePolicy
 from learning.evaluation.arm_sampling import SAMPLING, ArmSamplingPlanner
-from learning.evaluation.harness import ContinuousPlanner, LatticePlannerPolicy, evaluate
+from learning.evaluation.harness import evaluate
+from learning.evaluation.planner_policies import ContinuousPlanner, LatticePlannerPolicy
 from learning.evaluation.policies import ACTINGS, check_fits, load_policy
 from learning.experiments import runs
 from learning.imitation.gridnav.data import ExpertPolicy
