@@ -10,7 +10,6 @@ import pytest
 from mjpath.cli import main as mjpath
 from sim.arm.lattice import ArmLattice
 from sim.arm.scene import (
-    ArmScene,
     arm_scene_from_dict,
     check_arm_scene,
     load_any_scene,
@@ -89,4 +88,3 @@ def test_cli_plan_and_replay_an_arm_scene(tmp_path, capsys):
         summary = json.loads(report.read_text())
         assert code == 0 and summary["reached_goal"] and summary["n_contacts"] == 0
         assert {"tracking_rms", "force_limited_fraction", "min_clearance"} <= set(summary)
-    assert isinstance(ArmScene, type)

@@ -20,6 +20,11 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
     )  # fmt: skip
     gl, _ = gl_available()
     assert done.returncode == (0 if gl else 1), done.stderr[-2000:]
+    if not gl:  # exit 1 for the missing GL, and for nothing else
+        errors = [x for x in done.stderr.splitlines() if x.startswith("error:")]
+        assert errors and all(x.startswith("error: videos not written:") for x in errors), errors
+        assert "Traceback" not in done.stderr, done.stderr[-2000:]
+        assert "error: arm video not written:" in done.stdout
     table = json.loads((out / "reliability.json").read_text())
     rows = {r["policy"]: r for r in table["rows"]}
     assert set(rows) == {"dqn", "astar", "rrt_connect"}

@@ -131,23 +131,31 @@ def test_masked_learner_never_collides(maps):
 
 
 def test_decision_timing_measures_the_calls_it_names(maps, monkeypatch):
-    # 0 < t < 1 held for any number: slow the A* search and the policy decision by known
-    # sleeps and the medians must move by those amounts, each only in its own field
-    import time
+    # 0 < t < 1 held for any number. A fake clock that only the slowed calls advance (by
+    # known amounts) makes the medians exact whatever the load (-n 2): each field must
+    # hold its own call's time and no other's
+    import types
 
+    import planners.astar as astar_module
     from learning.imitation.gridnav import eval as imitation_eval
     from planners.astar import GridSearch
 
+    now = [0.0]
+    clock = types.SimpleNamespace(perf_counter=lambda: now[0])
+    monkeypatch.setattr(imitation_eval, "time", clock)
+    monkeypatch.setattr(astar_module, "time", clock)
     net = PolicyMLP(ObsSpec()).eval()
     base = decision_timing(net, maps[:5], repeats=5)
+    assert all(base[k] == 0.0 for k in ("astar_search_s", "astar_call_s", "policy_decision_s",
+                                        "observe_s"))  # fmt: skip
     search, decide = GridSearch._run, imitation_eval.policy_actions
 
     def slow_search(self, *args):
-        time.sleep(0.02)
+        now[0] += 0.02
         return search(self, *args)
 
     def slow_decide(*args):
-        time.sleep(0.04)
+        now[0] += 0.04
         return decide(*args)
 
     monkeypatch.setattr(GridSearch, "_run", slow_search)
@@ -158,8 +166,10 @@ def test_decision_timing_measures_the_calls_it_names(maps, monkeypatch):
         ("astar_call_s", 0.02),
         ("policy_decision_s", 0.04),
     ):
-        assert added - 0.005 < slow[key] - base[key] < added + 0.03, (key, base[key], slow[key])
-    assert slow["observe_s"] < base["observe_s"] + 0.01  # not a timed call of either
+        assert slow[key] == pytest.approx(added, abs=1e-12), (key, slow[key])
+    assert slow["observe_s"] == 0.0  # not a timed call of either
+    n_states = len(maps[:5])
+    assert slow["policy_batched_per_state_s"] == pytest.approx(0.04 / n_states, abs=1e-12)
 
 
 def test_cli_dataset_writes_file_and_refuses_bad_spec(tmp_path):

@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterator
 import mujoco
 import numpy as np
 
-from mjpath.benchmarks.render import _d4_case
+from mjpath.benchmarks.render import d4_case
 from sim.arm.lattice import ArmLattice
 from sim.arm.replay import replay_arm
 from sim.arm.scene import random_arm_scene
@@ -72,7 +72,7 @@ def run(frames: int = 120) -> dict:
     out["gl"] = why
     if not ok:
         return out
-    uav_scene, world, uav_path = _d4_case()
+    uav_scene, world, uav_path = d4_case()
     uav_report = replay(uav_scene, uav_path, world=world)
     world.reset_physics()
     cfg = RenderConfig()  # the default: 640x480, fast quality, caption on

@@ -28,7 +28,7 @@ from sim.render.video import RenderConfig, VideoWriter, replay_frames
 from sim.uav.planning import plan_lattice
 
 
-def _d4_case():
+def d4_case():
     """A seeded D4 scene and its lattice-optimal path (the thesis' six moves)."""
     scene = random_scene(Layout.D4, np.random.default_rng(0), LayoutConfig(delta=0.1))
     world = World(scene)
@@ -36,7 +36,7 @@ def _d4_case():
 
 
 def run(frames: int = 120) -> dict:
-    scene, world, path = _d4_case()
+    scene, world, path = d4_case()
     out: dict = {"load_average_1min": os.getloadavg()[0], "path_waypoints": len(path)}
     reports = [replay(scene, path, world=world) for _ in range(3)]
     report = min(reports, key=lambda r: r.wall_s)
