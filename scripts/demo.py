@@ -36,14 +36,8 @@ import numpy as np
 from learning.dqn.presets import get_preset
 from learning.dqn.train import train
 from learning.env_ids import make_env
-from learning.evaluation.harness import (
-    ContinuousPlanner,
-    LatticePlannerPolicy,
-    QPolicy,
-    evaluate,
-    run_trials,
-    trial_seeds,
-)
+from learning.evaluation.harness import QPolicy, evaluate, run_trials, trial_seeds
+from learning.evaluation.planner_policies import ContinuousPlanner, LatticePlannerPolicy
 from learning.experiments.report import ReportError, write_report
 from mjpath import arm_commands
 from mjpath.parser import ArgumentParser

@@ -349,7 +349,6 @@ RULES = {
     "shims": names_come_from_home,
 }
 
-_CLI = "mjpath/* (the command line) has its owner"
 
 #: rule -> violations left in files other developers own, each with why. The tree test
 #: fails if one of these is no longer a violation: delete the entry then.
@@ -358,40 +357,11 @@ KNOWN: dict[str, dict[str, str]] = {
     "layers": {},
     "adapters": {},
     "cycles": {},
-    "private": {
-        "mjpath.benchmarks.arm: mjpath.benchmarks.render._d4_case": _CLI,
-    },
+    "private": {},
     "length": {},
     "learning-only": {},
     "docstrings": {},
-    "shims": {
-        # learning.evaluation.harness re-exports the planner baselines for these two
-        **{
-            f"mjpath.commands.{verb}: {name} from learning.evaluation.harness": _CLI
-            for verb, name in [
-                ("evaluate", "ContinuousPlanner"),
-                ("evaluate", "LatticePlannerPolicy"),
-                ("train_uav", "LatticePlannerPolicy"),
-            ]
-        },
-        # learning.experiments.runs re-exports the atomic writers and CheckpointError for these
-        **{
-            f"mjpath.commands.{verb}: {name} from learning.experiments.runs": _CLI
-            for verb, name in [
-                ("evaluate", "CheckpointError"),
-                ("evaluate", "write_json_atomic"),
-                ("render", "CheckpointError"),
-                ("reproduce", "write_json_atomic"),
-                ("reproduce", "write_bytes_atomic"),
-                ("train", "write_json_atomic"),
-                ("train", "CheckpointError"),
-            ]
-        },
-        "learning.experiments.arm_results: CheckpointError from learning.experiments.runs": (
-            "learning/experiments/arm_results.py has its owner"
-        ),
-        "mjpath.commands.train: ENV_ID from mjpath.commands.train_gridnav": _CLI,
-    },
+    "shims": {},
 }
 
 

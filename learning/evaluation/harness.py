@@ -41,10 +41,7 @@ import torch
 
 from learning.dqn.networks import ObsNormaliser, QNetwork
 from learning.env_ids import make_env
-
-# LatticePlannerPolicy is re-exported only for mjpath/commands/{evaluate,train_uav}.py and
-# scripts/{demo,results_quadrotor}.py (their owners move them to planner_policies)
-from learning.evaluation.planner_policies import ContinuousPlanner, LatticePlannerPolicy  # noqa: F401
+from learning.evaluation.planner_policies import ContinuousPlanner
 from learning.evaluation.trial import TrialResult
 from learning.experiments import runs
 from sim.arm.reliability import evaluate_arm_paths

@@ -38,7 +38,7 @@ from learning.experiments.checkpoint_file import (
 
 # re-exported only for mjpath/commands/* (their owner moves them to sim.io.atomic);
 # tests/test_architecture.py's KNOWN lists each caller
-from sim.io.atomic import write_bytes_atomic, write_json_atomic  # noqa: F401 (run-folder API)
+from sim.io.atomic import write_bytes_atomic
 
 #: the ``format`` of a policy checkpoint (v1 was a torch pickle, no longer read)
 CHECKPOINT_FORMAT = "mjpath-dqn-v2"

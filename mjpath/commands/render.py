@@ -99,7 +99,7 @@ def record_policy(args: argparse.Namespace) -> int:
     from learning.env_ids import make_env
     from learning.evaluation.harness import run_trials, trial_seeds
     from learning.evaluation.policies import check_fits, load_policy
-    from learning.experiments.runs import CheckpointError
+    from learning.experiments.checkpoint_file import CheckpointError
     from sim.render.video import render_episodes_video
 
     try:

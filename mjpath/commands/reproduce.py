@@ -33,13 +33,13 @@ from pathlib import Path
 from typing import Any
 
 from learning.dqn.presets import get_preset
-from learning.experiments import runs
 from learning.experiments.cell import path_figure
 from learning.experiments.registry import EXPERIMENTS, available, quick_config
 from learning.experiments.results_table import publish_section, render_section
 from learning.experiments.sweep import Cell, SweepError, progress_printer, run_on_ray, run_serial
 from mjpath.machine import describe, machine_facts
 from mjpath.parser import ArgumentParser
+from sim.io.atomic import write_bytes_atomic, write_json_atomic
 from sim.io.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
 
 
@@ -148,9 +148,9 @@ def main(argv: list[str] | None = None) -> int:
               "thesis_fraction": args.thesis_fraction}  # fmt: skip
     if args.merge:
         header["note"] += "; experiments run in parts (--merge), the time is the last part's"
-    runs.write_json_atomic(args.runs / "reproduce.json", {"header": header, "results": results})
+    write_json_atomic(args.runs / "reproduce.json", {"header": header, "results": results})
     local = args.runs / "RESULTS.md"
-    runs.write_bytes_atomic(local, render_section(results, header, "figures").encode())
+    write_bytes_atomic(local, render_section(results, header, "figures").encode())
     print(f"reproduce: {seconds / 60:.1f} min -> {local}", file=sys.stderr)
     if args.publish:
         args.figures.mkdir(parents=True, exist_ok=True)

@@ -31,7 +31,8 @@ from pathlib import Path
 
 import torch
 
-from learning.evaluation.harness import LatticePlannerPolicy, evaluate
+from learning.evaluation.harness import evaluate
+from learning.evaluation.planner_policies import LatticePlannerPolicy
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import load_checkpoint, save_checkpoint
 from learning.imitation.fit import BCConfig
