@@ -401,6 +401,24 @@ CASES = [
         "bad",
     ),
     (
+        "train-pqn-impossible-gamma",
+        ["train", "--algo", "pqn", "--preset", "pqn-d1", "--set", "gamma=2", "--out", "{out}"],
+        {},
+        "gamma",
+    ),
+    (
+        "train-pqn-resume-of-a-dqn-run",
+        ["train", "--algo", "pqn", "--resume", "--out", "{run}"],
+        {},
+        "not a PQN run",
+    ),
+    (
+        "train-pqn-module-env",
+        ["train", "--algo", "pqn", "--env", "this:Zen-v0", "--out", "{out}"],
+        {},
+        "--env",
+    ),
+    (
         "sweep-module-env-id",
         ["sweep", "--grid", "{bad}", "--runs", "{out}"],
         {"bad": '{"presets": ["best-d1"], "variants": [{"env_id": "this:Zen-v0"}]}'},

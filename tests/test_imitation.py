@@ -296,21 +296,13 @@ def test_dagger_on_fresh_maps_aggregates_their_samples(data):
     assert fresh.any() and np.all(res.data.optimal[np.arange(len(res.data)), res.data.y])
 
 
-def test_every_imitation_package_is_installed():
-    import tomllib
+def test_no_flat_imitation_modules_beside_the_package():
+    """The wheel's package list is tests/test_packaging.py's; here: no shims beside it."""
     from pathlib import Path
 
     repo = Path(__file__).resolve().parents[1]
-    listed = set(
-        tomllib.loads((repo / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
-    )
-    found = {
-        ".".join(p.parent.relative_to(repo).parts)
-        for p in (repo / "learning" / "imitation").rglob("__init__.py")
-    }
-    assert found >= {"learning.imitation", "learning.imitation.gridnav", "learning.imitation.uav"}
-    assert found <= listed
-    assert not list((repo / "learning").glob("imitation*.py"))  # no flat modules, no shims
+    assert (repo / "learning" / "imitation" / "gridnav" / "__init__.py").is_file()
+    assert not list((repo / "learning").glob("imitation*.py"))
 
 
 def test_gridnav_baselines_get_the_shared_report_too(tmp_path, capsys):

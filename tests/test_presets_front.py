@@ -17,7 +17,9 @@ from tests.conftest import REPO
 
 #: every preset as main had it (cdba21e) before the split; never regenerated: a preset's
 #: config is the command of its checkpoints and published figures
-SNAPSHOT = json.loads((REPO / "tests" / "data" / "presets_cdba21e.json").read_text())["presets"]
+SNAPSHOT = json.loads((REPO / "tests" / "snapshots" / "presets_cdba21e.json").read_text())[
+    "presets"
+]
 
 
 @pytest.mark.parametrize("name", sorted(SNAPSHOT))

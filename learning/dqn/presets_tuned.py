@@ -51,7 +51,7 @@ _BEST_UAV = dict(
 )
 # collision_penalty 1.0 (env default 0.1): on D4 T2, seed 0, 1000 trials, collisions were 3.9 %
 # (penalty 0.1, 150k steps) and 0.6 % (penalty 1.0, 300k steps) at ~92 % found (RESULTS.md notes)
-_NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress", collision_penalty=1.0)
+NAV_KWARGS = dict(obs_mode="relative", reward_mode="progress", collision_penalty=1.0)
 # the arm among boxes: best-c-boxes and best-c-boxes-swept
 _C_BOXES_KWARGS = dict(
     delta=0.05, observe_joints=True, observe_offset=True, observe_blocked=True,
@@ -69,11 +69,9 @@ _C_BOXES = dict(
 #: D4 T2 (delta 0.5) as best-d4 trains it: layout_episodes 4 (a new layout every 4th
 #: episode) cuts a reset from 0.52 to 0.18 ms (400k: 98.7 % found with reuse, 98.6 %
 #: without; seed 0); with learning.dqn.td_step's cheaper update that buys 560k steps in ~110 s
-_BEST_D4_KWARGS = dict(
-    _NAV_KWARGS, delta=0.5, max_steps=100, observe_blocked=True, layout_episodes=4
-)
+BEST_D4_KWARGS = dict(NAV_KWARGS, delta=0.5, max_steps=100, observe_blocked=True, layout_episodes=4)
 #: D4 T1 (delta 0.1) as best-d4-t1 and best-d4-t1-margin train it: 300 steps, the bump flags
-_BEST_D4_T1_KWARGS = dict(_NAV_KWARGS, delta=0.1, max_steps=300, observe_blocked=True)
+BEST_D4_T1_KWARGS = dict(NAV_KWARGS, delta=0.1, max_steps=300, observe_blocked=True)
 
 
 #: the ``best-*`` presets, in the registry's order
@@ -253,7 +251,7 @@ TUNED: list[Preset] = [
         "best-d1",
         DQNConfig(
             env_id="mjpath/UavGrid-D1-v0",
-            env_kwargs=dict(_NAV_KWARGS),
+            env_kwargs=dict(NAV_KWARGS),
             total_steps=30_000,
             **{**_BEST_UAV, "learning_starts": 2_000, "hidden": (128, 128)},
         ),
@@ -263,7 +261,7 @@ TUNED: list[Preset] = [
         "best-d2",
         DQNConfig(
             env_id="mjpath/UavGrid-D2-v0",
-            env_kwargs=dict(_NAV_KWARGS),
+            env_kwargs=dict(NAV_KWARGS),
             total_steps=200_000,
             **_BEST_UAV,
         ),
@@ -273,7 +271,7 @@ TUNED: list[Preset] = [
         "best-d3",
         DQNConfig(
             env_id="mjpath/UavGrid-D3-v0",
-            env_kwargs={**_NAV_KWARGS, "observe_blocked": True},
+            env_kwargs={**NAV_KWARGS, "observe_blocked": True},
             total_steps=300_000,
             **_BEST_UAV,
         ),
@@ -283,7 +281,7 @@ TUNED: list[Preset] = [
         "best-d4",
         DQNConfig(
             env_id="mjpath/UavGrid-D4-v0",
-            env_kwargs=dict(_BEST_D4_KWARGS),
+            env_kwargs=dict(BEST_D4_KWARGS),
             total_steps=560_000,
             # gamma 0.5: 98.6 / 98.9 % found against 0.8's 98.1 / 98.7 % (seed 0, two
             # trial sets; RESULTS.md tuning notes)
@@ -295,7 +293,7 @@ TUNED: list[Preset] = [
         "best-d4-margin",
         DQNConfig(
             env_id="mjpath/UavGrid-D4-v0",
-            env_kwargs=dict(_BEST_D4_KWARGS),
+            env_kwargs=dict(BEST_D4_KWARGS),
             total_steps=560_000,
             # best-d4 + the lattice expert's large-margin loss on every replayed transition
             # (expert_margin_weight, learning.dqn.expert_labels; DQfD's J_E on the agent's own
@@ -311,7 +309,7 @@ TUNED: list[Preset] = [
         "best-d4-t1",
         DQNConfig(
             env_id="mjpath/UavGrid-D4-v0",
-            env_kwargs=dict(_BEST_D4_T1_KWARGS),
+            env_kwargs=dict(BEST_D4_T1_KWARGS),
             # 400k steps: 96.3 % found; 800k: 98.3 % (seed 0, 3 x 1000; RESULTS.md)
             total_steps=800_000,
             **_BEST_UAV,
@@ -322,7 +320,7 @@ TUNED: list[Preset] = [
         "best-d4-t1-margin",
         DQNConfig(
             env_id="mjpath/UavGrid-D4-v0",
-            env_kwargs=dict(_BEST_D4_T1_KWARGS),
+            env_kwargs=dict(BEST_D4_T1_KWARGS),
             # best-d4-t1 + best-d4-margin's two changes (expert margin weight 1, 2 updates
             # per vector step), untuned on T1: seeds 0 / 1 / 2: 98.7 / 98.2 / 98.0 % found,
             # <= 0.03 % collisions, path ratio 1.002 (3 x 1000, eval seed 2024; 1 torch

@@ -135,8 +135,10 @@ def learner_module(algo: str, env: str | None, checkpoint: bool = False):
     Raises:
         ValueError: an imitation algorithm on an env it has no expert for.
     """
-    from mjpath.commands import train_gridnav, train_uav
+    from mjpath.commands import train_gridnav, train_pqn, train_uav
 
+    if algo == "pqn":
+        return train_pqn
     if env == GRIDNAV_ID:
         return train_gridnav
     if env in train_uav.ENVS and (algo in train_uav.ALGOS or checkpoint):
@@ -160,8 +162,9 @@ def make_parser(experimental: bool = False) -> ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=listing + "bc/dagger: mjpath train --algo bc --env mjpath/GridNav-v0 --help",
     )
-    parser.add_argument("--algo", choices=["dqn", "bc", "dagger"], default="dqn",
-                        help="bc/dagger: on mjpath/GridNav-v0 or the UAV envs (see below)")  # fmt: skip
+    parser.add_argument("--algo", choices=["dqn", "pqn", "bc", "dagger"], default="dqn",
+                        help="pqn: mjpath train --algo pqn --help; bc/dagger: on "
+                        "mjpath/GridNav-v0 or the UAV envs (see below)")  # fmt: skip
     parser.add_argument("--env", type=env_id_arg, help="gymnasium id (default: the preset's)")
     parser.add_argument("--preset", type=preset_arg, metavar="NAME", help="see the list below")
     parser.add_argument("--experimental", action="store_true",

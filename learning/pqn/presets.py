@@ -1,0 +1,34 @@
+"""PQN's presets: one per UavGrid task of the thesis (D1-D4, T1), ``--algo pqn --preset NAME``.
+
+Each row's figures and the command that measured them are in RESULTS.md's first table
+(``docs/results/pqn.md`` has the tuning). The env kwargs are the DQN's for the same task
+(:mod:`learning.dqn.presets_tuned`), so the two learners are scored on the same envs.
+"""
+
+from __future__ import annotations
+
+from learning.dqn.presets_tuned import BEST_D4_KWARGS, BEST_D4_T1_KWARGS, NAV_KWARGS
+from learning.pqn.config import PQNConfig
+
+#: what every PQN preset shares (defaults of PQNConfig otherwise)
+_BASE = dict(num_envs=128, rollout_steps=16, hidden=(256, 256))
+
+PQN_PRESETS: dict[str, PQNConfig] = {
+    "pqn-d1": PQNConfig(env_id="mjpath/UavGrid-D1-v0", env_kwargs=dict(NAV_KWARGS),
+                        total_steps=100_000, **_BASE),
+    "pqn-d2": PQNConfig(env_id="mjpath/UavGrid-D2-v0", env_kwargs=dict(NAV_KWARGS),
+                        total_steps=300_000, **_BASE),
+    "pqn-d3": PQNConfig(env_id="mjpath/UavGrid-D3-v0", env_kwargs=dict(NAV_KWARGS),
+                        total_steps=600_000, **_BASE),
+    "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
+                        total_steps=1_000_000, **_BASE),
+    "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
+                        total_steps=3_000_000, **_BASE),
+}  # fmt: skip
+
+
+def get_pqn_preset(name: str) -> PQNConfig:
+    """The preset ``name``; ValueError listing the known ones otherwise."""
+    if name not in PQN_PRESETS:
+        raise ValueError(f"unknown PQN preset {name!r}; known: {', '.join(PQN_PRESETS)}")
+    return PQN_PRESETS[name]
