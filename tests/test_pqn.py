@@ -122,23 +122,28 @@ def test_same_seed_same_bytes_other_seed_other_weights(tmp_path):
                                                      c.q_network.state_dict().values(), strict=True))  # fmt: skip
 
 
-def test_resume_after_sigkill_is_byte_identical(tmp_path):
-    train(TINY, tmp_path / "whole")
+VARIANTS = {"plain": TINY, "margin-ema": dataclasses.replace(TINY, expert_margin_weight=1.0,
+                                                            policy_ema=0.05)}  # fmt: skip
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_resume_after_sigkill_is_byte_identical(tmp_path, variant):
+    train(VARIANTS[variant], tmp_path / "whole")
     script = textwrap.dedent(f"""
         import os, signal, sys
         sys.path.insert(0, {str(REPO)!r})
-        from tests.test_pqn import TINY
+        from tests.test_pqn import VARIANTS
         from learning.pqn.train import train
         def kill(step):
             if step >= 1_024:
                 os.kill(os.getpid(), signal.SIGKILL)
-        train(TINY, {str(tmp_path / "killed")!r}, on_sync=kill)
+        train(VARIANTS[{variant!r}], {str(tmp_path / "killed")!r}, on_sync=kill)
     """)  # fmt: skip
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=300)
     assert proc.returncode == -9, proc.stderr.decode()[-2000:]
     killed, whole = tmp_path / "killed", tmp_path / "whole"
     assert (killed / "metrics.csv").read_bytes() != (whole / "metrics.csv").read_bytes()
-    train(TINY, killed, resume=True)
+    train(VARIANTS[variant], killed, resume=True)
     for name in ("checkpoint.safetensors", "metrics.csv", "resume.safetensors"):
         assert (killed / name).read_bytes() == (whole / name).read_bytes(), name
 
@@ -171,3 +176,22 @@ def test_any_env_through_the_sync_vector_fallback():
                               num_envs=4, rollout_steps=16)  # fmt: skip
     result = train(cfg)
     assert result.steps == 512 and result.updates == cfg.epochs * cfg.minibatches * 8
+
+
+def test_margin_loss_by_hand_and_its_sibling():
+    from learning.pqn.train import margin_loss
+
+    q = torch.tensor([[1.0, 0.5, 0.2], [0.0, 2.0, 1.9], [3.0, 0.0, 0.0]])
+    expert = torch.tensor([[False, True, False], [False, True, False], [True, True, True]])
+    # row 0: best other 1.0 + 0.8 - 0.5 = 1.3; row 1: 1.9 + 0.8 - 2.0 = 0.7; row 2: all expert
+    assert margin_loss(q, expert, 0.8).item() == pytest.approx((1.3 + 0.7 + 0.0) / 3)
+    assert margin_loss(q, expert, 0.0).item() == pytest.approx(0.5 / 3), "row 1 clears a 0 margin"
+    none = torch.zeros_like(expert)
+    assert margin_loss(q, none, 0.8).item() == 0.0
+
+
+def test_the_expert_margin_and_the_averaged_policy_change_the_run():
+    cfg = VARIANTS["margin-ema"]
+    assert not torch.equal(train(cfg).q_network.head.weight, train(TINY).q_network.head.weight)
+    with pytest.raises(ValueError, match="geodesic"):
+        train(dataclasses.replace(cfg, geodesic_potential=False))

@@ -135,6 +135,20 @@ class BatchAugmenter:
             batch = batch._replace(expert=batch.expert.gather(1, self.inverse_actions[element]))
         return batch
 
+    def states(
+        self,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        expert: torch.Tensor | None,
+        rng: np.random.Generator,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """``obs`` (B, obs_dim), ``actions`` (B,) and expert label rows (B, n_actions) or
+        None, mapped row by row: for learners whose samples have no next state (PQN)."""
+        element = self._draw(len(actions), rng)
+        perm, sign = self.perms[element], self.signs[element]
+        labels = None if expert is None else expert.gather(1, self.inverse_actions[element])
+        return obs.gather(1, perm) * sign, self.actions[element, actions], labels
+
     def _draw(self, rows: int, rng: np.random.Generator) -> torch.Tensor:
         """One group element per row (int64 ``(rows,)``): a coin per generator."""
         coins = torch.from_numpy(rng.random((self.n_generators, rows)) < 0.5)

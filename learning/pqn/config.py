@@ -47,6 +47,11 @@ class PQNConfig:
     """hidden layer widths of the Q-network."""
     layer_norm: bool = True
     """LayerNorm after each hidden layer (PQN's stabiliser in place of a target network)."""
+    policy_ema: float = 0.0
+    """the policy the run saves and returns is an exponential moving average of the learning
+    network's weights, updated by this fraction after every gradient step (Polyak
+    averaging, as the DQN's ``policy_ema``); 0: the learning network itself. Acting during
+    training always uses the learning network."""
     max_grad_norm: float = 10.0
     """the gradient's global norm is clipped to this."""
     epsilon_start: float = 1.0
@@ -58,6 +63,12 @@ class PQNConfig:
     geodesic_potential: bool = True
     """UavGrid: replace the env's Euclidean progress term by lattice geodesic progress
     (:mod:`learning.dqn.shaping_vector`; needs ``reward_mode="progress"``)."""
+    expert_margin_weight: float = 0.0
+    """weight of the lattice expert's large-margin loss on the rollout's own states (DQfD's
+    J_E over the set of optimal moves, as the DQN's ``expert_margin_weight``; UavGrid with
+    ``geodesic_potential``: the labels come from its distance fields). 0: off."""
+    expert_margin: float = 0.8
+    """that loss' margin, in Q units."""
     symmetry_augmentation: bool = True
     """UavGrid: each minibatch sample is replaced by a random mirror/rotation of itself
     (:mod:`learning.dqn.symmetry`), as the DQN does."""
@@ -132,6 +143,9 @@ def validate_config(cfg: PQNConfig) -> None:
         ("hidden", bool(cfg.hidden) and all(0 < h <= 8192 for h in cfg.hidden) and len(cfg.hidden) <= 16,
          "1-16 widths in 1..8192"),
         ("max_grad_norm", cfg.max_grad_norm > 0, "> 0"),
+        ("policy_ema", 0 <= cfg.policy_ema < 1, "in [0, 1)"),
+        ("expert_margin_weight", cfg.expert_margin_weight >= 0, ">= 0"),
+        ("expert_margin", cfg.expert_margin >= 0, ">= 0"),
         ("epsilon_start", 0 <= cfg.epsilon_end <= cfg.epsilon_start <= 1,
          "0 <= epsilon_end <= epsilon_start <= 1"),
         ("exploration_fraction", 0 < cfg.exploration_fraction <= 1, "in (0, 1]"),

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
+from learning.dqn.expert_labels import vector_expert_actions
 from learning.dqn.networks import ObsNormaliser
 from learning.dqn.shaping_vector import VectorGeodesicProgress
 from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
@@ -35,6 +36,9 @@ class Step:
     final_obs: np.ndarray  #: the ended envs' true last observations ``(k, obs_dim)``
     ended: np.ndarray  #: int64 indices of the envs whose episode ended (the rows of final_obs)
     finished: list[tuple[int, float, int, int, int]]  #: (env, return, length, success, collisions)
+    expert: (
+        np.ndarray | None
+    )  #: bool ``(N, n_actions)``: the lattice expert's moves from the step's states
 
 
 class VecSource:
@@ -69,6 +73,9 @@ class VecSource:
         self.shaper = (
             VectorGeodesicProgress(self.envs) if cfg.geodesic_potential and self.batched else None
         )
+        self.label_experts = cfg.expert_margin_weight > 0
+        if self.label_experts and self.shaper is None:
+            raise ValueError("expert_margin_weight > 0 needs a UavGrid env with geodesic_potential")
         n = cfg.num_envs
         self.obs = np.zeros((n, self.obs_dim), np.float32)
         self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)
@@ -85,6 +92,12 @@ class VecSource:
 
     def step(self, actions: np.ndarray) -> Step:
         """Step every env; ``self.obs`` moves on to the next (possibly reset) observations."""
+        expert = None
+        if self.label_experts:  # the states the actions are taken in, before the step
+            base = self.envs.unwrapped
+            expert = vector_expert_actions(
+                self.shaper.fields, base.edge_tables, base.waypoint_index
+            )
         obs, reward, terminated, truncated, info = self.envs.step(actions.astype(np.int64))
         if self.shaper is not None:
             reward = self.shaper.reward(reward, info)
@@ -105,7 +118,7 @@ class VecSource:
         self.ep_success[ended], self.ep_collisions[ended] = False, 0
         self.obs = self.normalise(obs)
         return Step(np.asarray(reward, np.float32), np.asarray(terminated, bool),
-                    np.asarray(truncated, bool), final, ended, finished)  # fmt: skip
+                    np.asarray(truncated, bool), final, ended, finished, expert)  # fmt: skip
 
     def close(self) -> None:
         self.envs.close()

@@ -20,8 +20,11 @@ PQN_PRESETS: dict[str, PQNConfig] = {
                         total_steps=300_000, **_BASE),
     "pqn-d3": PQNConfig(env_id="mjpath/UavGrid-D3-v0", env_kwargs=dict(NAV_KWARGS),
                         total_steps=600_000, **_BASE),
+    # tuned on seed 0 (eval seed 2024, 1 x 1000): 2M steps 98.9 %; + the expert margin 98.7 %;
+    # + 8 minibatches 99.0 %; + 256 envs 99.0 % (docs/results/pqn.md)
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
-                        total_steps=1_000_000, **_BASE),
+                        total_steps=2_000_000, expert_margin_weight=1.0, checkpoint_interval=500_000,
+                        **{**_BASE, "num_envs": 256, "minibatches": 8}),
     "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
                         total_steps=3_000_000, **_BASE),
 }  # fmt: skip

@@ -27,6 +27,7 @@ its weights and metrics are byte-identical to an uninterrupted run's
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import time
@@ -118,12 +119,13 @@ def train(
     source = VecSource(cfg)
     q = QNetwork(source.obs_dim, source.n_actions, cfg.hidden, layer_norm=cfg.layer_norm)
     optimizer = torch.optim.Adam(q.parameters(), lr=cfg.learning_rate)
+    policy = copy.deepcopy(q) if cfg.policy_ema > 0 else q  # what the run saves and returns
     run = Progress()
     run_dir = Path(run_dir) if run_dir is not None else None
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
         if resume:
-            _restore(run_dir / runs.RESUME_NAME, cfg, q, optimizer, run, rng)
+            _restore(run_dir / runs.RESUME_NAME, cfg, q, policy, optimizer, run, rng)
             runs.resume_metrics_csv(run_dir / "metrics.csv", run.metrics)
         else:
             runs.write_metrics_csv(run_dir / "metrics.csv", [])
@@ -138,6 +140,7 @@ def train(
     actions = np.zeros((T, n), np.int64)
     rewards, next_values = np.zeros((T, n), np.float32), np.zeros((T, n), np.float32)
     terminated, truncated = np.zeros((T, n), bool), np.zeros((T, n), bool)
+    expert = np.zeros((T, n, source.n_actions), bool) if source.label_experts else None
 
     while run.rollout < total:
         # --- sync point: checkpoint, then reset every env from drawn seeds ---------------
@@ -146,7 +149,7 @@ def train(
             if seeds is None:
                 seeds = rng.integers(2**31, size=n)
                 if run_dir is not None and run.rollout > 0:
-                    _save(run_dir, cfg, source, q, optimizer, run, rng, seeds)
+                    _save(run_dir, cfg, source, q, policy, optimizer, run, rng, seeds)
                     if on_sync is not None:
                         on_sync(run.step)
                     if progress:
@@ -172,6 +175,8 @@ def train(
                         q(torch.from_numpy(step.final_obs)).max(dim=1).values.numpy()
                     )
                 rewards[t], next_values[t] = step.reward, values
+                if expert is not None:
+                    expert[t] = step.expert
                 terminated[t], truncated[t] = step.terminated, step.truncated
                 for e, ret, length, success, collisions in step.finished:
                     run.episode += 1
@@ -194,19 +199,30 @@ def train(
         flat_obs = torch.from_numpy(obs.reshape(n * T, -1))
         flat_actions = torch.from_numpy(actions.reshape(-1))
         flat_targets = torch.from_numpy(targets.reshape(-1))
+        flat_expert = None if expert is None else torch.from_numpy(expert.reshape(n * T, -1))
         run.losses = []  # this learning phase's; the episode rows of the next rollout average them
         for _ in range(cfg.epochs):
             for batch in np.array_split(rng.permutation(n * T), cfg.minibatches):
                 index = torch.from_numpy(batch)
                 o, a = flat_obs[index], flat_actions[index]
+                labels = None if flat_expert is None else flat_expert[index]
                 if source.augment is not None:
-                    o, a, _ = source.augment(o, a, o, rng)
-                chosen = q(o).gather(1, a.unsqueeze(1)).squeeze(1)
+                    o, a, labels = source.augment.states(o, a, labels, rng)
+                values = q(o)
+                chosen = values.gather(1, a.unsqueeze(1)).squeeze(1)
                 loss = 0.5 * (chosen - flat_targets[index]).pow(2).mean()
+                if labels is not None:
+                    loss = loss + cfg.expert_margin_weight * margin_loss(
+                        values, labels, cfg.expert_margin
+                    )
                 optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 nn.utils.clip_grad_norm_(q.parameters(), cfg.max_grad_norm)
                 optimizer.step()
+                if policy is not q:
+                    with torch.no_grad():
+                        for p_avg, p in zip(policy.parameters(), q.parameters(), strict=True):
+                            p_avg.lerp_(p, cfg.policy_ema)
                 run.updates += 1
                 run.losses.append(loss.item())
         log.rollout(run, cfg, optimizer.param_groups[0]["lr"], time.perf_counter())
@@ -214,16 +230,28 @@ def train(
 
     source.close()
     log.close()
-    q.eval()
+    policy.eval()
     if run_dir is not None:
-        _save(run_dir, cfg, source, q, optimizer, run, rng, rng.integers(2**31, size=n))
+        _save(run_dir, cfg, source, q, policy, optimizer, run, rng, rng.integers(2**31, size=n))
         runs.plot_rewards(run_dir / "reward.png", [m["return"] for m in run.metrics],
                           title=f"{cfg.env_id} PQN (seed {cfg.seed})")  # fmt: skip
-    return TrainResult(q, source.normalise, run.metrics, run.step, run.episode, run.updates,
+    return TrainResult(policy, source.normalise, run.metrics, run.step, run.episode, run.updates,
                        time.perf_counter() - start, run_dir)  # fmt: skip
 
 
-def _save(run_dir: Path, cfg: PQNConfig, source: VecSource, q: QNetwork,
+def margin_loss(q: torch.Tensor, expert: torch.Tensor, margin: float) -> torch.Tensor:
+    """DQfD's large-margin loss over a set of expert actions, per row then averaged:
+    ``max(0, max_{a not in E} Q(s, a) + margin - max_{a in E} Q(s, a))`` (0 where a row
+    has no expert action, or only expert actions), as :mod:`learning.dqn.td_step` writes it
+    out by hand."""
+    best_expert = q.masked_fill(~expert, float("-inf")).max(dim=1).values
+    best_other = (q + margin).masked_fill(expert, float("-inf")).max(dim=1).values
+    gap = best_other - best_expert
+    active = (gap > 0) & expert.any(dim=1) & ~expert.all(dim=1)
+    return torch.where(active, gap, torch.zeros_like(gap)).mean()
+
+
+def _save(run_dir: Path, cfg: PQNConfig, source: VecSource, q: QNetwork, policy: QNetwork,
           optimizer: torch.optim.Optimizer, run: Progress, rng: np.random.Generator,
           seeds: np.ndarray) -> None:  # fmt: skip
     """The new metrics.csv rows, the policy checkpoint and the resume state of a sync point."""
@@ -231,12 +259,13 @@ def _save(run_dir: Path, cfg: PQNConfig, source: VecSource, q: QNetwork,
     run.csv_rows = len(run.metrics)
     config = config_to_dict(cfg)
     runs.save_policy_checkpoint(
-        run_dir / runs.CHECKPOINT_NAME, q, source.normalise, hidden=cfg.hidden, config=config,
+        run_dir / runs.CHECKPOINT_NAME, policy, source.normalise, hidden=cfg.hidden, config=config,
         env_id=cfg.env_id, env_kwargs=dict(cfg.env_kwargs),
         extra={"algo": "pqn", "steps": run.step, "episodes": run.episode},
     )  # fmt: skip
     save_checkpoint(run_dir / runs.RESUME_NAME, {
         "format": RESUME_FORMAT, "config": config, "q_network": q.state_dict(),
+        "policy": policy.state_dict(),
         "optimizer": optimizer.state_dict(), "rng": rng.bit_generator.state,
         "torch_rng": torch.get_rng_state(), "step": run.step, "rollout": run.rollout,
         "updates": run.updates, "episode": run.episode, "metrics": run.metrics,
@@ -244,7 +273,7 @@ def _save(run_dir: Path, cfg: PQNConfig, source: VecSource, q: QNetwork,
     })  # fmt: skip
 
 
-def _restore(path: Path, cfg: PQNConfig, q: QNetwork, optimizer: torch.optim.Optimizer,
+def _restore(path: Path, cfg: PQNConfig, q: QNetwork, policy: QNetwork, optimizer: torch.optim.Optimizer,
              run: Progress, rng: np.random.Generator) -> None:  # fmt: skip
     """Load a sync point's resume state into the network, Adam, ``run`` and ``rng``."""
     if not path.is_file():
@@ -259,6 +288,7 @@ def _restore(path: Path, cfg: PQNConfig, q: QNetwork, optimizer: torch.optim.Opt
         )
     try:
         load_weights(q, state["q_network"], "q_network")
+        load_weights(policy, state["policy"], "policy")
         optimizer.load_state_dict(state["optimizer"])
         rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
