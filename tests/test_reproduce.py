@@ -16,6 +16,7 @@ from learning.experiments.results_table import (
     render_section,
 )
 from mjpath.commands import reproduce
+from mjpath.machine import git_commit
 from tests.conftest import REPO
 
 
@@ -88,6 +89,8 @@ def test_a_partial_reproduce_leaves_results_and_docs_byte_identical(tmp_path):
     machine = json.loads((tmp_path / "r" / "reproduce.json").read_text())["header"]["machine"]
     assert machine["cores"] == os.cpu_count() and machine["simd"] and machine["cpu_model"]
     assert machine["load_average_1min_end"] >= 0
+    assert machine["versions"]["torch"] and machine["versions"]["mujoco"]
+    assert machine["git_commit"] == git_commit()
     assert sorted(p.name for p in (REPO / "docs").rglob("*")) == sorted(p.name for p in watched[1:])
     local = (tmp_path / "r" / "RESULTS.md").read_text()
     assert local.count("| D1 | `best-d1` |") == 1 and "](figures/D1__best-d1__reward.png)" in local

@@ -37,7 +37,7 @@ from learning.experiments.cell import path_figure
 from learning.experiments.registry import EXPERIMENTS, available, quick_config
 from learning.experiments.results_table import publish_section, render_section
 from learning.experiments.sweep import Cell, SweepError, progress_printer, run_on_ray, run_serial
-from mjpath.machine import describe, machine_facts
+from mjpath.machine import describe, machine_facts, with_end_load
 from mjpath.parser import ArgumentParser
 from sim.io.atomic import write_bytes_atomic, write_json_atomic
 from sim.io.limits import MAX_REPEATS, MAX_TRIALS, bounded_int
@@ -139,12 +139,12 @@ def main(argv: list[str] | None = None) -> int:
             if path_figure(get_preset(name).config, seed0, path_png, args.eval_seed):
                 _add_figure(results[exp.key], path_png.name)
     seconds = time.perf_counter() - t0
-    end = machine_facts()
-    note = (f"{describe(start)} at start, {end['load_average_1min']} at end: "
+    machine = with_end_load(start)
+    note = (f"{describe(start)} at start, {machine['load_average_1min_end']} at end: "
             "wall times are upper bounds when other jobs run")  # fmt: skip
     header = {"quick": args.quick, "date": time.strftime("%Y-%m-%d"), "seconds": seconds, "seeds": seeds,
               "trials": trials, "repeats": repeats, "eval_seed": args.eval_seed, "note": note,
-              "machine": {**start, "load_average_1min_end": end["load_average_1min"]},
+              "machine": machine,
               "thesis_fraction": args.thesis_fraction}  # fmt: skip
     if args.merge:
         header["note"] += "; experiments run in parts (--merge), the time is the last part's"
