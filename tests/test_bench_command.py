@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 import types
 
 import pytest
 
 from mjpath.commands import bench
+from mjpath.machine import git_commit, machine_facts
 
 
 @pytest.fixture
@@ -24,13 +26,31 @@ def fake_benchmarks(monkeypatch):
 def test_json_holds_the_numbers_each_benchmark_returned(fake_benchmarks, tmp_path):
     out = tmp_path / "bench.json"
     assert bench.main(["all", "--json", str(out)]) == 0
-    assert json.loads(out.read_text()) == {"plain": {"steps_per_s": 123.0}, "tuned": {"argv": []}}
+    result = json.loads(out.read_text())
+    assert result.pop("machine")["cores"] == os.cpu_count()
+    assert result == {"plain": {"steps_per_s": 123.0}, "tuned": {"argv": []}}
 
 
 def test_options_after_the_name_reach_that_benchmark(fake_benchmarks, tmp_path):
     out = tmp_path / "bench.json"
     assert bench.main(["tuned", "--steps", "60000", "--json", str(out)]) == 0
-    assert json.loads(out.read_text()) == {"tuned": {"argv": ["--steps", "60000"]}}
+    result = json.loads(out.read_text())
+    assert result.pop("machine") and result == {"tuned": {"argv": ["--steps", "60000"]}}
+
+
+def test_json_carries_the_machine_its_versions_and_the_commit(fake_benchmarks, tmp_path):
+    out = tmp_path / "bench.json"
+    assert bench.main(["plain", "--json", str(out)]) == 0
+    machine = json.loads(out.read_text())["machine"]
+    assert {"cpu_model", "cores", "cores_usable", "simd", "ram_gib"} <= set(machine)
+    assert machine["load_average_1min"] >= 0 and machine["load_average_1min_end"] >= 0
+    assert machine["versions"] == machine_facts()["versions"]
+    assert machine["versions"]["mujoco"] and machine["versions"]["python"]
+    assert machine["git_commit"] == git_commit()
+
+
+def test_no_benchmark_takes_the_machine_record_s_name():
+    assert "machine" not in bench.available()
 
 
 def test_an_option_a_benchmark_does_not_take_is_one_line_and_no_file(

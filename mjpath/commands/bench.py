@@ -3,7 +3,10 @@
 Each benchmark lives in ``mjpath/benchmarks/<name>.py`` with ``run() -> dict``
 and ``main()`` (prints a table, returns the numbers that ``--json`` writes); a
 ``main(argv)`` takes options of its own (``mjpath bench dqn --steps 20000``). Figures are ratios or medians measured side by
-side in one run; the machine is shared, so compare ratios, not absolutes.
+side in one run; the machine is shared, so compare ratios, not absolutes. The
+``--json`` file holds each benchmark's numbers under its name and, under ``"machine"``,
+the machine, the package versions and the git commit they were measured with
+(:func:`mjpath.machine.machine_facts`, the load at start and at end).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import pkgutil
 import sys
 
 from mjpath import benchmarks
+from mjpath.machine import machine_facts, with_end_load
 from mjpath.parser import ArgumentParser
 from sim.io.atomic import write_json_atomic
 
@@ -28,6 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("name", choices=[*names, "all"])
     parser.add_argument("--json", help="also write the numbers to this JSON file")
     args, extra = parser.parse_known_args(argv)
+    start = machine_facts()
     results = {}
     for name in names if args.name == "all" else [args.name]:
         run = importlib.import_module(f"mjpath.benchmarks.{name}").main
@@ -37,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"== {name} ==")
         results[name] = run(extra) if takes_options else run()
     if args.json:
-        write_json_atomic(args.json, results)
+        write_json_atomic(args.json, {"machine": with_end_load(start), **results})
     return 0
 
 
