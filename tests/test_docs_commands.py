@@ -327,3 +327,9 @@ def test_cheap_doc_commands_run(tmp_path, capsys):
     assert _run(argv) == 0
     for f in (scene, path, report, out):
         assert Path(f).stat().st_size > 0
+
+
+def test_readme_lists_every_benchmark():
+    (line,) = [c for w, c in extract(REPO / "README.md") if c.startswith("mjpath bench world\\|")]
+    listed = line.split()[2].replace("\\|", "|").split("|")
+    assert sorted(listed) == sorted([*bench.available(), "all"])
