@@ -30,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     rnd.add_argument("--layout", choices=[*(x.value for x in Layout), "arm-boxes"], required=True)
     rnd.add_argument("--seed", type=int, required=True)
     rnd.add_argument("--side", type=float, default=3.0, help="workspace edge lambda (m)")
-    rnd.add_argument("--delta", type=float, default=0.1, help="lattice step (m)")
+    rnd.add_argument("--delta", type=float, default=0.1,
+                     help="lattice step (m; default 0.1, D4 T1's; the thesis' D4 T2 is 0.5)")  # fmt: skip
     rnd.add_argument("--density", type=float, default=0.1, help="clutter volume fraction")
     rnd.add_argument("--out", required=True)
     arm = rnd.add_argument_group("arm-boxes scenes")
