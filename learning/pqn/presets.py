@@ -13,13 +13,18 @@ from learning.pqn.config import PQNConfig
 #: what every PQN preset shares (defaults of PQNConfig otherwise)
 _BASE = dict(num_envs=128, rollout_steps=16, hidden=(256, 256))
 
+#: Measured on seed 3 (never tuned on), 3 x 1000 trials of eval seed 2024, 2026-12-23, 2 cores:
+#: pqn-d1 100.0 % found in 4 s of training, pqn-d2 99.9 % in 12 s, pqn-d3 99.8 % (0.1 %
+#: collisions) in 82 s, pqn-t1 97.4 % in 372 s; pqn-d4 on seeds 3-5: docs/results/pqn.md.
 PQN_PRESETS: dict[str, PQNConfig] = {
     "pqn-d1": PQNConfig(env_id="mjpath/UavGrid-D1-v0", env_kwargs=dict(NAV_KWARGS),
                         total_steps=100_000, **_BASE),
     "pqn-d2": PQNConfig(env_id="mjpath/UavGrid-D2-v0", env_kwargs=dict(NAV_KWARGS),
                         total_steps=300_000, **_BASE),
-    "pqn-d3": PQNConfig(env_id="mjpath/UavGrid-D3-v0", env_kwargs=dict(NAV_KWARGS),
-                        total_steps=600_000, **_BASE),
+    "pqn-d3": PQNConfig(env_id="mjpath/UavGrid-D3-v0",
+                        env_kwargs={**NAV_KWARGS, "observe_blocked": True},
+                        total_steps=1_000_000, expert_margin_weight=1.0, checkpoint_interval=500_000,
+                        **{**_BASE, "num_envs": 256, "minibatches": 8}),
     # tuned on seed 0 (eval seed 2024, 1 x 1000): 2M steps 98.9 %; + the expert margin 98.7 %;
     # + 8 minibatches 99.0 %; + 256 envs 99.0 % (docs/results/pqn.md)
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
