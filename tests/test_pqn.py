@@ -163,6 +163,7 @@ def test_the_checkpoint_loads_through_the_one_loader_and_evaluates(tmp_path):
     result = train(TINY, tmp_path / "run")
     policy, payload = load_policy(tmp_path / "run" / "checkpoint.safetensors")
     assert payload["algo"] == "pqn" and payload["network"]["layer_norm"] is True
+    assert policy.name == "pqn"
     obs = np.random.default_rng(0).normal(size=(4, policy.q.obs_dim)).astype(np.float32)
     with torch.no_grad():
         want = result.q_network(torch.from_numpy(result.normaliser(obs))).argmax(1).numpy()

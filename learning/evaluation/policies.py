@@ -85,6 +85,8 @@ def load_policy(
     try:
         if kind == runs.CHECKPOINT_FORMAT:
             policy, payload = QPolicy.from_checkpoint(str(path))
+            if payload.get("algo") == "pqn":  # the DQN's format, PQN's network: say which
+                policy.name = "pqn"
             if _acting(payload, acting) == "memory":
                 policy = EpisodeMemoryPolicy(policy.q, policy.normalise)
             net = payload["network"]
