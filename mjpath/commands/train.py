@@ -50,16 +50,15 @@ from learning.evaluation.harness import QPolicy, evaluate
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import CheckpointError
 from learning.imitation.gridnav.policy import ENV_ID as GRIDNAV_ID
+from mjpath.commands.resume import saved_run
 from mjpath.parser import ArgumentParser, env_id_arg, preset_arg
 from sim.io.atomic import write_json_atomic
 from sim.io.limits import (
     MAX_EPISODES,
     MAX_REPEATS,
-    MAX_SETTINGS_BYTES,
     MAX_STEPS,
     MAX_TRIALS,
     bounded_int,
-    read_json_file,
 )
 
 #: the preset trained when the command line names none
@@ -95,35 +94,10 @@ def build_config(args: argparse.Namespace, base: DQNConfig | None = None) -> DQN
 
 
 def resume_config(args: argparse.Namespace) -> DQNConfig:
-    """The config saved in ``--out``, which ``--resume`` continues.
-
-    When the command line also names a run (a preset, preset file, env, seed, budget or
-    ``--set``), the run it describes must be the saved one: continuing another run's folder
-    would rewrite that run's files under the requested name. Nothing is written on refusal.
-    """
-    path = args.out / "config.json" if args.out is not None else None
-    if path is None or not path.is_file():
-        raise ValueError("--resume needs --out pointing at a run folder with config.json")
-    raw = read_json_file(path, MAX_SETTINGS_BYTES, "a config file", ValueError)
-    if not isinstance(raw, dict):
-        raise ValueError(f"{path}: expected a JSON object of DQNConfig fields")
-    if raw.get("algo", "dqn") != "dqn":
-        raise ValueError(f"--resume: {args.out} holds a {raw['algo']!r} run, not a DQN run")
-    try:
-        saved = config_from_dict(raw)
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{path}: {exc}") from None
-    wanted = build_config(args, base=saved)
-    if wanted != saved:
-        diff = [f.name for f in dataclasses.fields(DQNConfig)
-                if getattr(wanted, f.name) != getattr(saved, f.name)]  # fmt: skip
-        asked = args.preset_file or args.preset or "run"
-        raise ValueError(
-            f"--resume: {args.out} holds a run of {saved.env_id} seed {saved.seed}, not the "
-            f"requested {asked} on {wanted.env_id} seed {wanted.seed} (they differ in "
-            f"{', '.join(diff)}); give --resume --out alone to continue the saved run"
-        )
-    return saved
+    """The DQN run saved in ``--out``; the rest of the command line must describe it
+    (:func:`mjpath.commands.resume.saved_run`)."""
+    return saved_run(args.out, "dqn", config_from_dict, lambda saved: build_config(args, saved),
+                     args.preset_file or args.preset or "run")  # fmt: skip
 
 
 def learner_module(algo: str, env: str | None, checkpoint: bool = False):

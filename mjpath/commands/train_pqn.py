@@ -27,15 +27,14 @@ from learning.experiments.checkpoint_file import CheckpointError
 from learning.pqn.config import PQNConfig, config_from_dict
 from learning.pqn.presets import PQN_PRESETS, get_pqn_preset
 from learning.pqn.train import train
+from mjpath.commands.resume import saved_run
 from mjpath.parser import ArgumentParser, env_id_arg
 from sim.io.atomic import write_json_atomic
 from sim.io.limits import (
     MAX_REPEATS,
-    MAX_SETTINGS_BYTES,
     MAX_STEPS,
     MAX_TRIALS,
     bounded_int,
-    read_json_file,
 )
 
 DEFAULT_PRESET = "pqn-d4"
@@ -72,28 +71,10 @@ def build_config(args: argparse.Namespace, base: PQNConfig | None = None) -> PQN
 
 
 def resume_config(args: argparse.Namespace) -> PQNConfig:
-    """The config saved in ``--out``; flags beside ``--resume`` must describe that run."""
-    path = args.out / "config.json" if args.out is not None else None
-    if path is None or not path.is_file():
-        raise ValueError("--resume needs --out pointing at a run folder with config.json")
-    raw = read_json_file(path, MAX_SETTINGS_BYTES, "a config file", ValueError)
-    if not isinstance(raw, dict) or raw.get("algo") != "pqn":
-        algo = raw.get("algo", "dqn") if isinstance(raw, dict) else "?"
-        raise ValueError(f"--resume: {args.out} holds a {algo!r} run, not a PQN run")
-    try:
-        saved = config_from_dict({k: v for k, v in raw.items() if k != "algo"})
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{path}: {exc}") from None
-    wanted = build_config(args, base=saved)
-    if wanted != saved:
-        diff = [f.name for f in dataclasses.fields(PQNConfig)
-                if getattr(wanted, f.name) != getattr(saved, f.name)]  # fmt: skip
-        raise ValueError(
-            f"--resume: {args.out} holds a run of {saved.env_id} seed {saved.seed}, not the "
-            f"requested {args.preset or 'run'} on {wanted.env_id} seed {wanted.seed} (they "
-            f"differ in {', '.join(diff)}); give --resume --out alone to continue the saved run"
-        )
-    return saved
+    """The PQN run saved in ``--out``; the rest of the command line must describe it
+    (:func:`mjpath.commands.resume.saved_run`)."""
+    return saved_run(args.out, "pqn", config_from_dict, lambda saved: build_config(args, saved),
+                     args.preset or "run")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
