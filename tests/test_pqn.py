@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 import sys
 import textwrap
@@ -196,3 +197,17 @@ def test_the_expert_margin_and_the_averaged_policy_change_the_run():
     assert not torch.equal(train(cfg).q_network.head.weight, train(TINY).q_network.head.weight)
     with pytest.raises(ValueError, match="geodesic"):
         train(dataclasses.replace(cfg, geodesic_potential=False))
+
+
+def test_the_cli_trains_and_the_report_reads_the_run(tmp_path):
+    from mjpath.cli import main as mjpath
+
+    out = tmp_path / "run"
+    argv = ["train", "--algo", "pqn", "--preset", "pqn-d1", "--steps", "2048", "--set", "num_envs=16",
+            "--set", "checkpoint_interval=1024", "--out", str(out), "--eval-trials", "5", "--no-progress"]  # fmt: skip
+    assert mjpath(argv) == 0
+    assert json.loads((out / "eval.json").read_text())["algo"] == "pqn"
+    assert json.loads((out / "config.json").read_text())["algo"] == "pqn"
+    assert mjpath(["report", str(out)]) == 0
+    page = (out / "index.html").read_text()
+    assert "eval.json" in page or "found" in page
