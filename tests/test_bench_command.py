@@ -67,13 +67,10 @@ def test_an_option_a_benchmark_does_not_take_is_one_line_and_no_file(
 def test_planners_grid_without_its_map_says_so_in_one_line_and_still_writes_json(
     monkeypatch, tmp_path, capsys
 ):
-    from mjpath.benchmarks import planners_grid
-
-    small = planners_grid.lattice_benchmark
-    monkeypatch.setattr(planners_grid, "lattice_benchmark", lambda: small(9, 3, 1))
     monkeypatch.setenv("MJPATH_DATA", str(tmp_path / "empty"))
     out = tmp_path / "bench.json"
-    assert bench.main(["planners_grid", "--json", str(out)]) == 0
+    small = ["--lattice-n", "9", "--cube", "3", "--repeats", "1"]
+    assert bench.main(["planners_grid", *small, "--json", str(out)]) == 0
     lines = capsys.readouterr().out.splitlines()
     skipped = [line for line in lines if "skipped" in line]
     assert len(skipped) == 1 and "AcrosstheCape.map" in skipped[0] and "MJPATH_DATA" in skipped[0]

@@ -13,6 +13,7 @@ whole flown trail drawn (the worst case, the figures of ``mjpath bench render``)
 
 from __future__ import annotations
 
+import argparse
 import os
 import statistics
 import time
@@ -114,8 +115,12 @@ def run(frames: int = 120) -> dict:
     return out
 
 
-def main() -> dict:
-    r = run()
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=120,
+                        help="frames timed per vehicle in each pair (default 120; 2 for a smoke run)")  # fmt: skip
+    args = parser.parse_args([] if argv is None else argv)
+    r = run(args.frames)
     print(f"Arm execution and film (load average {r['load_average_1min']:.2f}, GL: {r['gl'][:60]})")
     print(
         f"  lattice build     {r['lattice_build_s']:8.2f} s for {r['lattice_points']} points (3 boxes)"

@@ -60,9 +60,14 @@ def ours(cfg: DQNConfig, vector_env: bool | None = None) -> float:
     return result.steps / result.wall_time
 
 
-def best_d4_seconds_per_100k(steps: int, vector_env: bool) -> float:
-    """Wall seconds per 100k env steps of the ``best-d4`` preset cut to ``steps``."""
+def best_d4_seconds_per_100k(
+    steps: int, vector_env: bool, learning_starts: int | None = None
+) -> float:
+    """Wall seconds per 100k env steps of the ``best-d4`` preset cut to ``steps`` (and, given
+    ``learning_starts``, training from that step on instead of the preset's)."""
     cfg = dataclasses.replace(get_preset("best-d4").config, total_steps=steps)
+    if learning_starts is not None:
+        cfg = dataclasses.replace(cfg, learning_starts=learning_starts)
     result = train(cfg, vector_env=vector_env)
     return result.wall_time * 100_000 / result.steps
 
@@ -129,11 +134,20 @@ def collection(num_envs: int = 16, vsteps: int = 2_000) -> dict[str, float]:
             "vector_over_list": vector / plain}  # fmt: skip
 
 
-def run(steps: int = 40_000, rounds: int = 3, best_d4_steps: int = 100_000) -> dict[str, Any]:
+def run(
+    steps: int = 40_000, rounds: int = 3, best_d4_steps: int = 100_000,
+    warm_up_steps: int = 2_000, collection_steps: int = 2_000, learning_starts: int | None = None,
+) -> dict[str, Any]:  # fmt: skip
     """``rounds`` alternations ours / ours on the list / SB3 after a warm-up (torch's lazy
-    imports, numba's compilation, caches); then ``best-d4`` on both collectors."""
+    imports, numba's compilation, caches); then ``best-d4`` on both collectors.
+
+    ``learning_starts`` (for a quick run with a few hundred steps) replaces the shared
+    settings' 5000, the warm-up's 500 and best-d4's own."""
     cfg = common_config(steps)
-    ours(dataclasses.replace(cfg, total_steps=2_000, learning_starts=500))
+    if learning_starts is not None:
+        cfg = dataclasses.replace(cfg, learning_starts=learning_starts)
+    warm_starts = 500 if learning_starts is None else learning_starts
+    ours(dataclasses.replace(cfg, total_steps=warm_up_steps, learning_starts=warm_starts))
     rates: dict[str, list] = {"ours": [], "ours_list": [], "sb3": []}
     for _ in range(rounds):
         rates["ours"].append(ours(cfg))
@@ -143,10 +157,13 @@ def run(steps: int = 40_000, rounds: int = 3, best_d4_steps: int = 100_000) -> d
     sb3_rate = None if rates["sb3"][0] is None else float(np.median(rates["sb3"]))
     best_d4 = None
     if best_d4_steps:
-        vector_s = best_d4_seconds_per_100k(best_d4_steps, vector_env=True)
-        list_s = best_d4_seconds_per_100k(best_d4_steps, vector_env=False)
+        vector_s = best_d4_seconds_per_100k(best_d4_steps, True, learning_starts)
+        list_s = best_d4_seconds_per_100k(best_d4_steps, False, learning_starts)
         threads = torch.get_num_threads()  # what best-d4 ran on: SB3 gets the same
-        sb3_rate_d4 = sb3(dataclasses.replace(common_config(best_d4_steps), torch_threads=threads))
+        sb3_cfg = dataclasses.replace(common_config(best_d4_steps), torch_threads=threads)
+        if learning_starts is not None:
+            sb3_cfg = dataclasses.replace(sb3_cfg, learning_starts=learning_starts)
+        sb3_rate_d4 = sb3(sb3_cfg)
         sb3_s = None if sb3_rate_d4 is None else 100_000 / sb3_rate_d4
         best_d4 = {"steps": best_d4_steps, "vector_s_per_100k": vector_s,
                    "list_s_per_100k": list_s, "speedup": list_s / vector_s,
@@ -163,7 +180,7 @@ def run(steps: int = 40_000, rounds: int = 3, best_d4_steps: int = 100_000) -> d
         "ratio_ours_over_sb3": None if sb3_rate is None else ours_rate / sb3_rate,
         "ratio_list_over_sb3": None if sb3_rate is None else list_rate / sb3_rate,
         "best_d4": best_d4,
-        "collection": collection(),
+        "collection": collection(vsteps=collection_steps),
         "settings": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "env_kwargs"},
     }
 
@@ -173,8 +190,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--steps", type=int, default=40_000)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--best-d4-steps", type=int, default=100_000, help="0 skips best-d4")
+    parser.add_argument(
+        "--warm-up-steps", type=int, default=2_000, help="the untimed first training"
+    )
+    parser.add_argument("--collection-steps", type=int, default=2_000,
+                        help="vector steps (of 16 envs) per collector in the collection-only table")  # fmt: skip
+    parser.add_argument("--learning-starts", type=int, default=None,
+                        help="env steps before training, in place of 5000, the warm-up's 500 and "
+                        "best-d4's own (for a quick run)")  # fmt: skip
     args = parser.parse_args([] if argv is None else argv)
-    out = run(args.steps, args.rounds, args.best_d4_steps)
+    out = run(args.steps, args.rounds, args.best_d4_steps, args.warm_up_steps,
+              args.collection_steps, args.learning_starts)  # fmt: skip
     sb3_rate = out["sb3_steps_per_s"]
     print(f"DQN training on {ENV_ID}, {args.steps} env steps each (same settings), "
           f"median of {args.rounds} rounds")  # fmt: skip

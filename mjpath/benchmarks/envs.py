@@ -12,6 +12,7 @@ delta 0.5) >= 0.6x Reacher-v5's steps/s; ``reset()`` with a fresh solvable layou
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 
@@ -57,8 +58,13 @@ def _reset_ms(env_id: str, n: int) -> float:
     return 1e3 * statistics.median(times)
 
 
-def run(steps: int = 20_000, repeats: int = 7, resets: int = 300) -> dict:
-    """Median steps/s of Reacher-v5 and UavGrid-D4-v0 side by side, plus reset times."""
+def run(
+    steps: int = 20_000, repeats: int = 7, resets: int = 300, other_steps: int | None = None
+) -> dict:
+    """Median steps/s of Reacher-v5 and UavGrid-D4-v0 side by side, plus reset times.
+
+    ``other_steps``: steps of each of the other envs (default: 2000 for the sensor and T1
+    envs, 5000 for the rest)."""
     ref, uav = gym.make(REFERENCE), gym.make(UAV)
     ref.reset(seed=0)
     uav.reset(seed=0)
@@ -77,6 +83,7 @@ def run(steps: int = 20_000, repeats: int = 7, resets: int = 300) -> dict:
         env = gym.make(env_id)
         env.reset(seed=0)
         n = 2_000 if "Sensor" in env_id or "T1" in env_id else 5_000
+        n = n if other_steps is None else other_steps
         others[env_id] = _steps_per_second(env, _actions(env, n, 1))
         env.close()
     return {
@@ -94,8 +101,15 @@ def run(steps: int = 20_000, repeats: int = 7, resets: int = 300) -> dict:
     }
 
 
-def main() -> dict:
-    r = run()
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20_000, help="steps of each timed round")
+    parser.add_argument("--repeats", type=int, default=7, help="interleaved rounds (median)")
+    parser.add_argument("--resets", type=int, default=300, help="timed resets at delta 0.5")
+    parser.add_argument("--other-steps", type=int, default=None,
+                        help="steps of each other env (default 2000 sensor/T1, 5000 the rest)")  # fmt: skip
+    args = parser.parse_args([] if argv is None else argv)
+    r = run(args.steps, args.repeats, args.resets, args.other_steps)
     print(f"{'env (gymnasium.make, random actions)':44s} {'steps/s':>10s}")
     print(f"{r['reference']:44s} {r['reference_steps_per_s']:10.0f}")
     print(f"{UAV + ' (kinematic, delta 0.5)':44s} {r['uav_d4_steps_per_s']:10.0f}")

@@ -13,6 +13,7 @@ MuJoCo layout checks are most of either harness's time.
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -59,8 +60,12 @@ def run(trials: int = 1000, repeats: int = 3) -> dict:
     }
 
 
-def main() -> dict:
-    r = run()
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=1000, help="trials per repeat")
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args([] if argv is None else argv)
+    r = run(args.trials, args.repeats)
     print(f"{ENV_ID} best-d4 env, {r['repeats']} x {r['trials']} trials, greedy-bump policy")
     print(f"  sequential {r['sequential_seconds']:.1f} s, batched {r['batched_seconds']:.1f} s, "
           f"{r['speedup']:.2f}x; reports identical: {r['identical_reports']} "

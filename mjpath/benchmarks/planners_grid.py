@@ -19,6 +19,7 @@ part is skipped with one line saying where to put the files, and the 3-D part ru
 
 from __future__ import annotations
 
+import argparse
 import math
 import time
 from pathlib import Path
@@ -155,10 +156,10 @@ def lattice_benchmark(n: int = 31, cube: int = 15, repeats: int = 5) -> dict[str
     return out
 
 
-def run() -> dict[str, Any]:
+def run(name: str = MAP, n: int = 31, cube: int = 15, repeats: int = 5) -> dict[str, Any]:
     """Run both benchmarks; returns the numbers (also printed by :func:`main`)."""
     warm_up()
-    return {"movingai": movingai_benchmark(), "lattice3d": lattice_benchmark()}
+    return {"movingai": movingai_benchmark(name), "lattice3d": lattice_benchmark(n, cube, repeats)}
 
 
 def _movingai_lines(m: dict[str, Any]) -> list[str]:
@@ -206,9 +207,18 @@ def format_table(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main() -> dict[str, Any]:
-    """Run, print the table, return the numbers (``mjpath bench planners_grid``)."""
-    result = run()
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """Run, print the table, return the numbers (``mjpath bench planners_grid [options]``)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--map", default=MAP,
+                        help=f"MovingAI map beside its .scen (default {MAP}; arena.map is 49x49)")  # fmt: skip
+    parser.add_argument("--lattice-n", type=int, default=31, help="3-D lattice side, cells")
+    parser.add_argument(
+        "--cube", type=int, default=15, help="side of the cube in its middle, cells"
+    )
+    parser.add_argument("--repeats", type=int, default=5, help="timings per 3-D query (best)")
+    args = parser.parse_args([] if argv is None else argv)
+    result = run(args.map, args.lattice_n, args.cube, args.repeats)
     print(format_table(result))
     return result
 

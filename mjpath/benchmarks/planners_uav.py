@@ -7,6 +7,7 @@ the grid A*, excluded). Target: RRT-Connect first solution <= 5 ms median.
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 
@@ -43,9 +44,14 @@ def run(scenes: int = 30) -> dict:
     return out
 
 
-def main() -> dict:
-    result = run()
-    print("UAV planners on random D4 scenes (median ms over 30 scenes; lattice times include")
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenes", type=int, default=30, help="random scenes per delta")
+    args = parser.parse_args([] if argv is None else argv)
+    result = run(args.scenes)
+    print(
+        f"UAV planners on random D4 scenes (median ms over {args.scenes} scenes; lattice times include"
+    )
     print("the MuJoCo edge table when not cached)")
     for key, rows in result.items():
         for planner, row in rows.items():

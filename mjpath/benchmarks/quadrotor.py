@@ -17,6 +17,7 @@ pinned to one CPU while it runs (``os.sched_setaffinity``) where the OS allows i
 
 from __future__ import annotations
 
+import argparse
 import os
 import statistics
 import time
@@ -81,8 +82,14 @@ def run(seeds: range = range(4), repeats: int = 3) -> dict:
     }
 
 
-def main() -> dict:
-    r = run()
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--seeds", type=int, default=4, help="seeded scenes per delta (seeds 0..N-1)"
+    )
+    parser.add_argument("--repeats", type=int, default=3, help="flights of each path per vehicle")
+    args = parser.parse_args([] if argv is None else argv)
+    r = run(range(args.seeds), args.repeats)
     core = "one core" if r["one_core"] else "unpinned"
     print(
         f"Quadrotor replay ({r['flights_per_vehicle']} flights per vehicle, {core}, "

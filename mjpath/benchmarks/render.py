@@ -9,6 +9,8 @@ is software (llvmpipe): the load average is printed beside the numbers.
 
 from __future__ import annotations
 
+import argparse
+import itertools
 import os
 import statistics
 import tempfile
@@ -35,7 +37,9 @@ def d4_case():
     return scene, world, plan_lattice(world, 6).path
 
 
-def run(frames: int = 120) -> dict:
+def run(frames: int = 120, video_frames: int | None = None) -> dict:
+    """``frames`` timed single frames (a quarter of them at high quality); the video is the
+    whole replay, or its first ``video_frames``."""
     scene, world, path = d4_case()
     out: dict = {"load_average_1min": os.getloadavg()[0], "path_waypoints": len(path)}
     reports = [replay(scene, path, world=world) for _ in range(3)]
@@ -56,7 +60,7 @@ def run(frames: int = 120) -> dict:
         with FrameRenderer(world.model, 640, 480, quality) as rd:
             rd.frame(world.data, cam, overlay, "warm-up")
             times = []
-            for k in range(frames if quality is Quality.FAST else frames // 4):
+            for k in range(frames if quality is Quality.FAST else max(1, frames // 4)):
                 t0 = time.perf_counter()
                 rd.frame(world.data, cam, overlay, f"bench | t = {k / 30:5.2f} s")
                 times.append(time.perf_counter() - t0)
@@ -67,7 +71,8 @@ def run(frames: int = 120) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         writer = VideoWriter(Path(tmp) / "bench.mp4", cfg.fps)
         t0 = time.perf_counter()
-        for frame in replay_frames(world.model, scene, report, cfg, label="bench"):
+        film = replay_frames(world.model, scene, report, cfg, label="bench")
+        for frame in itertools.islice(film, video_frames):
             writer.append(frame)
         writer.close()
         total = time.perf_counter() - t0
@@ -81,8 +86,14 @@ def run(frames: int = 120) -> dict:
     return out
 
 
-def main() -> dict:
-    r = run()
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=120,
+                        help="single frames timed at fast quality (a quarter of them at high)")  # fmt: skip
+    parser.add_argument("--video-frames", type=int, default=None,
+                        help="render and encode only the video's first N frames (default: all)")  # fmt: skip
+    args = parser.parse_args([] if argv is None else argv)
+    r = run(args.frames, args.video_frames)
     print(
         f"Replay and render (one run; load average {r['load_average_1min']:.2f}, GL: {r['gl'][:60]})"
     )

@@ -47,10 +47,16 @@ def _timed(argv: list[str], env: dict[str, str]) -> float:
     return time.perf_counter() - t0
 
 
-def run(steps: int = 200_000, seeds: int = 4, trials: int = 100) -> dict:
-    """One size: the serial and the Ray sweep of ``seeds`` cells of ``steps`` env steps."""
+def run(
+    steps: int = 200_000, seeds: int = 4, trials: int = 100, learning_starts: int | None = None
+) -> dict:
+    """One size: the serial and the Ray sweep of ``seeds`` cells of ``steps`` env steps
+    (training from ``learning_starts`` on, when given, instead of best-d2's 5000)."""
+    variant = {"total_steps": steps, "total_episodes": None, "torch_threads": 1}
+    if learning_starts is not None:
+        variant["learning_starts"] = learning_starts
     grid = {"presets": ["best-d2"], "seeds": list(range(seeds)), "trials": trials,
-            "variants": [{"total_steps": steps, "total_episodes": None, "torch_threads": 1}]}  # fmt: skip
+            "variants": [variant]}  # fmt: skip
     env = {**os.environ, "MJPATH_MAX_TORCH_THREADS": "1"}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "grid.json"
@@ -77,10 +83,15 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, nargs="+", default=[200_000],
                         help="env steps per cell; several sizes run in turn")  # fmt: skip
+    parser.add_argument("--seeds", type=int, default=4, help="cells (seeds 0..N-1)")
+    parser.add_argument("--trials", type=int, default=100, help="evaluation trials per cell")
+    parser.add_argument("--learning-starts", type=int, default=None,
+                        help="env steps before training (default best-d2's 5000; for a quick run)")  # fmt: skip
     args = parser.parse_args([] if argv is None else argv)
-    out = {"sizes": [run(steps) for steps in args.steps]}
+    sizes = [run(steps, args.seeds, args.trials, args.learning_starts) for steps in args.steps]
+    out = {"sizes": sizes}
     for r in out["sizes"]:
-        print(f"4-cell grid (best-d2, {r['grid']['variants'][0]['total_steps']} steps, 1 thread each), "
+        print(f"{len(r['grid']['seeds'])}-cell grid (best-d2, {r['grid']['variants'][0]['total_steps']} steps, 1 thread each), "
               f"{r['cpus']} cores, load {r['load_before']:.1f} -> {r['load_after']:.1f}")  # fmt: skip
         print(f"  mjpath sweep            {r['serial_s']:8.1f} s  (cells train "
               f"{', '.join(f'{x:.0f}' for x in r['serial_cell_train_s'])} s)")  # fmt: skip

@@ -27,6 +27,7 @@ time outside resets, i.e. of the step paths alone.
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 from typing import Any
@@ -148,9 +149,16 @@ def reset_costs(resets: int = 1200) -> dict:
     return {f"{k}_us": 1e6 * statistics.median(v) for k, v in times.items()}
 
 
-def main() -> dict:
-    result = run()
-    result["reset_costs"] = costs = reset_costs()
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env-steps", type=int, default=8_000, help="env steps per round")
+    parser.add_argument("--rounds", type=int, default=9, help="interleaved rounds (median)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES),
+                        help="numbers of envs N (default 1 8 24 64)")  # fmt: skip
+    parser.add_argument("--resets", type=int, default=1200, help="timed resets of each kind")
+    args = parser.parse_args([] if argv is None else argv)
+    result = run(args.env_steps, args.rounds, tuple(args.sizes))
+    result["reset_costs"] = costs = reset_costs(args.resets)
     print("reset (median us, best-d4 env): " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items()))
     for name in WORKLOADS:
         print(f"{ENV_ID} {name}: env steps/s (median of {result['config']['rounds']} rounds)")
@@ -165,8 +173,9 @@ def main() -> dict:
                 f"{r['vector_over_sync']:>6.1f}x {r['list_reset_share']:>12.0%} "
                 f"{r['vector_reset_share']:>7.0%} {r['steps_only_vector_over_list']:>17.1f}x"
             )
-    ok = result["best-d4-env"][24]["vector_over_list"] >= 10.0
-    print(f"target vector >= 10x list at N = 24 (best-d4 env): {'met' if ok else 'NOT met'}")
+    if 24 in result["best-d4-env"]:
+        ok = result["best-d4-env"][24]["vector_over_list"] >= 10.0
+        print(f"target vector >= 10x list at N = 24 (best-d4 env): {'met' if ok else 'NOT met'}")
     return result
 
 

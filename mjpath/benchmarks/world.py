@@ -8,6 +8,7 @@ lattice should take <= 100 ms; ``set_obstacles`` <= 1 ms.
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 
@@ -87,8 +88,13 @@ def run(n_points: int = 100_000, repeats: int = 5) -> dict:
     }
 
 
-def main() -> dict:
-    result = run()
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=100_000,
+                        help="random points per collision round (the first 20000 also give the segments)")  # fmt: skip
+    parser.add_argument("--repeats", type=int, default=5, help="rounds and layouts per median")
+    args = parser.parse_args([] if argv is None else argv)
+    result = run(args.points, args.repeats)
     print("World queries (one run, medians; MuJoCo", mujoco.__version__ + ")")
     print(f"  raw MuJoCo loop         {result['raw_mujoco_points_per_s']:>12,.0f} points/s")
     print(

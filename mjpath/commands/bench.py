@@ -2,7 +2,9 @@
 
 Each benchmark lives in ``mjpath/benchmarks/<name>.py`` with ``run() -> dict``
 and ``main()`` (prints a table, returns the numbers that ``--json`` writes); a
-``main(argv)`` takes options of its own (``mjpath bench dqn --steps 20000``). Figures are ratios or medians measured side by
+``main(argv)`` takes options of its own (``mjpath bench dqn --steps 20000``): every benchmark
+has size options whose defaults are the published run, and small values of them are what
+``tests/test_benchmarks_run.py`` runs each benchmark with. Figures are ratios or medians measured side by
 side in one run; the machine is shared, so compare ratios, not absolutes. The
 ``--json`` file holds each benchmark's numbers under its name and, under ``"machine"``,
 the machine, the package versions and the git commit they were measured with
