@@ -156,6 +156,11 @@ TINY: dict[str, tuple[list[str], list[str], list[str]]] = {
         ],
         [],
     ),
+    "time_to_99": (
+        ["--learners", "pqn", "--seeds", "0", "--steps", "8192", "--every", "4096", "--trials", "5"],
+        ["every", "trials", "eval_seed", "threshold:found", "threshold:collisions"],
+        [],
+    ),
     "vector_env": (
         ["--env-steps", "16", "--rounds", "1", "--sizes", "1", "2", "--resets", "8"],
         [f"{w}:{n}:{k}" for w in ("d4-default", "best-d4-env") for n in (1, 2) for k in VECTOR]
