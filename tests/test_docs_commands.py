@@ -286,7 +286,7 @@ def test_a_bad_value_or_verb_fails_the_check():
     assert "no-such-preset" in parse_check(["train", "--preset", "no-such-preset"])
     assert "nope" in parse_check(["bench", "nope"])
     assert "unknown verb" in parse_check(["nope"])
-    assert "no options" in parse_check(["bench", "world", "--steps", "5"])
+    assert "unrecognized arguments: --steps" in parse_check(["bench", "world", "--steps", "5"])
 
 
 def test_the_notation_rules():

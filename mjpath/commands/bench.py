@@ -28,6 +28,10 @@ def available() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(benchmarks.__path__))
 
 
+#: benchmarks ``all`` leaves out, and why: each is a study of its own, run by name
+NOT_IN_ALL = {"time_to_99": "trains every learner to 99 % on 3 seeds (~30 min on 2 cores)"}
+
+
 def main(argv: list[str] | None = None) -> int:
     names = available()
     parser = ArgumentParser(description=__doc__.splitlines()[0])
@@ -36,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     start = machine_facts()
     results = {}
-    for name in names if args.name == "all" else [args.name]:
+    for name in [n for n in names if n not in NOT_IN_ALL] if args.name == "all" else [args.name]:
         run = importlib.import_module(f"mjpath.benchmarks.{name}").main
         takes_options = bool(inspect.signature(run).parameters)
         if extra and not takes_options:
