@@ -30,7 +30,7 @@ from sim.arm.scene import ArmScene, check_joints
 from sim.arm.servo import ArmTracker
 from sim.arm.world import ARM_JOINTS, EE_SITE, ArmWorld
 from sim.core.scene import SceneError
-from sim.flight.loop import Contact, OnWarning, ReplayError, fly, polyline_distance
+from sim.flight.loop import Contact, OnWarning, ReplayError, flight_summary, fly, polyline_distance
 
 EE_POLYLINE_STEP = 0.01  #: rad, joint spacing at which a planned joint segment is drawn in ee space
 
@@ -129,22 +129,9 @@ class ArmReplayReport:
 
     def summary(self) -> dict[str, Any]:
         """The scalar figures, JSON-ready; the UAV report's keys plus the arm's."""
-        ttg = self.time_to_goal
         return {
             "robot": "arm3",
-            "reached_goal": self.reached_goal,
-            "collided": self.collided,
-            "time_to_goal": None if math.isnan(ttg) else ttg,
-            "rms_deviation": self.rms_deviation,
-            "max_deviation": self.max_deviation,
-            "min_clearance": self.min_clearance,
-            "n_contacts": len(self.contacts),
-            "max_contact_depth": max((c.depth for c in self.contacts), default=0.0),
-            "warnings": dict(self.warnings),
-            "planned_duration": self.duration,
-            "sim_time": self.sim_time,
-            "wall_s": self.wall_s,
-            "realtime_factor": self.realtime_factor,
+            **flight_summary(self),
             "tracking_rms": self.tracking_rms,
             "tracking_max": self.tracking_max,
             "force_limited_fraction": self.force_limited_fraction,

@@ -269,3 +269,29 @@ def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
         s = np.zeros(len(points)) if denom == 0 else np.clip((points - a) @ ab / denom, 0, 1)
         best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * ab), axis=1))
     return best
+
+
+def flight_summary(report: Any) -> dict[str, Any]:
+    """The scalar figures every flight report shares, JSON-ready, in the reports' key order.
+
+    ``report`` has the fields of :class:`sim.flight.report.ReplayReport`'s summary
+    (``reached_goal``, ``collided``, ``time_to_goal`` (s, nan when never), deviations and
+    clearance (m), ``contacts``, ``warnings``, ``duration``, ``sim_time``, ``wall_s``,
+    ``realtime_factor``); the arm's report has them too.
+    """
+    ttg = report.time_to_goal
+    return {
+        "reached_goal": report.reached_goal,
+        "collided": report.collided,
+        "time_to_goal": None if math.isnan(ttg) else ttg,
+        "rms_deviation": report.rms_deviation,
+        "max_deviation": report.max_deviation,
+        "min_clearance": report.min_clearance,
+        "n_contacts": len(report.contacts),
+        "max_contact_depth": max((c.depth for c in report.contacts), default=0.0),
+        "warnings": dict(report.warnings),
+        "planned_duration": report.duration,
+        "sim_time": report.sim_time,
+        "wall_s": report.wall_s,
+        "realtime_factor": report.realtime_factor,
+    }

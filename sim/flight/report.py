@@ -18,7 +18,14 @@ import numpy as np
 from sim.core.pathfile import PathFileError, as_waypoints
 from sim.core.scene import Scene
 from sim.core.world import World
-from sim.flight.loop import Contact, FlightLog, OnWarning, ReplayError, polyline_distance
+from sim.flight.loop import (
+    Contact,
+    FlightLog,
+    OnWarning,
+    ReplayError,
+    flight_summary,
+    polyline_distance,
+)
 
 
 class FlightSettings(Protocol):
@@ -89,22 +96,7 @@ class ReplayReport:
 
     def summary(self) -> dict[str, Any]:
         """The scalar figures, JSON-ready (no trajectory arrays)."""
-        ttg = self.time_to_goal
-        return {
-            "reached_goal": self.reached_goal,
-            "collided": self.collided,
-            "time_to_goal": None if math.isnan(ttg) else ttg,
-            "rms_deviation": self.rms_deviation,
-            "max_deviation": self.max_deviation,
-            "min_clearance": self.min_clearance,
-            "n_contacts": len(self.contacts),
-            "max_contact_depth": max((c.depth for c in self.contacts), default=0.0),
-            "warnings": dict(self.warnings),
-            "planned_duration": self.duration,
-            "sim_time": self.sim_time,
-            "wall_s": self.wall_s,
-            "realtime_factor": self.realtime_factor,
-        }
+        return flight_summary(self)
 
     def to_dict(self) -> dict[str, Any]:
         """Summary plus every contact, the planned path and the trajectory."""
