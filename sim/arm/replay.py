@@ -30,7 +30,15 @@ from sim.arm.scene import ArmScene, check_joints
 from sim.arm.servo import ArmTracker
 from sim.arm.world import ARM_JOINTS, EE_SITE, ArmWorld
 from sim.core.scene import SceneError
-from sim.flight.loop import Contact, OnWarning, ReplayError, flight_summary, fly, polyline_distance
+from sim.flight.loop import (
+    Contact,
+    FlightFigures,
+    OnWarning,
+    ReplayError,
+    flight_summary,
+    fly,
+    polyline_distance,
+)
 
 EE_POLYLINE_STEP = 0.01  #: rad, joint spacing at which a planned joint segment is drawn in ee space
 
@@ -69,7 +77,7 @@ class ArmReplayConfig:
 
 
 @dataclass(frozen=True)
-class ArmReplayReport:
+class ArmReplayReport(FlightFigures):
     """What happened when a joint path was executed.
 
     Attributes:
@@ -114,18 +122,6 @@ class ArmReplayReport:
     warnings: dict[str, int]
     duration: float
     wall_s: float
-
-    @property
-    def collided(self) -> bool:
-        return len(self.contacts) > 0
-
-    @property
-    def sim_time(self) -> float:
-        return float(self.t[-1])
-
-    @property
-    def realtime_factor(self) -> float:
-        return self.sim_time / self.wall_s if self.wall_s > 0 else math.inf
 
     def summary(self) -> dict[str, Any]:
         """The scalar figures, JSON-ready; the UAV report's keys plus the arm's."""

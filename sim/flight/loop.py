@@ -271,6 +271,26 @@ def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     return best
 
 
+class FlightFigures:
+    """What every flight report derives from its own fields (``contacts``, ``t`` (s),
+    ``wall_s``): the UAV's and the arm's report dataclasses inherit it."""
+
+    @property
+    def collided(self) -> bool:
+        """True when the flight touched an obstacle."""
+        return len(self.contacts) > 0
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time (s)."""
+        return float(self.t[-1])
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.sim_time / self.wall_s if self.wall_s > 0 else math.inf
+
+
 def flight_summary(report: Any) -> dict[str, Any]:
     """The scalar figures every flight report shares, JSON-ready, in the reports' key order.
 

@@ -9,7 +9,6 @@ way for both, and :func:`uav_report_fields` fills the shared fields from a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -20,6 +19,7 @@ from sim.core.scene import Scene
 from sim.core.world import World
 from sim.flight.loop import (
     Contact,
+    FlightFigures,
     FlightLog,
     OnWarning,
     ReplayError,
@@ -40,7 +40,7 @@ class FlightSettings(Protocol):
 
 
 @dataclass(frozen=True)
-class ReplayReport:
+class ReplayReport(FlightFigures):
     """What happened when a path was flown.
 
     Attributes:
@@ -78,21 +78,6 @@ class ReplayReport:
     warnings: dict[str, int]
     duration: float
     wall_s: float
-
-    @property
-    def collided(self) -> bool:
-        """True when the flight touched an obstacle."""
-        return len(self.contacts) > 0
-
-    @property
-    def sim_time(self) -> float:
-        """Simulated time (s)."""
-        return float(self.t[-1])
-
-    @property
-    def realtime_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return self.sim_time / self.wall_s if self.wall_s > 0 else math.inf
 
     def summary(self) -> dict[str, Any]:
         """The scalar figures, JSON-ready (no trajectory arrays)."""
