@@ -253,8 +253,8 @@ class VectorCollector:
             real_next[done] = np.stack(info["final_obs"][done])
         self.ep_return += r  # float64 adds, as the list's per-env ``+= r``
         self.ep_length += 1
-        self.ep_success |= _step_info(info, "is_success", done)
-        self.ep_collisions += _step_info(info, "collision", done)
+        self.ep_success |= step_info(info, "is_success", done, bool)
+        self.ep_collisions += step_info(info, "collision", done, np.int64)
         finished = [
             (int(e), float(self.ep_return[e]), int(self.ep_length[e]),
              int(self.ep_success[e]), int(self.ep_collisions[e]))
@@ -298,15 +298,22 @@ def _epsilon_greedy(
     return np.where(explore, rng.integers(n_actions, size=n), greedy)
 
 
-def _step_info(info: dict[str, Any], key: str, ended: np.ndarray) -> np.ndarray:
-    """A step ``info`` key of every env of a same-step-autoreset vector step: an ended
-    env's is in ``final_info`` (the top level holds its reset info, or lacks the key
-    when every env ended)."""
+def step_info(info: dict[str, Any], key: str, ended: np.ndarray, dtype: type) -> np.ndarray:
+    """A step ``info`` key of every env of a same-step-autoreset vector step, as ``dtype``.
+
+    An ended env's value is in ``final_info`` (the top level holds its reset info, or lacks
+    the key when every env ended); zeros where no env reports the key (envs without it,
+    e.g. CartPole's ``is_success`` under PQN's ``SyncVectorEnv``).
+    """
+    n = len(ended)
     now = info.get(key)
-    if not ended.any():
-        return now
-    final = info["final_info"][key]
-    return final if now is None else np.where(ended, final, now)
+    now = np.zeros(n, dtype) if now is None else np.where(info.get(f"_{key}", True), now, 0)
+    if not ended.any() or "final_info" not in info:
+        return now.astype(dtype)
+    final = info["final_info"].get(key)
+    if final is None:
+        return now.astype(dtype)
+    return np.where(ended, final, now).astype(dtype)
 
 
 def _spaces(env: gym.Env) -> tuple[int, int]:

@@ -12,12 +12,12 @@ and the running episode statistics.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
+from learning.dqn.collector import step_info
 from learning.dqn.expert_labels import vector_expert_actions
 from learning.dqn.networks import ObsNormaliser
 from learning.dqn.shaping_vector import VectorGeodesicProgress
@@ -110,8 +110,8 @@ class VecSource:
         )
         self.ep_return += reward
         self.ep_length += 1
-        self.ep_success |= _step_info(info, "is_success", done, bool)
-        self.ep_collisions += _step_info(info, "collision", done, np.int64)
+        self.ep_success |= step_info(info, "is_success", done, bool)
+        self.ep_collisions += step_info(info, "collision", done, np.int64)
         finished = [(int(e), float(self.ep_return[e]), int(self.ep_length[e]),
                      int(self.ep_success[e]), int(self.ep_collisions[e])) for e in ended]  # fmt: skip
         self.ep_return[ended], self.ep_length[ended] = 0, 0
@@ -122,17 +122,3 @@ class VecSource:
 
     def close(self) -> None:
         self.envs.close()
-
-
-def _step_info(info: dict[str, Any], key: str, ended: np.ndarray, dtype: type) -> np.ndarray:
-    """A step ``info`` key of every env under same-step autoreset (an ended env's value is
-    in ``final_info``); zeros where no env reports it (envs without that key)."""
-    n = len(ended)
-    now = info.get(key)
-    now = np.zeros(n, dtype) if now is None else np.where(info.get(f"_{key}", True), now, 0)
-    if not ended.any() or "final_info" not in info:
-        return now.astype(dtype)
-    final = info["final_info"].get(key)
-    if final is None:
-        return now.astype(dtype)
-    return np.where(ended, final, now).astype(dtype)
