@@ -26,7 +26,6 @@ options where they help (numbers in RESULTS.md).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -253,8 +252,14 @@ def apply_overrides(cfg: DQNConfig, overrides: Sequence[str]) -> DQNConfig:
 
     ``env_kwargs.NAME=value`` sets one env keyword. Unknown keys are a ValueError.
     """
-    raw = config_to_dict(cfg)
-    names = {f.name for f in dataclasses.fields(DQNConfig)}
+    return config_from_dict(set_fields(config_to_dict(cfg), overrides))
+
+
+def set_fields(raw: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """A config's JSON form with ``--set key=value`` overrides applied (any learner's config:
+    the keys it has are the fields; ``env_kwargs.NAME=value`` sets one env keyword)."""
+    raw = {**raw, "env_kwargs": dict(raw.get("env_kwargs", {}))}
+    names = set(raw)
     for item in overrides:
         key, sep, text = item.partition("=")
         key = key.strip()
@@ -267,7 +272,7 @@ def apply_overrides(cfg: DQNConfig, overrides: Sequence[str]) -> DQNConfig:
             raw[key] = value
         else:
             raise ValueError(f"unknown config key {key!r}; known: {', '.join(sorted(names))}")
-    return config_from_dict(raw)
+    return raw
 
 
 def preset_table() -> list[dict[str, Any]]:

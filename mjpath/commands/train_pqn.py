@@ -15,16 +15,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 
 import gymnasium as gym
 
+from learning.dqn.presets import set_fields
 from learning.evaluation.harness import QPolicy, evaluate
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import CheckpointError
-from learning.pqn.config import PQNConfig, config_from_dict
+from learning.pqn.config import PQNConfig, config_from_dict, config_to_dict
 from learning.pqn.presets import PQN_PRESETS, get_pqn_preset
 from learning.pqn.train import train
 from mjpath.commands.resume import saved_run
@@ -50,24 +50,7 @@ def build_config(args: argparse.Namespace, base: PQNConfig | None = None) -> PQN
         cfg = dataclasses.replace(cfg, total_steps=args.steps)
     if args.seed is not None or base is None:
         cfg = dataclasses.replace(cfg, seed=args.seed or 0)
-    raw = json.loads(json.dumps(dataclasses.asdict(cfg)))
-    for item in args.set:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"--set expects key=value, got {item!r}")
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        if key.startswith("env_kwargs."):
-            raw["env_kwargs"][key.split(".", 1)[1]] = value
-        elif key in raw:
-            raw[key] = value
-        else:
-            raise ValueError(
-                f"--set: unknown PQNConfig field {key!r}; known: {', '.join(sorted(raw))}"
-            )
-    return config_from_dict(raw)
+    return config_from_dict(set_fields(config_to_dict(cfg), args.set))
 
 
 def resume_config(args: argparse.Namespace) -> PQNConfig:
