@@ -58,7 +58,9 @@ def make_env(
     env_id: str, env_kwargs: Mapping[str, Any] | None = None, *, field: str = "env_id"
 ) -> gym.Env:
     """``gymnasium.make(env_id, **env_kwargs)`` once :func:`check_env_id` accepts the id."""
-    return gym.make(check_env_id(env_id, field), **_kwargs(env_kwargs, field))
+    return gym.make(
+        check_env_id(env_id, field), **check_env_kwargs(env_kwargs, f"env_kwargs of {field}")
+    )
 
 
 def make_vec_env(
@@ -81,15 +83,17 @@ def make_vec_env(
         num_envs,
         vectorization_mode=mode,
         **vec_kwargs,
-        **_kwargs(env_kwargs, field),
+        **check_env_kwargs(env_kwargs, f"env_kwargs of {field}"),
     )
 
 
-def _kwargs(env_kwargs: Mapping[str, Any] | None, field: str) -> dict[str, Any]:
+def check_env_kwargs(env_kwargs: Any, field: str = "env_kwargs") -> dict[str, Any]:
+    """``env_kwargs`` as a dict when it is an object with string keys (None: ``{}``);
+    else EnvIdError naming ``field``. Each env validates the values itself."""
     if env_kwargs is None:
         return {}
     if not isinstance(env_kwargs, Mapping) or not all(isinstance(k, str) for k in env_kwargs):
-        raise EnvIdError(f"env_kwargs of {field}: expected an object with string keys")
+        raise EnvIdError(f"{field}: expected an object with string keys")
     return dict(env_kwargs)
 
 

@@ -39,7 +39,7 @@ from typing import Any
 import gymnasium as gym
 
 from learning.dqn.episode_memory import EpisodeMemoryPolicy
-from learning.env_ids import EnvIdError, check_env_id
+from learning.env_ids import EnvIdError, check_env_id, check_env_kwargs
 from learning.evaluation.harness import Policy, QPolicy
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import CheckpointError, load_checkpoint
@@ -120,11 +120,9 @@ def _check_env(tree: dict[str, Any], path: str | os.PathLike[str]) -> None:
     try:
         for name, value in fields:
             check_env_id(value, f"{path}: {name}")
+        check_env_kwargs(tree.get("env_kwargs", {}), f"{path}: env_kwargs")
     except EnvIdError as exc:
         raise CheckpointError(str(exc)) from None
-    kwargs = tree.get("env_kwargs", {})
-    if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
-        raise CheckpointError(f"{path}: env_kwargs: expected an object with string keys")
 
 
 def _acting(payload: dict[str, Any], acting: str | None) -> str:
