@@ -1,16 +1,18 @@
 """`make demo`: the whole story on defaults -- train, evaluate, plan, fly, film.
 
-1. Train the DQN on the thesis' D4 task (two cylinders, lambda = 3 m, delta =
-   0.5 m) with our tuned preset ``best-d4``.
-2. Reliability table on the same random trials: DQN vs A* (planners.astar on
+1. Train a Q-learner on the thesis' D4 task (two cylinders, lambda = 3 m, delta =
+   0.5 m): by default PQN's ``pqn-d4`` (:mod:`learning.pqn`), the fastest of our
+   learners to 99 % (``mjpath bench time_to_99``); ``--algo dqn`` trains the DQN's
+   ``best-d4`` instead (``--preset`` picks another preset of that learner).
+2. Reliability table on the same random trials: the learner vs A* (planners.astar on
    the occupancy lattice; it can plan a move that clips a cylinder between two
    free waypoints, which the env refuses) vs RRT-Connect (OMPL) -- lattice
    figures on ``--trials`` trials, physics figures (every found path flown in
    MuJoCo dynamics) on ``--physics-trials``. The path ratio is over the exact
    lattice optimum of the step rule's own edges.
 3. One random D4 scene planned by each, flown, and filmed side by side; a 3-D
-   plot of the paths; one replay report per path; and the DQN's path (A*'s if the
-   DQN found none) flown by the point mass beside the rotor-level quadrotor
+   plot of the paths; one replay report per path; and the learner's path (A*'s if
+   it found none) flown by the point mass beside the rotor-level quadrotor
    (``point_vs_quadrotor.mp4``, chase cameras, and ``replay_<name>_quadrotor.json``).
 4. The arm among boxes: one random arm-boxes scene planned on the box-aware joint
    lattice and by RRT-Connect, executed by the servos in MuJoCo, filmed side by
@@ -34,11 +36,13 @@ from pathlib import Path
 import numpy as np
 
 from learning.dqn.presets import get_preset
-from learning.dqn.train import train
+from learning.dqn.train import train as train_dqn
 from learning.env_ids import make_env
 from learning.evaluation.harness import QPolicy, evaluate, run_trials, trial_seeds
 from learning.evaluation.planner_policies import ContinuousPlanner, LatticePlannerPolicy
 from learning.experiments.report import ReportError, write_report
+from learning.pqn.presets import get_pqn_preset
+from learning.pqn.train import train as train_pqn
 from mjpath import arm_commands
 from mjpath.parser import ArgumentParser
 from sim.core.layouts import describe
@@ -49,6 +53,12 @@ from sim.io.limits import MAX_TRIALS, bounded_int
 from sim.render.gl import RenderError
 from sim.render.plots import plot_path_3d
 from sim.render.video import RenderConfig, render_compare_video, render_path_video
+
+#: ``--algo``: (preset name -> config, train, the default preset)
+LEARNERS = {
+    "pqn": (get_pqn_preset, train_pqn, "pqn-d4"),
+    "dqn": (lambda name: get_preset(name).config, train_dqn, "best-d4"),
+}
 
 
 def _pct(x: float | None) -> str:
@@ -100,7 +110,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--preset", default="best-d4")
+    parser.add_argument("--algo", choices=sorted(LEARNERS), default="pqn",
+                        help="the learner (default pqn)")  # fmt: skip
+    parser.add_argument("--preset", help="a preset of that learner (default pqn-d4 / best-d4)")
     parser.add_argument("--steps", type=int, help="training env steps (default: the preset's)")
     parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
     parser.add_argument("--physics-trials", type=bounded_int(MAX_TRIALS), default=50)
@@ -109,10 +121,16 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
 
-    cfg = dataclasses.replace(get_preset(args.preset).config, seed=args.seed)
+    get_config, train, default_preset = LEARNERS[args.algo]
+    preset = args.preset or default_preset
+    try:
+        cfg = dataclasses.replace(get_config(preset), seed=args.seed)
+    except ValueError as exc:  # an unknown preset: the message lists the known ones
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     if args.steps:
         cfg = dataclasses.replace(cfg, total_steps=args.steps)
-    print(f"== 1. training DQN ({args.preset}, {cfg.total_steps} steps) on {cfg.env_id} ==")
+    print(f"== 1. training {args.algo} ({preset}, {cfg.total_steps} steps) on {cfg.env_id} ==")
     try:
         trained = train(cfg, out / "train", progress=True)
     except ValueError as exc:  # an impossible budget, e.g. --steps below learning_starts
@@ -122,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
 
     env_id, env_kwargs = cfg.env_id, dict(cfg.env_kwargs)
     policies = {
-        "dqn": QPolicy(trained.q_network, trained.normaliser),
+        args.algo: QPolicy(trained.q_network, trained.normaliser, name=args.algo),
         "astar": LatticePlannerPolicy("astar"),
         "rrt_connect": ContinuousPlanner("rrt_connect"),
     }
@@ -183,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             print(f"   {name} video: {info.path}")
         if reports:
-            name = "dqn" if "dqn" in reports else next(iter(reports))
+            name = args.algo if args.algo in reports else next(iter(reports))
             quad = replay(scene, paths[name], ReplayConfig(), world=world, vehicle="quadrotor")
             write_json_atomic(out / f"replay_{name}_quadrotor.json", quad.summary())
             s = quad.summary()

@@ -27,7 +27,7 @@ def test_demo_writes_table_reports_plot_and_videos(tmp_path):
         assert "error: arm video not written:" in done.stdout
     table = json.loads((out / "reliability.json").read_text())
     rows = {r["policy"]: r for r in table["rows"]}
-    assert set(rows) == {"dqn", "astar", "rrt_connect"}
+    assert set(rows) == {"pqn", "astar", "rrt_connect"}
     # A* on occupancy: every trial is found or has a refused (clipping) move; trial 2 of
     # these six clips a cylinder, so the row is not the optimum's 100 % by construction
     astar = rows["astar"]

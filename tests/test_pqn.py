@@ -211,3 +211,40 @@ def test_the_cli_trains_and_the_report_reads_the_run(tmp_path):
     assert mjpath(["report", str(out)]) == 0
     page = (out / "index.html").read_text()
     assert "eval.json" in page or "found" in page
+
+
+def test_device_auto_on_the_cpu_is_the_cpu_run_byte_for_byte(tmp_path):
+    """``--device auto`` without a GPU is the CPU run; the device is not in the config, so
+    the files cannot tell them apart (and a run may resume on another device)."""
+    if torch.cuda.is_available():
+        pytest.skip("torch sees a GPU here: auto means cuda (test_the_cuda_run_... covers it)")
+    train(TINY, tmp_path / "cpu", device="cpu")
+    train(TINY, tmp_path / "auto", device="auto")
+    for name in ("checkpoint.safetensors", "resume.safetensors", "metrics.csv", "config.json"):
+        assert (tmp_path / "cpu" / name).read_bytes() == (tmp_path / "auto" / name).read_bytes()
+
+
+def test_an_unknown_or_absent_device_is_one_line(capsys):
+    from learning.devices import torch_device
+    from mjpath.cli import main as mjpath
+
+    with pytest.raises(ValueError, match="device = 'tpu'"):
+        torch_device("tpu")
+    if torch.cuda.is_available():
+        pytest.skip("torch sees a GPU here: --device cuda is not an error")
+    assert mjpath(["train", "--algo", "pqn", "--preset", "pqn-d1", "--device", "cuda",
+                   "--steps", "2048", "--no-progress"]) == 1  # fmt: skip
+    err = capsys.readouterr().err
+    assert "device = 'cuda'" in err and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a GPU torch can see")
+def test_the_cuda_run_writes_cpu_files_that_load(tmp_path):
+    from learning.evaluation.harness import evaluate
+    from learning.evaluation.policies import load_policy
+
+    result = train(TINY, tmp_path / "run", device="cuda")
+    assert next(result.q_network.parameters()).device.type == "cpu"
+    policy, _ = load_policy(tmp_path / "run" / "checkpoint.safetensors")
+    report = evaluate(TINY.env_id, policy, trials=5, repeats=1, seed=0, env_kwargs=TINY.env_kwargs)
+    assert report.trials == 5

@@ -34,11 +34,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 
+from learning.devices import torch_device
 from learning.dqn.config import max_torch_threads
 from learning.dqn.networks import ObsNormaliser, QNetwork
 from learning.experiments import runs
@@ -98,6 +100,7 @@ def train(
     resume: bool = False,
     progress: bool = False,
     on_sync: Callable[[int], None] | None = None,
+    device: str = "cpu",
 ) -> TrainResult:
     """Train a LayerNorm Q-network with PQN on ``cfg.env_id`` (see the module docstring).
 
@@ -108,6 +111,11 @@ def train(
         resume: continue from ``run_dir/resume.safetensors``.
         progress: a one-line progress report on stderr at every sync point.
         on_sync: called with the env-step count after each sync point's save (tests).
+        device: ``"cpu"``, ``"cuda"`` or ``"auto"`` (:func:`learning.devices.torch_device`):
+            where the network acts and learns. Rollouts, targets and the symmetry
+            augmentation stay in NumPy / CPU tensors; each minibatch is moved to the
+            device. Checkpoints are written from CPU copies, and the returned network is
+            on the CPU. Not part of the config: a run resumes on any device.
 
     Raises:
         ValueError: impossible settings; CheckpointError: unusable resume state.
@@ -116,8 +124,9 @@ def train(
     validate_config(cfg)
     rng = seed_everything(cfg.seed)
     torch.set_num_threads(min(cfg.torch_threads, max_torch_threads(cfg.torch_threads)))
+    dev = torch_device(device)
     source = VecSource(cfg)
-    q = QNetwork(source.obs_dim, source.n_actions, cfg.hidden, layer_norm=cfg.layer_norm)
+    q = QNetwork(source.obs_dim, source.n_actions, cfg.hidden, layer_norm=cfg.layer_norm).to(dev)
     optimizer = torch.optim.Adam(q.parameters(), lr=cfg.learning_rate)
     policy = copy.deepcopy(q) if cfg.policy_ema > 0 else q  # what the run saves and returns
     run = Progress()
@@ -160,20 +169,19 @@ def train(
         # --- rollout: the network is fixed, so the acting pass gives the next values -----
         q.eval()
         with torch.inference_mode():
-            q_now = q(torch.from_numpy(source.obs))
+            q_now = q(torch.from_numpy(source.obs).to(dev))
             for t in range(T):
                 epsilon = epsilon_at(cfg, run.step)
                 explore = rng.random(n) < epsilon
                 random_actions = rng.integers(source.n_actions, size=n)
-                actions[t] = np.where(explore, random_actions, q_now.argmax(dim=1).numpy())
+                actions[t] = np.where(explore, random_actions, q_now.argmax(dim=1).cpu().numpy())
                 obs[t] = source.obs
                 step = source.step(actions[t])
-                q_now = q(torch.from_numpy(source.obs))
-                values = q_now.max(dim=1).values.numpy().copy()
+                q_now = q(torch.from_numpy(source.obs).to(dev))
+                values = q_now.max(dim=1).values.cpu().numpy().copy()
                 if len(step.ended):
-                    values[step.ended] = (
-                        q(torch.from_numpy(step.final_obs)).max(dim=1).values.numpy()
-                    )
+                    final = q(torch.from_numpy(step.final_obs).to(dev))
+                    values[step.ended] = final.max(dim=1).values.cpu().numpy()
                 rewards[t], next_values[t] = step.reward, values
                 if expert is not None:
                     expert[t] = step.expert
@@ -208,9 +216,11 @@ def train(
                 labels = None if flat_expert is None else flat_expert[index]
                 if source.augment is not None:
                     o, a, labels = source.augment.states(o, a, labels, rng)
+                o, a, target = o.to(dev), a.to(dev), flat_targets[index].to(dev)
+                labels = None if labels is None else labels.to(dev)
                 values = q(o)
                 chosen = values.gather(1, a.unsqueeze(1)).squeeze(1)
-                loss = 0.5 * (chosen - flat_targets[index]).pow(2).mean()
+                loss = 0.5 * (chosen - target).pow(2).mean()
                 if labels is not None:
                     loss = loss + cfg.expert_margin_weight * margin_loss(
                         values, labels, cfg.expert_margin
@@ -230,6 +240,7 @@ def train(
 
     source.close()
     log.close()
+    q, policy = (q, policy) if dev.type == "cpu" else _to_cpu(q, policy, optimizer)
     policy.eval()
     if run_dir is not None:
         _save(run_dir, cfg, source, q, policy, optimizer, run, rng, rng.integers(2**31, size=n))
@@ -259,14 +270,14 @@ def _save(run_dir: Path, cfg: PQNConfig, source: VecSource, q: QNetwork, policy:
     run.csv_rows = len(run.metrics)
     config = config_to_dict(cfg)
     runs.save_policy_checkpoint(
-        run_dir / runs.CHECKPOINT_NAME, policy, source.normalise, hidden=cfg.hidden, config=config,
+        run_dir / runs.CHECKPOINT_NAME, _on_cpu(policy), source.normalise, hidden=cfg.hidden, config=config,
         env_id=cfg.env_id, env_kwargs=dict(cfg.env_kwargs),
         extra={"algo": "pqn", "steps": run.step, "episodes": run.episode},
     )  # fmt: skip
     save_checkpoint(run_dir / runs.RESUME_NAME, {
-        "format": RESUME_FORMAT, "config": config, "q_network": q.state_dict(),
-        "policy": policy.state_dict(),
-        "optimizer": optimizer.state_dict(), "rng": rng.bit_generator.state,
+        "format": RESUME_FORMAT, "config": config, "q_network": _on_cpu(q.state_dict()),
+        "policy": _on_cpu(policy.state_dict()),
+        "optimizer": _on_cpu(optimizer.state_dict()), "rng": rng.bit_generator.state,
         "torch_rng": torch.get_rng_state(), "step": run.step, "rollout": run.rollout,
         "updates": run.updates, "episode": run.episode, "metrics": run.metrics,
         "losses": list(run.losses), "reset_seeds": seeds,
@@ -299,6 +310,33 @@ def _restore(path: Path, cfg: PQNConfig, q: QNetwork, policy: QNetwork, optimize
         run.reset_seeds = np.asarray(state["reset_seeds"], np.int64)
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise CheckpointError(f"{path} is inconsistent: {exc.__class__.__name__}: {exc}") from None
+
+
+def _to_cpu(q: QNetwork, policy: QNetwork, optimizer: torch.optim.Optimizer
+             ) -> tuple[QNetwork, QNetwork]:  # fmt: skip
+    """The networks (and Adam's moments, for the last save) moved to the CPU."""
+    same = policy is q
+    q = q.cpu()
+    for state in optimizer.state.values():
+        for key, value in state.items():
+            if isinstance(value, torch.Tensor):
+                state[key] = value.cpu()
+    return q, (q if same else policy.cpu())
+
+
+def _on_cpu(tree: Any) -> Any:
+    """``tree`` (a module, or nested dicts / lists of tensors) with its tensors on the CPU:
+    the same objects when they are there already, so a CPU run saves what it always did."""
+    if isinstance(tree, nn.Module):
+        on_cpu = all(p.device.type == "cpu" for p in tree.parameters())
+        return tree if on_cpu else copy.deepcopy(tree).cpu()
+    if isinstance(tree, torch.Tensor):
+        return tree.detach().cpu()
+    if isinstance(tree, dict):
+        return {k: _on_cpu(v) for k, v in tree.items()}
+    if isinstance(tree, list | tuple):
+        return type(tree)(_on_cpu(v) for v in tree)
+    return tree
 
 
 def _report(run: Progress, seconds: float) -> None:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import gymnasium as gym
 
+from learning.devices import DEVICES
 from learning.dqn.presets import set_fields
 from learning.evaluation.harness import QPolicy, evaluate
 from learning.experiments import runs
@@ -80,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-repeats", type=bounded_int(MAX_REPEATS), default=1, metavar="N")
     parser.add_argument("--eval-seed", type=int, default=12345, metavar="N")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--device", choices=DEVICES, default="cpu",
+                        help="where the network learns (default cpu; auto: CUDA if torch sees one)")  # fmt: skip
     args = parser.parse_args(argv)
     try:
         if args.resume:
@@ -87,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             cfg = build_config(args)
             run_dir = args.out or runs.default_run_dir(cfg.env_id, "pqn", cfg.seed)
-        result = train(cfg, run_dir, resume=args.resume, progress=not args.no_progress)
+        result = train(cfg, run_dir, resume=args.resume, progress=not args.no_progress,
+                       device=args.device)  # fmt: skip
         rate = result.steps / max(result.wall_time, 1e-9)
         print(f"{cfg.env_id}: {result.steps} steps, {result.episodes} episodes, "
               f"{result.wall_time:.1f} s ({rate:.0f} steps/s) -> {run_dir}", file=sys.stderr)  # fmt: skip
