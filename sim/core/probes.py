@@ -26,7 +26,7 @@ CONTACT_TOLERANCE = 1e-6
 _Z_AXIS_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
 
 
-def _quat_z_to(directions: np.ndarray) -> np.ndarray:
+def quat_z_to(directions: np.ndarray) -> np.ndarray:
     """Unit quaternions ``(N, 4)`` rotating +z onto each row of ``directions`` (N, 3)."""
     norms = np.linalg.norm(directions, axis=1, keepdims=True)
     u = np.divide(directions, norms, out=np.zeros_like(directions), where=norms > 0)
@@ -152,7 +152,7 @@ class ProbeModel:
             # poses of every segment at once (row-wise arithmetic: the same floats as
             # per chunk), then one mj_collision per chunk
             ca, cb = a[long_], b[long_]
-            half, mid, quat = length[long_] / 2, (ca + cb) / 2, _quat_z_to(cb - ca)
+            half, mid, quat = length[long_] / 2, (ca + cb) / 2, quat_z_to(cb - ca)
             for start in range(0, len(long_), self.count):
                 chunk = slice(start, start + self.count)
                 n = len(half[chunk])

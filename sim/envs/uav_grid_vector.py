@@ -57,18 +57,18 @@ from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sim.core import lattice_graph
-from sim.core.layouts import Layout, draw_endpoints, random_layout
+from sim.core.layouts import Layout
+from sim.core.scene import Box
 from sim.envs.uav_grid import UavGridEnv
 from sim.envs.uav_grid_vector_info import add_optimal, merge_reset_info, step_info
 from sim.uav import batch as kernel
 from sim.uav.config import ObsMode, StepMode, UavGridConfig
-from sim.uav.planning import forward_edges
-from sim.uav.task import blocked_table, keeps_layout
+from sim.uav.layout_pool import LayoutPool
+from sim.uav.task import blocked_table
 
 
 class UavGridVectorEnv(VectorEnv):
@@ -129,7 +129,6 @@ class UavGridVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self._world = self._single.task.world
-        self._layout_config = self._single.task.layout_config
         shape = self._world.lattice.shape
         n_boxes, n_cylinders = {
             Layout.EMPTY: (0, 0),
@@ -145,9 +144,8 @@ class UavGridVectorEnv(VectorEnv):
         self._state[:, kernel.S_PENDING] = 1  # nothing to step before the first reset
         self._goal = np.zeros((n, 3))
         self._distance = np.zeros(n)
-        self._layout_uses = np.zeros(n, np.int64)
-        self._labels: list[np.ndarray | None] = [None] * n
-        self._rngs: list[np.random.Generator | None] = [None] * n
+        #: every env's seeded stream of episodes; new layouts are built ahead, in bulk
+        self._pool = LayoutPool(cfg, self._world.lattice, n)
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
         self._ready = False  # every env reset at least once
         self._n_pending = 0  # envs whose episode ended in the last step
@@ -160,7 +158,7 @@ class UavGridVectorEnv(VectorEnv):
     @property
     def np_random(self) -> tuple[np.random.Generator | None, ...]:
         """Each env's generator (None before its first reset), as ``SyncVectorEnv``."""
-        return tuple(self._rngs)
+        return tuple(self._pool.generator(e) for e in range(self.num_envs))
 
     @property
     def edge_tables(self) -> np.ndarray:
@@ -200,48 +198,37 @@ class UavGridVectorEnv(VectorEnv):
             out[self._ended_at] = self._end_index[self._ended_at]
         return out
 
-    def _reset_env(self, e: int, seed: int | None) -> None:
-        """Env ``e``'s next episode, by :meth:`sim.envs.uav_grid.UavGridTask.reset`'s rules."""
-        if seed is not None:
-            self._rngs[e] = seeding.np_random(seed)[0]
-        elif self._rngs[e] is None:
-            self._rngs[e] = seeding.np_random()[0]
-        rng, cfg = self._rngs[e], self.config
-        endpoints = None
-        if keeps_layout(
-            int(self._layout_uses[e]), cfg.layout_episodes, new_layout=seed is not None
-        ):
-            endpoints = draw_endpoints(self._labels[e], self._layout_config, rng)
-        if endpoints is not None:
-            start, goal = endpoints
-            self._layout_uses[e] += 1
-        else:
-            scene, self._labels[e] = random_layout(
-                cfg.layout, rng, self._layout_config, world=self._world
-            )
-            start, goal = scene.start, scene.goal
-            self._layout_uses[e] = 1
-            plus = forward_edges(self._world)
-            self._plus[e] = plus
-            if cfg.observe_blocked:
-                self._blocked[e] = blocked_table(plus) > 0
-            for b, box in enumerate(scene.boxes):
-                self._boxes[e, b] = box.center, box.half_extents
-            for c, cyl in enumerate(scene.cylinders):
-                self._cylinders[e, c] = cyl.center[0], cyl.center[1], cyl.radius
-        d = cfg.delta
-        index = [round(c / d) for c in start]
-        self._state[e] = [*index, *index, *(round(c / d) for c in goal), 0, 0, 0, 0]
-        self._goal[e] = goal
-        self._distance[e] = kernel.observe(
-            e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
-            self._params, self._flags, self._obs,
-        )  # fmt: skip
-
     def _reset_envs(self, envs: np.ndarray, seeds: Sequence[int | None] | None = None) -> None:
+        """The next episode of each env where ``envs`` is True, by
+        :meth:`sim.uav.task.UavGridTask.reset`'s rules (drawn by the pool, in bulk)."""
         t0 = time.perf_counter()
-        for e in np.flatnonzero(envs):
-            self._reset_env(int(e), None if seeds is None else seeds[e])
+        index = np.flatnonzero(envs).tolist()
+        pool, cfg, d = self._pool, self.config, self.config.delta
+        for e in index:
+            seed = None if seeds is None else seeds[e]
+            if seed is not None or not pool.seeded(e):
+                pool.seed(e, seed)
+        for e, episode in zip(index, pool.take(index), strict=True):
+            if episode.obstacles is not None:  # a new layout
+                self._plus[e] = episode.plus
+                if cfg.observe_blocked:
+                    self._blocked[e] = blocked_table(episode.plus) > 0
+                b = c = 0
+                for obstacle in episode.obstacles:
+                    if isinstance(obstacle, Box):
+                        self._boxes[e, b] = obstacle.center, obstacle.half_extents
+                        b += 1
+                    else:
+                        self._cylinders[e, c] = (*obstacle.center[:2], obstacle.radius)
+                        c += 1
+            start, goal = episode.start, episode.goal
+            i = [round(v / d) for v in start]
+            self._state[e] = [*i, *i, *(round(v / d) for v in goal), 0, 0, 0, 0]
+            self._goal[e] = goal
+            self._distance[e] = kernel.observe(
+                e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
+                self._params, self._flags, self._obs,
+            )  # fmt: skip
         self.reset_seconds += time.perf_counter() - t0
 
     def _optimal_steps(self, e: int) -> int:
@@ -285,7 +272,7 @@ class UavGridVectorEnv(VectorEnv):
             if len(seeds) != n:
                 raise ValueError(f"seed: a list needs {n} entries (num_envs), got {len(seeds)}")
         self._reset_envs(mask, seeds)
-        self._ready = all(rng is not None for rng in self._rngs)
+        self._ready = all(self._pool.seeded(e) for e in range(n))
         self._n_pending = int(self._state[:, kernel.S_PENDING].sum())
         info: dict[str, Any] = {}
         merge_reset_info(info, mask, self._distance)

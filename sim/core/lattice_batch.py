@@ -1,0 +1,286 @@
+"""Occupancy and edge tables of many layouts at once: one MuJoCo model, many layouts in it.
+
+:class:`sim.core.world_lattice.LatticeTables` answers for the one layout a
+:class:`~sim.core.world.World` holds. A vector env that draws a new layout per episode
+spends most of its reset there, and mostly in Python around MuJoCo (~0.4 ms a D4 T2
+layout, of which ``mj_collision`` is ~40 us). :class:`LatticeBatch` asks MuJoCo the
+same questions for many layouts per ``mj_collision`` call.
+
+How many layouts share one model without seeing each other: collision bitmasks. The
+model has :data:`GROUPS` copies of the obstacle slots; the slots of group ``g`` have
+conaffinity ``1 << g``, and a probe asking for a layout in group ``g`` gets contype
+``1 << g`` (its other geom 0). MuJoCo drops a geom pair whose bits do not meet before
+the narrowphase, so every contact it reports is between a probe and an obstacle of
+the probe's own layout, at the layout's true coordinates: the narrowphase sees the
+same two geoms, poses and sizes as the World's batch probe model (:mod:`sim.core.probes`:
+a sphere of the robot radius for a point, the capsule from ``a`` to ``b`` for a
+segment, the same pose arithmetic) and gives the same contact. So MuJoCo stays the
+geometry truth; nothing here decides a collision by formula.
+
+Which queries are sent is :class:`LatticeTables`'s rule: a point only inside a
+robot-inflated obstacle AABB (read from this model's MuJoCo bounds), a move only
+when it stays inside the lattice, both ends are free and its segment's box meets an
+inflated AABB; everything else is free by construction. ``tests/test_lattice_batch.py``
+checks :meth:`LatticeBatch.tables` against ``World.occupancy`` / ``World.edges_free``,
+entry for entry, over many layouts of every kind.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from sim.core.lattice import Lattice
+from sim.core.mjutil import raise_on_warnings
+from sim.core.obstacles import PARK, Slots, add_obstacle_slots, disable_midphase, place_obstacles
+from sim.core.probes import CONTACT_TOLERANCE, PROBE_GROUP, quat_z_to
+from sim.core.scene import Box, Obstacle
+
+#: Layouts placed in the model at once: collision bits 0..29 (contype is a signed int).
+GROUPS = 30
+#: Every group's bit: what the probes are compiled with (body_contype is their OR).
+GROUP_BITS = (1 << GROUPS) - 1
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+class LatticeBatch:
+    """A query-only MuJoCo model holding :data:`GROUPS` layouts and ``probes`` probes.
+
+    Args:
+        lattice: the waypoint lattice every layout is tabled on.
+        robot_radius: the robot sphere's radius (m).
+        n_boxes, n_cylinders: obstacle slots per layout (a layout may use fewer).
+        probes: probe bodies, i.e. queries per ``mj_collision``.
+    """
+
+    def __init__(
+        self,
+        lattice: Lattice,
+        robot_radius: float,
+        n_boxes: int,
+        n_cylinders: int,
+        probes: int = 128,
+    ) -> None:
+        self.lattice = lattice
+        self.radius = float(robot_radius)
+        self.n_boxes, self.n_cylinders, self.count = n_boxes, n_cylinders, probes
+        self.n_total = n_boxes + n_cylinders
+        self._placed = GROUPS  # groups that may hold obstacles (all, until parked)
+        spec = mujoco.MjSpec()
+        spec.modelname = "mjpath_lattice_batch"
+        spec.option.gravity = [0.0, 0.0, 0.0]
+        spec.memory = 64 * probes * 1024  # arena: room for every probe touching its obstacles
+        add_obstacle_slots(spec, n_boxes * GROUPS, n_cylinders * GROUPS)
+        for kind, per in (("box", n_boxes), ("cylinder", n_cylinders)):
+            for i in range(per * GROUPS):
+                spec.geom(f"{kind}_{i}").conaffinity = 1 << (i // per)
+        for k in range(probes):
+            body = spec.worldbody.add_body(name=f"probe_{k}", pos=[PARK, PARK, PARK])
+            body.add_freejoint(name=f"probe_{k}")
+            for kind, gtype in (
+                ("sphere", mujoco.mjtGeom.mjGEOM_SPHERE),
+                ("capsule", mujoco.mjtGeom.mjGEOM_CAPSULE),
+            ):
+                body.add_geom(
+                    name=f"probe_{kind}_{k}",
+                    type=gtype,
+                    size=[self.radius, 0.01, 0.0],
+                    contype=GROUP_BITS,  # compiled with every bit: body_contype is their OR
+                    conaffinity=0,
+                    group=PROBE_GROUP,
+                    mass=1.0,
+                )
+        self.model = model = spec.compile()
+        disable_midphase(model)
+        self.data = mujoco.MjData(model)
+        all_slots = Slots.of(model, n_boxes * GROUPS, n_cylinders * GROUPS)
+        self.slots = [
+            Slots(
+                all_slots.boxes[g * n_boxes : (g + 1) * n_boxes],
+                all_slots.cylinders[g * n_cylinders : (g + 1) * n_cylinders],
+            )
+            for g in range(GROUPS)
+        ]
+        sphere = np.array([model.geom(f"probe_sphere_{k}").id for k in range(probes)])
+        capsule = np.array([model.geom(f"probe_capsule_{k}").id for k in range(probes)])
+        if not (np.all(np.diff(sphere) == 2) and np.array_equal(capsule, sphere + 1)):
+            raise RuntimeError("LatticeBatch: probe geoms are not laid out as compiled")
+        # basic slices of the model arrays write faster than index arrays
+        self._sphere, self._capsule = sphere, capsule
+        self._geoms = {False: sphere[0], True: capsule[0]}
+        self._probe_of_geom = np.full(model.ngeom, -1, dtype=np.int64)
+        self._probe_of_geom[self._sphere] = np.arange(probes)
+        self._probe_of_geom[self._capsule] = np.arange(probes)
+        model.geom_size[self._sphere, 0] = self.radius
+        model.geom_rbound[self._sphere] = self.radius
+        model.geom_aabb[self._sphere, 3:] = self.radius
+        model.geom_size[self._capsule, 0] = self.radius
+        self._qpos = self.data.qpos.reshape(probes, 7)
+        self._park = np.zeros((probes, 7))
+        self._park[:, :3] = PARK + 3.0 * np.arange(probes)[:, None]
+        self._park[:, 3] = 1.0
+        self._qpos[:] = self._park
+        model.geom_contype[self._sphere] = 0
+        model.geom_contype[self._capsule] = 0
+        self._positions = lattice.positions()
+        pos = self._positions  # per-axis coordinates, the same floats as the positions
+        self._axes = (pos[:, 0, 0, 0].copy(), pos[0, :, 0, 1].copy(), pos[0, 0, :, 2].copy())
+        #: ``mj_collision`` calls made so far (benchmarks and tests read it)
+        self.calls = 0
+
+    # -- MuJoCo ---------------------------------------------------------------------
+    def _place(self, layouts: Sequence[Sequence[Obstacle]]) -> tuple[np.ndarray, np.ndarray]:
+        """Put ``layouts`` (<= GROUPS) into groups 0.. and return their inflated AABBs
+        ``(B, K, 3)`` low and high (m), read from MuJoCo; unused slots get an empty box."""
+        model, data = self.model, self.data
+        n_used = len(layouts)
+        full = all(
+            sum(1 for o in obs if isinstance(o, Box)) == self.n_boxes and len(obs) == self.n_total
+            for obs in layouts
+        )
+        if full:  # every layout fills its slots: one call places them all, group by group
+            union = Slots(
+                np.concatenate([s.boxes for s in self.slots[:n_used]]),
+                np.concatenate([s.cylinders for s in self.slots[:n_used]]),
+            )
+            everything = [o for obs in layouts for o in obs]
+            place_obstacles(model, union, everything)
+            ids = union.ids(everything).reshape(n_used, -1)
+        else:
+            for g, obstacles in enumerate(layouts):
+                place_obstacles(model, self.slots[g], obstacles)
+            ids = None
+        for g in range(n_used):
+            used = self.slots[g].ids(layouts[g]) if ids is None else ids[g]
+            model.geom_conaffinity[used] = 1 << g
+        for g in range(n_used, self._placed):
+            place_obstacles(model, self.slots[g], ())
+        self._placed = n_used
+        mujoco.mj_kinematics(model, data)
+        k = max(self.n_total, 1)
+        low = np.full((n_used, k, 3), np.inf)
+        high = np.full((n_used, k, 3), -np.inf)
+        for g in range(n_used):
+            used = self.slots[g].ids(layouts[g]) if ids is None else ids[g]
+            if len(used) == 0:
+                continue
+            # World._obstacle_aabbs' arithmetic on this model's bounds
+            rot = data.geom_xmat[used].reshape(-1, 3, 3)
+            center = data.geom_xpos[used] + np.einsum("kij,kj->ki", rot, model.geom_aabb[used, :3])
+            half = np.einsum("kij,kj->ki", np.abs(rot), model.geom_aabb[used, 3:])
+            low[g, : len(used)] = center - half - self.radius
+            high[g, : len(used)] = center + half + self.radius
+        return low, high
+
+    def _collide(self, a: np.ndarray, b: np.ndarray | None, group: np.ndarray) -> np.ndarray:
+        """Collision of each query -> bool ``(Q,)``: the robot sphere at ``a`` (``b`` None)
+        or swept from ``a`` to ``b`` (m, ``(Q, 3)``), against layout group ``group`` (Q,)."""
+        model, data, count = self.model, self.data, self.count
+        out = np.empty(len(a), dtype=bool)
+        if b is not None:
+            # ProbeModel.segments' pose arithmetic, row-wise: the same floats
+            length = np.linalg.norm(b - a, axis=1)
+            half, mid, quat = length / 2, (a + b) / 2, quat_z_to(b - a)
+        else:
+            mid = a
+        first = self._geoms[b is not None]
+        bits = np.left_shift(1, group)
+        for start in range(0, len(a), count):
+            chunk = slice(start, start + count)
+            n = len(mid[chunk])
+            ids = slice(first, first + 2 * n, 2)
+            self._qpos[:n, :3] = mid[chunk]
+            if b is not None:
+                self._qpos[:n, 3:] = quat[chunk]
+                h = half[chunk]
+                model.geom_size[ids, 1] = h
+                model.geom_rbound[ids] = self.radius + h
+                model.geom_aabb[ids, 3:5] = self.radius
+                model.geom_aabb[ids, 5] = self.radius + h
+            else:
+                self._qpos[:n, 3:] = _IDENTITY
+            model.geom_contype[ids] = bits[chunk]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_collision(model, data)
+            self.calls += 1
+            hit = np.zeros(count, dtype=bool)
+            ncon = data.ncon
+            if ncon:
+                deep = data.contact.dist[:ncon] < -CONTACT_TOLERANCE
+                probe = self._probe_of_geom[data.contact.geom[:ncon][deep]].max(axis=1)
+                hit[probe[probe >= 0]] = True
+            out[chunk] = hit[:n]
+            model.geom_contype[ids] = 0
+            self._qpos[:n] = self._park[:n]
+        return out
+
+    # -- tables ---------------------------------------------------------------------
+    def _near(self, low: np.ndarray, high: np.ndarray, move: np.ndarray | None) -> np.ndarray:
+        """:meth:`LatticeTables._near_lattice` for ``B`` layouts -> bool ``(B, *shape)``."""
+        hits = []
+        for a, coords in enumerate(self._axes):
+            m = 0 if move is None else int(move[a])
+            other = coords.copy()
+            if m > 0:
+                other[:-m] = coords[m:]
+            elif m < 0:
+                other[-m:] = coords[:m]
+            lo, hi = np.minimum(coords, other), np.maximum(coords, other)
+            hits.append((hi >= low[:, :, a, None]) & (lo <= high[:, :, a, None]))
+        x, y, z = hits
+        near = x[:, :, :, None, None] & y[:, :, None, :, None] & z[:, :, None, None, :]
+        return near.any(axis=1)
+
+    def tables(
+        self, layouts: Sequence[Sequence[Obstacle]], moves: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Occupancy and legal moves of each layout on :attr:`lattice`.
+
+        Returns ``(occupancy bool (B, *shape), legal bool (B, *shape, len(moves)))``: for
+        layout ``b``, ``World(scene with layouts[b]).occupancy()`` and ``.edges_free(moves)``.
+        """
+        shape, size = self.lattice.shape, self.lattice.size
+        moves = np.asarray(moves, dtype=np.int64).reshape(-1, 3)
+        n_layouts = len(layouts)
+        occupancy = np.zeros((n_layouts, *shape), dtype=bool)
+        legal = np.zeros((n_layouts, len(moves), *shape), dtype=bool)
+        flat_pos = self._positions.reshape(-1, 3)
+        strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
+        for first in range(0, n_layouts, GROUPS):
+            group = layouts[first : first + GROUPS]
+            g_occ, g_legal = occupancy[first : first + GROUPS], legal[first : first + GROUPS]
+            low, high = self._place(group)
+            near = self._near(low, high, None).reshape(len(group), -1)
+            which, where = np.nonzero(near)
+            if len(which):
+                g_occ.reshape(len(group), -1)[which, where] = self._collide(
+                    flat_pos[where], None, which
+                )
+            free = ~g_occ
+            groups, sources, targets, cells = [], [], [], []
+            for k, move in enumerate(moves):
+                src = tuple(
+                    slice(max(0, -m), n - max(0, m)) for m, n in zip(move, shape, strict=True)
+                )
+                dst = tuple(
+                    slice(max(0, m), n - max(0, -m)) for m, n in zip(move, shape, strict=True)
+                )
+                if any(s.start >= s.stop for s in src):
+                    continue
+                ok = g_legal[:, k]
+                ok[(slice(None), *src)] = free[(slice(None), *src)] & free[(slice(None), *dst)]
+                which, where = np.nonzero(
+                    (ok & self._near(low, high, move)).reshape(len(group), -1)
+                )
+                groups.append(which)
+                sources.append(where)
+                targets.append(where + int(move @ strides))
+                cells.append(where + k * size)
+            if groups and sum(map(len, groups)):
+                which, src = np.concatenate(groups), np.concatenate(sources)
+                hit = self._collide(flat_pos[src], flat_pos[np.concatenate(targets)], which)
+                g_legal.reshape(len(group), -1)[which, np.concatenate(cells)] = ~hit
+        raise_on_warnings(self.data, "LatticeBatch")  # e.g. a full contact arena
+        return occupancy, np.moveaxis(legal, 1, -1).copy()

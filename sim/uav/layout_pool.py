@@ -1,0 +1,204 @@
+"""Seeded streams of UavGrid episodes for N envs, their new layouts built ahead in bulk.
+
+A reset of :class:`sim.uav.task.UavGridTask` draws from the env's generator: on a new
+layout (:func:`sim.core.layouts.random_layout`) the obstacles
+(:func:`~sim.core.layouts.draw_obstacles`), then MuJoCo's tables of them, then a start
+and goal (:func:`~sim.core.layouts.draw_endpoints`, which reads the tables' component
+labels; a layout without endpoints is drawn again); on a kept layout
+(``layout_episodes`` > 1, :func:`sim.uav.task.keeps_layout`) only a start and goal.
+None of this depends on the actions taken, so env ``e``'s whole sequence of episodes
+is fixed by its seed, and :class:`LayoutPool` draws it *ahead*: when an env asks
+for an episode and has none ready, every env that streams tops up its queue to
+``depth`` episodes, in rounds, and each round's new layouts are tabled together
+by one :class:`sim.core.lattice_batch.LatticeBatch` call (many layouts per
+``mj_collision``; the tables equal ``World``'s, entry for entry).
+
+Seed-to-episode mapping (the same as the single env's, so nothing that depends on it
+changed): after :meth:`LayoutPool.seed` ``(e, s)``, env ``e``'s k-th episode from
+:meth:`LayoutPool.take` is the k-th episode of ``UavGridEnv`` after ``reset(seed=s)``
+and k - 1 unseeded ``reset()`` calls: the same generator (gymnasium's
+``seeding.np_random(s)``), the same draws in the same order, the same obstacles, start
+and goal; ``seed(e, None)`` starts an unpredictable stream, as ``reset()`` without a
+seed does on a fresh env. A seed drops what was drawn ahead. :meth:`LayoutPool.generator`
+is the generator as the single env would hold it after the episodes taken so far (the
+state recorded with each episode), not the one running ahead. Nothing else is kept
+between seeds, so a run that resets from its saved seeds (the learners' exact resume)
+gets the same episodes.
+
+How far ahead: an env just seeded draws only its seeded episode (an evaluation that
+seeds every trial builds nothing it does not use); once any env asks for an unseeded
+episode, every env past its seeded one streams, ``depth`` episodes ahead (default: up to 8, fewer where the edge tables of
+N x depth layouts would pass 32 MiB).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from sim.core.lattice import Lattice
+from sim.core.lattice_batch import LatticeBatch
+from sim.core.lattice_graph import component_labels
+from sim.core.layouts import Layout, LayoutError, draw_endpoints, draw_obstacles
+from sim.core.scene import Obstacle
+from sim.uav.config import UavGridConfig
+from sim.uav.planning import FORWARD_MOVES
+from sim.uav.task import keeps_layout
+
+#: Edge-table bytes the queues may hold before ``depth`` is cut (the default depth).
+QUEUE_BYTES = 32 * 2**20
+MAX_DEPTH = 8
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One reset's draws.
+
+    Attributes:
+        start, goal: the endpoints (m), lattice points on x = 0 and x = lambda.
+        obstacles: a new layout's obstacles, or None when the previous ones are kept.
+        plus: a new layout's forward edge table, bool ``(nx, ny, nz, 3)``
+            (:func:`sim.uav.planning.forward_edges`), or None when kept.
+        rng_state: the generator's ``bit_generator.state`` after this episode's draws.
+    """
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    obstacles: tuple[Obstacle, ...] | None
+    plus: np.ndarray | None
+    rng_state: dict[str, Any]
+
+
+class _Stream:
+    """One env's generator and where its drawing stands (ahead of what was taken)."""
+
+    def __init__(self, seed: int | None) -> None:
+        self.rng = seeding.np_random(seed)[0]
+        self.queue: deque[Episode] = deque()
+        self.uses = 0  # episodes the last drawn layout serves so far (0: none drawn)
+        self.labels: np.ndarray | None = None  # its component labels
+        self.need_layout = True  # the next draw is a new layout (a seed asks for one)
+        self.tries = 0  # failed layouts of the current new-layout draw
+        self.taken = 0  # episodes taken since the seed
+        self.streaming = False  # draws ahead: from its first unseeded episode on
+        self.taken_state: dict[str, Any] | None = None
+
+
+class LayoutPool:
+    """N seeded episode streams of one UavGrid configuration (the module docstring is the spec).
+
+    Args:
+        config: the task configuration (layout kind, lattice, ``layout_episodes``).
+        lattice: its waypoint lattice.
+        num_envs: N.
+        depth: episodes an env streams ahead (None: the default above).
+    """
+
+    def __init__(
+        self, config: UavGridConfig, lattice: Lattice, num_envs: int, depth: int | None = None
+    ) -> None:
+        self.config = config
+        self.layout_config = config.layout_config()
+        counts = {Layout.EMPTY: (0, 0), Layout.D3: (1, 0), Layout.D4: (0, config.n_cylinders)}
+        if config.layout not in counts:
+            raise ValueError(f"layout: {config.layout.value!r} has no batched builder")
+        self.batch = LatticeBatch(lattice, config.robot_radius, *counts[config.layout])
+        if depth is None:
+            depth = QUEUE_BYTES // max(1, num_envs * lattice.size * 3)
+        self.depth = int(min(MAX_DEPTH, max(1, depth)))
+        self._streams: list[_Stream | None] = [None] * num_envs
+        #: new layouts built so far, and the bulk rounds that built them
+        self.layouts_built = 0
+        self.rounds = 0
+
+    def seed(self, e: int, seed: int | None) -> None:
+        """Start env ``e``'s stream afresh from ``seed`` (None: from fresh entropy)."""
+        self._streams[e] = _Stream(seed)
+
+    def seeded(self, e: int) -> bool:
+        """Has env ``e`` a stream (was it ever seeded)?"""
+        return self._streams[e] is not None
+
+    def generator(self, e: int) -> np.random.Generator | None:
+        """Env ``e``'s generator as the single env holds it after the episodes taken so far."""
+        stream = self._streams[e]
+        if stream is None or stream.taken_state is None:
+            return None
+        rng = np.random.Generator(type(stream.rng.bit_generator)())
+        rng.bit_generator.state = stream.taken_state
+        return rng
+
+    def take(self, envs: Sequence[int]) -> list[Episode]:
+        """The next episode of each of ``envs`` (seeded streams), in order."""
+        streams = [self._streams[e] for e in envs]
+        if any(s is None for s in streams):
+            raise RuntimeError("LayoutPool.take: seed every env first")
+        if any(s.taken > 0 and not s.queue for s in streams):
+            # an unseeded episode is asked for: from now on every env that has had its
+            # seeded one streams (they autoreset alike), so that the rounds stay wide
+            for s in self._streams:
+                if s is not None and s.taken > 0:
+                    s.streaming = True
+        if any(not s.queue for s in streams):
+            # every env that streams tops up too
+            wanting = {id(s): s for s in streams}
+            for s in self._streams:
+                if s is not None and s.streaming:
+                    wanting[id(s)] = s
+            self._fill(list(wanting.values()))
+        out = []
+        for stream in streams:
+            episode = stream.queue.popleft()
+            stream.taken_state = episode.rng_state
+            stream.taken += 1
+            out.append(episode)
+        return out
+
+    def _target(self, stream: _Stream) -> int:
+        return self.depth if stream.streaming else 1
+
+    def _fill(self, streams: list[_Stream]) -> None:
+        """Top ``streams`` up to their targets, drawing in each env's own order."""
+        cfg, lcfg = self.config, self.layout_config
+        while streams:
+            build = []
+            for s in streams:
+                while len(s.queue) < self._target(s):
+                    if not s.need_layout:
+                        if keeps_layout(s.uses, cfg.layout_episodes, new_layout=False):
+                            ends = draw_endpoints(s.labels, lcfg, s.rng)
+                            if ends is not None:
+                                s.uses += 1
+                                s.queue.append(
+                                    Episode(*ends, None, None, s.rng.bit_generator.state)
+                                )
+                                continue
+                        s.need_layout = True
+                    build.append(s)
+                    break
+            if not build:
+                return
+            layouts = [tuple(draw_obstacles(cfg.layout, lcfg, s.rng)) for s in build]
+            occupancy, plus = self.batch.tables(layouts, FORWARD_MOVES)
+            self.rounds += 1
+            self.layouts_built += len(build)
+            for s, obstacles, occ, table in zip(build, layouts, occupancy, plus, strict=True):
+                # sim.core.layouts.components, on the batch's tables
+                labels = component_labels(table)
+                labels[occ] = -1
+                ends = draw_endpoints(labels, lcfg, s.rng)
+                if ends is None:
+                    s.tries += 1
+                    if s.tries >= lcfg.max_tries:
+                        raise LayoutError(
+                            f"no solvable {cfg.layout.value} layout in {lcfg.max_tries} tries"
+                        )
+                    continue
+                s.tries, s.uses, s.labels, s.need_layout = 0, 1, labels, False
+                s.queue.append(Episode(*ends, obstacles, table, s.rng.bit_generator.state))
+            streams = [s for s in streams if len(s.queue) < self._target(s)]
