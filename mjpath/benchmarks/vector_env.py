@@ -9,18 +9,21 @@ with ``reset(seed=...)`` on the same seeds and auto-reset on episode end:
 * ``vector`` -- ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``
   (:class:`sim.envs.uav_grid_vector.UavGridVectorEnv`).
 
-At N = 1, 8, 24, 64; short rounds (8000 env steps) are interleaved so that all three see
-the same machine load, and the median env steps/s of 9 rounds is reported with the ratios vector / list and
-vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
+At N = 1, 8, 24, 64, 256; short rounds (8000 env steps, and at least 100 vector steps so that a
+round at N = 256 sees resets too) are interleaved so that all three see the same machine load,
+and the median env steps/s of 9 rounds is reported with the ratios vector / list and vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
 a new layout every episode) and best-d4's env (the DQN preset's kwargs: relative
 observation, progress reward, bump sensor, 100 steps, ``layout_episodes`` 4). Random
 actions rarely reach the goal, so episodes mostly run to the step limit; a trained
-policy ends them sooner, which makes resets (per-env MuJoCo layout checks, not batched)
-a larger share. Target (the D4 speed targets): vector >= 10x list at N = 24.
+policy ends them sooner, which makes resets a larger share. The vector env's new layouts
+come from its bulk-built pool (:mod:`sim.uav.layout_pool`: many layouts per ``mj_collision``);
+the list's from each env's own World. Target (issue 30, "resets at the speed of steps"):
+vector >= 10x list at N = 64, and a figure at N = 256.
 
 Also reported: the share of each round spent in resets (list: timed around
-``env.reset()``; vector: ``UavGridVectorEnv.reset_seconds``) and the ratio of the
-time outside resets, i.e. of the step paths alone.
+``env.reset()``; vector: ``UavGridVectorEnv.reset_seconds``), the ratio of the
+time outside resets, i.e. of the step paths alone, and the mean cost of one env's reset
+(``list_reset_us`` / ``vector_reset_us``: reset seconds over resets, microseconds).
 
 ``mjpath bench vector_env`` prints the table; ``run()`` returns the numbers.
 """
@@ -49,12 +52,13 @@ WORKLOADS: dict[str, dict[str, Any]] = {
         "layout_episodes": 4,
     },
 }
-SIZES = (1, 8, 24, 64)
+SIZES = (1, 8, 24, 64, 256)
+MIN_VECTOR_STEPS = 100  #: vector steps of a round, at least
 
 
-def _list_round(envs: list[gym.Env], actions: np.ndarray) -> tuple[float, float]:
-    """Seconds for the round, and of them in ``reset()``."""
-    resets = 0.0
+def _list_round(envs: list[gym.Env], actions: np.ndarray) -> tuple[float, float, int]:
+    """Seconds for the round, of them in ``reset()``, and the resets."""
+    resets, count = 0.0, 0
     t0 = time.perf_counter()
     for row in actions:
         for env, a in zip(envs, row.tolist(), strict=True):
@@ -63,19 +67,23 @@ def _list_round(envs: list[gym.Env], actions: np.ndarray) -> tuple[float, float]
                 t1 = time.perf_counter()
                 env.reset()
                 resets += time.perf_counter() - t1
-    return time.perf_counter() - t0, resets
+                count += 1
+    return time.perf_counter() - t0, resets, count
 
 
-def _vector_round(env: gym.vector.VectorEnv, actions: np.ndarray) -> tuple[float, float]:
-    """Seconds for the round, and of them in the vector env's autoresets (0 if unknown)."""
+def _vector_round(env: gym.vector.VectorEnv, actions: np.ndarray) -> tuple[float, float, int]:
+    """Seconds for the round, of them in the vector env's autoresets (0 if unknown), and
+    the episodes that ended (each autoresets)."""
     base = env.unwrapped
     clock = getattr(base, "reset_seconds", None)
     before = 0.0 if clock is None else clock
+    ended = 0
     t0 = time.perf_counter()
     for row in actions:
-        env.step(row)
+        _, _, terminated, truncated, _ = env.step(row)
+        ended += int((terminated | truncated).sum())
     seconds = time.perf_counter() - t0
-    return seconds, (0.0 if clock is None else base.reset_seconds - before)
+    return seconds, (0.0 if clock is None else base.reset_seconds - before), ended
 
 
 def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES) -> dict:
@@ -91,28 +99,38 @@ def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES)
                 env.reset(seed=e)
             sync.reset(seed=0)
             vec.reset(seed=0)
-            actions = np.random.default_rng(n).integers(6, size=(max(1, env_steps // n), n))
+            steps = max(1, env_steps // n, MIN_VECTOR_STEPS)
+            actions = np.random.default_rng(n).integers(6, size=(steps, n))
             warm = actions[: max(1, 1000 // n)]
             _list_round(envs, warm)
             _vector_round(sync, warm)
             _vector_round(vec, warm)
-            rounds_: dict[str, list[tuple[float, float]]] = {"list": [], "sync": [], "vector": []}
+            rounds_: dict[str, list[tuple[float, float, int]]] = {
+                "list": [], "sync": [], "vector": []
+            }  # fmt: skip
             for _ in range(rounds):
                 rounds_["list"].append(_list_round(envs, actions))
                 rounds_["sync"].append(_vector_round(sync, actions))
                 rounds_["vector"].append(_vector_round(vec, actions))
             rate = {
-                k: actions.size / statistics.median(t for t, _ in v) for k, v in rounds_.items()
+                k: actions.size / statistics.median(t for t, _, _ in v) for k, v in rounds_.items()
             }
             # time outside resets: the step paths alone (medians of the rounds)
-            step_s = {k: statistics.median(t - r for t, r in v) for k, v in rounds_.items()}
+            step_s = {k: statistics.median(t - r for t, r, _ in v) for k, v in rounds_.items()}
+            reset_us = {
+                k: 1e6 * sum(r for _, r, _ in v) / max(1, sum(c for _, _, c in v))
+                for k, v in rounds_.items()
+            }
             out[name][n] = {
                 **{f"{k}_steps_per_s": v for k, v in rate.items()},
                 "vector_over_list": rate["vector"] / rate["list"],
                 "vector_over_sync": rate["vector"] / rate["sync"],
-                "list_reset_share": statistics.median(r / t for t, r in rounds_["list"]),
-                "vector_reset_share": statistics.median(r / t for t, r in rounds_["vector"]),
+                "list_reset_share": statistics.median(r / t for t, r, _ in rounds_["list"]),
+                "vector_reset_share": statistics.median(r / t for t, r, _ in rounds_["vector"]),
                 "steps_only_vector_over_list": step_s["list"] / step_s["vector"],
+                "list_reset_us": reset_us["list"],
+                "vector_reset_us": reset_us["vector"],
+                "env_steps_per_round": int(actions.size),
             }
             for env in envs:
                 env.close()
@@ -122,11 +140,15 @@ def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES)
     return out
 
 
-def reset_costs(resets: int = 1200) -> dict:
-    """Median reset time (us) of a new and of a kept layout, single env vs one vector env.
+def reset_costs(resets: int = 1200, pool_envs: int = 64) -> dict:
+    """Reset times (us): single env vs vector env, best-d4's env.
 
-    best-d4's env (``layout_episodes`` 4: every 4th unseeded reset draws a new layout),
-    alternating single and vector resets so that both see the same load.
+    ``layout_episodes`` 4: every 4th unseeded reset draws a new layout. Medians of a new and
+    of a kept layout, single env vs a one-env vector env, alternating so that both see the
+    same load (the vector env's pool streams ahead, so most of its one-env resets pop a
+    ready episode and a few build the next ones: its medians are the pops); and the mean
+    over every reset (``single mean``, ``vector mean``), and of a ``pool_envs``-env vector
+    env whose envs all reset together (``vector N mean``), where the pool's rounds are wide.
     """
     kwargs = WORKLOADS["best-d4-env"]
     env = gym.make(ENV_ID, **kwargs)
@@ -146,7 +168,20 @@ def reset_costs(resets: int = 1200) -> dict:
         times[f"vector {'kept' if kept else 'new'}"].append(t2 - t1)
     env.close()
     vec.close()
-    return {f"{k}_us": 1e6 * statistics.median(v) for k, v in times.items()}
+    out = {f"{k}_us": 1e6 * statistics.median(v) for k, v in times.items()}
+    for kind in ("single", "vector"):
+        every = times[f"{kind} new"] + times[f"{kind} kept"]
+        out[f"{kind} mean_us"] = 1e6 * sum(every) / len(every)
+    wide = gym.make_vec(ENV_ID, pool_envs, vectorization_mode="vector_entry_point", **kwargs)
+    wide.reset(seed=0)
+    rounds = max(1, resets // pool_envs)
+    t0 = time.perf_counter()
+    for _ in range(rounds):
+        wide.reset()
+    out["vector N mean_us"] = 1e6 * (time.perf_counter() - t0) / (rounds * pool_envs)
+    out["vector N"] = pool_envs
+    wide.close()
+    return out
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -154,17 +189,18 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--env-steps", type=int, default=8_000, help="env steps per round")
     parser.add_argument("--rounds", type=int, default=9, help="interleaved rounds (median)")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES),
-                        help="numbers of envs N (default 1 8 24 64)")  # fmt: skip
+                        help="numbers of envs N (default 1 8 24 64 256)")  # fmt: skip
     parser.add_argument("--resets", type=int, default=1200, help="timed resets of each kind")
     args = parser.parse_args([] if argv is None else argv)
     result = run(args.env_steps, args.rounds, tuple(args.sizes))
     result["reset_costs"] = costs = reset_costs(args.resets)
-    print("reset (median us, best-d4 env): " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items()))
+    print("reset (us, best-d4 env): " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items()))
     for name in WORKLOADS:
         print(f"{ENV_ID} {name}: env steps/s (median of {result['config']['rounds']} rounds)")
         print(
             f"  {'N':>3} {'list':>9} {'sync':>9} {'vector':>10} {'x list':>7} {'x sync':>7}"
             f" {'resets: list':>13} {'vector':>7} {'x list w/o resets':>18}"
+            f" {'us/reset: list':>15} {'vector':>7}"
         )
         for n, r in result[name].items():
             print(
@@ -172,10 +208,12 @@ def main(argv: list[str] | None = None) -> dict:
                 f"{r['vector_steps_per_s']:>10.0f} {r['vector_over_list']:>6.1f}x "
                 f"{r['vector_over_sync']:>6.1f}x {r['list_reset_share']:>12.0%} "
                 f"{r['vector_reset_share']:>7.0%} {r['steps_only_vector_over_list']:>17.1f}x"
+                f" {r['list_reset_us']:>15.0f} {r['vector_reset_us']:>7.0f}"
             )
-    if 24 in result["best-d4-env"]:
-        ok = result["best-d4-env"][24]["vector_over_list"] >= 10.0
-        print(f"target vector >= 10x list at N = 24 (best-d4 env): {'met' if ok else 'NOT met'}")
+    for name in WORKLOADS:
+        if 64 in result[name]:
+            ok = result[name][64]["vector_over_list"] >= 10.0
+            print(f"target vector >= 10x list at N = 64 ({name}): {'met' if ok else 'NOT met'}")
     return result
 
 

@@ -152,9 +152,11 @@ class LatticeBatch:
             for g, obstacles in enumerate(layouts):
                 place_obstacles(model, self.slots[g], obstacles)
             ids = None
-        for g in range(n_used):
-            used = self.slots[g].ids(layouts[g]) if ids is None else ids[g]
-            model.geom_conaffinity[used] = 1 << g
+        if ids is not None:
+            model.geom_conaffinity[ids] = np.left_shift(1, np.arange(n_used))[:, None]
+        else:
+            for g in range(n_used):
+                model.geom_conaffinity[self.slots[g].ids(layouts[g])] = 1 << g
         for g in range(n_used, self._placed):
             place_obstacles(model, self.slots[g], ())
         self._placed = n_used
@@ -162,16 +164,20 @@ class LatticeBatch:
         k = max(self.n_total, 1)
         low = np.full((n_used, k, 3), np.inf)
         high = np.full((n_used, k, 3), -np.inf)
-        for g in range(n_used):
-            used = self.slots[g].ids(layouts[g]) if ids is None else ids[g]
-            if len(used) == 0:
+        rows = [(slice(None), ids)] if ids is not None else [
+            (g, self.slots[g].ids(layouts[g])) for g in range(n_used)
+        ]  # fmt: skip
+        for row, used in rows:
+            if used.size == 0:
                 continue
             # World._obstacle_aabbs' arithmetic on this model's bounds
-            rot = data.geom_xmat[used].reshape(-1, 3, 3)
-            center = data.geom_xpos[used] + np.einsum("kij,kj->ki", rot, model.geom_aabb[used, :3])
-            half = np.einsum("kij,kj->ki", np.abs(rot), model.geom_aabb[used, 3:])
-            low[g, : len(used)] = center - half - self.radius
-            high[g, : len(used)] = center + half + self.radius
+            rot = data.geom_xmat[used].reshape(*used.shape, 3, 3)
+            center = data.geom_xpos[used] + np.einsum(
+                "...ij,...j->...i", rot, model.geom_aabb[used, :3]
+            )
+            half = np.einsum("...ij,...j->...i", np.abs(rot), model.geom_aabb[used, 3:])
+            low[row, : used.shape[-1]] = center - half - self.radius
+            high[row, : used.shape[-1]] = center + half + self.radius
         return low, high
 
     def _collide(self, a: np.ndarray, b: np.ndarray | None, group: np.ndarray) -> np.ndarray:

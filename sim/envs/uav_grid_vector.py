@@ -10,15 +10,17 @@ observations, rewards, flags and ``info`` keys, bit for bit
 :func:`sim.uav.batch.step_batch` over N per-env edge tables instead of N
 Python steps.
 
-What it keeps per env: its ``np.random.Generator`` (seeded exactly as
-``UavGridEnv.reset(seed=)`` seeds ``np_random``), its layout's forward edge table and
-refused-move table, component labels (for ``layout_episodes`` > 1), waypoint, goal,
-obstacle parameters and counters. Resets run the single env's own layout rules
-(:func:`sim.core.layouts.random_layout`, :func:`sim.core.layouts.draw_endpoints`,
-:func:`sim.uav.planning.forward_edges`, :func:`sim.envs.uav_grid.keeps_layout`), one env
-at a time, on one shared :class:`sim.core.world.World` (MuJoCo answers depend only on the
-obstacles placed, so sharing changes no answer and saves N-1 compiled models). A kept
-layout (``layout_episodes`` > 1) costs only a :func:`draw_endpoints`.
+What it keeps per env: its layout's forward edge table and refused-move table,
+waypoint, goal, obstacle parameters and counters; each env's seeded stream of episodes
+is a :class:`sim.uav.layout_pool.LayoutPool`. Resets follow the single env's own rules
+(:func:`sim.core.layouts.draw_obstacles`, :func:`~sim.core.layouts.draw_endpoints`,
+:func:`sim.uav.task.keeps_layout`, the same generator per env, seeded exactly as
+``UavGridEnv.reset(seed=)`` seeds ``np_random``), but not one env at a time: the pool
+draws every env's episodes a few ahead and tables the new layouts together, up to 30
+per ``mj_collision`` (:class:`sim.core.lattice_batch.LatticeBatch`, MuJoCo's answers
+entry for entry). The seed-to-layout mapping is the single env's, so episodes are
+those of ``SyncVectorEnv`` over :class:`UavGridEnv`; ``np_random`` gives each env's
+generator as the single env would hold it (not the one running ahead).
 
 Seeds (as ``SyncVectorEnv``): ``reset(seed=s)`` seeds env i with ``s + i``; a list
 seeds env by env (None: keep that env's generator); ``options={"reset_mask": m}``
@@ -84,6 +86,8 @@ class UavGridVectorEnv(VectorEnv):
     Version History:
         v0: first version (the D4 speed work): D1-D4 and T1, kinematic, thesis and relative
         observations; bit-identical to ``SyncVectorEnv`` over :class:`UavGridEnv`.
+        v0 (resets at the speed of steps): new layouts from the bulk-built pool; episodes,
+        observations and ``info`` unchanged (the same mapping from seeds).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": None}
