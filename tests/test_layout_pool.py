@@ -52,7 +52,9 @@ def pool_episodes(pool: LayoutPool, seeds: list[int], count: int) -> list[list[t
             if ep.obstacles is not None:
                 current[e] = ep.obstacles
             plus = None if ep.obstacles is None else ep.plus
-            out[e].append((current[e], ep.start, ep.goal, plus, pool.generator(e).bit_generator.state))
+            out[e].append(
+                (current[e], ep.start, ep.goal, plus, pool.generator(e).bit_generator.state)
+            )
     return out
 
 
@@ -69,8 +71,13 @@ def assert_same_episodes(got, expected):
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{}, {"layout_episodes": 3}, {"delta": 0.1, "layout_episodes": 2}, {"preset": "D3"},
-     {"preset": "D1"}],  # fmt: skip
+    [
+        {},
+        {"layout_episodes": 3},
+        {"delta": 0.1, "layout_episodes": 2},
+        {"preset": "D3"},
+        {"preset": "D1"},
+    ],
 )
 def test_streams_are_the_single_envs_episodes(kwargs):
     kwargs = dict(kwargs)
