@@ -135,17 +135,21 @@ def draw_endpoints(
     """
     n = round(cfg.side / cfg.delta)
     start_face, goal_face = labels[0], labels[n]
-    # pick a free start, then a goal in the start's component
-    free_start = np.argwhere(start_face >= 0)
+    width = start_face.shape[1]
+    # pick a free start, then a goal in the start's component (flat C-order indices and
+    # Python ints: the order and floats of np.argwhere's rows, at half the cost; every
+    # vector env reset runs this)
+    free_start = np.flatnonzero(start_face >= 0)
     if len(free_start) == 0:
         return None
-    sy, sz = free_start[rng.integers(len(free_start))]
-    reachable = np.argwhere(goal_face == start_face[sy, sz])
+    sy, sz = divmod(int(free_start[rng.integers(len(free_start))]), width)
+    reachable = np.flatnonzero(goal_face == start_face[sy, sz])
     if len(reachable) == 0:
         return None
-    gy, gz = reachable[rng.integers(len(reachable))]
-    start = (0.0, round(float(sy * cfg.delta), 9), round(float(sz * cfg.delta), 9))
-    goal = (cfg.side, round(float(gy * cfg.delta), 9), round(float(gz * cfg.delta), 9))
+    gy, gz = divmod(int(reachable[rng.integers(len(reachable))]), width)
+    d = cfg.delta
+    start = (0.0, round(sy * d, 9), round(sz * d, 9))
+    goal = (cfg.side, round(gy * d, 9), round(gz * d, 9))
     return start, goal
 
 
