@@ -11,7 +11,9 @@ with ``reset(seed=...)`` on the same seeds and auto-reset on episode end:
 
 At N = 1, 8, 24, 64, 256; short rounds (8000 env steps, and at least 100 vector steps so that a
 round at N = 256 sees resets too) are interleaved so that all three see the same machine load,
-and the median env steps/s of 9 rounds is reported with the ratios vector / list and vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
+and the env steps/s over all 9 rounds (total steps / total seconds: the vector env's pool
+builds its layouts in bursts every few episodes, which a median round would leave out; the
+ratio of median rounds is reported beside it) with the ratios vector / list and vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
 a new layout every episode) and best-d4's env (the DQN preset's kwargs: relative
 observation, progress reward, bump sensor, 100 steps, ``layout_episodes`` 4). Random
 actions rarely reach the goal, so episodes mostly run to the step limit; a trained
@@ -112,7 +114,10 @@ def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES)
                 rounds_["list"].append(_list_round(envs, actions))
                 rounds_["sync"].append(_vector_round(sync, actions))
                 rounds_["vector"].append(_vector_round(vec, actions))
-            rate = {
+            # over all rounds, not the median round: the pool builds many layouts at once
+            # every few episodes, so a median round would leave its bursts out
+            rate = {k: actions.size * len(v) / sum(t for t, _, _ in v) for k, v in rounds_.items()}
+            median = {
                 k: actions.size / statistics.median(t for t, _, _ in v) for k, v in rounds_.items()
             }
             # time outside resets: the step paths alone (medians of the rounds)
@@ -125,12 +130,16 @@ def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES)
                 **{f"{k}_steps_per_s": v for k, v in rate.items()},
                 "vector_over_list": rate["vector"] / rate["list"],
                 "vector_over_sync": rate["vector"] / rate["sync"],
-                "list_reset_share": statistics.median(r / t for t, r, _ in rounds_["list"]),
-                "vector_reset_share": statistics.median(r / t for t, r, _ in rounds_["vector"]),
+                **{  # over all rounds too
+                    f"{k}_reset_share": sum(r for _, r, _ in rounds_[k])
+                    / sum(t for t, _, _ in rounds_[k])
+                    for k in ("list", "vector")
+                },
                 "steps_only_vector_over_list": step_s["list"] / step_s["vector"],
                 "list_reset_us": reset_us["list"],
                 "vector_reset_us": reset_us["vector"],
                 "env_steps_per_round": int(actions.size),
+                "median_round_vector_over_list": median["vector"] / median["list"],
             }
             for env in envs:
                 env.close()
@@ -196,7 +205,7 @@ def main(argv: list[str] | None = None) -> dict:
     result["reset_costs"] = costs = reset_costs(args.resets)
     print("reset (us, best-d4 env): " + ", ".join(f"{k} {v:.0f}" for k, v in costs.items()))
     for name in WORKLOADS:
-        print(f"{ENV_ID} {name}: env steps/s (median of {result['config']['rounds']} rounds)")
+        print(f"{ENV_ID} {name}: env steps/s (over {result['config']['rounds']} rounds)")
         print(
             f"  {'N':>3} {'list':>9} {'sync':>9} {'vector':>10} {'x list':>7} {'x sync':>7}"
             f" {'resets: list':>13} {'vector':>7} {'x list w/o resets':>18}"

@@ -207,12 +207,15 @@ class UavGridVectorEnv(VectorEnv):
         :meth:`sim.uav.task.UavGridTask.reset`'s rules (drawn by the pool, in bulk)."""
         t0 = time.perf_counter()
         index = np.flatnonzero(envs).tolist()
+        if not index:
+            return
         pool, cfg, d = self._pool, self.config, self.config.delta
         for e in index:
             seed = None if seeds is None else seeds[e]
             if seed is not None or not pool.seeded(e):
                 pool.seed(e, seed)
-        for e, episode in zip(index, pool.take(index), strict=True):
+        episodes = pool.take(index)
+        for e, episode in zip(index, episodes, strict=True):
             if episode.obstacles is not None:  # a new layout
                 self._plus[e] = episode.plus
                 if cfg.observe_blocked:
@@ -225,10 +228,18 @@ class UavGridVectorEnv(VectorEnv):
                     else:
                         self._cylinders[e, c] = (*obstacle.center[:2], obstacle.radius)
                         c += 1
-            start, goal = episode.start, episode.goal
-            i = [round(v / d) for v in start]
-            self._state[e] = [*i, *i, *(round(v / d) for v in goal), 0, 0, 0, 0]
-            self._goal[e] = goal
+        # every env's new state row at once: start (twice: waypoint and start), goal
+        # indices as UavGridTask.reset rounds them (round(c / d): np.rint is also
+        # half-to-even), zero counters
+        ends = np.array([(*ep.start, *ep.goal) for ep in episodes])
+        cells = np.rint(ends / d).astype(np.int64)
+        rows = np.zeros((len(index), kernel.STATE_COLUMNS), np.int64)
+        rows[:, kernel.S_INDEX : kernel.S_INDEX + 3] = cells[:, :3]
+        rows[:, kernel.S_START : kernel.S_START + 3] = cells[:, :3]
+        rows[:, kernel.S_GOAL : kernel.S_GOAL + 3] = cells[:, 3:]
+        self._state[index] = rows
+        self._goal[index] = ends[:, 3:]
+        for e in index:
             self._distance[e] = kernel.observe(
                 e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
                 self._params, self._flags, self._obs,

@@ -27,8 +27,10 @@ gets the same episodes.
 
 How far ahead: an env just seeded draws only its seeded episode (an evaluation that
 seeds every trial builds nothing it does not use); once any env asks for an unseeded
-episode, every env past its seeded one streams, ``depth`` episodes ahead (default: up to 8, fewer where the edge tables of
-N x depth layouts would pass 32 MiB).
+episode, every env past its seeded one streams, ``depth`` episodes ahead (default: up
+to 4, fewer where the edge tables of N x depth layouts would pass 32 MiB). A round is
+as wide as the envs short of an episode, not as deep as ``depth``, so a small depth
+costs little; it bounds the burst of a refill and what a reseed throws away.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ from sim.uav.task import keeps_layout
 
 #: Edge-table bytes the queues may hold before ``depth`` is cut (the default depth).
 QUEUE_BYTES = 32 * 2**20
-MAX_DEPTH = 8
+MAX_DEPTH = 4
 
 
 @dataclass(frozen=True)
