@@ -98,3 +98,14 @@ def test_layouts_sharing_bits_are_caught(monkeypatch):
     )
     # a layout goes wrong where another's cylinder comes near its own
     assert wrong >= 10
+
+
+def test_few_groups_equal_the_worlds():
+    """The fine lattices' setting (sim.uav.layout_pool): two layouts per model, many chunks."""
+    layouts = draws(Layout.D4, 0.1, 7, seed=1)
+    lattice, expected = world_tables(layouts, 0.1, (0, 2), FORWARD_MOVES)
+    occupancy, legal = LatticeBatch(lattice, 0.05, 0, 2, groups=2).tables(layouts, FORWARD_MOVES)
+    for b, (occ, edges) in enumerate(expected):
+        assert np.array_equal(occupancy[b], occ) and np.array_equal(legal[b], edges), b
+    with pytest.raises(ValueError, match="groups"):
+        LatticeBatch(lattice, 0.05, 0, 2, groups=GROUPS + 1)

@@ -9,11 +9,12 @@ with ``reset(seed=...)`` on the same seeds and auto-reset on episode end:
 * ``vector`` -- ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``
   (:class:`sim.envs.uav_grid_vector.UavGridVectorEnv`).
 
-At N = 1, 8, 24, 64, 256; short rounds (8000 env steps, and at least 100 vector steps so that a
-round at N = 256 sees resets too) are interleaved so that all three see the same machine load,
+At N = 1, 8, 24, 64, 256; rounds of 25,600 env steps (and at least 100 vector steps), after
+one warm-up round, are interleaved so that all three see the same machine load,
 and the env steps/s over all 9 rounds (total steps / total seconds: the vector env's pool
-builds its layouts in bursts every few episodes, which a median round would leave out; the
-ratio of median rounds is reported beside it) with the ratios vector / list and vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
+builds its layouts in bursts every few episodes, which a median round would leave out, so the
+9 rounds span several of its refills at every N; the ratio of median rounds is reported beside
+it) with the ratios vector / list and vector / sync. Two workloads: the default D4 (thesis reward and observation, 300 steps,
 a new layout every episode) and best-d4's env (the DQN preset's kwargs: relative
 observation, progress reward, bump sensor, 100 steps, ``layout_episodes`` 4). Random
 actions rarely reach the goal, so episodes mostly run to the step limit; a trained
@@ -88,7 +89,7 @@ def _vector_round(env: gym.vector.VectorEnv, actions: np.ndarray) -> tuple[float
     return seconds, (0.0 if clock is None else base.reset_seconds - before), ended
 
 
-def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES) -> dict:
+def run(env_steps: int = 25_600, rounds: int = 9, sizes: tuple[int, ...] = SIZES) -> dict:
     """Median env steps/s per workload and N for list, sync and vector, and the ratios."""
     out: dict[str, Any] = {}
     for name, kwargs in WORKLOADS.items():
@@ -103,7 +104,7 @@ def run(env_steps: int = 8_000, rounds: int = 9, sizes: tuple[int, ...] = SIZES)
             vec.reset(seed=0)
             steps = max(1, env_steps // n, MIN_VECTOR_STEPS)
             actions = np.random.default_rng(n).integers(6, size=(steps, n))
-            warm = actions[: max(1, 1000 // n)]
+            warm = actions  # a whole round: past the pool's first refill
             _list_round(envs, warm)
             _vector_round(sync, warm)
             _vector_round(vec, warm)
@@ -195,7 +196,7 @@ def reset_costs(resets: int = 1200, pool_envs: int = 64) -> dict:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env-steps", type=int, default=8_000, help="env steps per round")
+    parser.add_argument("--env-steps", type=int, default=25_600, help="env steps per round")
     parser.add_argument("--rounds", type=int, default=9, help="interleaved rounds (median)")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES),
                         help="numbers of envs N (default 1 8 24 64 256)")  # fmt: skip

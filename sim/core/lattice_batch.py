@@ -53,6 +53,10 @@ class LatticeBatch:
         robot_radius: the robot sphere's radius (m).
         n_boxes, n_cylinders: obstacle slots per layout (a layout may use fewer).
         probes: probe bodies, i.e. queries per ``mj_collision``.
+        groups: layouts the model holds at once (<= :data:`GROUPS`). Each call's probes
+            are checked against every group's obstacle geoms, so a lattice with many
+            queries per layout (delta 0.1) is faster with few groups, a coarse one (delta
+            0.5, where Python per layout dominates) with many.
     """
 
     def __init__(
@@ -62,19 +66,23 @@ class LatticeBatch:
         n_boxes: int,
         n_cylinders: int,
         probes: int = 128,
+        groups: int = GROUPS,
     ) -> None:
+        if not 1 <= groups <= GROUPS:
+            raise ValueError(f"groups: expected 1..{GROUPS}, got {groups}")
+        self.groups = groups
         self.lattice = lattice
         self.radius = float(robot_radius)
         self.n_boxes, self.n_cylinders, self.count = n_boxes, n_cylinders, probes
         self.n_total = n_boxes + n_cylinders
-        self._placed = GROUPS  # groups that may hold obstacles (all, until parked)
+        self._placed = groups  # groups that may hold obstacles (all, until parked)
         spec = mujoco.MjSpec()
         spec.modelname = "mjpath_lattice_batch"
         spec.option.gravity = [0.0, 0.0, 0.0]
         spec.memory = 64 * probes * 1024  # arena: room for every probe touching its obstacles
-        add_obstacle_slots(spec, n_boxes * GROUPS, n_cylinders * GROUPS)
+        add_obstacle_slots(spec, n_boxes * groups, n_cylinders * groups)
         for kind, per in (("box", n_boxes), ("cylinder", n_cylinders)):
-            for i in range(per * GROUPS):
+            for i in range(per * groups):
                 spec.geom(f"{kind}_{i}").conaffinity = 1 << (i // per)
         for k in range(probes):
             body = spec.worldbody.add_body(name=f"probe_{k}", pos=[PARK, PARK, PARK])
@@ -95,13 +103,13 @@ class LatticeBatch:
         self.model = model = spec.compile()
         disable_midphase(model)
         self.data = mujoco.MjData(model)
-        all_slots = Slots.of(model, n_boxes * GROUPS, n_cylinders * GROUPS)
+        all_slots = Slots.of(model, n_boxes * groups, n_cylinders * groups)
         self.slots = [
             Slots(
                 all_slots.boxes[g * n_boxes : (g + 1) * n_boxes],
                 all_slots.cylinders[g * n_cylinders : (g + 1) * n_cylinders],
             )
-            for g in range(GROUPS)
+            for g in range(groups)
         ]
         sphere = np.array([model.geom(f"probe_sphere_{k}").id for k in range(probes)])
         capsule = np.array([model.geom(f"probe_capsule_{k}").id for k in range(probes)])
@@ -132,7 +140,7 @@ class LatticeBatch:
 
     # -- MuJoCo ---------------------------------------------------------------------
     def _place(self, layouts: Sequence[Sequence[Obstacle]]) -> tuple[np.ndarray, np.ndarray]:
-        """Put ``layouts`` (<= GROUPS) into groups 0.. and return their inflated AABBs
+        """Put ``layouts`` (<= ``groups``) into groups 0.. and return their inflated AABBs
         ``(B, K, 3)`` low and high (m), read from MuJoCo; unused slots get an empty box."""
         model, data = self.model, self.data
         n_used = len(layouts)
@@ -254,9 +262,10 @@ class LatticeBatch:
         legal = np.zeros((n_layouts, len(moves), *shape), dtype=bool)
         flat_pos = self._positions.reshape(-1, 3)
         strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
-        for first in range(0, n_layouts, GROUPS):
-            group = layouts[first : first + GROUPS]
-            g_occ, g_legal = occupancy[first : first + GROUPS], legal[first : first + GROUPS]
+        step = self.groups
+        for first in range(0, n_layouts, step):
+            group = layouts[first : first + step]
+            g_occ, g_legal = occupancy[first : first + step], legal[first : first + step]
             low, high = self._place(group)
             near = self._near(low, high, None).reshape(len(group), -1)
             which, where = np.nonzero(near)

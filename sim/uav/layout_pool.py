@@ -44,7 +44,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from sim.core.lattice import Lattice
-from sim.core.lattice_batch import LatticeBatch
+from sim.core.lattice_batch import GROUPS, LatticeBatch
 from sim.core.lattice_graph import component_labels
 from sim.core.layouts import Layout, LayoutError, draw_endpoints, draw_obstacles
 from sim.core.scene import Obstacle
@@ -55,6 +55,9 @@ from sim.uav.task import keeps_layout
 #: Edge-table bytes the queues may hold before ``depth`` is cut (the default depth).
 QUEUE_BYTES = 32 * 2**20
 MAX_DEPTH = 4
+#: Lattices with more points than this share a model two layouts at a time (measured:
+#: T1 3.1 ms a layout at 2 groups, 3.4 at 4, 3.6 at 1; D4 T2 0.075 ms at 30, 0.125 at 10).
+FINE_LATTICE, FINE_GROUPS = 4096, 2
 
 
 @dataclass(frozen=True)
@@ -109,7 +112,13 @@ class LayoutPool:
         counts = {Layout.EMPTY: (0, 0), Layout.D3: (1, 0), Layout.D4: (0, config.n_cylinders)}
         if config.layout not in counts:
             raise ValueError(f"layout: {config.layout.value!r} has no batched builder")
-        self.batch = LatticeBatch(lattice, config.robot_radius, *counts[config.layout])
+        # a coarse lattice (D4 T2: 343 points) asks MuJoCo ~50 questions a layout, so Python
+        # per layout dominates and many layouts per call pay; a fine one (T1: 29,791) asks
+        # thousands, and every call checks its probes against every group's geoms
+        groups = GROUPS if lattice.size <= FINE_LATTICE else FINE_GROUPS
+        self.batch = LatticeBatch(
+            lattice, config.robot_radius, *counts[config.layout], groups=groups
+        )
         if depth is None:
             depth = QUEUE_BYTES // max(1, num_envs * lattice.size * 3)
         self.depth = int(min(MAX_DEPTH, max(1, depth)))
