@@ -10,15 +10,17 @@ observations, rewards, flags and ``info`` keys, bit for bit
 :func:`sim.uav.batch.step_batch` over N per-env edge tables instead of N
 Python steps.
 
-What it keeps per env: its ``np.random.Generator`` (seeded exactly as
-``UavGridEnv.reset(seed=)`` seeds ``np_random``), its layout's forward edge table and
-refused-move table, component labels (for ``layout_episodes`` > 1), waypoint, goal,
-obstacle parameters and counters. Resets run the single env's own layout rules
-(:func:`sim.core.layouts.random_layout`, :func:`sim.core.layouts.draw_endpoints`,
-:func:`sim.uav.planning.forward_edges`, :func:`sim.envs.uav_grid.keeps_layout`), one env
-at a time, on one shared :class:`sim.core.world.World` (MuJoCo answers depend only on the
-obstacles placed, so sharing changes no answer and saves N-1 compiled models). A kept
-layout (``layout_episodes`` > 1) costs only a :func:`draw_endpoints`.
+What it keeps per env: its layout's forward edge table and refused-move table,
+waypoint, goal, obstacle parameters and counters; each env's seeded stream of episodes
+is a :class:`sim.uav.layout_pool.LayoutPool`. Resets follow the single env's own rules
+(:func:`sim.core.layouts.draw_obstacles`, :func:`~sim.core.layouts.draw_endpoints`,
+:func:`sim.uav.task.keeps_layout`, the same generator per env, seeded exactly as
+``UavGridEnv.reset(seed=)`` seeds ``np_random``), but not one env at a time: the pool
+draws every env's episodes a few ahead and tables the new layouts together, up to 30
+per ``mj_collision`` (:class:`sim.core.lattice_batch.LatticeBatch`, MuJoCo's answers
+entry for entry). The seed-to-layout mapping is the single env's, so episodes are
+those of ``SyncVectorEnv`` over :class:`UavGridEnv`; ``np_random`` gives each env's
+generator as the single env would hold it (not the one running ahead).
 
 Seeds (as ``SyncVectorEnv``): ``reset(seed=s)`` seeds env i with ``s + i``; a list
 seeds env by env (None: keep that env's generator); ``options={"reset_mask": m}``
@@ -57,18 +59,18 @@ from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sim.core import lattice_graph
-from sim.core.layouts import Layout, draw_endpoints, random_layout
+from sim.core.layouts import Layout
+from sim.core.scene import Box
 from sim.envs.uav_grid import UavGridEnv
 from sim.envs.uav_grid_vector_info import add_optimal, merge_reset_info, step_info
 from sim.uav import batch as kernel
 from sim.uav.config import ObsMode, StepMode, UavGridConfig
-from sim.uav.planning import forward_edges
-from sim.uav.task import blocked_table, keeps_layout
+from sim.uav.layout_pool import LayoutPool
+from sim.uav.task import blocked_table
 
 
 class UavGridVectorEnv(VectorEnv):
@@ -84,6 +86,8 @@ class UavGridVectorEnv(VectorEnv):
     Version History:
         v0: first version (the D4 speed work): D1-D4 and T1, kinematic, thesis and relative
         observations; bit-identical to ``SyncVectorEnv`` over :class:`UavGridEnv`.
+        v0 (resets at the speed of steps): new layouts from the bulk-built pool; episodes,
+        observations and ``info`` unchanged (the same mapping from seeds).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": None}
@@ -129,7 +133,6 @@ class UavGridVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self._world = self._single.task.world
-        self._layout_config = self._single.task.layout_config
         shape = self._world.lattice.shape
         n_boxes, n_cylinders = {
             Layout.EMPTY: (0, 0),
@@ -145,9 +148,8 @@ class UavGridVectorEnv(VectorEnv):
         self._state[:, kernel.S_PENDING] = 1  # nothing to step before the first reset
         self._goal = np.zeros((n, 3))
         self._distance = np.zeros(n)
-        self._layout_uses = np.zeros(n, np.int64)
-        self._labels: list[np.ndarray | None] = [None] * n
-        self._rngs: list[np.random.Generator | None] = [None] * n
+        #: every env's seeded stream of episodes; new layouts are built ahead, in bulk
+        self._pool = LayoutPool(cfg, self._world.lattice, n)
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
         self._ready = False  # every env reset at least once
         self._n_pending = 0  # envs whose episode ended in the last step
@@ -160,7 +162,7 @@ class UavGridVectorEnv(VectorEnv):
     @property
     def np_random(self) -> tuple[np.random.Generator | None, ...]:
         """Each env's generator (None before its first reset), as ``SyncVectorEnv``."""
-        return tuple(self._rngs)
+        return tuple(self._pool.generator(e) for e in range(self.num_envs))
 
     @property
     def edge_tables(self) -> np.ndarray:
@@ -200,48 +202,48 @@ class UavGridVectorEnv(VectorEnv):
             out[self._ended_at] = self._end_index[self._ended_at]
         return out
 
-    def _reset_env(self, e: int, seed: int | None) -> None:
-        """Env ``e``'s next episode, by :meth:`sim.envs.uav_grid.UavGridTask.reset`'s rules."""
-        if seed is not None:
-            self._rngs[e] = seeding.np_random(seed)[0]
-        elif self._rngs[e] is None:
-            self._rngs[e] = seeding.np_random()[0]
-        rng, cfg = self._rngs[e], self.config
-        endpoints = None
-        if keeps_layout(
-            int(self._layout_uses[e]), cfg.layout_episodes, new_layout=seed is not None
-        ):
-            endpoints = draw_endpoints(self._labels[e], self._layout_config, rng)
-        if endpoints is not None:
-            start, goal = endpoints
-            self._layout_uses[e] += 1
-        else:
-            scene, self._labels[e] = random_layout(
-                cfg.layout, rng, self._layout_config, world=self._world
-            )
-            start, goal = scene.start, scene.goal
-            self._layout_uses[e] = 1
-            plus = forward_edges(self._world)
-            self._plus[e] = plus
-            if cfg.observe_blocked:
-                self._blocked[e] = blocked_table(plus) > 0
-            for b, box in enumerate(scene.boxes):
-                self._boxes[e, b] = box.center, box.half_extents
-            for c, cyl in enumerate(scene.cylinders):
-                self._cylinders[e, c] = cyl.center[0], cyl.center[1], cyl.radius
-        d = cfg.delta
-        index = [round(c / d) for c in start]
-        self._state[e] = [*index, *index, *(round(c / d) for c in goal), 0, 0, 0, 0]
-        self._goal[e] = goal
-        self._distance[e] = kernel.observe(
-            e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
-            self._params, self._flags, self._obs,
-        )  # fmt: skip
-
     def _reset_envs(self, envs: np.ndarray, seeds: Sequence[int | None] | None = None) -> None:
+        """The next episode of each env where ``envs`` is True, by
+        :meth:`sim.uav.task.UavGridTask.reset`'s rules (drawn by the pool, in bulk)."""
         t0 = time.perf_counter()
-        for e in np.flatnonzero(envs):
-            self._reset_env(int(e), None if seeds is None else seeds[e])
+        index = np.flatnonzero(envs).tolist()
+        if not index:
+            return
+        pool, cfg, d = self._pool, self.config, self.config.delta
+        for e in index:
+            seed = None if seeds is None else seeds[e]
+            if seed is not None or not pool.seeded(e):
+                pool.seed(e, seed)
+        episodes = pool.take(index)
+        for e, episode in zip(index, episodes, strict=True):
+            if episode.obstacles is not None:  # a new layout
+                self._plus[e] = episode.plus
+                if cfg.observe_blocked:
+                    self._blocked[e] = blocked_table(episode.plus) > 0
+                b = c = 0
+                for obstacle in episode.obstacles:
+                    if isinstance(obstacle, Box):
+                        self._boxes[e, b] = obstacle.center, obstacle.half_extents
+                        b += 1
+                    else:
+                        self._cylinders[e, c] = (*obstacle.center[:2], obstacle.radius)
+                        c += 1
+        # every env's new state row at once: start (twice: waypoint and start), goal
+        # indices as UavGridTask.reset rounds them (round(c / d): np.rint is also
+        # half-to-even), zero counters
+        ends = np.array([(*ep.start, *ep.goal) for ep in episodes])
+        cells = np.rint(ends / d).astype(np.int64)
+        rows = np.zeros((len(index), kernel.STATE_COLUMNS), np.int64)
+        rows[:, kernel.S_INDEX : kernel.S_INDEX + 3] = cells[:, :3]
+        rows[:, kernel.S_START : kernel.S_START + 3] = cells[:, :3]
+        rows[:, kernel.S_GOAL : kernel.S_GOAL + 3] = cells[:, 3:]
+        self._state[index] = rows
+        self._goal[index] = ends[:, 3:]
+        for e in index:
+            self._distance[e] = kernel.observe(
+                e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
+                self._params, self._flags, self._obs,
+            )  # fmt: skip
         self.reset_seconds += time.perf_counter() - t0
 
     def _optimal_steps(self, e: int) -> int:
@@ -285,7 +287,7 @@ class UavGridVectorEnv(VectorEnv):
             if len(seeds) != n:
                 raise ValueError(f"seed: a list needs {n} entries (num_envs), got {len(seeds)}")
         self._reset_envs(mask, seeds)
-        self._ready = all(rng is not None for rng in self._rngs)
+        self._ready = all(self._pool.seeded(e) for e in range(n))
         self._n_pending = int(self._state[:, kernel.S_PENDING].sum())
         info: dict[str, Any] = {}
         merge_reset_info(info, mask, self._distance)
