@@ -17,6 +17,7 @@ mjpath/UavGrid-D1-v0 .. D4-v0   sim.envs.uav_grid            thesis D.1-D.4 (D4:
 mjpath/UavGrid-D4T1-v0          sim.envs.uav_grid            D.4 training T1 (delta 0.1)
 mjpath/UavSensor-v0             sim.envs.uav_sensor          UAV in clutter, sensor obs
 mjpath/GridNav-v0               sim.envs.gridnav             seed 2-D navigator
+mjpath/UavClutter-v0            sim.envs.uav_clutter         fly through clutter by rays
 ==============================  ===========================  ==========================
 
 The UavGrid ids also have a vector entry point, :class:`sim.envs.uav_grid_vector.UavGridVectorEnv`:
@@ -50,6 +51,7 @@ _ENVS: dict[str, tuple[str, dict]] = {
     "UavGrid-D4T1-v0": ("sim.envs.uav_grid:UavGridEnv", {"preset": "D4T1"}),
     "UavSensor-v0": ("sim.envs.uav_sensor:UavSensorEnv", {}),
     "GridNav-v0": ("sim.envs.gridnav:GridNavEnv", {}),
+    "UavClutter-v0": ("sim.envs.uav_clutter:UavClutterEnv", {}),
 }
 
 

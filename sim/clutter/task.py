@@ -1,0 +1,212 @@
+"""The clutter task's rules: :class:`ClutterTask`, shared by the gymnasium env, its
+dm_control twin and the batched form.
+
+One step: the action moves the setpoint one lattice cell (a move that would leave the
+lattice keeps it); the vehicle flies toward the (possibly delayed) setpoint for one
+control interval under the wind; the rays are read; reward and episode end follow.
+The observation (:meth:`ClutterTask.observation`; table in
+:class:`sim.envs.uav_clutter.UavClutterEnv`) holds goal, velocity, setpoint error and
+ranges only, never an obstacle's coordinates.
+
+Randomness: each :meth:`ClutterTask.reset` takes one generator (the env's
+``np_random``), draws one integer from it and spawns three independent streams from
+that seed: layout, disturbances (mass, thrust, wind), sensor noise. So the layouts of
+a seed are the same whatever the disturbance and noise options, and a seed gives the
+same bytes every time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.clutter.config import ClutterConfig
+from sim.clutter.layouts import draw_solvable, task_lattice
+from sim.clutter.vehicles import make_vehicle
+from sim.core.lattice import THESIS_MOVES
+from sim.core.scene import Scene
+from sim.core.world import World
+from sim.sensing.latency import ActuationDelay
+from sim.sensing.rays import RangeSensor, Scan, fan_directions, yaw_rotation
+from sim.sensing.wind import WindProcess, wind_wrench
+
+#: clip bounds of the observation's vector parts (m, m/s); never reached in flight
+GOAL_BOUND = 10.0
+SPEED_BOUND = 5.0
+SETPOINT_BOUND = 2.0
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one task step produced (the reward terms sum to ``reward``)."""
+
+    reward: float
+    terminated: bool
+    truncated: bool
+    collided: bool
+    success: bool
+    progress: float
+    step_cost: float
+    collision: float
+    goal: float
+
+
+class ClutterTask:
+    """The clutter task's state and rules (see the module docstring).
+
+    Attributes exposed for baselines (the contract of issue 31):
+        lattice_shape: ``(nx, ny, nz)``; cell: lattice step (m); origin: ``(3,)``
+        world centre of cell (0, 0, 0) (m); setpoint_index, goal_index: ``(3,)`` int;
+        position: ``(3,)`` vehicle centre (m); max_range (m); last_scan (:class:`Scan`);
+        :meth:`edge_free`.
+    """
+
+    def __init__(self, config: ClutterConfig) -> None:
+        self.cfg = config
+        self.lattice = task_lattice(config)
+        self.lattice_shape = self.lattice.shape
+        self.cell = float(config.cell)
+        self.origin = np.asarray(self.lattice.origin, dtype=np.float64)
+        self.max_range = float(config.max_range)
+        capacity = (config.n_obstacles, config.n_obstacles)
+        self.vehicle = make_vehicle(config.vehicle, capacity)
+        self.sensor = RangeSensor(
+            self.vehicle.model,
+            self.vehicle.body_name,
+            fan_directions(config.n_azimuth, config.elevations_deg),
+            config.max_range,
+            config.range_noise,
+            config.dropout,
+        )
+        self.n_rays = self.sensor.n_rays
+        self.obs_size = 9 + self.n_rays
+        self.wind = WindProcess(config.wind, config.control_dt)
+        self.delay = ActuationDelay(config.latency)
+        self.world: World | None = None
+        self.scene: Scene | None = None
+        self.setpoint_index = np.zeros(3, dtype=np.int64)
+        self.goal_index = np.zeros(3, dtype=np.int64)
+        self.steps = 0
+        self.mass_factor = 1.0
+        self.thrust_factors = np.ones(4)
+        self.last_scan: Scan | None = None
+        self._distance = 0.0
+        self._rng_dist: np.random.Generator | None = None
+        self._rng_sensor: np.random.Generator | None = None
+
+    # -- contract ---------------------------------------------------------------
+    @property
+    def position(self) -> np.ndarray:
+        """Vehicle centre ``(3,)`` (m)."""
+        return self.vehicle.position
+
+    @property
+    def goal_position(self) -> np.ndarray:
+        """Goal ``(3,)`` (m): the centre of cell ``goal_index``."""
+        return self.lattice.position(self.goal_index)
+
+    @property
+    def setpoint(self) -> np.ndarray:
+        """Commanded setpoint ``(3,)`` (m): the centre of cell ``setpoint_index``."""
+        return self.lattice.position(self.setpoint_index)
+
+    def edge_free(self) -> np.ndarray:
+        """Privileged truth ``(nx, ny, nz, 6)`` bool, moves in action order.
+
+        True where the move from that cell stays on the lattice and the sphere of
+        radius vehicle radius + ``edge_margin`` swept along the segment touches no
+        obstacle (MuJoCo collision on :class:`sim.core.world.World`).
+        """
+        return self.world.edges_free(THESIS_MOVES)
+
+    # -- episode ----------------------------------------------------------------
+    def reset(self, rng: np.random.Generator) -> np.ndarray:
+        """A new layout, disturbances and the vehicle at rest at the start; the observation."""
+        seed = int(rng.integers(2**63))
+        layout_rng, self._rng_dist, self._rng_sensor = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
+        )
+        self.scene, self.world = draw_solvable(self.cfg, self.vehicle.radius, layout_rng, self.world)
+        self.vehicle.place(self.scene)
+        self.setpoint_index = self.lattice.index(self.scene.start)
+        self.goal_index = self.lattice.index(self.scene.goal)
+        cfg = self.cfg
+        e = cfg.mass_error
+        self.mass_factor = 1.0 + (self._rng_dist.uniform(-e, e) if e > 0 else 0.0)
+        e = cfg.thrust_error
+        self.thrust_factors = 1.0 + (self._rng_dist.uniform(-e, e, size=4) if e > 0 else np.zeros(4))
+        self.vehicle.randomize(self.mass_factor, self.thrust_factors, cfg.wind > 0)
+        self.wind.reset(self._rng_dist)
+        start = self.setpoint
+        self.vehicle.reset(start)
+        self.delay.reset(start)
+        self.steps = 0
+        self._distance = float(np.linalg.norm(self.goal_position - start))
+        self.last_scan = self._read()
+        return self.observation()
+
+    def _read(self) -> Scan:
+        exact = self.sensor.scan(self.vehicle.data, self.vehicle.position, self.vehicle.yaw)
+        return self.sensor.corrupt(exact, self._rng_sensor)
+
+    def move_setpoint(self, action: int) -> np.ndarray:
+        """Apply ``action`` to the setpoint index; returns the setpoint to fly (after latency)."""
+        if not 0 <= int(action) < 6:
+            raise ValueError(f"action: must be in 0..5, got {action!r}")
+        target = self.setpoint_index + THESIS_MOVES[int(action)]
+        if self.lattice.contains(target):
+            self.setpoint_index = target
+        return self.delay.push(self.setpoint)
+
+    def wrench(self) -> np.ndarray:
+        """The wind's body wrench ``(6,)`` over this interval (zeros in still air)."""
+        return wind_wrench(self.wind.velocity, self.vehicle.drag if self.cfg.wind > 0 else 0.0)
+
+    def step(self, action: int) -> tuple[np.ndarray, StepResult]:
+        """One control interval; returns the observation and the :class:`StepResult`."""
+        setpoint = self.move_setpoint(action)
+        collided = self.vehicle.fly(setpoint, self.wrench(), self.cfg.substeps)
+        return self.observation_after(collided)
+
+    def observation_after(self, collided: bool) -> tuple[np.ndarray, StepResult]:
+        """Everything after the flight: wind advance, rays, reward, episode end."""
+        cfg = self.cfg
+        self.wind.advance(self._rng_dist)
+        self.steps += 1
+        self.last_scan = self._read()
+        distance = float(np.linalg.norm(self.goal_position - self.vehicle.position))
+        success = (not collided) and distance <= cfg.goal_tolerance
+        progress = cfg.progress_weight * (self._distance - distance) / self.cell
+        self._distance = distance
+        collision = -cfg.collision_penalty if collided else 0.0
+        goal = cfg.goal_bonus if success else 0.0
+        terminated = collided or success
+        truncated = (not terminated) and self.steps >= cfg.max_steps
+        reward = progress - cfg.step_penalty + collision + goal
+        result = StepResult(
+            reward, terminated, truncated, collided, success, progress, -cfg.step_penalty,
+            collision, goal,
+        )  # fmt: skip
+        return self.observation(), result
+
+    def observation(self) -> np.ndarray:
+        """float32 ``(9 + R,)``: goal, velocity, setpoint error (yaw frame), ranges / max_range."""
+        v = self.vehicle
+        to_body = yaw_rotation(v.yaw).T
+        p = v.position
+        out = np.empty(self.obs_size, dtype=np.float32)
+        out[0:3] = np.clip(to_body @ (self.goal_position - p), -GOAL_BOUND, GOAL_BOUND)
+        out[3:6] = np.clip(to_body @ v.velocity, -SPEED_BOUND, SPEED_BOUND)
+        out[6:9] = np.clip(to_body @ (self.setpoint - p), -SETPOINT_BOUND, SETPOINT_BOUND)
+        out[9:] = self.last_scan.distances / self.max_range
+        return out
+
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` float32 ``(9 + R,)`` of :meth:`observation`."""
+        high = np.concatenate(
+            [[GOAL_BOUND] * 3, [SPEED_BOUND] * 3, [SETPOINT_BOUND] * 3, np.ones(self.n_rays)]
+        ).astype(np.float32)
+        low = -high
+        low[9:] = 0.0
+        return low, high
