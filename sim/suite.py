@@ -26,6 +26,7 @@ domain   task                 gymnasium twin                                  st
 uav      d1, d2, d3, d4       ``mjpath/UavGrid-D1-v0`` .. ``D4-v0``            100/300
 uav      d4t1                 ``mjpath/UavGrid-D4T1-v0``                       300
 uav      sensor               ``mjpath/UavSensor-v0``                          300
+uav      clutter              ``mjpath/UavClutter-v0``                         400
 arm      reach                ``mjpath/ArmReach-v0``                           300
 arm      reach_obstacles      ``mjpath/ArmReachObstacles-v0``                  300
 =======  ===================  ==============================================  ======
@@ -39,6 +40,9 @@ gymnasium env class):
 * uav, thesis / relative obs: ``agent`` (3), ``goal`` (3), ``obstacles`` (D3: 6, D4:
   3 per cylinder; absent for D1/D2), ``blocked`` (6, with ``observe_blocked``);
 * uav, sensor: ``goal`` (3), ``occupancy`` (27), ``rays`` (14);
+* uav, clutter: ``goal`` (3), ``velocity`` (3), ``setpoint`` (3), ``ranges`` (R, 50 by
+  default); its Physics wraps the task's vehicle model and data
+  (:class:`sim.clutter.task.ClutterTask`), which the Task flies in ``before_step``;
 * arm: ``goal`` (3), ``end_effector`` (3), ``distance`` (1), ``boxes`` (6 per box),
   ``joints`` (3, ``observe_joints``), ``offset`` (3, ``observe_offset``).
 
@@ -53,7 +57,7 @@ one, as dm_env prescribes.
 
 ``task_kwargs``: ``random`` (an int seed, a ``np.random.Generator`` or None) and any
 field of the task's config (:class:`~sim.uav.config.UavGridConfig`,
-:class:`~sim.arm.reach_config.ArmReachConfig`). A seed ``s`` draws the episodes
+:class:`~sim.arm.reach_config.ArmReachConfig`, :class:`~sim.clutter.config.ClutterConfig`). A seed ``s`` draws the episodes
 gymnasium's ``reset(seed=s)`` followed by unseeded resets would draw.
 ``environment_kwargs`` go to :class:`dm_control.rl.control.Environment` (e.g.
 ``flat_observation=True``); its timing arguments (``time_limit``,
@@ -76,6 +80,8 @@ from dm_env import specs
 from sim.arm.reach_config import ArmReachConfig
 from sim.arm.task import ArmReachTask
 from sim.arm.world import ARM_JOINTS, EE_SITE
+from sim.clutter.config import ClutterConfigError, config_from
+from sim.clutter.task import ClutterTask, StepResult
 from sim.uav.config import PRESETS, StepMode, UavGridConfig
 from sim.uav.obs import observation_for
 from sim.uav.task import UavGridTask, UavStep
@@ -87,6 +93,7 @@ _ARM_TASKS: dict[str, dict[str, Any]] = {"reach": {}, "reach_obstacles": {"n_box
 ALL_TASKS: tuple[tuple[str, str], ...] = (
     *(("uav", t) for t in _UAV_TASKS),
     *(("arm", t) for t in _ARM_TASKS),
+    ("uav", "clutter"),
 )
 
 
@@ -228,6 +235,52 @@ class UavTask(control.Task):
         return _specs(self.observe.sections, *self.observe.bounds())
 
 
+class ClutterSuiteTask(control.Task):
+    """The clutter task for dm_control: :class:`ClutterTask` behind dm_control's API.
+
+    The vehicle flies its control interval inside ``before_step``; the Physics wraps the
+    vehicle's own model and data, so it shows the flight's state.
+
+    Args:
+        rules: the task (its config is the gymnasium env's).
+        random: seed or generator of every episode draw.
+    """
+
+    def __init__(self, rules: ClutterTask, random: int | np.random.Generator | None = None):
+        self.rules = rules
+        self.random = _rng(random)
+        self.last: StepResult | None = None
+        r = rules.n_rays
+        self.sections = (("goal", 3), ("velocity", 3), ("setpoint", 3), ("ranges", r))
+
+    def initialize_episode(self, physics: Physics) -> None:
+        self.rules.reset(self.random)
+        self.last = None
+
+    def before_step(self, action: Any, physics: Physics) -> None:
+        self.last = self.rules.step(int(np.asarray(action).item()))[1]
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        return _named(self.rules.observation(), self.sections)
+
+    def get_reward(self, physics: Physics) -> float:
+        return self.last.reward
+
+    def get_termination(self, physics: Physics) -> float | None:
+        if self.last.terminated:
+            return 0.0
+        return 1.0 if self.last.truncated else None
+
+    def action_spec(self, physics: Physics) -> specs.DiscreteArray:
+        """``DiscreteArray(6)``: 0 up, 1 down, 2 left, 3 right, 4 forward, 5 backward."""
+        return specs.DiscreteArray(6, dtype=np.int64, name="action")
+
+    def observation_spec(self, physics: Physics) -> collections.OrderedDict:
+        """float32 bounded arrays ``goal``, ``velocity``, ``setpoint`` (m, m/s, yaw frame),
+        ``ranges`` (/ max_range); concatenated, the gymnasium observation and its bounds."""
+        return _specs(self.sections, *self.rules.observation_bounds())
+
+
 class ArmReachSuiteTask(control.Task):
     """The arm reach task for dm_control: :class:`ArmReachTask` behind dm_control's API.
 
@@ -300,6 +353,14 @@ def load(
     if (domain, task) not in ALL_TASKS:
         known = ", ".join(f"{d}/{t}" for d, t in ALL_TASKS)
         raise ValueError(f"sim.suite.load: unknown task {domain}/{task}; known: {known}")
+    if (domain, task) == ("uav", "clutter"):
+        try:
+            rules = ClutterTask(config_from(None, **kwargs))
+        except ClutterConfigError as exc:
+            raise ValueError(f"sim.suite.load({domain!r}, {task!r}): task_kwargs: {exc}") from None
+        clutter = ClutterSuiteTask(rules, random)
+        physics = PosedPhysics(wrapper.MjData(rules.vehicle.data))
+        return control.Environment(physics, clutter, n_sub_steps=1, **env_kwargs)
     try:
         if domain == "uav":
             config = replace(PRESETS[_UAV_TASKS[task]], **kwargs)

@@ -27,6 +27,7 @@ TWINS = {
     ("uav", "sensor"): "mjpath/UavSensor-v0",
     ("arm", "reach"): "mjpath/ArmReach-v0",
     ("arm", "reach_obstacles"): "mjpath/ArmReachObstacles-v0",
+    ("uav", "clutter"): "mjpath/UavClutter-v0",
 }
 SHORT = {"max_steps": 40}  # episodes end inside the mixin's action sequence
 
@@ -79,6 +80,7 @@ def first_mismatch(gym_env: gym.Env, dm_env: control.Environment, seed: int, act
         (("uav", "sensor"), {"max_steps": 50}, 120),
         (("arm", "reach"), {"max_steps": 100}, 250),
         (("arm", "reach_obstacles"), {"observe_joints": True, "max_steps": 60}, 130),
+        (("uav", "clutter"), {"max_steps": 30, "wind": 2.0, "range_noise": 0.02}, 80),
     ],
 )
 def test_a_seeded_episode_equals_the_gymnasium_one_step_for_step(twin, kwargs, n):
@@ -134,7 +136,7 @@ def test_specs_are_the_gymnasium_spaces_and_name_the_observation_parts(twin):
     np.testing.assert_array_equal(np.concatenate([s.maximum for s in spec.values()]), box.high)
     assert all(s.dtype == np.float32 for s in spec.values())
     first = next(iter(spec))
-    assert first == {"uav": "goal" if twin[1] == "sensor" else "agent", "arm": "goal"}[twin[0]]
+    assert first == {"uav": "goal" if twin[1] in ("sensor", "clutter") else "agent", "arm": "goal"}[twin[0]]
     assert dm_env.action_spec().num_values == gym.make(TWINS[twin]).action_space.n
 
 
