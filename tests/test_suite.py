@@ -136,7 +136,10 @@ def test_specs_are_the_gymnasium_spaces_and_name_the_observation_parts(twin):
     np.testing.assert_array_equal(np.concatenate([s.maximum for s in spec.values()]), box.high)
     assert all(s.dtype == np.float32 for s in spec.values())
     first = next(iter(spec))
-    assert first == {"uav": "goal" if twin[1] in ("sensor", "clutter") else "agent", "arm": "goal"}[twin[0]]
+    assert (
+        first
+        == {"uav": "goal" if twin[1] in ("sensor", "clutter") else "agent", "arm": "goal"}[twin[0]]
+    )
     assert dm_env.action_spec().num_values == gym.make(TWINS[twin]).action_space.n
 
 

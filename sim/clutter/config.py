@@ -118,8 +118,10 @@ class ClutterConfig:
                 raise ClutterConfigError(f"{name}: must be an integer >= 1, got {value!r}")
         for name in ("wind", "mass_error", "thrust_error", "range_noise", "edge_margin"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not (
-                math.isfinite(value) and value >= 0
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and value >= 0)
             ):
                 raise ClutterConfigError(f"{name}: must be a finite number >= 0, got {value!r}")
         for name in ("mass_error", "thrust_error"):
@@ -128,7 +130,9 @@ class ClutterConfig:
         if not (isinstance(self.dropout, int | float) and 0 <= self.dropout <= 1):
             raise ClutterConfigError(f"dropout: must be in [0, 1], got {self.dropout!r}")
         if self.latency not in (0, 1) or isinstance(self.latency, bool):
-            raise ClutterConfigError(f"latency: must be 0 or 1 control interval, got {self.latency!r}")
+            raise ClutterConfigError(
+                f"latency: must be 0 or 1 control interval, got {self.latency!r}"
+            )
         for name in ("tree_radius", "box_edge", "box_height"):
             low, high = getattr(self, name)
             if not 0 < low <= high:
@@ -149,9 +153,7 @@ class ClutterConfig:
                     f"density: expected one of {sorted(DENSITY_LEVELS)} or a number, got {d!r}"
                 )
             return DENSITY_LEVELS[d]
-        if isinstance(d, bool) or not isinstance(d, int | float) or not (
-            0 <= d <= MAX_DENSITY
-        ):
+        if isinstance(d, bool) or not isinstance(d, int | float) or not (0 <= d <= MAX_DENSITY):
             raise ClutterConfigError(
                 f"density: a number of obstacles per m^2 must be in [0, {MAX_DENSITY}], got {d!r}"
             )
@@ -171,8 +173,10 @@ class ClutterConfig:
 def _positive(cfg: ClutterConfig, *names: str) -> None:
     for name in names:
         value = getattr(cfg, name)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            math.isfinite(value) and value > 0
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (math.isfinite(value) and value > 0)
         ):
             raise ClutterConfigError(f"{name}: must be a finite number > 0, got {value!r}")
 

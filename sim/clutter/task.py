@@ -17,7 +17,7 @@ same bytes every time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -123,11 +123,39 @@ class ClutterTask:
     # -- episode ----------------------------------------------------------------
     def reset(self, rng: np.random.Generator) -> np.ndarray:
         """A new layout, disturbances and the vehicle at rest at the start; the observation."""
+        layout_rng = self._streams(rng)
+        scene, self.world = draw_solvable(self.cfg, self.vehicle.radius, layout_rng, self.world)
+        return self._begin(scene)
+
+    def reset_to(self, scene: Scene, rng: np.random.Generator) -> np.ndarray:
+        """Start an episode on a given layout (tests, fixed benchmark layouts).
+
+        ``scene`` must be over the task's workspace and cell, with start and goal on
+        lattice points and at most ``n_obstacles`` boxes and as many cylinders; its
+        ``robot_radius`` is replaced by the vehicle's plus ``edge_margin``.
+        Disturbances and noise are drawn from ``rng`` as in :meth:`reset`.
+        """
+        self._streams(rng)
+        scene = replace(scene, robot_radius=self.vehicle.radius + self.cfg.edge_margin)
+        if scene.workspace != tuple(self.cfg.workspace) or scene.delta != self.cfg.cell:
+            raise ValueError("scene: workspace and delta must be the task's workspace and cell")
+        if self.world is None:
+            capacity = (self.cfg.n_obstacles, self.cfg.n_obstacles)
+            self.world = World(scene, capacity=capacity)
+        else:
+            self.world.set_obstacles(scene)
+        return self._begin(scene)
+
+    def _streams(self, rng: np.random.Generator) -> np.random.Generator:
+        """Spawn the disturbance and sensor streams; returns the layout stream."""
         seed = int(rng.integers(2**63))
         layout_rng, self._rng_dist, self._rng_sensor = (
             np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
         )
-        self.scene, self.world = draw_solvable(self.cfg, self.vehicle.radius, layout_rng, self.world)
+        return layout_rng
+
+    def _begin(self, scene: Scene) -> np.ndarray:
+        self.scene = scene
         self.vehicle.place(self.scene)
         self.setpoint_index = self.lattice.index(self.scene.start)
         self.goal_index = self.lattice.index(self.scene.goal)
@@ -135,7 +163,9 @@ class ClutterTask:
         e = cfg.mass_error
         self.mass_factor = 1.0 + (self._rng_dist.uniform(-e, e) if e > 0 else 0.0)
         e = cfg.thrust_error
-        self.thrust_factors = 1.0 + (self._rng_dist.uniform(-e, e, size=4) if e > 0 else np.zeros(4))
+        self.thrust_factors = 1.0 + (
+            self._rng_dist.uniform(-e, e, size=4) if e > 0 else np.zeros(4)
+        )
         self.vehicle.randomize(self.mass_factor, self.thrust_factors, cfg.wind > 0)
         self.wind.reset(self._rng_dist)
         start = self.setpoint
@@ -167,6 +197,14 @@ class ClutterTask:
         """One control interval; returns the observation and the :class:`StepResult`."""
         setpoint = self.move_setpoint(action)
         collided = self.vehicle.fly(setpoint, self.wrench(), self.cfg.substeps)
+        return self.observation_after(collided)
+
+    def hold(self) -> tuple[np.ndarray, StepResult]:
+        """One control interval with the setpoint kept (not an env action: for tests and
+        planners that wait for the vehicle to settle)."""
+        collided = self.vehicle.fly(
+            self.delay.push(self.setpoint), self.wrench(), self.cfg.substeps
+        )
         return self.observation_after(collided)
 
     def observation_after(self, collided: bool) -> tuple[np.ndarray, StepResult]:

@@ -86,6 +86,9 @@ class Vehicle:
     def randomize(self, mass_factor: float, thrust_factors: np.ndarray, wind_on: bool) -> None:
         """Set this episode's mass, thrust factors and drag."""
         self.model.body_mass[self.body] = self.nominal_mass * mass_factor
+        # MuJoCo keeps derived mass constants (body_subtreemass, ...) that the
+        # dynamics read: without mj_setConst a new body_mass changes nothing
+        mujoco.mj_setConst(self.model, self.data)
         self.set_thrust(np.asarray(thrust_factors, dtype=np.float64))
         set_drag(self.model, self.dofs, self.drag if wind_on else 0.0)
 
@@ -134,7 +137,9 @@ class PointMass(Vehicle):
         self.ctrl = np.zeros(self.model.nu)
         ncontrol = mujoco.mj_stateSize(self.model, CONTROL_SPEC)
         self.control = np.zeros((1, 1, ncontrol))
-        self._xfrc = self.model.nu + 6 * self.body  # xfrc_applied row of the body in a control vector
+        self._xfrc = (
+            self.model.nu + 6 * self.body
+        )  # xfrc_applied row of the body in a control vector
         self.state = np.zeros((1, mujoco.mj_stateSize(self.model, STATE_SPEC)))
         self._states: np.ndarray | None = None  # rollout outputs, allocated per substep count
         self._sensordata: np.ndarray | None = None
@@ -253,9 +258,7 @@ class Quadrotor(Vehicle):
         hit = False
         adr = self._hit_adr
         for _ in range(substeps):
-            thrust, _ = self.controller.step(
-                setpoint, self._zero, self._zero, data.qpos, data.qvel
-            )
+            thrust, _ = self.controller.step(setpoint, self._zero, self._zero, data.qpos, data.qvel)
             data.ctrl[self.rotors] = thrust
             mujoco.mj_step(model, data)
             if data.sensordata[adr] > 0:

@@ -150,7 +150,9 @@ class UavClutterEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         obs = self.task.reset(self.np_random)
-        return obs, {"distance": float(np.linalg.norm(self.task.goal_position - self.task.position))}
+        return obs, {
+            "distance": float(np.linalg.norm(self.task.goal_position - self.task.position))
+        }
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, r = self.task.step(int(action))
