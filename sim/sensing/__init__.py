@@ -1,0 +1,3 @@
+"""Range sensing, online occupancy maps, disturbances.
+Imports sim.core, mujoco, numpy.
+"""
