@@ -280,6 +280,19 @@ def test_a_hit_on_a_cell_face_occupies_the_cell_beyond_it():
                                              (6, 4, 3), (5, 4, 3)}  # fmt: skip
 
 
+@pytest.mark.parametrize("short", [0.0, 1e-9, 1e-12])
+def test_a_hit_a_rounding_short_of_a_face_still_occupies_the_cell_beyond(short):
+    # a lattice-aligned wall: MuJoCo's range to a face is only known to rounding
+    omap = OccupancyMap(SHAPE, CELL, ORIGIN)
+    omap.update(centre(0, 1, 1), np.array([[1.0, 0, 0]]), np.array([2.5 * CELL - short]),
+                np.array([True]), 10.0)  # fmt: skip
+    assert as_set(np.argwhere(omap.occupied)) == {(3, 1, 1)}
+    assert as_set(np.argwhere(omap.free)) == {(0, 1, 1), (1, 1, 1), (2, 1, 1)}
+    omap.update(centre(0, 3, 1), np.array([[1.0, 0, 0]]), np.array([2.5 * CELL - 1e-5]),
+                np.array([True]), 10.0)  # fmt: skip
+    assert (2, 3, 1) in as_set(np.argwhere(omap.occupied))  # 4e-5 cell short: this cell
+
+
 def test_a_ray_without_return_frees_its_cells_up_to_max_range():
     omap = OccupancyMap(SHAPE, CELL, ORIGIN)
     omap.update(centre(0, 2, 2), np.array([[1.0, 0, 0]]), np.array([7.0]), np.array([False]),

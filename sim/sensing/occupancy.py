@@ -5,9 +5,12 @@
 Each :meth:`OccupancyMap.update` takes one scan -- a sensor origin, unit ray directions,
 distances and hit flags, as ``mj_multiRay`` or ``rangefinder`` sensors give them -- and
 
-* counts a **hit** in the cell that holds each hit point ``origin + distance * direction``
-  (a hit point exactly on a cell face belongs to the cell beyond it, the one the ray goes
-  on into: the obstacle is on that side of its surface);
+* counts a **hit** in the cell that holds each hit point ``origin + distance * direction``.
+  A hit point on a cell face belongs to the cell beyond it, the one the ray goes on into:
+  the obstacle is on that side of its surface. The range of a surface that lies on a face
+  (a wall aligned with the lattice) is only known to rounding, so the point is looked up
+  :data:`HIT_NUDGE` (1e-6 cell) further along the ray: a surface within that of a face
+  counts beyond it, and the cell before it stays free;
 * counts a **pass** in every cell the ray traverses before it (or up to ``max_range``
   when there is no return), by 3-D voxel traversal (Amanatides & Woo 1987); the hit cell
   itself is not passed.
@@ -28,6 +31,9 @@ import numpy as np
 from sim.core.lattice import THESIS_MOVES
 from sim.sensing.voxel_traversal import entered_cell, to_cell_units, walk
 
+#: a hit point is looked up this far (cells) past the surface along its ray, so that a
+#: surface on a cell face (up to rounding of the range) lands in the cell beyond the face
+HIT_NUDGE = 1e-6
 #: a cell is within ``radius`` of a box when its distance is at most this much (cells) over
 INFLATION_TOLERANCE = 1e-9
 
@@ -44,7 +50,10 @@ def _integrate(
         u1 = ends[r]
         n = walk(u0, u1, shape, cells)
         if hit[r]:
-            entered_cell(u1, u1 - u0, target)
+            d = u1 - u0
+            length = np.sqrt((d * d).sum())
+            nudge = u1 + (HIT_NUDGE / length) * d if length > 0.0 else u1
+            entered_cell(nudge, d, target)
             inside = True
             for a in range(3):
                 inside = inside and 0 <= target[a] < shape[a]
