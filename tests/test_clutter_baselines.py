@@ -19,6 +19,7 @@ from learning.evaluation.clutter_baselines import (
     PrivilegedAStar,
     SensePlanAct,
     forward_table,
+    scan_fields,
     task_of,
 )
 from sim.core.lattice import THESIS_MOVES
@@ -33,7 +34,10 @@ RADIUS = 0.05  # the scenes' robot radius, the sense-plan-act inflation
 class FakeClutterTask:
     """The task contract over a MuJoCo World, flown kinematically on its lattice."""
 
-    def __init__(self, scene: Scene, max_range: float = 0.5, rays: int = 500) -> None:
+    def __init__(
+        self, scene: Scene, max_range: float = 0.5, rays: int = 500, record: bool = False
+    ) -> None:
+        self.record = record  # last_scan as a record with four attributes, not a tuple
         self.world = World(scene)
         lattice = self.world.lattice
         self.lattice = lattice
@@ -56,7 +60,13 @@ class FakeClutterTask:
 
     @property
     def last_scan(self):
-        return mujoco_scan(self.world, self.position, self.directions, self.max_range)
+        scan = mujoco_scan(self.world, self.position, self.directions, self.max_range)
+        if self.record:
+            origin, directions, distances, hit = scan
+            return SimpleNamespace(
+                origin=origin, directions=directions, distances=distances, hit=hit
+            )
+        return scan
 
     def step(self, action: int) -> None:
         if not self.true_edges[(*self.setpoint_index, int(action))]:
@@ -95,7 +105,7 @@ def fly(policy, task, limit: int = 400):
     while len(path) <= limit and not task.collided:
         if tuple(task.setpoint_index) == tuple(task.goal_index):
             break
-        seen.update(*task.last_scan, task.max_range)
+        seen.update(*scan_fields(task.last_scan), task.max_range)
         action = int(policy.act(np.zeros((1, 1)), np.array([0]))[0])
         target = tuple(np.add(task.setpoint_index, THESIS_MOVES[action]))
         inside = all(0 <= t < n for t, n in zip(target, task.lattice_shape, strict=True))
@@ -185,9 +195,10 @@ def test_a_planner_on_a_wrong_table_collides_with_the_wall():
 
 
 # -- sense-plan-act --------------------------------------------------------------------------
+@pytest.mark.parametrize("record", [False, True], ids=["tuple scan", "record scan"])
 @pytest.mark.parametrize("name", sorted(SCENES))
-def test_sense_plan_act_reaches_the_goal_and_never_steps_into_a_seen_obstacle(name):
-    task = BlindTask(SCENES[name])
+def test_sense_plan_act_reaches_the_goal_and_never_steps_into_a_seen_obstacle(name, record):
+    task = BlindTask(SCENES[name], record=record)
     policy = SensePlanAct(radius=RADIUS)
     path, into_occupied = fly(policy, task)
     assert into_occupied == []
@@ -200,7 +211,7 @@ def test_sense_plan_act_reaches_the_goal_and_never_steps_into_a_seen_obstacle(na
     reference = OccupancyMap(task.lattice_shape, task.cell, task.origin)
     for cell in path[:-1]:
         task.setpoint_index = np.array(cell)
-        reference.update(*task.last_scan, task.max_range)
+        reference.update(*scan_fields(task.last_scan), task.max_range)
     np.testing.assert_array_equal(policy.maps[0].hits, reference.hits)
 
 
@@ -261,3 +272,5 @@ def test_a_task_missing_a_field_is_named():
         task_of(env_of(task))
     with pytest.raises(ValueError, match=r"^radius"):
         SensePlanAct(radius=-0.1)
+    with pytest.raises(ValueError, match=r"^last_scan: expected"):
+        scan_fields((np.zeros(3), np.zeros((1, 3))))

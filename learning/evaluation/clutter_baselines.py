@@ -4,7 +4,8 @@ Both read the env's task object (``env.unwrapped.task``), whose contract is:
 ``lattice_shape`` ``(nx, ny, nz)``, ``cell`` (m), ``origin`` (3,) (m, the centre of cell
 ``(0, 0, 0)``), ``setpoint_index`` and ``goal_index`` (3,) int, ``position`` (3,) (m),
 ``max_range`` (m), ``edge_free()`` -> bool ``(nx, ny, nz, 6)`` (the moves free in truth) and
-``last_scan`` -> ``(origin (3,), directions (R, 3), distances (R,), hit (R,))``. Actions are
+``last_scan`` -> ``(origin (3,), directions (R, 3), distances (R,), hit (R,))`` (a tuple, or a
+record with those four attributes, as ``sim.sensing.rays.Scan``). Actions are
 ``Discrete(6)`` in the order 0 z+, 1 z-, 2 y+, 3 y-, 4 x+, 5 x- (``THESIS_MOVES``), each
 moving the commanded setpoint one lattice cell; a plan starts from ``setpoint_index``.
 
@@ -64,6 +65,19 @@ def task_of(env: gym.Env) -> Any:
     if missing:
         raise ValueError(f"task: missing {', '.join(missing)} (see clutter_baselines)")
     return task
+
+
+def scan_fields(scan: Any) -> tuple[Any, Any, Any, Any]:
+    """``(origin, directions, distances, hit)`` of a scan given as a record or a 4-tuple."""
+    if all(hasattr(scan, name) for name in ("origin", "directions", "distances", "hit")):
+        return scan.origin, scan.directions, scan.distances, scan.hit
+    try:
+        origin, directions, distances, hit = scan
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"last_scan: expected (origin, directions, distances, hit), got {type(scan).__name__}"
+        ) from None
+    return origin, directions, distances, hit
 
 
 def forward_table(edges: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
@@ -182,8 +196,7 @@ class SensePlanAct:
 
     def action(self, task: Any, occupancy: OccupancyMap) -> int:
         """Add ``task.last_scan`` to ``occupancy`` and return the next action."""
-        origin, directions, distances, hit = task.last_scan
-        occupancy.update(origin, directions, distances, hit, float(task.max_range))
+        occupancy.update(*scan_fields(task.last_scan), float(task.max_range))
         here = tuple(int(i) for i in task.setpoint_index)
         goal = tuple(int(i) for i in task.goal_index)
         if here == goal:
