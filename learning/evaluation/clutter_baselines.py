@@ -165,8 +165,11 @@ class SensePlanAct:
     episode there). ``modes`` counts the cases used.
 
     Args:
-        radius: inflation (m) of :meth:`OccupancyMap.edge_free`; the vehicle's collision
-            radius plus whatever tracking margin the env's flight needs.
+        radius: inflation (m) of :meth:`OccupancyMap.edge_free`. The vehicle's collision
+            radius alone is too little with a sparse fan: a hit shows one patch of a
+            surface, whose unseen rest runs on into the neighbouring cells, and a cell a
+            ray has crossed may still hold an obstacle the ray missed. About the collision
+            radius plus half a cell blocks the hit cells' neighbours too.
     """
 
     name = "sense_plan_act"
