@@ -203,9 +203,9 @@ class OccupancyMap:
         if not occupied.any():
             inflation_offsets(radius, self.cell)  # still refuse a bad radius
             return blocked
-        for offset in inflation_offsets(radius, self.cell):
-            if (np.abs(offset) >= self.shape).any():
-                continue  # reaches past the whole grid: no cell pair at that offset
+        offsets = inflation_offsets(radius, self.cell)
+        # an offset as long as the grid pairs no two cells
+        for offset in offsets[(np.abs(offsets) < self.shape).all(axis=1)]:
             dst = tuple(
                 slice(max(0, o), n + min(0, o)) for o, n in zip(offset, self.shape, strict=True)
             )
