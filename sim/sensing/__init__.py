@@ -1,4 +1,4 @@
-"""Range sensing and disturbances on any MuJoCo model: ray fans read with mj_multiRay, their
-noise and dropout, wind (steady + Ornstein-Uhlenbeck gusts) through a linear drag model,
-actuation latency. Imports mujoco and numpy only (no task rules, no sim.envs).
+"""Range sensing on any MuJoCo model and what is built from it: ray fans read with mj_multiRay
+(noise, dropout), online occupancy maps with voxel traversal, wind (steady + Ornstein-Uhlenbeck
+gusts through linear drag) and actuation latency. Imports mujoco, numpy, numba, sim.core; no task rules.
 """
