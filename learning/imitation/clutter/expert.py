@@ -8,47 +8,90 @@ interval) labels each state by the *set* of optimal moves from the commanded
 setpoint's cell: the free moves whose cell is one move closer. On the goal cell
 itself no move is closer, yet the vehicle may still be on its way there (it lags its
 setpoint); there every free move is labelled optimal, so the setpoint dithers next to
-the goal until the vehicle arrives. The expert's own action is the first optimal one
-in action order (:meth:`ClutterExpert.action`).
+the goal until the vehicle arrives. A setpoint pushed into a blocked cell is led back
+to the nearest connected neighbour. The expert's own action is the first optimal one
+in action order (:meth:`ClutterExpert.action`), the move
+:class:`learning.evaluation.clutter_baselines.PrivilegedAStar` takes: that baseline is
+this expert acting.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from dataclasses import replace
+
 import numpy as np
 
+from learning.evaluation.clutter_baselines import forward_table
 from sim.core import lattice_graph
+from sim.core.lattice import THESIS_MOVES
+from sim.core.world import World
 
 #: the thesis' moves in action order (0 z+, 1 z-, 2 y+, 3 y-, 4 x+, 5 x-), as index steps
 MOVES = np.array([(0, 0, 1), (0, 0, -1), (0, 1, 0), (0, -1, 0), (1, 0, 0), (-1, 0, 0)])
 
 
 class ClutterExpert:
-    """Optimal-move labels of one episode; :meth:`start` it after every ``env.reset``."""
+    """Optimal-move labels of one episode; :meth:`start` it after every ``env.reset``.
 
-    def __init__(self) -> None:
+    Args:
+        margin: extra clearance (m) the expert keeps where it can: it plans on the edge
+            table of the same obstacles probed with a sphere ``margin`` larger
+            (:class:`sim.core.world.World`, MuJoCo collision), wherever that table
+            still joins the setpoint's cell to the goal; elsewhere (a narrow gap) on the
+            task's own table. The vehicle lags its setpoint and wind pushes it off the
+            lattice, so a route that grazes an obstacle at the task's margin is one a
+            flight can clip. 0: the task's table only.
+    """
+
+    def __init__(self, margin: float = 0.0) -> None:
+        if not (np.isfinite(margin) and margin >= 0):
+            raise ValueError(f"margin: must be a finite number >= 0 m, got {margin}")
+        self.margin = float(margin)
         self.edges: np.ndarray | None = None
         self.field: np.ndarray | None = None
+        self._plain: tuple[np.ndarray, np.ndarray] | None = None
+        self._safe: tuple[np.ndarray, np.ndarray] | None = None
+        self._world: World | None = None
 
     def start(self, task: Any) -> None:
-        """Read the episode's truth: its edge table and the distance field to its goal."""
-        self.edges = np.ascontiguousarray(task.edge_free(), dtype=bool)
+        """Read the episode's truth: its edge tables and their distance fields to the goal."""
         goal = tuple(int(i) for i in task.goal_index)
-        self.field = lattice_graph.distance_field(self.edges, goal)
+        edges = np.ascontiguousarray(task.edge_free(), dtype=bool)
+        shape = edges.shape[:3]
+        self._plain = edges, lattice_graph.distance_field(forward_table(edges, shape), goal)
+        self._safe = None
+        if self.margin > 0:
+            scene = replace(task.scene, robot_radius=task.scene.robot_radius + self.margin)
+            if self._world is None:
+                self._world = World(scene, capacity=(task.cfg.n_obstacles,) * 2)
+            else:
+                self._world.set_obstacles(scene)
+            safe = np.ascontiguousarray(self._world.edges_free(THESIS_MOVES), dtype=bool)
+            self._safe = safe, lattice_graph.distance_field(forward_table(safe, shape), goal)
+        self.edges, self.field = self._plain
 
     def optimal(self, task: Any) -> np.ndarray:
-        """bool ``(6,)``: the optimal moves from the setpoint's cell (see the module)."""
+        """bool ``(6,)``: the optimal moves from the setpoint's cell (see the module).
+
+        A setpoint the learner has pushed into a blocked cell (no free move, or cut off
+        from the goal) is labelled with the moves to the neighbours nearest the goal that
+        are connected to it: the way back into free space. All False only where no
+        neighbour is (such rows teach nothing and are dropped by the learner)."""
         cell = tuple(int(i) for i in task.setpoint_index)
+        use_safe = self._safe is not None and self._safe[1][cell] >= 0
+        self.edges, self.field = self._safe if use_safe else self._plain
         free = self.edges[cell]
         here = int(self.field[cell])
-        if here < 0:  # cut off (never at a layout's start; the learner may get there)
-            return free.copy()
         shape = np.array(self.field.shape)
         targets = np.asarray(cell) + MOVES
         inside = np.all((targets >= 0) & (targets < shape), axis=1)
         dist = np.full(6, -1)
         dist[inside] = self.field[tuple(targets[inside].T)]
+        if here < 0 or not free.any():
+            reach = dist >= 0
+            return reach & (dist == dist[reach].min()) if reach.any() else reach
         if here == 0:
             return free & (dist >= 0)
         return free & (dist == here - 1)
@@ -60,17 +103,20 @@ class ClutterExpert:
 
 
 class ExpertPolicy:
-    """The expert as a :class:`learning.evaluation.harness.Policy` (slot 0 only): the
-    privileged upper bound of the table, acting on the truth rather than the observation."""
+    """The expert acting, as a :class:`learning.evaluation.harness.Policy` (one task per
+    slot): the privileged row of the scorecard. With ``margin = 0`` it takes the moves of
+    :class:`learning.evaluation.clutter_baselines.PrivilegedAStar`."""
 
-    name = "privileged"
-
-    def __init__(self) -> None:
-        self.expert, self.task = ClutterExpert(), None
+    def __init__(self, margin: float = 0.0) -> None:
+        self.name = f"privileged_margin_{margin:g}"
+        self.margin = margin
+        self.experts: dict[int, ClutterExpert] = {}
+        self.tasks: dict[int, Any] = {}
 
     def reset(self, slot: int, env: Any, obs: np.ndarray, info: dict[str, Any]) -> None:
-        self.task = env.unwrapped.task
-        self.expert.start(self.task)
+        self.tasks[slot] = env.unwrapped.task
+        expert = self.experts.setdefault(slot, ClutterExpert(self.margin))
+        expert.start(self.tasks[slot])
 
     def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
-        return np.array([self.expert.action(self.task)])
+        return np.array([self.experts[int(s)].action(self.tasks[int(s)]) for s in slots])
