@@ -40,6 +40,12 @@ TINY: dict[str, tuple[list[str], list[str], list[str]]] = {
         ],
         [f"{pair}:{k}" for pair in ("film", "full") for k in FPS],
     ),
+    "clutter": (
+        ["--steps", "5", "--rounds", "1", "--sizes", "1", "2"],
+        [f"n{n}:{k}" for n in (1, 2) for k in ("raw_us_per_world_step", "batch_overhead")]
+        + ["n1:env_overhead"],
+        [],
+    ),
     "dqn": (
         [
             "--steps",

@@ -17,7 +17,9 @@ same bytes every time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import math
+from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,8 +39,7 @@ SPEED_BOUND = 5.0
 SETPOINT_BOUND = 2.0
 
 
-@dataclass(frozen=True)
-class StepResult:
+class StepResult(NamedTuple):
     """What one task step produced (the reward terms sum to ``reward``)."""
 
     reward: float
@@ -90,8 +91,21 @@ class ClutterTask:
         self.steps = 0
         self.mass_factor = 1.0
         self.thrust_factors = np.ones(4)
-        self.last_scan: Scan | None = None
+        # the latest reading, kept in place; last_scan builds a Scan of it on demand
+        self._ranges = np.full(self.n_rays, self.max_range)
+        self._hits = np.zeros(self.n_rays, dtype=bool)
+        self._scan_origin = np.zeros(3)
+        self._scan_dirs = self.sensor.directions
         self._distance = 0.0
+        # hot-path caches: positions of the setpoint and goal cells (kept equal to
+        # lattice.position of their indices), observation bounds, a still-air wrench
+        self._setpoint = np.zeros(3)
+        self._goal = np.zeros(3)
+        self._low, self._high = self.observation_bounds()
+        self._still = np.zeros(6)
+        self._still.flags.writeable = False
+        self._inv_range = 1.0 / self.max_range
+        self._shape = tuple(int(n) for n in self.lattice_shape)
         self._rng_dist: np.random.Generator | None = None
         self._rng_sensor: np.random.Generator | None = None
 
@@ -104,12 +118,12 @@ class ClutterTask:
     @property
     def goal_position(self) -> np.ndarray:
         """Goal ``(3,)`` (m): the centre of cell ``goal_index``."""
-        return self.lattice.position(self.goal_index)
+        return self._goal.copy()
 
     @property
     def setpoint(self) -> np.ndarray:
         """Commanded setpoint ``(3,)`` (m): the centre of cell ``setpoint_index``."""
-        return self.lattice.position(self.setpoint_index)
+        return self._setpoint.copy()
 
     def edge_free(self) -> np.ndarray:
         """Privileged truth ``(nx, ny, nz, 6)`` bool, moves in action order.
@@ -159,6 +173,8 @@ class ClutterTask:
         self.vehicle.place(self.scene)
         self.setpoint_index = self.lattice.index(self.scene.start)
         self.goal_index = self.lattice.index(self.scene.goal)
+        self._setpoint = self.lattice.position(self.setpoint_index)
+        self._goal = self.lattice.position(self.goal_index)
         cfg = self.cfg
         e = cfg.mass_error
         self.mass_factor = 1.0 + (self._rng_dist.uniform(-e, e) if e > 0 else 0.0)
@@ -172,26 +188,45 @@ class ClutterTask:
         self.vehicle.reset(start)
         self.delay.reset(start)
         self.steps = 0
-        self._distance = float(np.linalg.norm(self.goal_position - start))
-        self.last_scan = self._read()
+        self._distance = float(np.linalg.norm(self._goal - start))
+        self._read()
         return self.observation()
 
-    def _read(self) -> Scan:
-        exact = self.sensor.scan(self.vehicle.data, self.vehicle.position, self.vehicle.yaw)
-        return self.sensor.corrupt(exact, self._rng_sensor)
+    @property
+    def last_scan(self) -> Scan:
+        """The reading the last observation holds: origin ``(3,)`` (m), world directions
+        ``(R, 3)``, distances ``(R,)`` (m, ``max_range`` where no return), hit ``(R,)``."""
+        return Scan(
+            self._scan_origin.copy(), self._scan_dirs.copy(), self._ranges.copy(), self._hits.copy()
+        )
+
+    def _read(self) -> None:
+        v = self.vehicle
+        a = v.qpos_adr
+        self._scan_origin[:] = v.data.qpos[a : a + 3]
+        self._scan_dirs = self.sensor.read_into(
+            v.data, self._scan_origin, v.yaw, self._ranges, self._hits
+        )
+        self.sensor.corrupt_into(self._ranges, self._hits, self._rng_sensor)
 
     def move_setpoint(self, action: int) -> np.ndarray:
         """Apply ``action`` to the setpoint index; returns the setpoint to fly (after latency)."""
-        if not 0 <= int(action) < 6:
+        a = int(action)
+        if not 0 <= a < 6:
             raise ValueError(f"action: must be in 0..5, got {action!r}")
-        target = self.setpoint_index + THESIS_MOVES[int(action)]
-        if self.lattice.contains(target):
-            self.setpoint_index = target
-        return self.delay.push(self.setpoint)
+        axis, sign = 2 - a // 2, 1 - 2 * (a % 2)  # 0, 1 -> z; 2, 3 -> y; 4, 5 -> x
+        new = int(self.setpoint_index[axis]) + sign
+        if 0 <= new < self._shape[axis]:
+            self.setpoint_index[axis] = new
+            # the arithmetic of Lattice.position, so the same float
+            self._setpoint[axis] = self.origin[axis] + self.lattice.delta * float(new)
+        return self.delay.push(self._setpoint)
 
     def wrench(self) -> np.ndarray:
         """The wind's body wrench ``(6,)`` over this interval (zeros in still air)."""
-        return wind_wrench(self.wind.velocity, self.vehicle.drag if self.cfg.wind > 0 else 0.0)
+        if self.cfg.wind == 0:
+            return self._still
+        return wind_wrench(self.wind.velocity, self.vehicle.drag)
 
     def step(self, action: int) -> tuple[np.ndarray, StepResult]:
         """One control interval; returns the observation and the :class:`StepResult`."""
@@ -212,8 +247,11 @@ class ClutterTask:
         cfg = self.cfg
         self.wind.advance(self._rng_dist)
         self.steps += 1
-        self.last_scan = self._read()
-        distance = float(np.linalg.norm(self.goal_position - self.vehicle.position))
+        self._read()
+        p = self.vehicle.data.qpos
+        a = self.vehicle.qpos_adr
+        g = self._goal
+        distance = math.sqrt((g[0] - p[a]) ** 2 + (g[1] - p[a + 1]) ** 2 + (g[2] - p[a + 2]) ** 2)
         success = (not collided) and distance <= cfg.goal_tolerance
         progress = cfg.progress_weight * (self._distance - distance) / self.cell
         self._distance = distance
@@ -231,14 +269,18 @@ class ClutterTask:
     def observation(self) -> np.ndarray:
         """float32 ``(9 + R,)``: goal, velocity, setpoint error (yaw frame), ranges / max_range."""
         v = self.vehicle
-        to_body = yaw_rotation(v.yaw).T
         p = v.position
+        vectors = np.empty((3, 3))
+        vectors[0] = self._goal - p
+        vectors[1] = v.data.qvel[v.dofs]
+        vectors[2] = self._setpoint - p
+        yaw = v.yaw
+        if yaw != 0.0:  # the quadrotor: into the yaw frame (rows times R = R^T times columns)
+            vectors = vectors @ yaw_rotation(yaw)
         out = np.empty(self.obs_size, dtype=np.float32)
-        out[0:3] = np.clip(to_body @ (self.goal_position - p), -GOAL_BOUND, GOAL_BOUND)
-        out[3:6] = np.clip(to_body @ v.velocity, -SPEED_BOUND, SPEED_BOUND)
-        out[6:9] = np.clip(to_body @ (self.setpoint - p), -SETPOINT_BOUND, SETPOINT_BOUND)
-        out[9:] = self.last_scan.distances / self.max_range
-        return out
+        out[:9] = vectors.reshape(-1)
+        np.multiply(self._ranges, self._inv_range, out=out[9:])
+        return np.clip(out, self._low, self._high, out=out)
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """``(low, high)`` float32 ``(9 + R,)`` of :meth:`observation`."""

@@ -74,6 +74,7 @@ class Vehicle:
         joint = self.model.body_jntadr[self.body]
         self.dofs = np.arange(3) + int(self.model.jnt_dofadr[joint])
         self._pos_adr = int(self.model.jnt_qposadr[joint])
+        self.qpos_adr = self._pos_adr  #: qpos address of the vehicle's x
         self.min_contact_dist = np.inf
 
     def customize(self, spec: mujoco.MjSpec) -> None:
@@ -112,9 +113,10 @@ class Vehicle:
 
     def contact_in(self, sensordata: np.ndarray) -> bool:
         """Any real contact in rows of sensordata ``(T, nsensordata)``? Updates the min dist."""
-        found = sensordata[:, self._hit_adr] > 0
-        if not found.any():
+        column = sensordata[:, self._hit_adr]
+        if column.max() <= 0:
             return False
+        found = column > 0
         dist = sensordata[found, self._hit_adr + 1]
         self.min_contact_dist = min(self.min_contact_dist, float(dist.min()))
         return bool((dist < -CONTACT_TOLERANCE).any())
@@ -181,19 +183,34 @@ class PointMass(Vehicle):
 
     def prepare(self, setpoint: np.ndarray, wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rollout inputs of one interval: initial state ``(1, nstate)``, control ``(1, 1, nc)``."""
-        self.ctrl[self.servos] = setpoint
-        self.control[0, 0, : self.model.nu] = self.ctrl
-        self.control[0, 0, self._xfrc : self._xfrc + 6] = wrench
-        mujoco.mj_getState(self.model, self.data, self.state[0], STATE_SPEC)
+        self.prepare_into(setpoint, wrench, self.state[0], self.control[0, 0])
         return self.state, self.control
+
+    def prepare_into(
+        self, setpoint: np.ndarray, wrench: np.ndarray, state: np.ndarray, control: np.ndarray
+    ) -> None:
+        """:meth:`prepare` written into a batch's rows ``state`` ``(nstate,)``, ``control`` ``(nc,)``."""
+        ctrl = self.ctrl
+        ctrl[self.servos] = setpoint
+        control[: self.model.nu] = ctrl
+        control[self._xfrc : self._xfrc + 6] = wrench
+        mujoco.mj_getState(self.model, self.data, state, STATE_SPEC)
+
+    def settle(self, final_state: np.ndarray) -> None:
+        """Make ``data`` the rollout's final state ``(nstate,)``."""
+        mujoco.mj_setState(self.model, self.data, final_state, STATE_SPEC)
+        self.data.ctrl[:] = self.ctrl
+
+    def check_finite(self, final_state: np.ndarray) -> None:
+        """Raise on a non-finite state (MuJoCo's warnings named when it counted any)."""
+        if not np.isfinite(final_state).all():
+            raise_on_warnings(self.data, "clutter point mass")
+            raise FloatingPointError("clutter point mass: non-finite state after a rollout")
 
     def finish(self, states: np.ndarray, sensordata: np.ndarray) -> bool:
         """Take the rollout's ``(T, nstate)`` states and ``(T, nsensor)`` readings; collided?"""
-        mujoco.mj_setState(self.model, self.data, states[-1], STATE_SPEC)
-        self.data.ctrl[:] = self.ctrl
-        if not np.isfinite(states[-1]).all():
-            raise_on_warnings(self.data, "clutter point mass")
-            raise FloatingPointError("clutter point mass: non-finite state after a rollout")
+        self.settle(states[-1])
+        self.check_finite(states[-1])
         return self.contact_in(sensordata)
 
     def fly(self, setpoint: np.ndarray, wrench: np.ndarray, substeps: int) -> bool:

@@ -109,6 +109,8 @@ class RangeSensor:
         self.range_noise = float(range_noise)
         self.dropout = float(dropout)
         self.n_rays = len(self.directions)
+        self._fixed = self.directions.copy()
+        self._fixed.flags.writeable = False
         self._groups = np.zeros(6, dtype=np.uint8)
         self._groups[OBSTACLE_GROUP] = 1
         self._geomid = np.zeros(self.n_rays, dtype=np.int32)
@@ -117,7 +119,7 @@ class RangeSensor:
     def world_directions(self, yaw: float = 0.0) -> np.ndarray:
         """The fan's ``(R, 3)`` directions in the world frame for a vehicle heading ``yaw``."""
         if yaw == 0.0:
-            return self.directions.copy()
+            return self._fixed  # read-only: shared by every scan at yaw 0
         return self.directions @ yaw_rotation(yaw).T
 
     def scan(self, data: mujoco.MjData, origin: np.ndarray, yaw: float = 0.0) -> Scan:
@@ -127,6 +129,20 @@ class RangeSensor:
         ``mj_kinematics`` after they were placed; they are static).
         """
         origin = np.array(origin, dtype=np.float64).reshape(3)
+        dist, hit = np.empty(self.n_rays), np.empty(self.n_rays, dtype=bool)
+        dirs = self.read_into(data, origin, yaw, dist, hit)
+        return Scan(origin, dirs, dist, hit)
+
+    def read_into(
+        self,
+        data: mujoco.MjData,
+        origin: np.ndarray,
+        yaw: float,
+        distances: np.ndarray,
+        hit: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`scan` written into ``distances`` ``(R,)`` and ``hit`` ``(R,)`` (the env's
+        hot path: no allocation); returns the world-frame directions used."""
         dirs = self.world_directions(yaw)
         mujoco.mj_multiRay(
             self.model,
@@ -142,10 +158,24 @@ class RangeSensor:
             self.n_rays,
             self.max_range,
         )
-        dist = self._dist.copy()
-        hit = (dist >= 0.0) & (dist <= self.max_range)
-        dist[~hit] = self.max_range
-        return Scan(origin, dirs, dist, hit)
+        dist = self._dist
+        np.greater_equal(dist, 0.0, out=hit)
+        hit &= dist <= self.max_range
+        np.copyto(distances, self.max_range)
+        np.copyto(distances, dist, where=hit)
+        return dirs
+
+    def corrupt_into(
+        self, distances: np.ndarray, hit: np.ndarray, rng: np.random.Generator
+    ) -> None:
+        """:meth:`corrupt` in place on ``distances`` and ``hit`` (same draws)."""
+        if self.range_noise > 0.0:
+            noise = rng.normal(0.0, self.range_noise, size=self.n_rays)
+            distances[hit] = np.clip(distances[hit] + noise[hit], 0.0, self.max_range)
+        if self.dropout > 0.0:
+            lost = rng.random(self.n_rays) < self.dropout
+            hit &= ~lost
+            distances[lost] = self.max_range
 
     def corrupt(self, scan: Scan, rng: np.random.Generator) -> Scan:
         """``scan`` with range noise and dropout drawn from ``rng`` (itself when both are 0).
@@ -156,11 +186,5 @@ class RangeSensor:
         if self.range_noise == 0.0 and self.dropout == 0.0:
             return scan
         dist, hit = scan.distances.copy(), scan.hit.copy()
-        if self.range_noise > 0.0:
-            noise = rng.normal(0.0, self.range_noise, size=self.n_rays)
-            dist[hit] = np.clip(dist[hit] + noise[hit], 0.0, self.max_range)
-        if self.dropout > 0.0:
-            lost = rng.random(self.n_rays) < self.dropout
-            hit &= ~lost
-            dist[lost] = self.max_range
+        self.corrupt_into(dist, hit, rng)
         return Scan(scan.origin, scan.directions, dist, hit)

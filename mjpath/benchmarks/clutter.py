@@ -1,0 +1,129 @@
+"""The clutter env's cost above the raw ``mj_step`` physics it must run, on the same models.
+
+For N = 1, 8, 32 point-mass worlds of ``mjpath/UavClutter-v0`` (medium density, 50 rays)
+three ways to advance every world by one 0.1 s control interval (50 substeps of 2 ms),
+in interleaved rounds so that all see the same machine load:
+
+* ``raw`` -- ``mujoco.mj_step(model, data, nstep=50)`` on each world's own model and a
+  copy of its data: the physics alone (PD actuators, drag, contact sensor included);
+* ``batch`` -- :class:`sim.clutter.batch.ClutterBatch` ``step`` with random actions:
+  setpoint moves, one ``mujoco.rollout`` call for all worlds, one ``mj_multiRay``
+  per world, reward, observation; the time in autoresets (new layouts and their
+  solvability check) is reported apart and left out of the overhead;
+* ``env`` -- (N = 1 only) ``gymnasium.make`` env ``step`` in a Python loop.
+
+Overhead = time(batch, resets excluded) / time(raw) - 1; target <= 25 %. Median of the
+rounds. ``mjpath bench clutter`` prints the table; ``run()`` returns the numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import statistics
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import sim  # noqa: F401  (registers mjpath/ ids)
+from sim.clutter.batch import ClutterBatch
+from sim.clutter.config import ClutterConfig
+
+SIZES = (1, 8, 32)
+TARGET = 0.25
+
+
+def _raw_round(models, datas, substeps: int, steps: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for m, d in zip(models, datas, strict=True):
+            mujoco.mj_step(m, d, nstep=substeps)
+    return time.perf_counter() - t0
+
+
+def _batch_round(batch: ClutterBatch, actions: np.ndarray) -> tuple[float, float]:
+    before = batch.reset_seconds
+    t0 = time.perf_counter()
+    for row in actions:
+        batch.step(row)
+    return time.perf_counter() - t0, batch.reset_seconds - before
+
+
+def _env_round(env: gym.Env, actions: np.ndarray) -> tuple[float, float]:
+    resets = 0.0
+    t0 = time.perf_counter()
+    for a in actions[:, 0].tolist():
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            t1 = time.perf_counter()
+            env.reset()
+            resets += time.perf_counter() - t1
+    return time.perf_counter() - t0, resets
+
+
+def run(steps: int = 200, rounds: int = 7, sizes: tuple[int, ...] = SIZES) -> dict:
+    """Median seconds per round of each way, per N, and the overhead ratios."""
+    cfg = ClutterConfig()
+    out: dict = {"config": {"steps": steps, "rounds": rounds, "substeps": cfg.substeps}}
+    for n in sizes:
+        batch = ClutterBatch(cfg, n)
+        batch.reset(seed=0)
+        models = [t.vehicle.model for t in batch.tasks]
+        datas = [copy.copy(t.vehicle.data) for t in batch.tasks]
+        env = gym.make("mjpath/UavClutter-v0") if n == 1 else None
+        if env is not None:
+            env.reset(seed=0)
+        rng = np.random.default_rng(n)
+        raw, bat, bat_resets, single, single_resets = [], [], [], [], []
+        for _ in range(rounds):
+            actions = rng.integers(0, 6, size=(steps, n))
+            raw.append(_raw_round(models, datas, cfg.substeps, steps))
+            seconds, resets = _batch_round(batch, actions)
+            bat.append(seconds - resets)
+            bat_resets.append(resets)
+            if env is not None:
+                seconds, resets = _env_round(env, actions)
+                single.append(seconds - resets)
+                single_resets.append(resets)
+        r, b = statistics.median(raw), statistics.median(bat)
+        row = {
+            "raw_us_per_world_step": 1e6 * r / (steps * n),
+            "batch_us_per_world_step": 1e6 * b / (steps * n),
+            "batch_overhead": b / r - 1.0,
+            "batch_reset_share": statistics.median(
+                x / (x + y) for x, y in zip(bat_resets, bat, strict=True)
+            ),
+        }
+        if env is not None:
+            s = statistics.median(single)
+            row["env_us_per_step"] = 1e6 * s / steps
+            row["env_overhead"] = s / r - 1.0
+        out[f"n{n}"] = row
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=200, help="control intervals per round")
+    parser.add_argument("--rounds", type=int, default=7, help="interleaved rounds (median)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="worlds N")
+    args = parser.parse_args(argv)
+    result = run(args.steps, args.rounds, tuple(args.sizes))
+    print("mjpath/UavClutter-v0 (point, medium, 50 rays): us per world-interval (median)")
+    print(f"{'N':>4} {'raw mj_step':>12} {'batch':>10} {'overhead':>9} {'resets':>7} {'env':>8}")
+    for n in args.sizes:
+        row = result[f"n{n}"]
+        env = f"{row['env_us_per_step']:8.0f}" if "env_us_per_step" in row else f"{'-':>8}"
+        print(
+            f"{n:>4} {row['raw_us_per_world_step']:12.1f} {row['batch_us_per_world_step']:10.1f} "
+            f"{100 * row['batch_overhead']:8.1f}% {100 * row['batch_reset_share']:6.1f}% {env}"
+        )
+    worst = max(result[f"n{n}"]["batch_overhead"] for n in args.sizes)
+    print(f"target overhead <= {100 * TARGET:.0f} %: {'met' if worst <= TARGET else 'NOT met'}")
+    return result
+
+
+if __name__ == "__main__":
+    main()

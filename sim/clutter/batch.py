@@ -1,0 +1,144 @@
+"""The clutter task batched: N worlds stepped with one ``mujoco.rollout`` call per interval.
+
+:class:`ClutterBatch` keeps N :class:`sim.clutter.task.ClutterTask` (one model and data
+per world: the mass and thrust errors are per-world model values) and N generators.
+A step moves each setpoint (NumPy-cheap, per env), then runs every world's
+``substeps`` physics steps in one :func:`mujoco.rollout.rollout` over the list of
+models -- the PD, drag and contact sensor of :class:`sim.clutter.vehicles.PointMass`
+are MuJoCo's own, so no Python runs per substep -- then reads each world's rays
+(one ``mj_multiRay`` per world) and applies the rules.
+
+The quadrotor's controller runs at every substep in Python's loop over
+``mj_step`` (:class:`sim.clutter.vehicles.Quadrotor`); its batch steps the worlds one
+after another (same results, no rollout).
+
+Seeds: world i's generator is ``np.random.default_rng(seed + i)``, as
+``gymnasium.vector.SyncVectorEnv`` seeds env i of :class:`sim.envs.uav_clutter.UavClutterEnv`.
+Autoreset is same-step: a world whose episode ends is reset in that step; its last
+observation is in :attr:`final_obs` (rows where :attr:`ended`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from sim.clutter.config import ClutterConfig
+from sim.clutter.task import ClutterTask
+from sim.clutter.vehicles import CONTROL_SPEC, PointMass
+
+
+class ClutterBatch:
+    """N clutter worlds with batched physics (module docstring).
+
+    Args:
+        config: the task's options (every world the same).
+        n: number of worlds.
+        threads: MuJoCo rollout threads (1: the calling thread only).
+    """
+
+    def __init__(self, config: ClutterConfig, n: int, threads: int = 1) -> None:
+        if n < 1:
+            raise ValueError(f"num_envs: must be >= 1, got {n}")
+        if threads < 1:
+            raise ValueError(f"threads: must be >= 1, got {threads}")
+        self.cfg = config
+        self.n = n
+        self.tasks = [ClutterTask(config) for _ in range(n)]
+        self.rngs = [np.random.default_rng(i) for i in range(n)]
+        self.batched = isinstance(self.tasks[0].vehicle, PointMass)
+        self.obs_size = self.tasks[0].obs_size
+        self.obs = np.zeros((n, self.obs_size), np.float32)
+        self.final_obs = np.zeros((n, self.obs_size), np.float32)
+        self.reward = np.zeros(n)
+        self.terminated = np.zeros(n, bool)
+        self.truncated = np.zeros(n, bool)
+        self.collided = np.zeros(n, bool)
+        self.success = np.zeros(n, bool)
+        self.reset_seconds = 0.0
+        if self.batched:
+            vehicles = [t.vehicle for t in self.tasks]
+            self._models = [v.model for v in vehicles]
+            self._datas = [mujoco.MjData(self._models[0]) for _ in range(threads)]
+            nstate = vehicles[0].state.shape[1]
+            ncontrol = vehicles[0].control.shape[2]
+            s = config.substeps
+            self._state0 = np.zeros((n, nstate))
+            self._control = np.zeros((n, s, ncontrol))
+            self._states = np.zeros((n, s, nstate))
+            self._sensordata = np.zeros((n, s, self._models[0].nsensordata))
+            self._hit_adr = int(self._models[0].sensor("hit").adr[0])
+
+    @property
+    def ended(self) -> np.ndarray:
+        """``(N,)`` bool: the worlds whose episode ended in the last step."""
+        return self.terminated | self.truncated
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Reset every world (``seed + i`` each when given); returns ``(N, obs)`` float32."""
+        if seed is not None:
+            self.rngs = [np.random.default_rng(seed + i) for i in range(self.n)]
+        for i, task in enumerate(self.tasks):
+            self.obs[i] = task.reset(self.rngs[i])
+        return self.obs.copy()
+
+    def step(self, actions: np.ndarray) -> np.ndarray:
+        """One interval in every world; returns the ``(N, obs)`` observations (after autoreset).
+
+        Rewards and flags are in :attr:`reward`, :attr:`terminated`, :attr:`truncated`,
+        :attr:`collided`, :attr:`success`.
+        """
+        actions = np.asarray(actions).reshape(self.n)
+        if self.batched:
+            hits = self._fly_batched(actions)
+        else:
+            hits = None
+        for i, task in enumerate(self.tasks):
+            if hits is None:
+                obs, r = task.step(int(actions[i]))
+            else:
+                obs, r = task.observation_after(hits[i])
+            self.obs[i] = obs
+            self.reward[i] = r.reward
+            self.terminated[i], self.truncated[i] = r.terminated, r.truncated
+            self.collided[i], self.success[i] = r.collided, r.success
+            if r.terminated or r.truncated:
+                self.final_obs[i] = obs
+                t0 = time.perf_counter()
+                self.obs[i] = task.reset(self.rngs[i])
+                self.reset_seconds += time.perf_counter() - t0
+        return self.obs.copy()
+
+    def _fly_batched(self, actions: np.ndarray) -> list[bool]:
+        control0 = self._control[:, 0]
+        for i, task in enumerate(self.tasks):
+            setpoint = task.move_setpoint(int(actions[i]))
+            task.vehicle.prepare_into(setpoint, task.wrench(), self._state0[i], control0[i])
+        self._control[:, 1:] = control0[:, None]  # held over the interval
+        rollout.rollout(
+            self._models,
+            self._datas,
+            self._state0,
+            self._control,
+            control_spec=CONTROL_SPEC,
+            nstep=self.cfg.substeps,
+            state=self._states,
+            sensordata=self._sensordata,
+            skip_checks=True,
+        )
+        final = self._states[:, -1]
+        if not np.isfinite(final).all():
+            for i, task in enumerate(self.tasks):
+                task.vehicle.settle(final[i])
+                task.vehicle.check_finite(final[i])
+        hit_adr = self._hit_adr
+        touched = self._sensordata[:, :, hit_adr].max(axis=1) > 0
+        hits = [False] * self.n
+        for i, task in enumerate(self.tasks):
+            task.vehicle.settle(final[i])
+            if touched[i]:
+                hits[i] = task.vehicle.contact_in(self._sensordata[i])
+        return hits

@@ -1,0 +1,69 @@
+"""sim.clutter.batch: N worlds in one rollout equal N single tasks, bit for bit.
+
+The batched step runs every world's substeps in one ``mujoco.rollout`` call; the same
+seeds, stepped one task at a time with ``ClutterTask.step`` (``mj_step`` inside
+``rollout`` per world), must give the same observations, rewards and flags, autoresets
+included. A sibling shows that the comparison sees a one-action difference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.clutter.batch import ClutterBatch
+from sim.clutter.config import ClutterConfig
+from sim.clutter.task import ClutterTask
+
+N = 4
+
+
+def _first_difference(kwargs: dict, actions: np.ndarray, flip: tuple[int, int] | None = None):
+    cfg = ClutterConfig(**kwargs)
+    batch = ClutterBatch(cfg, N)
+    tasks = [ClutterTask(cfg) for _ in range(N)]
+    rngs = [np.random.default_rng(i) for i in range(N)]
+    obs = batch.reset(seed=0)
+    single = np.array([t.reset(r) for t, r in zip(tasks, rngs, strict=True)])
+    if not np.array_equal(obs, single):
+        return "reset"
+    for k, row in enumerate(actions):
+        obs = batch.step(row)
+        for i, task in enumerate(tasks):
+            a = int(row[i]) if flip != (k, i) else (int(row[i]) + 1) % 6
+            ob, r = task.step(a)
+            if r.terminated or r.truncated:
+                ob = task.reset(rngs[i])
+            same = np.array_equal(ob, obs[i]) and r.reward == batch.reward[i]
+            same &= (r.terminated, r.truncated, r.collided) == (
+                batch.terminated[i], batch.truncated[i], batch.collided[i]
+            )  # fmt: skip
+            if not same:
+                return f"step {k}, world {i}"
+    return None
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"density": "high", "max_steps": 60},
+        {"density": "medium", "wind": 2.0, "latency": 1, "range_noise": 0.02, "dropout": 0.1,
+         "mass_error": 0.1, "thrust_error": 0.1, "max_steps": 60},
+        {"vehicle": "quadrotor", "density": "high", "max_steps": 40},
+    ],
+)  # fmt: skip
+def test_the_batch_equals_single_tasks_bit_for_bit(kwargs):
+    actions = np.random.default_rng(1).integers(0, 6, size=(150, N))
+    assert _first_difference(kwargs, actions) is None
+
+
+def test_the_comparison_catches_one_different_action():
+    actions = np.random.default_rng(1).integers(0, 6, size=(30, N))
+    assert _first_difference({"density": "low"}, actions, flip=(5, 2)) is not None
+
+
+def test_the_point_mass_batch_runs_one_rollout_and_the_quadrotor_does_not():
+    assert ClutterBatch(ClutterConfig(), 2).batched
+    assert not ClutterBatch(ClutterConfig(vehicle="quadrotor"), 2).batched
+    with pytest.raises(ValueError, match="num_envs"):
+        ClutterBatch(ClutterConfig(), 0)
