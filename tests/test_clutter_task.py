@@ -235,3 +235,29 @@ def test_the_dm_control_twin_steps():
     for _ in range(5):
         ts = env.step(np.int64(4))
     assert np.isfinite(ts.reward) and ts.observation["ranges"].shape == (50,)
+
+
+@pytest.mark.parametrize("vehicle", ["point", "quadrotor"])
+def test_the_observation_is_the_documented_table(vehicle):
+    """NumPy oracle of the env's table against the compiled kernel, mid-flight."""
+    task = ClutterTask(ClutterConfig(density="medium", vehicle=vehicle, wind=3.0))
+    task.reset(np.random.default_rng(6))
+    for a in (4, 4, 2, 4, 0, 4):
+        obs, r = task.step(a)
+        if r.terminated:
+            break
+    v = task.vehicle
+    yaw = v.yaw
+    c, s = np.cos(yaw), np.sin(yaw)
+    to_body = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    p = task.position
+    scan = task.last_scan
+    expected = np.concatenate([
+        to_body @ (task.goal_position - p), to_body @ v.velocity, to_body @ (task.setpoint - p),
+        scan.distances / task.max_range,
+    ])  # fmt: skip
+    low, high = task.observation_bounds()
+    np.testing.assert_allclose(obs, np.clip(expected, low, high).astype(np.float32), atol=1e-6)
+    assert np.abs(obs[3:6]).max() > 0.01  # in motion: the velocity part is not trivially zero
+    np.testing.assert_array_equal(scan.origin, p)
+    assert (scan.distances[~scan.hit] == task.max_range).all()

@@ -17,20 +17,20 @@ same bytes every time.
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 
 from sim.clutter.config import ClutterConfig
+from sim.clutter.kernels import fill_observation
 from sim.clutter.layouts import draw_solvable, task_lattice
 from sim.clutter.vehicles import make_vehicle
 from sim.core.lattice import THESIS_MOVES
 from sim.core.scene import Scene
 from sim.core.world import World
 from sim.sensing.latency import ActuationDelay
-from sim.sensing.rays import RangeSensor, Scan, fan_directions, yaw_rotation
+from sim.sensing.rays import RangeSensor, Scan, fan_directions
 from sim.sensing.wind import WindProcess, wind_wrench
 
 #: clip bounds of the observation's vector parts (m, m/s); never reached in flight
@@ -106,6 +106,7 @@ class ClutterTask:
         self._still.flags.writeable = False
         self._inv_range = 1.0 / self.max_range
         self._shape = tuple(int(n) for n in self.lattice_shape)
+        self._obs = np.zeros(self.obs_size, dtype=np.float32)
         self._rng_dist: np.random.Generator | None = None
         self._rng_sensor: np.random.Generator | None = None
 
@@ -248,10 +249,7 @@ class ClutterTask:
         self.wind.advance(self._rng_dist)
         self.steps += 1
         self._read()
-        p = self.vehicle.data.qpos
-        a = self.vehicle.qpos_adr
-        g = self._goal
-        distance = math.sqrt((g[0] - p[a]) ** 2 + (g[1] - p[a + 1]) ** 2 + (g[2] - p[a + 2]) ** 2)
+        distance = self._fill(self._obs)
         success = (not collided) and distance <= cfg.goal_tolerance
         progress = cfg.progress_weight * (self._distance - distance) / self.cell
         self._distance = distance
@@ -264,23 +262,21 @@ class ClutterTask:
             reward, terminated, truncated, collided, success, progress, -cfg.step_penalty,
             collision, goal,
         )  # fmt: skip
-        return self.observation(), result
+        return self._obs.copy(), result
 
     def observation(self) -> np.ndarray:
         """float32 ``(9 + R,)``: goal, velocity, setpoint error (yaw frame), ranges / max_range."""
-        v = self.vehicle
-        p = v.position
-        vectors = np.empty((3, 3))
-        vectors[0] = self._goal - p
-        vectors[1] = v.data.qvel[v.dofs]
-        vectors[2] = self._setpoint - p
-        yaw = v.yaw
-        if yaw != 0.0:  # the quadrotor: into the yaw frame (rows times R = R^T times columns)
-            vectors = vectors @ yaw_rotation(yaw)
         out = np.empty(self.obs_size, dtype=np.float32)
-        out[:9] = vectors.reshape(-1)
-        np.multiply(self._ranges, self._inv_range, out=out[9:])
-        return np.clip(out, self._low, self._high, out=out)
+        self._fill(out)
+        return out
+
+    def _fill(self, out: np.ndarray) -> float:
+        """Write the observation into ``out``; returns the distance to the goal (m)."""
+        v = self.vehicle
+        return fill_observation(
+            v.data.qpos, v.qpos_adr, v.data.qvel, v.dof_adr, self._goal, self._setpoint,
+            v.yaw, self._ranges, self._inv_range, self._low, self._high, out,
+        )  # fmt: skip
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """``(low, high)`` float32 ``(9 + R,)`` of :meth:`observation`."""

@@ -75,6 +75,7 @@ class Vehicle:
         self.dofs = np.arange(3) + int(self.model.jnt_dofadr[joint])
         self._pos_adr = int(self.model.jnt_qposadr[joint])
         self.qpos_adr = self._pos_adr  #: qpos address of the vehicle's x
+        self.dof_adr = int(self.dofs[0])  #: qvel address of its x velocity
         self.min_contact_dist = np.inf
 
     def customize(self, spec: mujoco.MjSpec) -> None:

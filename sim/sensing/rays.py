@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 #: geom group the rays see: the obstacle slots of sim.core.obstacles live in group 0
@@ -41,6 +42,19 @@ class Scan:
     directions: np.ndarray
     distances: np.ndarray
     hit: np.ndarray
+
+
+@numba.njit(cache=True)
+def ray_returns(raw: np.ndarray, max_range: float, ranges: np.ndarray, hits: np.ndarray) -> None:
+    """``mj_multiRay`` distances ``raw`` (R,) (-1 = none) -> ``ranges`` (m; ``max_range`` where
+    no return within it: MuJoCo's cutoff only culls by bounding sphere, so a longer
+    return can come back) and ``hits`` (bool). Compiled: NumPy's per-call overhead on 50
+    floats would cost more than the rays."""
+    for i in range(raw.shape[0]):
+        d = raw[i]
+        ok = 0.0 <= d <= max_range
+        hits[i] = ok
+        ranges[i] = d if ok else max_range
 
 
 def fan_directions(
@@ -111,6 +125,7 @@ class RangeSensor:
         self.n_rays = len(self.directions)
         self._fixed = self.directions.copy()
         self._fixed.flags.writeable = False
+        self._fixed_flat = self._fixed.reshape(-1)
         self._groups = np.zeros(6, dtype=np.uint8)
         self._groups[OBSTACLE_GROUP] = 1
         self._geomid = np.zeros(self.n_rays, dtype=np.int32)
@@ -143,12 +158,16 @@ class RangeSensor:
     ) -> np.ndarray:
         """:meth:`scan` written into ``distances`` ``(R,)`` and ``hit`` ``(R,)`` (the env's
         hot path: no allocation); returns the world-frame directions used."""
-        dirs = self.world_directions(yaw)
+        if yaw == 0.0:
+            dirs, flat = self._fixed, self._fixed_flat
+        else:
+            dirs = self.world_directions(yaw)
+            flat = dirs.reshape(-1)
         mujoco.mj_multiRay(
             self.model,
             data,
             origin,
-            dirs.reshape(-1),
+            flat,
             self._groups,
             1,
             self.body,
@@ -158,11 +177,7 @@ class RangeSensor:
             self.n_rays,
             self.max_range,
         )
-        dist = self._dist
-        np.greater_equal(dist, 0.0, out=hit)
-        hit &= dist <= self.max_range
-        np.copyto(distances, self.max_range)
-        np.copyto(distances, dist, where=hit)
+        ray_returns(self._dist, self.max_range, distances, hit)
         return dirs
 
     def corrupt_into(
