@@ -67,3 +67,34 @@ def test_the_point_mass_batch_runs_one_rollout_and_the_quadrotor_does_not():
     assert not ClutterBatch(ClutterConfig(vehicle="quadrotor"), 2).batched
     with pytest.raises(ValueError, match="num_envs"):
         ClutterBatch(ClutterConfig(), 0)
+
+
+def test_the_vector_env_equals_sync_vector_env_with_same_step_autoreset():
+    import gymnasium as gym
+    from gymnasium.vector import AutoresetMode
+
+    import sim  # noqa: F401
+    from sim.envs.uav_clutter_vector import UavClutterVectorEnv
+
+    kwargs = {"density": "high", "max_steps": 30, "wind": 1.0}
+    vec = UavClutterVectorEnv(N, **kwargs)
+    sync = gym.make_vec("mjpath/UavClutter-v0", N, vectorization_mode="sync",
+                        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, **kwargs)  # fmt: skip
+    a, _ = vec.reset(seed=5)
+    b, _ = sync.reset(seed=5)
+    assert np.array_equal(a, b)
+    ends = 0
+    for row in np.random.default_rng(2).integers(0, 6, size=(80, N)):
+        a, ra, ta, ua, ia = vec.step(row)
+        b, rb, tb, ub, ib = sync.step(row)
+        assert np.array_equal(a, b) and np.array_equal(ra, rb)
+        assert np.array_equal(ta, tb) and np.array_equal(ua, ub)
+        done = ta | ua
+        ends += int(done.sum())
+        if done.any():
+            for i in np.flatnonzero(done):
+                assert np.array_equal(ia["final_obs"][i], ib["final_obs"][i])
+                assert ia["final_info"]["is_success"][i] == ib["final_info"]["is_success"][i]
+                assert ia["final_info"]["collided"][i] == ib["final_info"]["collided"][i]
+    assert ends > 0
+    assert vec.observation_space.shape == sync.observation_space.shape

@@ -58,6 +58,10 @@ class ClutterBatch:
         self.truncated = np.zeros(n, bool)
         self.collided = np.zeros(n, bool)
         self.success = np.zeros(n, bool)
+        self.progress = np.zeros(n)  # the reward terms, as the single env's info
+        self.step_cost = np.zeros(n)
+        self.collision = np.zeros(n)
+        self.goal = np.zeros(n)
         self.reset_seconds = 0.0
         if self.batched:
             vehicles = [t.vehicle for t in self.tasks]
@@ -105,6 +109,8 @@ class ClutterBatch:
             self.reward[i] = r.reward
             self.terminated[i], self.truncated[i] = r.terminated, r.truncated
             self.collided[i], self.success[i] = r.collided, r.success
+            self.progress[i], self.step_cost[i] = r.progress, r.step_cost
+            self.collision[i], self.goal[i] = r.collision, r.goal
             if r.terminated or r.truncated:
                 self.final_obs[i] = obs
                 t0 = time.perf_counter()
