@@ -13,7 +13,9 @@ in interleaved rounds so that all see the same machine load:
 * ``env`` -- (N = 1 only) ``gymnasium.make`` env ``step`` in a Python loop.
 
 Overhead = time(batch, resets excluded) / time(raw) - 1; target <= 25 %. Median of the
-rounds. ``mjpath bench clutter`` prints the table; ``run()`` returns the numbers.
+rounds. Times are this process's CPU time (``time.process_time``), not wall time: on a
+shared machine the wall clock also counts the time other processes held the core, which
+inflates both sides unevenly (``ClutterBatch.reset_seconds`` is CPU time too). ``mjpath bench clutter`` prints the table; ``run()`` returns the numbers.
 """
 
 from __future__ import annotations
@@ -36,31 +38,31 @@ TARGET = 0.25
 
 
 def _raw_round(models, datas, substeps: int, steps: int) -> float:
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(steps):
         for m, d in zip(models, datas, strict=True):
             mujoco.mj_step(m, d, nstep=substeps)
-    return time.perf_counter() - t0
+    return time.process_time() - t0
 
 
 def _batch_round(batch: ClutterBatch, actions: np.ndarray) -> tuple[float, float]:
     before = batch.reset_seconds
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for row in actions:
         batch.step(row)
-    return time.perf_counter() - t0, batch.reset_seconds - before
+    return time.process_time() - t0, batch.reset_seconds - before
 
 
 def _env_round(env: gym.Env, actions: np.ndarray) -> tuple[float, float]:
     resets = 0.0
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for a in actions[:, 0].tolist():
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
-            t1 = time.perf_counter()
+            t1 = time.process_time()
             env.reset()
-            resets += time.perf_counter() - t1
-    return time.perf_counter() - t0, resets
+            resets += time.process_time() - t1
+    return time.process_time() - t0, resets
 
 
 def run(steps: int = 200, rounds: int = 7, sizes: tuple[int, ...] = SIZES) -> dict:

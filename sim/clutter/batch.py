@@ -62,7 +62,12 @@ class ClutterBatch:
         self.step_cost = np.zeros(n)
         self.collision = np.zeros(n)
         self.goal = np.zeros(n)
-        self.reset_seconds = 0.0
+        self.reset_seconds = 0.0  # CPU seconds spent in autoresets (benchmarks)
+        # the arrays in StepResult's field order
+        self._columns = (
+            self.reward, self.terminated, self.truncated, self.collided, self.success,
+            self.progress, self.step_cost, self.collision, self.goal,
+        )  # fmt: skip
         if self.batched:
             vehicles = [t.vehicle for t in self.tasks]
             self._models = [v.model for v in vehicles]
@@ -100,22 +105,23 @@ class ClutterBatch:
             hits = self._fly_batched(actions)
         else:
             hits = None
+        results = []
         for i, task in enumerate(self.tasks):
             if hits is None:
                 obs, r = task.step(int(actions[i]))
+                self.obs[i] = obs
             else:
-                obs, r = task.observation_after(hits[i])
-            self.obs[i] = obs
-            self.reward[i] = r.reward
-            self.terminated[i], self.truncated[i] = r.terminated, r.truncated
-            self.collided[i], self.success[i] = r.collided, r.success
-            self.progress[i], self.step_cost[i] = r.progress, r.step_cost
-            self.collision[i], self.goal[i] = r.collision, r.goal
-            if r.terminated or r.truncated:
-                self.final_obs[i] = obs
-                t0 = time.perf_counter()
-                self.obs[i] = task.reset(self.rngs[i])
-                self.reset_seconds += time.perf_counter() - t0
+                r = task.observation_after(hits[i], out=self.obs[i])[1]
+            results.append(r)
+        # one column at a time: N numpy scalar writes per field would cost more
+        columns = list(zip(*results, strict=True))
+        for array, column in zip(self._columns, columns, strict=True):
+            array[:] = column
+        for i in np.flatnonzero(self.terminated | self.truncated):
+            self.final_obs[i] = self.obs[i]
+            t0 = time.process_time()
+            self.obs[i] = self.tasks[i].reset(self.rngs[i])
+            self.reset_seconds += time.process_time() - t0
         return self.obs.copy()
 
     def _fly_batched(self, actions: np.ndarray) -> list[bool]:

@@ -106,7 +106,6 @@ class ClutterTask:
         self._still.flags.writeable = False
         self._inv_range = 1.0 / self.max_range
         self._shape = tuple(int(n) for n in self.lattice_shape)
-        self._obs = np.zeros(self.obs_size, dtype=np.float32)
         self._rng_dist: np.random.Generator | None = None
         self._rng_sensor: np.random.Generator | None = None
 
@@ -243,13 +242,19 @@ class ClutterTask:
         )
         return self.observation_after(collided)
 
-    def observation_after(self, collided: bool) -> tuple[np.ndarray, StepResult]:
-        """Everything after the flight: wind advance, rays, reward, episode end."""
+    def observation_after(
+        self, collided: bool, out: np.ndarray | None = None
+    ) -> tuple[np.ndarray, StepResult]:
+        """Everything after the flight: wind advance, rays, reward, episode end.
+
+        The observation is written into ``out`` (a batch's row) when given, else a new array.
+        """
         cfg = self.cfg
         self.wind.advance(self._rng_dist)
         self.steps += 1
         self._read()
-        distance = self._fill(self._obs)
+        obs = np.empty(self.obs_size, dtype=np.float32) if out is None else out
+        distance = self._fill(obs)
         success = (not collided) and distance <= cfg.goal_tolerance
         progress = cfg.progress_weight * (self._distance - distance) / self.cell
         self._distance = distance
@@ -262,7 +267,7 @@ class ClutterTask:
             reward, terminated, truncated, collided, success, progress, -cfg.step_penalty,
             collision, goal,
         )  # fmt: skip
-        return self._obs.copy(), result
+        return obs, result
 
     def observation(self) -> np.ndarray:
         """float32 ``(9 + R,)``: goal, velocity, setpoint error (yaw frame), ranges / max_range."""

@@ -135,6 +135,11 @@ class PointMass(Vehicle):
         self.gains = gains or UavControlConfig()
         super().__init__(capacity)
         self.servos = np.array([self.model.actuator(f"p{a}").id for a in "xyz"])
+        # the servos are the last three actuators, in x, y, z order: a slice, not fancy indexing
+        first = int(self.servos[0])
+        if list(self.servos) != [first, first + 1, first + 2]:
+            raise ValueError("clutter point mass: actuators px, py, pz must be consecutive")
+        self._servo_slice = slice(first, first + 3)
         self._gain0 = self.model.actuator_gainprm[self.servos, 0].copy()
         self._bias0 = self.model.actuator_biasprm[self.servos, :3].copy()
         self.ctrl = np.zeros(self.model.nu)
@@ -192,7 +197,7 @@ class PointMass(Vehicle):
     ) -> None:
         """:meth:`prepare` written into a batch's rows ``state`` ``(nstate,)``, ``control`` ``(nc,)``."""
         ctrl = self.ctrl
-        ctrl[self.servos] = setpoint
+        ctrl[self._servo_slice] = setpoint
         control[: self.model.nu] = ctrl
         control[self._xfrc : self._xfrc + 6] = wrench
         mujoco.mj_getState(self.model, self.data, state, STATE_SPEC)

@@ -30,6 +30,6 @@ class ActuationDelay:
     def push(self, command: np.ndarray) -> np.ndarray:
         """Give ``command`` (now); returns the command to apply over this interval."""
         if self.intervals == 0:
-            return np.array(command, dtype=np.float64)
+            return command  # the caller's array, used before it changes
         self._queue.append(np.array(command, dtype=np.float64))
         return self._queue.popleft()
