@@ -261,3 +261,18 @@ def test_the_observation_is_the_documented_table(vehicle):
     assert np.abs(obs[3:6]).max() > 0.01  # in motion: the velocity part is not trivially zero
     np.testing.assert_array_equal(scan.origin, p)
     assert (scan.distances[~scan.hit] == task.max_range).all()
+
+
+def test_actions_move_the_setpoint_in_the_thesis_order_and_stop_at_the_lattice_edge():
+    task = ClutterTask(ClutterConfig(density="none"))
+    task.reset(np.random.default_rng(0))
+    for a, offset in enumerate(THESIS_MOVES):
+        before = task.setpoint_index
+        task.move_setpoint(a)
+        np.testing.assert_array_equal(task.setpoint_index - before, offset)
+        np.testing.assert_array_equal(task.setpoint, task.lattice.position(task.setpoint_index))
+        task.move_setpoint(a ^ 1)  # the opposite move (0 <-> 1, 2 <-> 3, 4 <-> 5)
+        np.testing.assert_array_equal(task.setpoint_index, before)
+    for _ in range(task.lattice_shape[2] + 2):
+        task.move_setpoint(0)
+    assert task.setpoint_index[2] == task.lattice_shape[2] - 1  # kept at the top face

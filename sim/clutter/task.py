@@ -217,7 +217,9 @@ class ClutterTask:
         axis, sign = 2 - a // 2, 1 - 2 * (a % 2)  # 0, 1 -> z; 2, 3 -> y; 4, 5 -> x
         new = int(self.setpoint_index[axis]) + sign
         if 0 <= new < self._shape[axis]:
-            self.setpoint_index[axis] = new
+            index = self.setpoint_index.copy()  # a new array: a caller's old reference stays put
+            index[axis] = new
+            self.setpoint_index = index
             # the arithmetic of Lattice.position, so the same float
             self._setpoint[axis] = self.origin[axis] + self.lattice.delta * float(new)
         return self.delay.push(self._setpoint)
