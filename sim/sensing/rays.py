@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 #: geom group the rays see: the obstacle slots of sim.core.obstacles live in group 0
@@ -41,6 +42,19 @@ class Scan:
     directions: np.ndarray
     distances: np.ndarray
     hit: np.ndarray
+
+
+@numba.njit(cache=True)
+def ray_returns(raw: np.ndarray, max_range: float, ranges: np.ndarray, hits: np.ndarray) -> None:
+    """``mj_multiRay`` distances ``raw`` (R,) (-1 = none) -> ``ranges`` (m; ``max_range`` where
+    no return within it: MuJoCo's cutoff only culls by bounding sphere, so a longer
+    return can come back) and ``hits`` (bool). Compiled: NumPy's per-call overhead on 50
+    floats would cost more than the rays."""
+    for i in range(raw.shape[0]):
+        d = raw[i]
+        ok = 0.0 <= d <= max_range
+        hits[i] = ok
+        ranges[i] = d if ok else max_range
 
 
 def fan_directions(
@@ -109,6 +123,9 @@ class RangeSensor:
         self.range_noise = float(range_noise)
         self.dropout = float(dropout)
         self.n_rays = len(self.directions)
+        self._fixed = self.directions.copy()
+        self._fixed.flags.writeable = False
+        self._fixed_flat = self._fixed.reshape(-1)
         self._groups = np.zeros(6, dtype=np.uint8)
         self._groups[OBSTACLE_GROUP] = 1
         self._geomid = np.zeros(self.n_rays, dtype=np.int32)
@@ -117,7 +134,7 @@ class RangeSensor:
     def world_directions(self, yaw: float = 0.0) -> np.ndarray:
         """The fan's ``(R, 3)`` directions in the world frame for a vehicle heading ``yaw``."""
         if yaw == 0.0:
-            return self.directions.copy()
+            return self._fixed  # read-only: shared by every scan at yaw 0
         return self.directions @ yaw_rotation(yaw).T
 
     def scan(self, data: mujoco.MjData, origin: np.ndarray, yaw: float = 0.0) -> Scan:
@@ -127,12 +144,30 @@ class RangeSensor:
         ``mj_kinematics`` after they were placed; they are static).
         """
         origin = np.array(origin, dtype=np.float64).reshape(3)
-        dirs = self.world_directions(yaw)
+        dist, hit = np.empty(self.n_rays), np.empty(self.n_rays, dtype=bool)
+        dirs = self.read_into(data, origin, yaw, dist, hit)
+        return Scan(origin, dirs, dist, hit)
+
+    def read_into(
+        self,
+        data: mujoco.MjData,
+        origin: np.ndarray,
+        yaw: float,
+        distances: np.ndarray,
+        hit: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`scan` written into ``distances`` ``(R,)`` and ``hit`` ``(R,)`` (the env's
+        hot path: no allocation); returns the world-frame directions used."""
+        if yaw == 0.0:
+            dirs, flat = self._fixed, self._fixed_flat
+        else:
+            dirs = self.world_directions(yaw)
+            flat = dirs.reshape(-1)
         mujoco.mj_multiRay(
             self.model,
             data,
             origin,
-            dirs.reshape(-1),
+            flat,
             self._groups,
             1,
             self.body,
@@ -142,10 +177,20 @@ class RangeSensor:
             self.n_rays,
             self.max_range,
         )
-        dist = self._dist.copy()
-        hit = (dist >= 0.0) & (dist <= self.max_range)
-        dist[~hit] = self.max_range
-        return Scan(origin, dirs, dist, hit)
+        ray_returns(self._dist, self.max_range, distances, hit)
+        return dirs
+
+    def corrupt_into(
+        self, distances: np.ndarray, hit: np.ndarray, rng: np.random.Generator
+    ) -> None:
+        """:meth:`corrupt` in place on ``distances`` and ``hit`` (same draws)."""
+        if self.range_noise > 0.0:
+            noise = rng.normal(0.0, self.range_noise, size=self.n_rays)
+            distances[hit] = np.clip(distances[hit] + noise[hit], 0.0, self.max_range)
+        if self.dropout > 0.0:
+            lost = rng.random(self.n_rays) < self.dropout
+            hit &= ~lost
+            distances[lost] = self.max_range
 
     def corrupt(self, scan: Scan, rng: np.random.Generator) -> Scan:
         """``scan`` with range noise and dropout drawn from ``rng`` (itself when both are 0).
@@ -156,11 +201,5 @@ class RangeSensor:
         if self.range_noise == 0.0 and self.dropout == 0.0:
             return scan
         dist, hit = scan.distances.copy(), scan.hit.copy()
-        if self.range_noise > 0.0:
-            noise = rng.normal(0.0, self.range_noise, size=self.n_rays)
-            dist[hit] = np.clip(dist[hit] + noise[hit], 0.0, self.max_range)
-        if self.dropout > 0.0:
-            lost = rng.random(self.n_rays) < self.dropout
-            hit &= ~lost
-            dist[lost] = self.max_range
+        self.corrupt_into(dist, hit, rng)
         return Scan(scan.origin, scan.directions, dist, hit)
