@@ -28,6 +28,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "movingai": ("movingai", "solve MovingAI scenarios and check their optimal lengths"),
     "dataset": ("dataset", "A*-expert datasets for the 2-D navigator"),
     "convert": ("convert", "convert a pickled mjpath 0.1 checkpoint you trust"),
+    "sensing": ("sensing", "the fly-by-sensing table: baselines and learners in clutter, wind"),
     "bench": ("bench", "benchmarks, side by side with their baselines"),
 }
 

@@ -5,6 +5,7 @@
     mjpath train --out runs/x --resume        # continue a killed run
     mjpath train --algo bc|dagger|dqn --env mjpath/GridNav-v0 [...]       # train_gridnav.py
     mjpath train --algo bc|dagger --env mjpath/UavSensor-v0|mjpath/UavGrid-D4-v0 [...]  # train_uav.py
+    mjpath train --algo dagger --env mjpath/UavClutter-v0 [...]          # train_clutter.py
     mjpath train --preset-file runs/tune/best.json   # a preset file (mjpath tune)
     mjpath train --experimental [--help]   # the superseded research presets, still runnable
 
@@ -109,16 +110,18 @@ def learner_module(algo: str, env: str | None, checkpoint: bool = False):
     Raises:
         ValueError: an imitation algorithm on an env it has no expert for.
     """
-    from mjpath.commands import train_gridnav, train_pqn, train_uav
+    from mjpath.commands import train_clutter, train_gridnav, train_pqn, train_uav
 
     if algo == "pqn":
         return train_pqn
+    if env in train_clutter.ENVS and algo in train_clutter.ALGOS:
+        return train_clutter
     if env == GRIDNAV_ID:
         return train_gridnav
     if env in train_uav.ENVS and (algo in train_uav.ALGOS or checkpoint):
         return train_uav
     if algo != "dqn":
-        envs = ", ".join([GRIDNAV_ID, *train_uav.ENVS])
+        envs = ", ".join([GRIDNAV_ID, *train_uav.ENVS, *train_clutter.ENVS])
         where = f"not {env}" if env else "give --env"
         raise ValueError(f"--algo {algo} trains on {envs} (where an expert exists); {where}")
     return None

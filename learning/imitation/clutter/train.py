@@ -70,18 +70,7 @@ class ClutterDaggerConfig:
     expert_margin: float = 0.1
     """the expert's extra clearance (m, :class:`~learning.imitation.clutter.expert.ClutterExpert`)."""
     hidden: tuple[int, ...] = (256, 256)
-    bc: BCConfig = field(
-        default_factory=lambda: BCConfig(
-            hidden=(256, 256),
-            dropout=0.0,
-            batch_size=256,
-            max_epochs=30,
-            patience=5,
-            loss="optimal",
-            lr=1e-3,
-            lr_decay=0.95,
-        )  # fmt: skip
-    )
+    bc: BCConfig = field(default_factory=lambda: BC_DEFAULT)
     seed: int = 0
     eval_seed: int = 2024
     """the scorecard's seed: no training episode uses one of its layouts."""

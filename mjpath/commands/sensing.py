@@ -1,0 +1,102 @@
+"""``mjpath sensing``: the fly-by-sensing table on ``mjpath/UavClutter-v0``.
+
+    mjpath sensing --out runs/sensing                       # every baseline, 3 x 3 cells, both vehicles
+    mjpath sensing --vehicles quadrotor --densities medium --winds 2 --trials 1000 \\
+        --checkpoint dagger=runs/clutter_dagger/checkpoint.safetensors --out runs/q
+
+Every policy meets the same held-out layouts in every cell (seed ``--seed``); a row
+gives success, collisions, timeouts, time to goal, path length over the optimum and
+minimum clearance (:mod:`learning.evaluation.clutter`). Baselines (``--policies``):
+``straight`` (ignores the rays: the task needs sensing), ``privileged`` (A* on the
+true lattice every interval: :class:`~learning.evaluation.clutter_baselines.PrivilegedAStar`),
+``privileged-margin`` (the same keeping 0.1 m more clearance where it can: DAgger's
+expert), ``sense-plan-act`` (an online occupancy map from the same rays, A*
+replanned every interval, inflated by 0.2 m: the classical peer). ``--checkpoint
+NAME=FILE`` adds a learned policy (any checkpoint of an ``mjpath/UavClutter-v0`` run,
+read by the one loader). ``--out`` gets table.json, table.md and success_vs_wind.png.
+Exit 1 with one line on a user error.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from learning.evaluation.clutter import ENV_ID, StraightToGoal
+from learning.evaluation.clutter_baselines import PrivilegedAStar, SensePlanAct
+from learning.evaluation.clutter_table import cells, markdown, plot_success, run_table
+from learning.evaluation.policies import load_policy
+from learning.experiments.checkpoint_file import CheckpointError
+from learning.imitation.clutter.expert import ExpertPolicy
+from mjpath.parser import ArgumentParser
+from sim.io.atomic import write_bytes_atomic, write_json_atomic
+from sim.io.limits import MAX_TRIALS, bounded_int
+
+#: the sense-plan-act map's inflation (m): the collision radius plus about half a cell
+#: (with the collision radius alone it collided in 28-43 % of medium-density episodes)
+SPA_RADIUS = 0.2
+#: the clearance (m) the privileged-margin row keeps where it can
+MARGIN = 0.1
+BASELINES = {
+    "straight": StraightToGoal,
+    "privileged": PrivilegedAStar,
+    "privileged-margin": lambda: ExpertPolicy(MARGIN),
+    "sense-plan-act": lambda: SensePlanAct(SPA_RADIUS),
+}
+
+
+def _checkpoint(spec: str):
+    name, sep, path = spec.partition("=")
+    if not sep or not name or not path:
+        raise ValueError(f"--checkpoint {spec!r}: expected NAME=FILE")
+    policy, payload = load_policy(path)
+    if payload["env_id"] != ENV_ID:
+        raise ValueError(f"--checkpoint {path}: env_id = {payload['env_id']!r}, not {ENV_ID}")
+    return name, lambda: policy
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = ArgumentParser(prog="mjpath sensing", description=__doc__.splitlines()[0])
+    parser.add_argument("--vehicles", nargs="+", choices=["point", "quadrotor"],
+                        default=["point", "quadrotor"])  # fmt: skip
+    parser.add_argument("--densities", nargs="+", default=["low", "medium", "high"])
+    parser.add_argument("--winds", nargs="+", type=float, default=[0.0, 2.0, 4.0],
+                        help="gust intensities (m/s)")  # fmt: skip
+    parser.add_argument("--policies", nargs="*", choices=list(BASELINES), default=list(BASELINES))
+    parser.add_argument("--checkpoint", action="append", default=[], metavar="NAME=FILE")
+    parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
+    parser.add_argument("--seed", type=int, default=2024)
+    parser.add_argument("--out", type=Path, metavar="DIR")
+    args = parser.parse_args(argv)
+    try:
+        policies = {name: BASELINES[name] for name in args.policies}
+        for spec in args.checkpoint:
+            name, make = _checkpoint(spec)
+            policies[name] = make
+        if not policies:
+            raise ValueError("no policy: give --policies or --checkpoint")
+        table = cells(args.vehicles, [_density(d) for d in args.densities], args.winds)
+        print(markdown([]).rstrip())
+        rows = run_table(policies, table, args.trials, args.seed, log=print)
+    except (ValueError, CheckpointError) as exc:
+        print(f"mjpath sensing: error: {exc}", file=sys.stderr)
+        return 1
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(args.out / "table.json", {"env_id": ENV_ID, "seed": args.seed,
+                                                     "trials": args.trials, "rows": rows})  # fmt: skip
+        write_bytes_atomic(args.out / "table.md", markdown(rows).encode())
+        plot_success(rows, str(args.out / "success_vs_wind.png"), title="UavClutter-v0")
+        print(f"-> {args.out}/table.json, table.md, success_vs_wind.png")
+    return 0
+
+
+def _density(text: str) -> str | float:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+if __name__ == "__main__":
+    sys.exit(main())
