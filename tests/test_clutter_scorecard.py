@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -141,3 +142,35 @@ def test_mjpath_sensing_writes_the_table_and_refuses_a_foreign_checkpoint(tmp_pa
     assert mjpath(["sensing", "--checkpoint", "nonsense", "--trials", "1"]) == 1
     err = capsys.readouterr().err
     assert "NAME=FILE" in err and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+def test_ray_lines_end_at_the_returns_and_misses_run_to_the_range():
+    from types import SimpleNamespace
+
+    from sim.render.rays import ray_geoms
+
+    dirs = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]])
+    scan = SimpleNamespace(origin=np.array([1.0, 2.0, 1.0]), directions=dirs,
+                           distances=np.array([0.5, 2.0, 0.3]), hit=np.array([True, False, True]))  # fmt: skip
+    batch = ray_geoms(scan, max_range=2.0)
+    lines = batch.types == int(mujoco.mjtGeom.mjGEOM_LINE)
+    assert lines.sum() == 3 and (~lines).sum() == 2  # a dot on each of the two returns
+    # a line starts at the sensor and its size[2] is its length: the return's distance,
+    # or the range for the ray with no return
+    assert np.allclose(batch.pos[lines], scan.origin)
+    assert sorted(batch.size[lines, 2]) == pytest.approx([0.3, 0.5, 2.0])
+    dots = batch.pos[~lines]
+    assert np.allclose(sorted(map(tuple, dots)), [(1.0, 2.0, 0.7), (1.5, 2.0, 1.0)])
+
+
+def test_the_film_shows_the_flight_to_its_end(tmp_path):
+    from learning.evaluation.clutter_video import film_clutter_episode
+    from sim.render.gl import gl_available
+
+    ok, why = gl_available()
+    if not ok:
+        pytest.skip(f"no off-screen GL: {why}")
+    out = film_clutter_episode(StraightToGoal(), {"density": "none"}, 3, tmp_path / "f.mp4",
+                               tmp_path / "f.png", width=320, height=240)  # fmt: skip
+    assert out["outcome"] == "goal" and out["steps"] > 10
+    assert (tmp_path / "f.mp4").stat().st_size > 5_000 and (tmp_path / "f.png").exists()

@@ -13,7 +13,9 @@ true lattice every interval: :class:`~learning.evaluation.clutter_baselines.Priv
 expert), ``sense-plan-act`` (an online occupancy map from the same rays, A*
 replanned every interval, inflated by 0.2 m: the classical peer). ``--checkpoint
 NAME=FILE`` adds a learned policy (any checkpoint of an ``mjpath/UavClutter-v0`` run,
-read by the one loader). ``--out`` gets table.json, table.md and success_vs_wind.png.
+read by the one loader). ``--out`` gets table.json, table.md and success_vs_wind.png;
+``--film NAME`` adds NAME_flight.mp4 (that policy on the first cell's first layout,
+its rays drawn: :mod:`learning.evaluation.clutter_video`) and NAME_frame.png.
 Exit 1 with one line on a user error.
 """
 
@@ -25,12 +27,15 @@ from pathlib import Path
 from learning.evaluation.clutter import ENV_ID, StraightToGoal
 from learning.evaluation.clutter_baselines import PrivilegedAStar, SensePlanAct
 from learning.evaluation.clutter_table import cells, markdown, plot_success, run_table
+from learning.evaluation.clutter_video import film_clutter_episode
+from learning.evaluation.harness import trial_seeds
 from learning.evaluation.policies import load_policy
 from learning.experiments.checkpoint_file import CheckpointError
 from learning.imitation.clutter.expert import ExpertPolicy
 from mjpath.parser import ArgumentParser
 from sim.io.atomic import write_bytes_atomic, write_json_atomic
 from sim.io.limits import MAX_TRIALS, bounded_int
+from sim.render.gl import RenderError
 
 #: the sense-plan-act map's inflation (m): the collision radius plus about half a cell
 #: (with the collision radius alone it collided in 28-43 % of medium-density episodes)
@@ -67,6 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument("--out", type=Path, metavar="DIR")
+    parser.add_argument(
+        "--film", metavar="NAME", help="film this policy of the table (needs --out)"
+    )
     args = parser.parse_args(argv)
     try:
         policies = {name: BASELINES[name] for name in args.policies}
@@ -75,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
             policies[name] = make
         if not policies:
             raise ValueError("no policy: give --policies or --checkpoint")
+        if args.film is not None and (args.film not in policies or args.out is None):
+            raise ValueError(f"--film {args.film}: needs --out and one of {', '.join(policies)}")
         table = cells(args.vehicles, [_density(d) for d in args.densities], args.winds)
         print(markdown([]).rstrip())
         rows = run_table(policies, table, args.trials, args.seed, log=print)
@@ -88,6 +98,16 @@ def main(argv: list[str] | None = None) -> int:
         write_bytes_atomic(args.out / "table.md", markdown(rows).encode())
         plot_success(rows, str(args.out / "success_vs_wind.png"), title="UavClutter-v0")
         print(f"-> {args.out}/table.json, table.md, success_vs_wind.png")
+    if args.film is not None:
+        seed = int(trial_seeds(args.seed, 0, 1)[0])
+        try:
+            film = film_clutter_episode(policies[args.film](), table[0], seed,
+                                        args.out / f"{args.film}_flight.mp4",
+                                        args.out / f"{args.film}_frame.png")  # fmt: skip
+        except RenderError as exc:
+            print(f"mjpath sensing: error: film not written: {exc}", file=sys.stderr)
+            return 1
+        print(f"-> {film['video']} ({film['steps']} steps, {film['outcome']})")
     return 0
 
 
