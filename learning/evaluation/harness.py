@@ -227,6 +227,7 @@ def evaluate(
     runner: Callable[..., list[TrialResult]] | None = None,
     vehicle: str = "point",
     path_ratio_trials: int | None = None,
+    wind: float = 0.0,
 ) -> EvalReport:
     """The reliability test: ``repeats`` x ``trials`` greedy episodes.
 
@@ -234,7 +235,9 @@ def evaluate(
     :func:`sim.flight.reliability.evaluate_paths` and adds its figures under ``physics``.
     ``runner`` runs one repeat's trials (default :func:`run_trials`; the batched
     vector-env rollout is :func:`learning.evaluation.batched.run_trials_batched`).
-    ``vehicle`` (``"point"`` or ``"quadrotor"``) says what flies them.
+    ``vehicle`` (``"point"`` or ``"quadrotor"``) says what flies them, ``wind`` (m/s) the
+    gust intensity they fly in (:mod:`sim.flight.wind`; trial ``i``'s wind seed is ``i``),
+    recorded under ``physics``.
     ``path_ratio_trials``: the path ratio over the first that many trials of each repeat
     only (None: all; see :func:`run_trials`), recorded in the report.
 
@@ -266,7 +269,7 @@ def evaluate(
     overall = _summary(all_trials)
     physics = None
     if mode == "dynamic":
-        physics = _physics(env_id, env_kwargs, all_trials, vehicle)
+        physics = _physics(env_id, env_kwargs, all_trials, vehicle, wind)
     return EvalReport(
         env_id=env_id,
         env_kwargs=dict(env_kwargs or {}),
@@ -304,6 +307,7 @@ def _physics(
     env_kwargs: Mapping[str, Any] | None,
     results: list[TrialResult],
     vehicle: str = "point",
+    wind: float = 0.0,
 ) -> dict[str, Any]:
     """Fly the found paths: rebuild each trial's scene from its seed (same layout).
 
@@ -325,8 +329,14 @@ def _physics(
         path = np.asarray(t.waypoints, np.float64) if t.found and len(t.waypoints) > 1 else None
         pairs.append((task.scene, path))
     env.close()
-    report = evaluate_paths(pairs) if vehicle == "point" else evaluate_paths(pairs, vehicle=vehicle)
+    if wind > 0:
+        report = evaluate_paths(pairs, vehicle=vehicle, wind=wind)
+    elif vehicle == "point":
+        report = evaluate_paths(pairs)
+    else:
+        report = evaluate_paths(pairs, vehicle=vehicle)
     out, flown = _flown_figures(report.to_dict(), vehicle)
+    out["wind"] = float(wind)
     if flown and "max_tilt_deg" in flown[0]:
         tilt = [s["max_tilt_deg"] for s in flown]
         out["mean_max_tilt_deg"] = float(np.mean(tilt))

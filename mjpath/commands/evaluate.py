@@ -60,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", choices=["kinematic", "dynamic"], default="kinematic")
     parser.add_argument("--vehicle", choices=["point", "quadrotor"], default="point",
                         help="what flies the paths in --mode dynamic")  # fmt: skip
+    parser.add_argument("--wind", type=float, default=0.0,
+                        help="--mode dynamic: gust intensity (m/s) the paths are flown in")  # fmt: skip
     parser.add_argument("--path-ratio-trials", type=bounded_int(MAX_TRIALS, minimum=0), default=None,
                         metavar="N", help="the path ratio over the first N trials of each repeat "
                         "(the arm among boxes builds its yardstick lattice in seconds a trial)")  # fmt: skip
@@ -94,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                 env.close()
         report = evaluate(env_id, policy, trials=args.trials, repeats=args.repeats, seed=args.seed,
                           env_kwargs=env_kwargs, mode=args.mode, vehicle=args.vehicle,
-                          path_ratio_trials=args.path_ratio_trials)  # fmt: skip
+                          path_ratio_trials=args.path_ratio_trials, wind=args.wind)  # fmt: skip
     except (ValueError, RuntimeError, CheckpointError, gym.error.Error) as exc:
         print(f"mjpath evaluate: error: {exc}", file=sys.stderr)
         return 1

@@ -2,7 +2,7 @@
 
     mjpath replay --scene s.json --path p.json --json report.json
         [--max-speed 1.0 --max-accel 2.0 --kp 40 --kd 6] [--trajectory]
-        [--vehicle point|quadrotor [--takeoff]]
+        [--vehicle point|quadrotor [--takeoff]] [--wind 2 --wind-seed 0]
 
 ``--vehicle quadrotor`` flies the rotor-level quadrotor (models/quadrotor: minimum-
 snap reference, SE(3) control; the speed/accel/gain flags are the point mass's) and
@@ -49,6 +49,9 @@ def main(argv: list[str] | None = None) -> int:
         "--vehicle", choices=[v.value for v in Vehicle], default="point", help="what flies"
     )
     parser.add_argument("--takeoff", action="store_true", help="quadrotor: start on the floor")
+    parser.add_argument("--wind", type=float, default=0.0,
+                        help="gust intensity (m/s) of the sensing task's wind; 0 = still air")  # fmt: skip
+    parser.add_argument("--wind-seed", type=int, default=0, help="the wind's random stream")
     arm = ArmReplayConfig()
     parser.add_argument(
         "--max-joint-speed", type=float, default=arm.max_joint_speed, help="arm: rad/s"
@@ -68,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
         control = UavControlConfig(
             kp=args.kp, kd=args.kd, max_speed=args.max_speed, max_accel=args.max_accel
         )
-        cfg = ReplayConfig(control=control)
+        cfg = ReplayConfig(control=control, wind=args.wind, wind_seed=args.wind_seed)
         if args.takeoff:
             from dataclasses import replace
 

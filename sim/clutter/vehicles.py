@@ -32,13 +32,8 @@ from sim.core.probes import CONTACT_TOLERANCE
 from sim.core.scene import Scene
 from sim.quadrotor.model import ROTORS, QuadrotorParams
 from sim.quadrotor.se3 import Se3Controller
-from sim.sensing.wind import set_drag
+from sim.sensing.wind import POINT_DRAG, QUADROTOR_DRAG, set_drag
 from sim.uav.control import UavControlConfig
-
-#: linear drag coefficients (N s/m): 4 m/s of air speed pushes the point mass with 2 N
-#: (a fifth of a motor's 10 N) and the quadrotor with 0.04 N (15 % of its weight)
-POINT_DRAG = 0.5
-QUADROTOR_DRAG = 0.01
 
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED)

@@ -31,6 +31,7 @@ import numpy as np
 
 from sim.core.mjutil import MujocoWarning, raise_on_warnings, warnings_of
 from sim.core.probes import CONTACT_TOLERANCE
+from sim.flight.wind import FlightWind
 
 #: The ``min_clearance`` (m) of a flight with nothing to measure it against (a scene
 #: without obstacles): :meth:`sim.core.world.World.clearance`'s default cap, so a report's
@@ -179,6 +180,7 @@ def fly(
     extra_time: float,
     clearance_every: int,
     on_warning: OnWarning,
+    wind: FlightWind | None = None,
 ) -> FlightLog:
     """Fly ``vehicle`` from rest along its reference with ``mj_step``.
 
@@ -191,6 +193,7 @@ def fly(
             the last record).
         on_warning: raise on a MuJoCo warning, or record it (a divergence still stops
             the flight: nothing after it is real).
+        wind: gusts pushing the vehicle (:class:`sim.flight.wind.FlightWind`), or None.
 
     Raises:
         MujocoWarning: a MuJoCo warning fired and ``on_warning`` is RAISE.
@@ -200,16 +203,30 @@ def fly(
     duration = vehicle.duration
     max_steps = math.ceil((duration + extra_time) / dt)
     vehicle.reset(max_steps + 1)
+    tol2, settle2 = vehicle.goal_tolerance**2, settle_speed**2
+
+    if wind is not None:
+        wind.start(model, data)
+    try:
+        log = _loop(vehicle, data, model, max_steps, duration, tol2, settle2, clearance_every,
+                    on_warning, wind)  # fmt: skip
+    finally:
+        if wind is not None:
+            wind.stop(model, data)
+    return log
+
+
+def _loop(vehicle, data, model, max_steps, duration, tol2, settle2, clearance_every, on_warning,
+          wind) -> FlightLog:  # fmt: skip
+    """:func:`fly`'s physics loop, between the wind's start and stop."""
     t_rec = np.empty(max_steps + 1)
     contacts: list[Contact] = []
     min_clearance = math.inf
-    tol2, settle2 = vehicle.goal_tolerance**2, settle_speed**2
     time_to_goal = math.nan
     measures = vehicle.measures_clearance
     observe, clearance, counts = vehicle.observe, vehicle.clearance, vehicle.counts
     after_step, act = vehicle.after_step, vehicle.actuators
     badqacc = mujoco.mjtWarning.mjWARN_BADQACC
-
     wall0 = time.perf_counter()
     n = 0
     for step in range(max_steps + 1):
@@ -226,6 +243,8 @@ def fly(
         if step == max_steps:
             break
         data.ctrl[act] = ctrl
+        if wind is not None:
+            wind.before_step(step, data)
         mujoco.mj_step(model, data)
         after_step()
         append_contacts(data, model, counts, contacts)

@@ -61,10 +61,14 @@ def evaluate_paths(
     *,
     world: World | None = None,
     vehicle: str | Vehicle = Vehicle.POINT,
+    wind: float = 0.0,
 ) -> PhysicsReliability:
     """Fly each ``(scene, path)``; ``path`` None or empty means no path was found.
 
     ``vehicle`` as :func:`sim.flight.replay.replay`; ``cfg`` may be a quadrotor config then.
+
+    ``wind`` > 0: every flight in the sensing task's gusts of that intensity (m/s;
+    :mod:`sim.flight.wind`), flight ``i`` with wind seed ``i``.
 
     One World is reused for the whole batch (:meth:`World.set_obstacles`).
     MuJoCo warnings are recorded per trial, never raised, so one bad trial does
@@ -74,13 +78,14 @@ def evaluate_paths(
 
     def flights() -> Iterator[Any]:
         nonlocal world
-        for scene, path in trials:
+        for i, (scene, path) in enumerate(trials):
             if path is None or len(path) == 0:
                 yield None
                 continue
             if world is None:
                 world = World(scene)
-            yield replay(scene, path, cfg, world=world, vehicle=vehicle)
+            flown = replace(cfg, wind=wind, wind_seed=i) if wind > 0 else cfg
+            yield replay(scene, path, flown, world=world, vehicle=vehicle)
 
     return batch_figures(flights(), "evaluate_paths")
 

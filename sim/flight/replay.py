@@ -20,6 +20,7 @@ Everything is deterministic: same scene, path and config, same bytes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -29,6 +30,8 @@ from sim.core.scene import Scene
 from sim.core.world import World
 from sim.flight.loop import OnWarning, ReplayError, fly
 from sim.flight.report import ReplayReport, flight_setup, uav_report_fields
+from sim.flight.wind import FlightWind
+from sim.sensing.wind import POINT_DRAG
 from sim.uav.control import Trajectory, UavControlConfig, UavController
 
 
@@ -63,6 +66,9 @@ class ReplayConfig:
         clearance_every: compute the clearance every this many physics steps
             (and at the last one); 1 = every 2 ms step.
         on_warning: raise on a MuJoCo warning, or record it.
+        wind: gust intensity (m/s) of the sensing task's wind (:mod:`sim.flight.wind`:
+            steady sigma / 2 plus Ornstein-Uhlenbeck gusts, through linear drag); 0 = still air.
+        wind_seed: the wind's random stream.
     """
 
     control: UavControlConfig = field(default_factory=UavControlConfig)
@@ -72,6 +78,12 @@ class ReplayConfig:
     start_tolerance: float = 1e-6
     clearance_every: int = 5
     on_warning: OnWarning = OnWarning.RAISE
+    wind: float = 0.0
+    wind_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.wind) and self.wind >= 0):
+            raise ValueError(f"wind: must be a finite number >= 0 m/s, got {self.wind}")
 
 
 class PointMass:
@@ -179,12 +191,17 @@ def replay(
         return replay_quadrotor(scene, path, cfg, world=world)
     waypoints, world = flight_setup(scene, path, cfg.start_tolerance, world)
     uav = PointMass(world, waypoints, scene.goal, cfg.control, cfg.goal_tolerance)
+    wind = None
+    if cfg.wind > 0:
+        dofs = np.arange(uav.qvel_of.start, uav.qvel_of.stop)
+        wind = FlightWind(cfg.wind, cfg.wind_seed, POINT_DRAG, uav.model.body("uav").id, dofs)
     log = fly(
         uav,
         settle_speed=cfg.settle_speed,
         extra_time=cfg.extra_time,
         clearance_every=cfg.clearance_every,
         on_warning=cfg.on_warning,
+        wind=wind,
     )
     n = log.steps
     return ReplayReport(

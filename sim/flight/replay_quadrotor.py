@@ -33,10 +33,12 @@ from sim.core.scene import Scene
 from sim.core.world import World
 from sim.flight.loop import OnWarning, fly
 from sim.flight.report import FlightSettings, ReplayReport, flight_setup, uav_report_fields
+from sim.flight.wind import free_body_wind
 from sim.quadrotor.min_snap import MinSnapConfig, MinSnapTrajectory, min_snap_through
 from sim.quadrotor.model import QuadrotorModelConfig, QuadrotorParams, quadrotor_radius
 from sim.quadrotor.physics import physics_for
 from sim.quadrotor.se3 import Se3Controller, Se3Gains
+from sim.sensing.wind import QUADROTOR_DRAG
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,7 @@ class QuadrotorReplayConfig:
             for this flight) and climb to the start first; the default starts
             hovering at the start, as the thesis' flights did after take-off.
         goal_tolerance, settle_speed, extra_time, start_tolerance, clearance_every,
-        on_warning: as :class:`sim.flight.replay.ReplayConfig` (every UAV flight's
+        on_warning, wind, wind_seed: as :class:`sim.flight.replay.ReplayConfig` (every UAV flight's
             :class:`sim.flight.report.FlightSettings`).
     """
 
@@ -71,12 +73,15 @@ class QuadrotorReplayConfig:
     start_tolerance: float = 1e-6
     clearance_every: int = 5
     on_warning: OnWarning = OnWarning.RAISE
+    wind: float = 0.0
+    wind_seed: int = 0
 
     @classmethod
     def like(cls, cfg: FlightSettings) -> QuadrotorReplayConfig:
         """The quadrotor defaults with the replay settings of ``cfg`` (a point-mass
         :class:`sim.flight.replay.ReplayConfig`) that every UAV flight shares."""
-        shared = ("goal_tolerance", "settle_speed", "extra_time", "start_tolerance")
+        shared = ("goal_tolerance", "settle_speed", "extra_time", "start_tolerance", "wind",
+                  "wind_seed")  # fmt: skip
         return cls(
             **{k: getattr(cfg, k) for k in shared},
             clearance_every=cfg.clearance_every,
@@ -276,6 +281,7 @@ def replay_quadrotor(
         extra_time=cfg.extra_time,
         clearance_every=cfg.clearance_every,
         on_warning=cfg.on_warning,
+        wind=free_body_wind(cfg.wind, cfg.wind_seed, QUADROTOR_DRAG, quad.model),
     )
     n = log.steps
     pos, quat, vel = quad.q[:n, :3].copy(), quad.q[:n, 3:7].copy(), quad.v[:n, :3].copy()

@@ -27,6 +27,10 @@ import numpy as np
 
 #: gust time constant (s)
 GUST_TAU = 1.0
+#: linear drag coefficients (N s/m): 4 m/s of air speed pushes the point mass with 2 N
+#: (a fifth of a motor's 10 N) and the quadrotor with 0.04 N (15 % of its weight)
+POINT_DRAG = 0.5
+QUADROTOR_DRAG = 0.01
 
 
 class WindProcess:
