@@ -32,6 +32,13 @@ PQN_PRESETS: dict[str, PQNConfig] = {
                         **{**_BASE, "num_envs": 256, "minibatches": 8}),
     "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
                         total_steps=3_000_000, **_BASE),
+    # the RL row of the fly-by-sensing table (mjpath sensing): the quadrotor in the
+    # medium-density, 2 m/s cell of mjpath/UavClutter-v0, rays, goal and velocity only
+    "pqn-clutter": PQNConfig(env_id="mjpath/UavClutter-v0",
+                             env_kwargs={"vehicle": "quadrotor", "density": "medium", "wind": 2.0},
+                             total_steps=400_000, num_envs=32, rollout_steps=16, minibatches=4,
+                             hidden=(256, 256), gamma=0.97, checkpoint_interval=100_000,
+                             torch_threads=1),
 }  # fmt: skip
 
 
