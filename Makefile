@@ -9,7 +9,7 @@ LOCK    := requirements.lock
 COMPILE := $(BIN)/pip-compile -q --generate-hashes --allow-unsafe --strip-extras \
            --no-emit-find-links --no-emit-index-url --no-emit-trusted-host
 
-.PHONY: setup upgrade browser test test-slow demo bench lint clean
+.PHONY: setup setup-bench upgrade browser test test-slow demo bench lint clean
 
 setup: $(STAMP)
 
@@ -33,6 +33,16 @@ else
 endif
 	touch $(STAMP)
 
+# The peers of `mjpath bench dqn` and `mjpath bench time_to_99` (the `bench` extra: SB3, SBX
+# and JAX), never in `make setup`: their own hashed lock, made like the main one and held to its
+# versions (-c), installed by uv on top of the main lock.
+BENCH_LOCK := requirements-bench.lock
+setup-bench: $(VENV)/.installed-bench
+$(VENV)/.installed-bench: $(STAMP) $(BENCH_LOCK)
+	$(BIN)/uv pip install -q --python $(BIN)/python $$($(BIN)/python scripts/pip_sources.py) \
+	  --require-hashes -r $(BENCH_LOCK)
+	touch $@
+
 # Re-resolve the lock to the newest versions pyproject's ranges allow (MuJoCo is pinned
 # there: moving it is an edit to pyproject first), install it, rerun the goldens and the
 # lock test, and print what moved: packages, then the headline numbers before vs after.
@@ -42,6 +52,7 @@ upgrade: setup
 	$(BIN)/python scripts/upgrade_check.py headline $(UPG)/before
 	$(COMPILE) --extra dev --all-build-deps --upgrade -o $(LOCK) pyproject.toml
 	$(COMPILE) -o requirements-uv.lock requirements-uv.in  # uv moves by editing its .in
+	$(COMPILE) --extra bench -c $(LOCK) --upgrade -o $(BENCH_LOCK) pyproject.toml
 	rm -f $(STAMP) && $(MAKE) setup
 	status=0; \
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests/test_lock.py tests/test_movingai.py \

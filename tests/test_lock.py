@@ -3,6 +3,8 @@
 The lock is what `make setup` installs (`pip install --require-hashes`); pyproject's
 ranges are what a user's resolver may pick. If they disagree, the figures were measured
 on a stack that pyproject does not allow, or pyproject allows a stack nobody tested.
+requirements-bench.lock (the ``bench`` extra: the benchmarks' peers, `make setup-bench`)
+goes on top of it, so every package the two share must be locked at one version.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ def parse_lock(text: str) -> dict[str, tuple[Version, int]]:
 
 
 LOCK = parse_lock(LOCK_TEXT)
+BENCH_TEXT = (REPO / "requirements-bench.lock").read_text()
+BENCH = parse_lock(BENCH_TEXT)
 
 
 def declared() -> list[Requirement]:
@@ -68,8 +72,9 @@ def test_the_locked_comments_in_pyproject_name_the_locked_versions():
     )
     found += re.findall(r"^# Ray: .*\n\w+ = \[\"(ray)\[.*locked (\S+)$", text, re.M)
     assert len(found) >= 10
+    locks = {**BENCH, **LOCK}  # the bench extra's comments name requirements-bench.lock's
     for name, version in found:
-        assert LOCK[canonicalize_name(name)][0] == Version(version), name
+        assert locks[canonicalize_name(name)][0] == Version(version), name
 
 
 def test_mujoco_is_pinned_and_torch_is_the_cpu_build():
@@ -122,3 +127,62 @@ def test_pip_sources_become_uv_options_once_each():
         "--index-strategy", "unsafe-best-match",
     ]  # fmt: skip
     assert uv_options("global.cert='/x'\n") == []  # nothing configured: uv's PyPI default
+
+
+# --- requirements-bench.lock: the bench extra, on top of the main lock --------------------
+
+
+def test_the_bench_lock_is_pinned_with_hashes_and_made_from_the_bench_extra():
+    pinned_lines = re.findall(r"^[A-Za-z0-9][A-Za-z0-9._-]*==", BENCH_TEXT, re.M)
+    assert len(BENCH) == len(pinned_lines) > 10
+    assert all(n >= 1 for _, n in BENCH.values())
+    assert not re.search(r"^[A-Za-z0-9][A-Za-z0-9._-]*(>=|<|~=|@)", BENCH_TEXT, re.M)
+    # the Makefile's command: the bench extra, held to the main lock's versions
+    assert "--extra=bench" in BENCH_TEXT and "--constraint=requirements.lock" in BENCH_TEXT
+
+
+@pytest.mark.parametrize(
+    "req", [Requirement(r) for r in PYPROJECT["project"]["optional-dependencies"]["bench"]], ids=str
+)
+def test_each_bench_dependency_is_locked_inside_its_range(req):
+    name = canonicalize_name(req.name)
+    assert name in BENCH, f"{req} is in the bench extra but not in requirements-bench.lock"
+    assert req.specifier.contains(BENCH[name][0], prereleases=True), (
+        f"{BENCH[name][0]} not in {req}"
+    )
+
+
+def disagreements(main: dict, bench: dict) -> dict[str, tuple[str, str]]:
+    """``{name: (main version, bench version)}`` of the packages the locks pin apart."""
+    shared = set(main) & set(bench)
+    return {n: (str(main[n][0]), str(bench[n][0])) for n in shared if main[n][0] != bench[n][0]}
+
+
+def test_the_two_locks_agree_on_every_package_they_share():
+    assert {"torch", "numpy", "gymnasium"} <= set(LOCK) & set(BENCH)  # what SB3, SBX build on
+    differ = disagreements(LOCK, BENCH)
+    assert not differ, f"installing the bench lock would move (main, bench): {differ}"
+    assert BENCH["torch"][0] == Version("2.13.0+cpu")
+    assert not any(n.startswith(("nvidia-", "jax-cuda")) for n in BENCH)  # CPU wheels only
+
+
+def test_the_agreement_check_catches_a_bench_lock_that_moves_a_package():
+    moved = parse_lock(BENCH_TEXT.replace("torch==2.13.0+cpu", "torch==2.13.1+cpu"))
+    assert disagreements(LOCK, moved) == {"torch": ("2.13.0+cpu", "2.13.1+cpu")}
+
+
+def test_the_installed_bench_packages_are_the_bench_lock():
+    """After `make setup-bench`: what it installed is exactly requirements-bench.lock."""
+    try:
+        metadata.version("stable-baselines3")
+    except metadata.PackageNotFoundError:
+        pytest.skip("the bench extra is not installed (make setup-bench)")
+    wrong = {}
+    for name, (version, _) in BENCH.items():
+        try:
+            have = Version(metadata.version(name))
+        except metadata.PackageNotFoundError:
+            have = None
+        if have != version:
+            wrong[name] = (str(version), str(have))
+    assert not wrong, f"installed differs from requirements-bench.lock (locked, installed): {wrong}"
