@@ -66,10 +66,20 @@ def test_a_missing_peer_is_named_with_its_install_step(monkeypatch, capsys):
     assert "--learners: sb3-dqn: stable-baselines3 is not installed" in capsys.readouterr().err
 
 
-def test_a_plot_that_is_not_a_png_is_refused_before_any_training(capsys):
-    with pytest.raises(SystemExit):
-        time_to_99.main(["--learners", "pqn", "--plot", "curve.pdf"])
-    assert "--plot: expected a .png file" in capsys.readouterr().err
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--plot", "curve.pdf"], "--plot: expected a .png file, got 'curve.pdf'"),
+        (["--plot", "{file}/curve.png"], "--plot: cannot make the folder"),
+        (["--cap", "0"], "--cap: expected seconds > 0, got 0.0"),
+    ],
+)
+def test_bad_options_are_refused_before_any_training(tmp_path, capsys, options, message):
+    (tmp_path / "file").write_text("")
+    options = [o.format(file=tmp_path / "file") for o in options]
+    with pytest.raises(SystemExit) as stop:
+        time_to_99.main(["--learners", "pqn", *options])
+    assert stop.value.code == 2 and message in capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")

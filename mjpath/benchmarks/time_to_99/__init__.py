@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import tempfile
 import time
@@ -127,6 +128,19 @@ def time_to_threshold(learner: str, seed: int, every: int, cap_s: float, trials:
     }  # fmt: skip
 
 
+def check_plot_path(parser: argparse.ArgumentParser, plot: str) -> None:
+    """Exit through ``parser.error`` unless ``plot`` is a ``.png`` in a writable folder."""
+    if not plot.lower().endswith(".png"):
+        parser.error(f"--plot: expected a .png file, got {plot!r}")
+    folder = Path(plot).resolve().parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        parser.error(f"--plot: cannot make the folder {folder} ({exc.strerror or exc})")
+    if not os.access(folder, os.W_OK):
+        parser.error(f"--plot: cannot write in {folder}")
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(
         prog="mjpath bench time_to_99", description=__doc__.splitlines()[0]
@@ -141,8 +155,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--steps", type=bounded_int(MAX_STEPS), help="budget override (tests)")
     parser.add_argument("--plot", metavar="FILE.png", help="also draw found rate against time")
     args = parser.parse_args(argv)
-    if args.plot is not None and not args.plot.lower().endswith(".png"):
-        parser.error(f"--plot: expected a .png file, got {args.plot!r}")
+    if args.cap <= 0:
+        parser.error(f"--cap: expected seconds > 0, got {args.cap}")
+    if args.plot is not None:
+        check_plot_path(parser, args.plot)  # before any training, not after it
     left_out = {p: why for p in peers.PEERS if (why := peers.missing(p))}
     if args.learners is None:
         learners = [name for name in LEARNERS if name not in left_out]

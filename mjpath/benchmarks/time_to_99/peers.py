@@ -6,7 +6,8 @@ augmentation, no expert margin, no observation normaliser), with the hyperparame
 user takes from rl-baselines3-zoo (rl-zoo3), discrete control. Its ``hyperparams/*.yml``
 has no entry for our env; the closest is LunarLander-v2 (a low-dimensional vector
 observation, a handful of discrete actions, a shaped reward, episodes of a few hundred
-steps), so both take that entry as it stands:
+steps), so both take that entry as it stands (read at the zoo's commits ce95481 for
+``dqn.yml``, 208b6fd for ``ppo.yml``):
 
 * ``sb3-dqn``, ``sbx-dqn``: ``hyperparams/dqn.yml`` ``LunarLander-v2`` ("Tuned"):
   learning rate 6.3e-4, batch 128, buffer 50 000, learning starts 0, gamma 0.99, target
