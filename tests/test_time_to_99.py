@@ -166,6 +166,7 @@ def test_the_benchmark_writes_rows_and_the_plot(tmp_path, sb3):
         assert row["reached"] is (row["train_s"] is not None)
         assert all(0 <= p["found"] <= 1 and 0 <= p["collisions"] <= 1 for p in row["curve"])
     assert out["cap_s"] == 2 and "sb3-dqn" not in out["left_out"]
+    assert out["peers"]["sb3-dqn"]["zoo_entry"] == "hyperparams/dqn.yml LunarLander-v2"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 
 

@@ -185,6 +185,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     return {"threshold": {"found": FOUND, "collisions": COLLISIONS}, "every": args.every,
             "trials": args.trials, "eval_seed": EVAL_SEED, "cap_s": args.cap,
             "left_out": {name: why for name, why in left_out.items() if name not in learners},
+            "peers": {name: peers.settings(name) for name in learners if name in peers.PEERS},
             "runs": rows}  # fmt: skip
 
 

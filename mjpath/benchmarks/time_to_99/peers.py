@@ -56,6 +56,18 @@ BUDGET = {"sb3-dqn": 560_000, "sbx-dqn": 560_000, "sb3-ppo": 2_000_000}
 TORCH_THREADS = 2
 
 
+def settings(learner: str) -> dict[str, Any]:
+    """What ``learner`` trains with, for the JSON: the zoo entry, its envs and budget."""
+    ppo = learner == "sb3-ppo"
+    return {
+        "zoo_entry": f"hyperparams/{'ppo' if ppo else 'dqn'}.yml LunarLander-v2",
+        "hyperparameters": ZOO_PPO if ppo else ZOO_DQN,
+        "n_envs": PPO_ENVS if ppo else 1,
+        "total_steps": BUDGET[learner],
+        "torch_threads": TORCH_THREADS,
+    }
+
+
 def missing(learner: str) -> str | None:
     """Why ``learner`` cannot run here (its package is not installed), or None."""
     package = PEERS[learner]

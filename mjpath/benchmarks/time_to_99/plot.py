@@ -1,7 +1,7 @@
 """The time-to-99 % figure: found rate against training seconds, one curve per learner.
 
-Each run's curve is its evaluations (found rate at the training seconds it was scored,
-evaluations excluded), read as a step function: at time t a run shows its latest score,
+Each run's evaluations (found rate at the training seconds it was scored, evaluations
+excluded) are dots, and read as a step function: at time t a run shows its latest score,
 and holds its last one after it stopped (at the bar, the cap or its budget). Over the
 seeds of a learner the line is the median and the band the min-max of those step
 functions, drawn from the first time every seed has a score. matplotlib, Agg; the PNG is
@@ -48,9 +48,9 @@ def plot_found_against_time(rows: Sequence[dict[str, Any]], out_png: str | os.Pa
     import matplotlib.pyplot as plt
 
     learners = list(dict.fromkeys(r["learner"] for r in rows))
-    end = max((p["train_s"] for r in rows for p in r["curve"]), default=1.0)
+    end = 1.04 * max((p["train_s"] for r in rows for p in r["curve"]), default=1.0)
     grid = np.linspace(0.0, end, points)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
     try:
         for i, learner in enumerate(learners):
             runs = [r for r in rows if r["learner"] == learner and r["curve"]]
@@ -62,16 +62,19 @@ def plot_found_against_time(rows: Sequence[dict[str, Any]], out_png: str | os.Pa
             label = f"{learner} ({reached}/{len(runs)} seeds reached)"
             ax.plot(grid, mid, color=colour, label=label, drawstyle="steps-post")
             ax.fill_between(grid, lo, hi, color=colour, alpha=0.2, step="post", linewidth=0)
+            for r in runs:  # the evaluations themselves: a run scored once is still seen
+                ax.plot([p["train_s"] for p in r["curve"]], [p["found"] for p in r["curve"]],
+                        "o", color=colour, markersize=3, alpha=0.7)  # fmt: skip
         ax.axhline(threshold, color="0.4", linestyle="--", linewidth=1)
         ax.set_xlabel("training wall time (s), evaluations excluded")
         ax.set_ylabel("found rate (held-out trials)")
         ax.set_ylim(0.0, 1.02)
         ax.set_xlim(0.0, end)
         ax.set_title("D4 (delta 0.5): time to 99 % found; median and range over seeds")
-        ax.legend(loc="lower right", fontsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # off the curves
         ax.grid(alpha=0.3)
         buffer = io.BytesIO()
-        fig.savefig(buffer, dpi=120, format="png")
+        fig.savefig(buffer, dpi=120, format="png", bbox_inches="tight")
     finally:
         plt.close(fig)
     write_bytes_atomic(out_png, buffer.getvalue())
