@@ -18,7 +18,7 @@ them, and the batched vector env.
 
     mjpath bench dqn            # or: python mjpath/benchmarks/dqn.py [--steps N]
 
-SB3 is a benchmark-only dependency (``pip install -e '.[bench]'``); without it the
+SB3 is a benchmark-only dependency (``make setup-bench``: the hashed requirements-bench.lock); without it the
 SB3 column is reported as missing. The machine is shared: compare the ratio.
 """
 
@@ -209,7 +209,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(
         f"  SB3                {sb3_rate:8.0f} steps/s"
         if sb3_rate
-        else "  SB3                not installed (pip install -e '.[bench]')"
+        else "  SB3                not installed (make setup-bench)"
     )
     print("  rounds: " + "; ".join(f"{k} " + ", ".join(f"{v:.0f}" for v in r if v is not None)
                                    for k, r in out["rounds"].items()))  # fmt: skip
