@@ -57,6 +57,7 @@ def _checkpoint(spec: str):
     policy, payload = load_policy(path)
     if payload["env_id"] != ENV_ID:
         raise ValueError(f"--checkpoint {path}: env_id = {payload['env_id']!r}, not {ENV_ID}")
+    policy.name = name  # the row's name, in the film's caption too
     return name, lambda: policy
 
 

@@ -35,8 +35,9 @@ import numpy as np
 from sim.core.lattice import Lattice
 from sim.core.mjutil import raise_on_warnings
 from sim.core.obstacles import PARK, Slots, add_obstacle_slots, disable_midphase, place_obstacles
-from sim.core.probes import CONTACT_TOLERANCE, PROBE_GROUP, quat_z_to
+from sim.core.probes import CONTACT_TOLERANCE, add_probe_bodies, quat_z_to
 from sim.core.scene import Box, Obstacle
+from sim.core.world_lattice import move_span
 
 #: Layouts placed in the model at once: collision bits 0..29 (contype is a signed int).
 GROUPS = 30
@@ -84,22 +85,8 @@ class LatticeBatch:
         for kind, per in (("box", n_boxes), ("cylinder", n_cylinders)):
             for i in range(per * groups):
                 spec.geom(f"{kind}_{i}").conaffinity = 1 << (i // per)
-        for k in range(probes):
-            body = spec.worldbody.add_body(name=f"probe_{k}", pos=[PARK, PARK, PARK])
-            body.add_freejoint(name=f"probe_{k}")
-            for kind, gtype in (
-                ("sphere", mujoco.mjtGeom.mjGEOM_SPHERE),
-                ("capsule", mujoco.mjtGeom.mjGEOM_CAPSULE),
-            ):
-                body.add_geom(
-                    name=f"probe_{kind}_{k}",
-                    type=gtype,
-                    size=[self.radius, 0.01, 0.0],
-                    contype=GROUP_BITS,  # compiled with every bit: body_contype is their OR
-                    conaffinity=0,
-                    group=PROBE_GROUP,
-                    mass=1.0,
-                )
+        # compiled with every group bit: body_contype is their OR
+        add_probe_bodies(spec, probes, self.radius, GROUP_BITS)
         self.model = model = spec.compile()
         disable_midphase(model)
         self.data = mujoco.MjData(model)
@@ -235,13 +222,7 @@ class LatticeBatch:
         """:meth:`LatticeTables._near_lattice` for ``B`` layouts -> bool ``(B, *shape)``."""
         hits = []
         for a, coords in enumerate(self._axes):
-            m = 0 if move is None else int(move[a])
-            other = coords.copy()
-            if m > 0:
-                other[:-m] = coords[m:]
-            elif m < 0:
-                other[-m:] = coords[:m]
-            lo, hi = np.minimum(coords, other), np.maximum(coords, other)
+            lo, hi = move_span(coords, 0 if move is None else int(move[a]))
             hits.append((hi >= low[:, :, a, None]) & (lo <= high[:, :, a, None]))
         x, y, z = hits
         near = x[:, :, :, None, None] & y[:, :, None, :, None] & z[:, :, None, None, :]

@@ -37,6 +37,21 @@ def quat_z_to(directions: np.ndarray) -> np.ndarray:
     return quat / np.linalg.norm(quat, axis=1, keepdims=True)
 
 
+def add_probe_bodies(spec: mujoco.MjSpec, count: int, radius: float, contype: int) -> None:
+    """``count`` parked free bodies ``probe_k``, each with a sphere ``probe_sphere_k`` and a
+    capsule ``probe_capsule_k`` of ``radius`` (the capsule's half-length is set per query)
+    that collide with ``contype`` and are hit by nothing."""
+    for k in range(count):
+        body = spec.worldbody.add_body(name=f"probe_{k}", pos=[PARK, PARK, PARK])
+        body.add_freejoint(name=f"probe_{k}")
+        for kind, gtype in (
+            ("sphere", mujoco.mjtGeom.mjGEOM_SPHERE),
+            ("capsule", mujoco.mjtGeom.mjGEOM_CAPSULE),
+        ):
+            body.add_geom(name=f"probe_{kind}_{k}", type=gtype, size=[radius, 0.01, 0.0],
+                          contype=contype, conaffinity=0, group=PROBE_GROUP, mass=1.0)  # fmt: skip
+
+
 class ProbeModel:
     """Obstacles plus ``count`` probe bodies; answers batched queries.
 
@@ -51,22 +66,7 @@ class ProbeModel:
         spec.modelname = "mjpath_probes"
         spec.option.gravity = [0.0, 0.0, 0.0]
         add_obstacle_slots(spec, n_boxes, n_cylinders)
-        for k in range(count):
-            body = spec.worldbody.add_body(name=f"probe_{k}", pos=[PARK, PARK, PARK])
-            body.add_freejoint(name=f"probe_{k}")
-            for kind, gtype in (
-                ("sphere", mujoco.mjtGeom.mjGEOM_SPHERE),
-                ("capsule", mujoco.mjtGeom.mjGEOM_CAPSULE),
-            ):
-                body.add_geom(
-                    name=f"probe_{kind}_{k}",
-                    type=gtype,
-                    size=[scene.robot_radius, 0.01, 0.0],  # capsule half-length set per query
-                    contype=PROBE_CONTYPE,
-                    conaffinity=0,
-                    group=PROBE_GROUP,
-                    mass=1.0,
-                )
+        add_probe_bodies(spec, count, scene.robot_radius, PROBE_CONTYPE)
         self.model = spec.compile()
         disable_midphase(self.model)
         self.data = mujoco.MjData(self.model)

@@ -24,6 +24,17 @@ from sim.core.probes import ProbeModel
 from sim.core.scene import Scene
 
 
+def move_span(coords: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per lattice coordinate along one axis, the lowest and highest coordinate a move of
+    ``m`` steps along it covers (a point whose target is off the axis covers itself)."""
+    other = coords.copy()
+    if m > 0:
+        other[:-m] = coords[m:]
+    elif m < 0:
+        other[-m:] = coords[:m]
+    return np.minimum(coords, other), np.maximum(coords, other)
+
+
 class LatticeTables:
     """Mixin of :class:`sim.core.world.World`: the lattice-wide occupancy and edge tables.
 
@@ -77,14 +88,9 @@ class LatticeTables:
         hi = self._aabb_high + r
         low, high = [], []
         for a, coords in enumerate(self._axes(lattice)):
-            m = 0 if move is None else int(move[a])
-            other = coords.copy()
-            if m > 0:
-                other[:-m] = coords[m:]
-            elif m < 0:
-                other[-m:] = coords[:m]
-            low.append(np.minimum(coords, other))
-            high.append(np.maximum(coords, other))
+            lo_a, hi_a = move_span(coords, 0 if move is None else int(move[a]))
+            low.append(lo_a)
+            high.append(hi_a)
         for k in range(len(lo)):
             x, y, z = ((high[a] >= lo[k, a]) & (low[a] <= hi[k, a]) for a in range(3))
             near |= x[:, None, None] & y[None, :, None] & z[None, None, :]
