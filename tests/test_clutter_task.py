@@ -276,3 +276,15 @@ def test_actions_move_the_setpoint_in_the_thesis_order_and_stop_at_the_lattice_e
     for _ in range(task.lattice_shape[2] + 2):
         task.move_setpoint(0)
     assert task.setpoint_index[2] == task.lattice_shape[2] - 1  # kept at the top face
+
+
+@pytest.mark.parametrize("vehicle", ["point", "quadrotor"])
+def test_stable_baselines3_check_env_passes_with_every_disturbance_on(vehicle):
+    pytest.importorskip("stable_baselines3", reason="SB3 comes with make setup-bench")
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(ENV_ID, vehicle=vehicle, wind=2.0, mass_error=0.1, thrust_error=0.1,
+                   range_noise=0.01, dropout=0.05, latency=1)  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_check_env(env.unwrapped, warn=True)
