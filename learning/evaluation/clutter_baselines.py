@@ -1,4 +1,4 @@
-"""The classical baselines of the sensing task (issue 31, item 3 a and b), replanned every interval.
+"""The classical baselines of the sensing task: privileged A* and sense-plan-act, replanned every interval.
 
 Both read the env's task object (``env.unwrapped.task``), whose contract is:
 ``lattice_shape`` ``(nx, ny, nz)``, ``cell`` (m), ``origin`` (3,) (m, the centre of cell

@@ -20,7 +20,7 @@ observation, progress reward, bump sensor, 100 steps, ``layout_episodes`` 4). Ra
 actions rarely reach the goal, so episodes mostly run to the step limit; a trained
 policy ends them sooner, which makes resets a larger share. The vector env's new layouts
 come from its bulk-built pool (:mod:`sim.uav.layout_pool`: many layouts per ``mj_collision``);
-the list's from each env's own World. Target (issue 30, "resets at the speed of steps"):
+the list's from each env's own World. Target (resets at the speed of steps):
 vector >= 10x list at N = 64, and a figure at N = 256.
 
 Also reported: the share of each round spent in resets (list: timed around

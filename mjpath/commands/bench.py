@@ -29,7 +29,9 @@ def available() -> list[str]:
 
 
 #: benchmarks ``all`` leaves out, and why: each is a study of its own, run by name
-NOT_IN_ALL = {"time_to_99": "trains every learner, the SB3 / SBX peers too, to 99 % on 3 seeds (~1 h on 2 cores)"}
+NOT_IN_ALL = {
+    "time_to_99": "trains every learner, the SB3 / SBX peers too, to 99 % on 3 seeds (~1 h on 2 cores)"
+}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -56,7 +56,7 @@ class StepResult(NamedTuple):
 class ClutterTask:
     """The clutter task's state and rules (see the module docstring).
 
-    Attributes exposed for baselines (the contract of issue 31):
+    Attributes exposed for baselines (what learning.evaluation.clutter_baselines reads):
         lattice_shape: ``(nx, ny, nz)``; cell: lattice step (m); origin: ``(3,)``
         world centre of cell (0, 0, 0) (m); setpoint_index, goal_index: ``(3,)`` int;
         position: ``(3,)`` vehicle centre (m); max_range (m); last_scan (:class:`Scan`);

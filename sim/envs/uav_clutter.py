@@ -126,7 +126,7 @@ class UavClutterEnv(gym.Env):
 
     Version History
     ---------------
-    * v0: initial release (issue 31).
+    * v0: initial release: point mass and quadrotor, rays, wind, mass, thrust, sensor and latency disturbances.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
