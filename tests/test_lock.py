@@ -84,16 +84,22 @@ def test_mujoco_is_pinned_and_torch_is_the_cpu_build():
     assert not any(name.startswith("nvidia-") for name in LOCK)
 
 
-def test_the_running_environment_is_the_lock():
-    """What `make setup` installed is exactly the lock (no drift from a later pip install)."""
+def _drift(lock) -> dict[str, tuple[str, str]]:
+    """Packages whose installed version is not the locked one: name -> (locked, installed)."""
     wrong = {}
-    for name, (version, _) in LOCK.items():
+    for name, (version, _) in lock.items():
         try:
             have = Version(metadata.version(name))
         except metadata.PackageNotFoundError:
             have = None
         if have != version:
             wrong[name] = (str(version), str(have))
+    return wrong
+
+
+def test_the_running_environment_is_the_lock():
+    """What `make setup` installed is exactly the lock (no drift from a later pip install)."""
+    wrong = _drift(LOCK)
     assert not wrong, f"installed differs from requirements.lock (locked, installed): {wrong}"
 
 
@@ -177,12 +183,5 @@ def test_the_installed_bench_packages_are_the_bench_lock():
         metadata.version("stable-baselines3")
     except metadata.PackageNotFoundError:
         pytest.skip("the bench extra is not installed (make setup-bench)")
-    wrong = {}
-    for name, (version, _) in BENCH.items():
-        try:
-            have = Version(metadata.version(name))
-        except metadata.PackageNotFoundError:
-            have = None
-        if have != version:
-            wrong[name] = (str(version), str(have))
+    wrong = _drift(BENCH)
     assert not wrong, f"installed differs from requirements-bench.lock (locked, installed): {wrong}"
