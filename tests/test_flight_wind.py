@@ -75,9 +75,20 @@ def test_the_quadrotor_feels_its_own_drag(open_case, monkeypatch):
     assert not np.array_equal(still.qpos, gusty.qpos)
 
 
-def test_a_negative_wind_is_refused_naming_the_field():
+def test_a_negative_wind_is_refused_naming_the_field(capsys):
+    from mjpath.cli import main as mjpath
+    from sim.flight.reliability import evaluate_paths
+
     with pytest.raises(ValueError, match="wind"):
         ReplayConfig(wind=-1.0)
+    with pytest.raises(ValueError, match="wind"):
+        evaluate_paths([], wind=float("nan"))
+    argv = ["evaluate", "--planner", "astar", "--env", "mjpath/UavGrid-D4-v0", "--trials", "2",
+            "--repeats", "1", "--mode", "dynamic", "--wind", "-2"]  # fmt: skip
+    assert mjpath(argv) == 1
+    err = capsys.readouterr().err
+    assert "wind" in err and "Traceback" not in err and len(err.splitlines()) == 1
+    assert mjpath(argv[:-4] + ["--wind", "2"]) == 1  # wind without --mode dynamic
 
 
 def test_the_reliability_harness_flies_in_the_wind(tmp_path):

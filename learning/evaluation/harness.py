@@ -250,6 +250,10 @@ def evaluate(
         raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
     if vehicle not in ("point", "quadrotor"):
         raise ValueError(f"vehicle must be 'point' or 'quadrotor', got {vehicle!r}")
+    if not (math.isfinite(wind) and wind >= 0):
+        raise ValueError(f"wind: must be a finite number >= 0 m/s, got {wind}")
+    if wind > 0 and mode != "dynamic":
+        raise ValueError("wind: only --mode dynamic flies the paths in the wind")
     if path_ratio_trials is not None and path_ratio_trials < 0:
         raise ValueError(f"path_ratio_trials must be >= 0, got {path_ratio_trials}")
     if vehicle != "point" and mode != "dynamic":

@@ -74,6 +74,8 @@ def evaluate_paths(
     MuJoCo warnings are recorded per trial, never raised, so one bad trial does
     not end an evaluation.
     """
+    if not (math.isfinite(wind) and wind >= 0):
+        raise ValueError(f"wind: must be a finite number >= 0 m/s, got {wind}")
     cfg = replace(cfg, on_warning=OnWarning.RECORD)
 
     def flights() -> Iterator[Any]:
