@@ -48,6 +48,7 @@ from sim.arm.reliability import evaluate_arm_paths
 from sim.arm.scene import ArmScene
 from sim.arm.task import ArmReachTask
 from sim.flight.reliability import evaluate_paths
+from sim.flight.wind import check_wind
 
 
 class Policy(Protocol):
@@ -250,8 +251,7 @@ def evaluate(
         raise ValueError(f"mode must be 'kinematic' or 'dynamic', got {mode!r}")
     if vehicle not in ("point", "quadrotor"):
         raise ValueError(f"vehicle must be 'point' or 'quadrotor', got {vehicle!r}")
-    if not (math.isfinite(wind) and wind >= 0):
-        raise ValueError(f"wind: must be a finite number >= 0 m/s, got {wind}")
+    check_wind(wind)
     if wind > 0 and mode != "dynamic":
         raise ValueError("wind: only --mode dynamic flies the paths in the wind")
     if path_ratio_trials is not None and path_ratio_trials < 0:
@@ -333,12 +333,7 @@ def _physics(
         path = np.asarray(t.waypoints, np.float64) if t.found and len(t.waypoints) > 1 else None
         pairs.append((task.scene, path))
     env.close()
-    if wind > 0:
-        report = evaluate_paths(pairs, vehicle=vehicle, wind=wind)
-    elif vehicle == "point":
-        report = evaluate_paths(pairs)
-    else:
-        report = evaluate_paths(pairs, vehicle=vehicle)
+    report = evaluate_paths(pairs, vehicle=vehicle, wind=wind)
     out, flown = _flown_figures(report.to_dict(), vehicle)
     out["wind"] = float(wind)
     if flown and "max_tilt_deg" in flown[0]:

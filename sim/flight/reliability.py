@@ -19,6 +19,7 @@ from sim.core.scene import Scene
 from sim.core.world import World
 from sim.flight.loop import OnWarning
 from sim.flight.replay import ReplayConfig, Vehicle, replay
+from sim.flight.wind import check_wind
 
 _DEFAULT = ReplayConfig()  # frozen: one shared default is safe
 
@@ -74,8 +75,7 @@ def evaluate_paths(
     MuJoCo warnings are recorded per trial, never raised, so one bad trial does
     not end an evaluation.
     """
-    if not (math.isfinite(wind) and wind >= 0):
-        raise ValueError(f"wind: must be a finite number >= 0 m/s, got {wind}")
+    check_wind(wind)
     cfg = replace(cfg, on_warning=OnWarning.RECORD)
 
     def flights() -> Iterator[Any]:

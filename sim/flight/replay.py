@@ -20,7 +20,6 @@ Everything is deterministic: same scene, path and config, same bytes.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -30,7 +29,7 @@ from sim.core.scene import Scene
 from sim.core.world import World
 from sim.flight.loop import OnWarning, ReplayError, fly
 from sim.flight.report import ReplayReport, flight_setup, uav_report_fields
-from sim.flight.wind import FlightWind
+from sim.flight.wind import FlightWind, check_wind
 from sim.sensing.wind import POINT_DRAG
 from sim.uav.control import Trajectory, UavControlConfig, UavController
 
@@ -82,8 +81,7 @@ class ReplayConfig:
     wind_seed: int = 0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.wind) and self.wind >= 0):
-            raise ValueError(f"wind: must be a finite number >= 0 m/s, got {self.wind}")
+        check_wind(self.wind)
 
 
 class PointMass:

@@ -33,7 +33,7 @@ from sim.core.scene import Scene
 from sim.core.world import World
 from sim.flight.loop import OnWarning, fly
 from sim.flight.report import FlightSettings, ReplayReport, flight_setup, uav_report_fields
-from sim.flight.wind import free_body_wind
+from sim.flight.wind import check_wind, free_body_wind
 from sim.quadrotor.min_snap import MinSnapConfig, MinSnapTrajectory, min_snap_through
 from sim.quadrotor.model import QuadrotorModelConfig, QuadrotorParams, quadrotor_radius
 from sim.quadrotor.physics import physics_for
@@ -75,6 +75,9 @@ class QuadrotorReplayConfig:
     on_warning: OnWarning = OnWarning.RAISE
     wind: float = 0.0
     wind_seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_wind(self.wind)
 
     @classmethod
     def like(cls, cfg: FlightSettings) -> QuadrotorReplayConfig:

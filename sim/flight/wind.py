@@ -24,6 +24,13 @@ from sim.sensing.wind import WindProcess, wind_wrench
 INTERVAL = 0.1
 
 
+def check_wind(wind: float) -> float:
+    """``wind`` (a gust intensity, m/s) if it is a finite number >= 0; ValueError naming it."""
+    if not (math.isfinite(wind) and wind >= 0):
+        raise ValueError(f"wind: must be a finite number >= 0 m/s, got {wind}")
+    return float(wind)
+
+
 class FlightWind:
     """Gusts of ``intensity`` (m/s) on ``body`` through drag ``coefficient`` (N s/m).
 
