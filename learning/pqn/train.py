@@ -240,7 +240,9 @@ def train(
 
     source.close()
     log.close()
-    q, policy = (q, policy) if dev.type == "cpu" else _to_cpu(q, policy, optimizer)
+    if dev.type != "cpu":  # the returned networks live on the CPU (Module.cpu moves in place);
+        q.cpu()  # the last save copies the optimizer's state to the CPU itself (_on_cpu)
+        policy.cpu()
     policy.eval()
     if run_dir is not None:
         _save(run_dir, cfg, source, q, policy, optimizer, run, rng, rng.integers(2**31, size=n))
@@ -310,18 +312,6 @@ def _restore(path: Path, cfg: PQNConfig, q: QNetwork, policy: QNetwork, optimize
         run.reset_seeds = np.asarray(state["reset_seeds"], np.int64)
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise CheckpointError(f"{path} is inconsistent: {exc.__class__.__name__}: {exc}") from None
-
-
-def _to_cpu(q: QNetwork, policy: QNetwork, optimizer: torch.optim.Optimizer
-             ) -> tuple[QNetwork, QNetwork]:  # fmt: skip
-    """The networks (and Adam's moments, for the last save) moved to the CPU."""
-    same = policy is q
-    q = q.cpu()
-    for state in optimizer.state.values():
-        for key, value in state.items():
-            if isinstance(value, torch.Tensor):
-                state[key] = value.cpu()
-    return q, (q if same else policy.cpu())
 
 
 def _on_cpu(tree: Any) -> Any:
