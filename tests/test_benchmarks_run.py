@@ -175,7 +175,7 @@ TINY: dict[str, tuple[list[str], list[str], list[str]]] = {
             "--trials",
             "5",
         ],
-        ["every", "trials", "eval_seed", "threshold:found", "threshold:collisions"],
+        ["every:pqn", "trials", "eval_seed", "threshold:found", "threshold:collisions"],
         [],
     ),
     "vector_env": (

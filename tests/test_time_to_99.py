@@ -191,3 +191,16 @@ def test_the_other_peers_go_through_the_same_clock(learner):
         pytest.skip(reason)
     row = time_to_99.time_to_threshold(learner, 0, every=10_000, cap_s=0.0, trials=5, steps=20_000)
     assert len(row["curve"]) == 1 and not row["reached"]
+
+
+def test_each_learner_is_scored_at_its_own_default_interval_unless_every_is_given(monkeypatch):
+    seen = []
+    monkeypatch.setattr(time_to_99, "time_to_threshold",
+                        lambda learner, seed, every, *rest: seen.append((learner, every)) or
+                        {"learner": learner, "seed": seed, "reached": False, "curve": []})  # fmt: skip
+    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0"])
+    assert seen == [("pqn", 100_000), ("best-d4", 50_000)] and out["every"] == dict(seen)
+    seen.clear()
+    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--every", "777"])
+    assert seen == [("pqn", 777), ("best-d4", 777)]
+    assert set(time_to_99.EVERY) == set(time_to_99.LEARNERS)

@@ -3,9 +3,9 @@
 Lives here: the benchmark (this module), its SB3/SBX peers (``peers``), its plot (``plot``);
 they may import learning, sim and the peers' packages (the ``bench`` extra), nothing of mjpath.
 
-Every ``--every`` env steps (the run's sync points: ``checkpoint_interval`` is set to it,
-which changes where the envs are reset, so a benchmarked run is not the preset's run
-bit for bit) the policy is scored on ``--trials`` held-out trials (one repeat, eval seed
+Every ``--every`` env steps (default :data:`EVERY`, per learner; the run's sync points:
+``checkpoint_interval`` is set to it, which changes where the envs are reset, so a
+benchmarked run is not the preset's run bit for bit) the policy is scored on ``--trials`` held-out trials (one repeat, eval seed
 2024) by :func:`learning.evaluation.harness.evaluate`, batched 32 envs at a time: ours
 from the checkpoint the run has just saved, a peer's from its model in memory. The clock
 stops at the first evaluation with found >= 99 % and collisions <= 1 %; a run that has
@@ -51,6 +51,10 @@ EVAL_SEED = 2024
 FOUND, COLLISIONS = 0.99, 0.01
 OURS = ("pqn", "best-d4", "best-d4-margin")
 LEARNERS = (*OURS, *peers.PEERS)
+#: env steps between evaluations by default: about every 3-10 s of training here, so that
+#: a fast learner is not scored far more often than a slow one (``--every`` overrides)
+EVERY = {"pqn": 100_000, "best-d4": 50_000, "best-d4-margin": 50_000, "sb3-dqn": 25_000,
+         "sb3-ppo": 100_000, "sbx-dqn": 25_000}  # fmt: skip
 
 
 class _Stop(Exception):
@@ -148,8 +152,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--learners", nargs="+", choices=LEARNERS,
                         help="default: every learner installed here")  # fmt: skip
     parser.add_argument("--seeds", nargs="+", type=int, default=[3, 4, 5])
-    parser.add_argument("--every", type=bounded_int(MAX_STEPS), default=100_000,
-                        help="env steps between evaluations (default 100000)")  # fmt: skip
+    parser.add_argument("--every", type=bounded_int(MAX_STEPS),
+                        help="env steps between evaluations (default: EVERY's, per learner)")  # fmt: skip
     parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
     parser.add_argument("--cap", type=float, default=900.0, help="seconds of training per run")
     parser.add_argument("--steps", type=bounded_int(MAX_STEPS), help="budget override (tests)")
@@ -169,7 +173,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for name in learners:
             if name in left_out:
                 parser.error(f"--learners: {left_out[name]}")
-    rows = [time_to_threshold(learner, seed, args.every, args.cap, args.trials, args.steps)
+    every = {name: args.every or EVERY[name] for name in learners}
+    rows = [time_to_threshold(learner, seed, every[learner], args.cap, args.trials, args.steps)
             for learner in learners for seed in args.seeds]  # fmt: skip
     print("| learner | seed | reached | train s | train + eval s | env steps |", file=sys.stderr)
     print("|---|---|---|---|---|---|", file=sys.stderr)
@@ -182,7 +187,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             plot_found_against_time(rows, args.plot, threshold=FOUND)
         except OutputError as exc:
             parser.error(f"--plot: {exc}")
-    return {"threshold": {"found": FOUND, "collisions": COLLISIONS}, "every": args.every,
+    return {"threshold": {"found": FOUND, "collisions": COLLISIONS}, "every": every,
             "trials": args.trials, "eval_seed": EVAL_SEED, "cap_s": args.cap,
             "left_out": {name: why for name, why in left_out.items() if name not in learners},
             "peers": {name: peers.settings(name) for name in learners if name in peers.PEERS},
