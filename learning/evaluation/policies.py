@@ -11,8 +11,11 @@ format                              policy                                   mem
 ``mjpath-dqn-v2``                   :class:`learning.evaluation.harness.QPolicy`; with none; with
                                     ``episode_memory`` in its config,        ``episode_memory``
                                     :class:`~learning.dqn.episode_memory.        the moves tried at
-                                    EpisodeMemoryPolicy`                     each arm pose, per
-                                                                             slot
+                                    EpisodeMemoryPolicy`; with ``map_view``  each arm pose, per
+                                    (the sensing DAgger), :class:`~learning. slot; with
+                                    imitation.clutter.map_view.              ``map_view`` an
+                                    MapViewPolicy`                           occupancy map of
+                                                                             the rays, per slot
 ``mjpath-imitation-gridnav-v2``     :class:`~learning.imitation.gridnav.     kept by the env
                                     policy.GridNavPolicy` (blocked moves     (history, visits
                                     masked)                                  are observations)
@@ -43,6 +46,7 @@ from learning.env_ids import EnvIdError, check_env_id, check_env_kwargs
 from learning.evaluation.harness import Policy, QPolicy
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import CheckpointError, load_checkpoint
+from learning.imitation.clutter.map_view import MapViewPolicy, MapViewSpec
 from learning.imitation.gridnav import policy as gridnav
 from learning.imitation.uav import policy as uav
 
@@ -90,7 +94,12 @@ def load_policy(
             if _acting(payload, acting) == "memory":
                 policy = EpisodeMemoryPolicy(policy.q, policy.normalise)
             net = payload["network"]
-            payload["spaces"] = {"obs_dim": net["obs_dim"], "n_actions": net["n_actions"]}
+            obs_dim = net["obs_dim"]
+            view = _map_view(payload)
+            if view is not None:  # the network also reads its own map of the rays
+                policy = MapViewPolicy(policy, view, name=_algo(payload).removesuffix("-clutter"))
+                obs_dim -= view.size
+            payload["spaces"] = {"obs_dim": obs_dim, "n_actions": net["n_actions"]}
             return policy, payload
         if kind == gridnav.CHECKPOINT_FORMAT:
             net = gridnav.PolicyMLP.from_checkpoint(tree)
@@ -123,6 +132,13 @@ def _check_env(tree: dict[str, Any], path: str | os.PathLike[str]) -> None:
         check_env_kwargs(tree.get("env_kwargs", {}), f"{path}: env_kwargs")
     except EnvIdError as exc:
         raise CheckpointError(str(exc)) from None
+
+
+def _map_view(payload: dict[str, Any]) -> MapViewSpec | None:
+    """The :class:`MapViewSpec` of a sensing learner's checkpoint (config ``map_view``)."""
+    config = payload.get("config")
+    raw = config.get("map_view") if isinstance(config, dict) else None
+    return None if raw is None else MapViewSpec.from_dict(raw)
 
 
 def _acting(payload: dict[str, Any], acting: str | None) -> str:

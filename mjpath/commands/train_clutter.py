@@ -2,6 +2,7 @@
 
     mjpath train --algo dagger --env mjpath/UavClutter-v0 --out runs/clutter_dagger
     mjpath train --algo dagger --env mjpath/UavClutter-v0 --rounds 3 --episodes 100 --margin 0
+    mjpath train --algo dagger --env mjpath/UavClutter-v0 --map-view 0.2 --out runs/clutter_dagger_map
 
 The learner of :mod:`learning.imitation.clutter.train` on the quadrotor's nine cells
 (densities low / medium / high x gusts 0 / 2 / 4 m/s; ``--vehicle point`` for the point
@@ -9,7 +10,9 @@ mass). The run folder gets checkpoint.safetensors (a policy checkpoint: ``mjpath
 sensing --checkpoint``, ``mjpath evaluate`` and ``mjpath render`` read it), dagger.json
 (per round: beta, samples, rollout success and collisions, validation accuracy) and
 eval.json: the scorecard of :mod:`learning.evaluation.clutter` on ``--eval-trials``
-held-out layouts of the medium-density, 2 m/s cell. Exit 1 with one line on a user error.
+held-out layouts of the medium-density, 2 m/s cell. ``--map-view RADIUS`` gives the
+learner its memory (:mod:`learning.imitation.clutter.map_view`): a local view of an
+occupancy map built from its own rays. Exit 1 with one line on a user error.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from pathlib import Path
 
 from learning.evaluation.clutter import evaluate_clutter
 from learning.experiments import runs
+from learning.imitation.clutter.map_view import MapViewSpec
 from learning.imitation.clutter.train import ClutterDaggerConfig, imitate_clutter
 from mjpath.parser import ArgumentParser
 from sim.io.atomic import write_json_atomic
@@ -41,6 +45,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--margin", type=float, default=0.1, help="the expert's extra clearance (m)"
     )
+    parser.add_argument(
+        "--map-view", type=float, metavar="RADIUS", default=None,
+        help="also feed the learner a local view of an occupancy map of its own rays, "
+             "with moves checked at this inflation (m); off by default",
+    )  # fmt: skip
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, metavar="DIR")
     parser.add_argument("--eval-trials", type=bounded_int(MAX_TRIALS, minimum=0), default=1000)
@@ -52,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
             base, cells=tuple({**c, "vehicle": args.vehicle} for c in base.cells),
             rounds=args.rounds, episodes_per_round=args.episodes, expert_margin=args.margin,
             seed=args.seed, eval_seed=args.eval_seed,
+            map_view=None if args.map_view is None else MapViewSpec(radius=args.map_view),
         )  # fmt: skip
         out = args.out or runs.default_run_dir(ENVS[0], "dagger", args.seed)
         result = imitate_clutter(cfg, out)

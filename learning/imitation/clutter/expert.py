@@ -53,6 +53,7 @@ class ClutterExpert:
         self._plain: tuple[np.ndarray, np.ndarray] | None = None
         self._safe: tuple[np.ndarray, np.ndarray] | None = None
         self._world: World | None = None
+        self._seen: tuple[tuple[bool, int], tuple[np.ndarray, np.ndarray]] | None = None
 
     def start(self, task: Any) -> None:
         """Read the episode's truth: its edge tables and their distance fields to the goal."""
@@ -61,6 +62,7 @@ class ClutterExpert:
         shape = edges.shape[:3]
         self._plain = edges, lattice_graph.distance_field(forward_table(edges, shape), goal)
         self._safe = None
+        self._seen = None
         if self.margin > 0:
             scene = replace(task.scene, robot_radius=task.scene.robot_radius + self.margin)
             if self._world is None:
@@ -71,8 +73,15 @@ class ClutterExpert:
             self._safe = safe, lattice_graph.distance_field(forward_table(safe, shape), goal)
         self.edges, self.field = self._plain
 
-    def optimal(self, task: Any) -> np.ndarray:
+    def optimal(self, task: Any, seen: Any = None) -> np.ndarray:
         """bool ``(6,)``: the optimal moves from the setpoint's cell (see the module).
+
+        ``seen``: the learner's :class:`~learning.imitation.clutter.map_view.MapView`. The
+        expert then plans on its table and-ed with the view's (the learner's own map,
+        inflated), wherever that still joins the setpoint's cell, or one of its
+        neighbours, to the goal: it routes around what the learner has seen, and out of a
+        blocked cell the way the learner's mask allows
+        (:class:`~learning.imitation.clutter.map_view.MapViewPolicy`).
 
         A setpoint the learner has pushed into a blocked cell (no free move, or cut off
         from the goal) is labelled with the moves to the neighbours nearest the goal that
@@ -81,6 +90,18 @@ class ClutterExpert:
         cell = tuple(int(i) for i in task.setpoint_index)
         use_safe = self._safe is not None and self._safe[1][cell] >= 0
         self.edges, self.field = self._safe if use_safe else self._plain
+        if seen is not None:
+            key = (use_safe, int(seen.map.hits.astype(bool).sum()))  # occupied only grows
+            if self._seen is None or self._seen[0] != key:
+                both = self.edges & seen.free_table()
+                goal = tuple(int(i) for i in task.goal_index)
+                field = lattice_graph.distance_field(forward_table(both, both.shape[:3]), goal)
+                self._seen = key, (both, field)
+            field = self._seen[1][1]
+            targets = np.asarray(cell) + MOVES
+            inside = np.all((targets >= 0) & (targets < field.shape), axis=1)
+            if field[cell] >= 0 or (field[tuple(targets[inside].T)] >= 0).any():
+                self.edges, self.field = self._seen[1]  # on a route, or one move off it
         free = self.edges[cell]
         here = int(self.field[cell])
         shape = np.array(self.field.shape)

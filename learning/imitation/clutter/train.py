@@ -40,6 +40,7 @@ from learning.env_ids import make_env
 from learning.evaluation.harness import QPolicy
 from learning.experiments import runs
 from learning.imitation.clutter.expert import ClutterExpert
+from learning.imitation.clutter.map_view import MapView, MapViewPolicy, MapViewSpec
 from learning.imitation.fit import BCConfig, fit_policy
 from learning.imitation.uav.data import training_seeds
 from sim.io.atomic import write_json_atomic
@@ -69,6 +70,9 @@ class ClutterDaggerConfig:
     beta_decay: float = 0.5
     expert_margin: float = 0.1
     """the expert's extra clearance (m, :class:`~learning.imitation.clutter.expert.ClutterExpert`)."""
+    map_view: MapViewSpec | None = None
+    """None: the learner sees the env's observation only; a spec: that plus its
+    :class:`~learning.imitation.clutter.map_view.MapView` (an online map of its own rays)."""
     hidden: tuple[int, ...] = (256, 256)
     bc: BCConfig = field(default_factory=lambda: BC_DEFAULT)
     seed: int = 0
@@ -91,22 +95,29 @@ class ClutterDaggerResult:
     seconds: float
 
 
-def _episode(env, expert: ClutterExpert, policy: QPolicy, beta: float, seed: int,
-             rng: np.random.Generator) -> tuple[list, list, dict]:  # fmt: skip
-    """One rollout: (observations, optimal sets, outcome)."""
+def _episode(env, expert: ClutterExpert, policy: QPolicy, view: MapView | None, beta: float,
+             seed: int, rng: np.random.Generator) -> tuple[list, list, dict]:  # fmt: skip
+    """One rollout: (the learner's inputs, optimal sets, outcome)."""
     obs, _ = env.reset(seed=int(seed))
     task = env.unwrapped.task
     expert.start(task)
+    if view is not None:
+        view.start(task)
     xs, opts = [], []
     while True:
-        optimal = expert.optimal(task)
-        xs.append(obs)
+        x = obs if view is None else np.concatenate([obs, view.features(task)])
+        optimal = expert.optimal(task, view if view is not None and view.spec.mask else None)
+        xs.append(x)
         opts.append(optimal)
         if rng.random() < beta:
             best = np.flatnonzero(optimal)
             action = int(best[0]) if len(best) else 0
+        elif view is not None:  # the learner acts as it will be scored: MapViewPolicy's rule
+            action = view.choose(policy.q_values(x[None, :])[0], x[-view.spec.size :])
         else:
-            action = int(policy.act(obs[None, :], np.zeros(1, np.int64))[0])
+            action = int(policy.act(x[None, :], np.zeros(1, np.int64))[0])
+        if view is not None:
+            view.taken(action)
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             return (
@@ -125,9 +136,10 @@ def imitate_clutter(cfg: ClutterDaggerConfig, out: str | Path | None = None) -> 
     rng = np.random.default_rng([cfg.seed, 31])
     envs = [make_env(ENV_ID, dict(c)) for c in cfg.cells]
     space = envs[0].observation_space
-    normaliser = fine_normaliser(space)
-    net = QNetwork(space.shape[0], 6, cfg.hidden)
+    normaliser = fine_normaliser(space, cfg.map_view)
+    net = QNetwork(len(normaliser.offset), 6, cfg.hidden)
     policy = QPolicy(net, normaliser, name="dagger")
+    view = None if cfg.map_view is None else MapView(cfg.map_view)
     expert = ClutterExpert(cfg.expert_margin)
     n = cfg.rounds * cfg.episodes_per_round
     seeds = training_seeds(n, stream=cfg.seed, eval_seed=cfg.eval_seed, eval_trials=1000)
@@ -141,7 +153,7 @@ def imitate_clutter(cfg: ClutterDaggerConfig, out: str | Path | None = None) -> 
         for k in range(cfg.episodes_per_round):
             e = r * cfg.episodes_per_round + k
             env = envs[int(rng.integers(len(envs)))]
-            x, o, outcome = _episode(env, expert, policy, beta, int(seeds[e]), rng)
+            x, o, outcome = _episode(env, expert, policy, view, beta, int(seeds[e]), rng)
             xs += x
             opts += o
             episode_of += [e] * len(x)
@@ -164,6 +176,8 @@ def imitate_clutter(cfg: ClutterDaggerConfig, out: str | Path | None = None) -> 
     for env in envs:
         env.close()
     policy = QPolicy(net.eval(), normaliser, name="dagger")
+    if cfg.map_view is not None:
+        policy = MapViewPolicy(policy, cfg.map_view, name="dagger")
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -177,20 +191,25 @@ def imitate_clutter(cfg: ClutterDaggerConfig, out: str | Path | None = None) -> 
     return ClutterDaggerResult(policy, rounds, time.perf_counter() - t0)
 
 
-def fine_normaliser(space: Any) -> ObsNormaliser:
+def fine_normaliser(space: Any, view: MapViewSpec | None = None) -> ObsNormaliser:
     """The observation's affine map for the learner: the vector parts in metres (goal,
     m/s velocity) and quarter metres (setpoint error), not onto [-1, 1] by their clip
     bounds, so one cell near the goal moves a feature by 0.25 rather than 0.025 (with
     the bounds' scaling the network oscillated next to the goal, unable to tell the
-    goal's cell from its neighbour's); the ranges onto [-1, 1]."""
+    goal's cell from its neighbour's); the ranges onto [-1, 1]; with a ``view``, its
+    0/1 features onto -1/1."""
     base = ObsNormaliser.from_space(space)
     offset, scale = base.offset.copy(), base.scale.copy()
     offset[:9] = 0.0
     scale[:6], scale[6:9] = 1.0, 0.25
+    if view is not None:
+        offset = np.concatenate([offset, np.full(view.size, 0.5, np.float32)])
+        scale = np.concatenate([scale, np.full(view.size, 0.5, np.float32)])
     return ObsNormaliser(offset, scale)
 
 
 def _config_dict(cfg: ClutterDaggerConfig) -> dict[str, Any]:
     raw = dataclasses.asdict(cfg)
     raw["cells"] = [dict(c) for c in cfg.cells]
+    raw["map_view"] = None if cfg.map_view is None else cfg.map_view.to_dict()
     return raw
