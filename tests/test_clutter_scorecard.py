@@ -144,6 +144,43 @@ def test_mjpath_sensing_writes_the_table_and_refuses_a_foreign_checkpoint(tmp_pa
     assert "NAME=FILE" in err and "Traceback" not in err and len(err.splitlines()) == 1
 
 
+def test_rows_from_an_earlier_table_join_this_one_and_a_foreign_table_is_refused(tmp_path, capsys):
+    from mjpath.cli import main as mjpath
+
+    base = ["sensing", "--vehicles", "point", "--densities", "low", "--winds", "0", "2",
+            "--trials", "3"]  # fmt: skip
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert mjpath([*base, "--policies", "straight", "privileged", "--out", str(a)]) == 0
+    earlier = json.loads((a / "table.json").read_text())["rows"]
+    # privileged is run again here: its fresh row replaces the earlier one, straight joins
+    argv = [*base, "--policies", "privileged", "--rows-from", str(a / "table.json")]
+    assert mjpath([*argv, "--out", str(b)]) == 0
+    rows = json.loads((b / "table.json").read_text())["rows"]
+    assert [(r["wind"], r["policy"]) for r in rows] == [
+        (0.0, "straight"), (0.0, "privileged"), (2.0, "straight"), (2.0, "privileged"),
+    ]  # fmt: skip
+    assert rows[0] == earlier[0] and rows[2] == earlier[2]
+    assert rows[1]["seconds"] != earlier[1]["seconds"]  # measured again, not copied
+    assert (b / "table.md").read_text().count("\n") == 2 + len(rows)
+    broken = tmp_path / "broken.json"
+    table = json.loads((a / "table.json").read_text())
+    cases = {
+        "seed is 2024, this run's is 5": ({**table}, ["--seed", "5"]),
+        "trials is 3": ({**table}, ["--trials", "4"]),
+        "rows[1] lacks": ({**table, "rows": [table["rows"][0], {"policy": "x"}]}, []),
+        "wrong type": ({**table, "rows": [{**table["rows"][0], "success_rate": "all"}]}, []),
+        "cannot read": (None, []),
+    }
+    for message, (content, extra) in cases.items():
+        broken.write_text("{not json" if content is None else json.dumps(content))
+        capsys.readouterr()
+        code = mjpath([*argv, "--rows-from", str(broken), *extra, "--out", str(tmp_path / "c")])
+        err = capsys.readouterr().err
+        assert code == 1 and message in err and str(broken) in err, (message, err)
+        assert "Traceback" not in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "c").exists()  # refused before any episode or file
+
+
 def test_ray_lines_end_at_the_returns_and_misses_run_to_the_range():
     from types import SimpleNamespace
 

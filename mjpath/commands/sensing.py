@@ -16,11 +16,15 @@ NAME=FILE`` adds a learned policy (any checkpoint of an ``mjpath/UavClutter-v0``
 read by the one loader). ``--out`` gets table.json, table.md and success_vs_wind.png;
 ``--film NAME`` adds NAME_flight.mp4 (that policy on the first cell's first layout,
 its rays drawn: :mod:`learning.evaluation.clutter_video`) and NAME_frame.png.
-Exit 1 with one line on a user error.
+``--rows-from FILE`` joins an earlier run's table.json (same ``--seed`` and ``--trials``,
+so the same layouts) to this one's table and plot: its rows of the cells run here, for
+the policies not run here, so a new learner's row can be added to a table that took an
+hour without rerunning the others. Exit 1 with one line on a user error.
 """
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -76,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--film", metavar="NAME", help="film this policy of the table (needs --out)"
     )
+    parser.add_argument("--rows-from", type=Path, metavar="FILE",
+                        help="an earlier run's table.json whose other policies' rows join this table")  # fmt: skip
     args = parser.parse_args(argv)
     try:
         policies = {name: BASELINES[name] for name in args.policies}
@@ -87,8 +93,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.film is not None and (args.film not in policies or args.out is None):
             raise ValueError(f"--film {args.film}: needs --out and one of {', '.join(policies)}")
         table = cells(args.vehicles, [_density(d) for d in args.densities], args.winds)
+        earlier = (
+            [] if args.rows_from is None else read_rows(args.rows_from, args.seed, args.trials)
+        )
         print(markdown([]).rstrip())
         rows = run_table(policies, table, args.trials, args.seed, log=print)
+        rows = join_rows(earlier, rows, table)
     except (ValueError, CheckpointError) as exc:
         print(f"mjpath sensing: error: {exc}", file=sys.stderr)
         return 1
@@ -110,6 +120,51 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"-> {film['video']} ({film['steps']} steps, {film['outcome']})")
     return 0
+
+
+#: the fields every row of a table.json has (learning.evaluation.clutter_table.run_table)
+ROW_FIELDS = ("vehicle", "density", "wind", "policy", "trials", "success_rate",
+              "collision_rate", "timeout_rate", "mean_time_to_goal_s", "mean_path_ratio",
+              "mean_min_clearance_m")  # fmt: skip
+
+
+def read_rows(path: Path, seed: int, trials: int) -> list[dict]:
+    """The rows of an earlier table.json; ValueError naming the file and what is wrong."""
+    try:
+        raw = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"--rows-from {path}: cannot read a table ({exc})") from None
+    if not isinstance(raw, dict) or not isinstance(raw.get("rows"), list):
+        raise ValueError(f"--rows-from {path}: expected a table.json with a 'rows' list")
+    if raw.get("env_id") != ENV_ID:
+        raise ValueError(f"--rows-from {path}: env_id is {raw.get('env_id')!r}, not {ENV_ID}")
+    for field, want in (("seed", seed), ("trials", trials)):
+        if raw.get(field) != want:
+            raise ValueError(f"--rows-from {path}: {field} is {raw.get(field)!r}, this run's is "
+                             f"{want}: not the same layouts")  # fmt: skip
+    for k, row in enumerate(raw["rows"]):
+        if not isinstance(row, dict) or any(f not in row for f in ROW_FIELDS):
+            raise ValueError(f"--rows-from {path}: rows[{k}] lacks one of {', '.join(ROW_FIELDS)}")
+        if not isinstance(row["policy"], str) or not all(
+            isinstance(row[f], int | float) and not isinstance(row[f], bool)
+            for f in ROW_FIELDS if f not in ("vehicle", "density", "policy")
+        ):  # fmt: skip
+            raise ValueError(f"--rows-from {path}: rows[{k}] has a field of the wrong type")
+    return raw["rows"]
+
+
+def join_rows(earlier: list[dict], rows: list[dict], table: list[dict]) -> list[dict]:
+    """Per cell of ``table``: the earlier rows of the policies not run now, then this run's."""
+
+    def key(row: dict) -> tuple:
+        return (row["vehicle"], row["density"], float(row["wind"]))
+
+    fresh = {r["policy"] for r in rows}
+    joined = []
+    for cell in table:
+        joined += [r for r in earlier if key(r) == key(cell) and r["policy"] not in fresh]
+        joined += [r for r in rows if key(r) == key(cell)]
+    return joined
 
 
 def _density(text: str) -> str | float:
