@@ -49,7 +49,7 @@ class MapViewSpec:
     half: tuple[int, int, int] = DEFAULT_HALF
     mask: bool = True
     """act only on moves the ``legal`` features allow, wherever one is (:meth:`MapView.choose`)"""
-    repeats: int = 2
+    repeats: int = 1
     """a move taken this often from the setpoint's cell is not repeated there while a
     less-taken allowed move is (:meth:`MapView.choose`); 0: no such rule"""
 
@@ -163,8 +163,9 @@ class MapView:
            cell gives way to the best of the allowed moves taken least often from it. A
            memoryless network can loop between two cells that look alike to it (the
            learner without this rule timed out in 6 % of medium-density episodes, most
-           in such a two-cell loop); the rule breaks a loop after k rounds and keeps the
-           network's choice everywhere else, as the arm's
+           in such a two-cell loop); the rule breaks a loop after k rounds (1 by
+           default: the first time a move would be taken again from a cell) and keeps
+           the network's choice everywhere else, as the arm's
            :class:`learning.dqn.episode_memory.EpisodeMemoryPolicy` does.
 
         It does not count the move: :meth:`taken` does, for whoever acted."""

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from learning.dqn.config import max_torch_threads
 from learning.dqn.networks import ObsNormaliser, QNetwork
 from learning.env_ids import make_env
 from learning.evaluation.harness import QPolicy
@@ -76,6 +77,9 @@ class ClutterDaggerConfig:
     hidden: tuple[int, ...] = (256, 256)
     bc: BCConfig = field(default_factory=lambda: BC_DEFAULT)
     seed: int = 0
+    torch_threads: int = 1
+    """the fit's threads: the run is collection-bound, and one thread keeps a seed's
+    weights the same on any machine's core count"""
     eval_seed: int = 2024
     """the scorecard's seed: no training episode uses one of its layouts."""
 
@@ -132,6 +136,7 @@ def imitate_clutter(cfg: ClutterDaggerConfig, out: str | Path | None = None) -> 
     dagger.json (per round: beta, episodes, samples, the rollouts' success and collision
     rates, validation accuracy) there."""
     t0 = time.perf_counter()
+    torch.set_num_threads(min(cfg.torch_threads, max_torch_threads(cfg.torch_threads)))
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng([cfg.seed, 31])
     envs = [make_env(ENV_ID, dict(c)) for c in cfg.cells]
