@@ -208,3 +208,16 @@ def test_a_bad_map_view_in_a_checkpoint_is_one_error_naming_the_field(tmp_path, 
                                 env_kwargs=payload["env_kwargs"])  # fmt: skip
     with pytest.raises(CheckpointError, match=field):
         load_policy(bad_path)
+
+
+def test_the_widest_radius_the_spec_allows_matches_the_oracle_too():
+    # 1 m of inflation reaches 10 cells of the corridor's 0.1 m lattice, past the crop
+    wide = MapViewSpec(radius=1.0, half=(1, 1, 1))
+    task = BlindTask(CORRIDOR, max_range=0.6)
+    view = MapView(wide)
+    view.start(task)
+    reference = OccupancyMap(task.lattice_shape, task.cell, task.origin)
+    for cell in walk(task, cells=4):
+        task.setpoint_index = cell
+        reference.update(*scan_fields(task.last_scan), task.max_range)
+        np.testing.assert_array_equal(view.features(task), oracle(reference, tuple(cell), wide))

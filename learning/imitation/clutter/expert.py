@@ -91,7 +91,7 @@ class ClutterExpert:
         use_safe = self._safe is not None and self._safe[1][cell] >= 0
         self.edges, self.field = self._safe if use_safe else self._plain
         if seen is not None:
-            key = (use_safe, int(seen.map.hits.astype(bool).sum()))  # occupied only grows
+            key = (use_safe, int(seen.map.occupied.sum()))  # occupied only grows
             if self._seen is None or self._seen[0] != key:
                 both = self.edges & seen.free_table()
                 goal = tuple(int(i) for i in task.goal_index)

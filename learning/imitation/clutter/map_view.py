@@ -108,7 +108,7 @@ class MapView:
         half = np.array(spec.half)
         axes = [np.arange(-h, h + 1) for h in half]
         self._crop = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        self._pad = int(half.max()) + 2  # the crop and the inflation of a neighbour fit
+        self._pad = 0  # set in start(): the crop and a neighbour's inflation fit inside
         self._moves = np.asarray(THESIS_MOVES, np.int64)
         self._inflate: np.ndarray | None = None
         self._here: tuple[int, int, int] = (0, 0, 0)
@@ -118,10 +118,9 @@ class MapView:
         shape, cell = tuple(int(n) for n in task.lattice_shape), float(task.cell)
         if self.map is None or self.map.shape != shape or self.map.cell != cell:
             self.map = OccupancyMap(shape, cell, task.origin)
-            offsets = inflation_offsets(self.spec.radius, cell)
-            if np.abs(offsets).max(initial=0) > self._pad - 1:
-                raise ValueError(f"map_view.radius: {self.spec.radius} m reaches too far")
-            self._inflate = offsets
+            self._inflate = inflation_offsets(self.spec.radius, cell)
+            reach = 1 + int(np.abs(self._inflate).max(initial=0))
+            self._pad = max(max(self.spec.half), reach)
         else:
             self.map.origin = np.asarray(task.origin, np.float64).copy()
             self.map.reset()
