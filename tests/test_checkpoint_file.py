@@ -101,6 +101,21 @@ def test_a_malicious_pickle_is_refused_without_running(tmp_path, writer):
     assert marker.exists()
 
 
+def test_even_a_trusted_conversion_refuses_a_pickle_that_names_code(tmp_path, capsys):
+    from mjpath.commands import convert as convert_checkpoint
+
+    marker, old, new = tmp_path / "pwned", tmp_path / "checkpoint.pt", tmp_path / "new.safetensors"
+    torch.save({"format": "mjpath-dqn-v1", "x": _Payload(marker)}, old)
+    assert convert_checkpoint.main(["--trust", str(old), str(new)]) == 1
+    err = capsys.readouterr().err
+    assert "cannot unpickle: it names" in err and "nothing of the file ran" in err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert not marker.exists() and not new.exists()
+    # the sibling: the same file through the unrestricted unpickler runs the payload
+    torch.load(old, weights_only=False)
+    assert marker.exists()
+
+
 def test_network_sizes_are_bounded_before_allocation():
     check_network_size(44, 6, [256, 256])
     for args, field in (

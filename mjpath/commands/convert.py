@@ -2,10 +2,11 @@
 
     mjpath convert --trust runs/X/checkpoint.pt runs/X/checkpoint.safetensors
 
-Converting unpickles OLD, and unpickling runs whatever code the file holds, so
-it is done only with ``--trust``: use it for files you made yourself or whose
-source you know. Exit 0 with the new format on stdout; 1 with one line on
-stderr (nothing written) otherwise.
+Converting unpickles OLD, so it is done only with ``--trust``: use it for files you
+made yourself or whose source you know. Even then it unpickles with torch's restricted
+unpickler (``weights_only=True``) allowing tensors, plain containers and NumPy arrays
+only: a pickle that names any other callable is refused without running it. Exit 0
+with the new format on stdout; 1 with one line on stderr (nothing written) otherwise.
 """
 
 from __future__ import annotations
