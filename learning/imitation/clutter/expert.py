@@ -98,17 +98,11 @@ class ClutterExpert:
                 field = lattice_graph.distance_field(forward_table(both, both.shape[:3]), goal)
                 self._seen = key, (both, field)
             field = self._seen[1][1]
-            targets = np.asarray(cell) + MOVES
-            inside = np.all((targets >= 0) & (targets < field.shape), axis=1)
-            if field[cell] >= 0 or (field[tuple(targets[inside].T)] >= 0).any():
+            if field[cell] >= 0 or (_neighbour_distances(field, cell) >= 0).any():
                 self.edges, self.field = self._seen[1]  # on a route, or one move off it
         free = self.edges[cell]
         here = int(self.field[cell])
-        shape = np.array(self.field.shape)
-        targets = np.asarray(cell) + MOVES
-        inside = np.all((targets >= 0) & (targets < shape), axis=1)
-        dist = np.full(6, -1)
-        dist[inside] = self.field[tuple(targets[inside].T)]
+        dist = _neighbour_distances(self.field, cell)
         if here < 0 or not free.any():
             reach = dist >= 0
             return reach & (dist == dist[reach].min()) if reach.any() else reach
@@ -120,6 +114,15 @@ class ClutterExpert:
         """The first optimal move in action order (0 when none is free: never on a layout)."""
         best = np.flatnonzero(self.optimal(task))
         return int(best[0]) if len(best) else 0
+
+
+def _neighbour_distances(field: np.ndarray, cell: tuple[int, ...]) -> np.ndarray:
+    """int ``(6,)``: ``field`` at the cell each move (action order) leads to; -1 off the grid."""
+    targets = np.asarray(cell) + MOVES
+    inside = np.all((targets >= 0) & (targets < np.array(field.shape)), axis=1)
+    dist = np.full(6, -1)
+    dist[inside] = field[tuple(targets[inside].T)]
+    return dist
 
 
 class ExpertPolicy:

@@ -111,6 +111,7 @@ class MapView:
         self._pad = 0  # set in start(): the crop and a neighbour's inflation fit inside
         self._moves = np.asarray(THESIS_MOVES, np.int64)
         self._inflate: np.ndarray | None = None
+        self._inside: np.ndarray | None = None  # the lattice's cells, True, in the padded grid
         self._here: tuple[int, int, int] = (0, 0, 0)
         self._taken: dict[tuple[int, int, int], np.ndarray] = {}
 
@@ -121,6 +122,7 @@ class MapView:
             self._inflate = inflation_offsets(self.spec.radius, cell)
             reach = 1 + int(np.abs(self._inflate).max(initial=0))
             self._pad = max(max(self.spec.half), reach)
+            self._inside = np.pad(np.ones(shape, bool), self._pad)
         else:
             self.map.origin = np.asarray(task.origin, np.float64).copy()
             self.map.reset()
@@ -128,11 +130,12 @@ class MapView:
 
     def features(self, task: Any) -> np.ndarray:
         """Add ``task.last_scan`` to the map; float32 ``(spec.size,)`` around the setpoint."""
-        assert self.map is not None and self._inflate is not None, "start() the view first"
+        assert self.map is not None and self._inside is not None and self._inflate is not None, (
+            "start() the view first"
+        )
         self.map.update(*scan_fields(task.last_scan), float(task.max_range))
-        p = self._pad
+        p, inside = self._pad, self._inside
         occupied = np.pad(self.map.occupied, p)
-        inside = np.pad(np.ones(self.map.shape, bool), p)
         self._here = tuple(int(i) for i in task.setpoint_index)
         here = np.asarray(self._here, np.int64) + p
         crop = tuple((here + self._crop).T)
