@@ -42,8 +42,13 @@ TINY: dict[str, tuple[list[str], list[str], list[str]]] = {
     ),
     "clutter": (
         ["--steps", "5", "--rounds", "1", "--sizes", "1", "2"],
-        [f"n{n}:{k}" for n in (1, 2) for k in ("raw_us_per_world_step", "batch_overhead")]
-        + ["n1:env_overhead"],
+        [
+            f"{v}/n{n}:{k}"
+            for v in ("point", "quadrotor")
+            for n in (1, 2)
+            for k in ("raw_us_per_world_step", "batch_overhead")
+        ]
+        + ["point/n1:env_overhead", "quadrotor/n1:env_overhead"],
         [],
     ),
     "dqn": (

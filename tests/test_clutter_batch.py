@@ -1,9 +1,10 @@
-"""sim.clutter.batch: N worlds in one rollout equal N single tasks, bit for bit.
+"""sim.clutter.batch: N batched worlds equal N single tasks, bit for bit.
 
-The batched step runs every world's substeps in one ``mujoco.rollout`` call; the same
-seeds, stepped one task at a time with ``ClutterTask.step`` (``mj_step`` inside
-``rollout`` per world), must give the same observations, rewards and flags, autoresets
-included. A sibling shows that the comparison sees a one-action difference.
+The batched step runs every world's substeps by one compiled call per world, or (the
+point mass with threads > 1) in one ``mujoco.rollout`` call; the same seeds, stepped one
+task at a time with ``ClutterTask.step``, must give the same observations, rewards and
+flags, autoresets included. A sibling shows that the comparison sees a one-action
+difference.
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ from sim.clutter.task import ClutterTask
 N = 4
 
 
-def _first_difference(kwargs: dict, actions: np.ndarray, flip: tuple[int, int] | None = None):
+def _first_difference(
+    kwargs: dict, actions: np.ndarray, flip: tuple[int, int] | None = None, threads: int = 1
+):
     cfg = ClutterConfig(**kwargs)
-    batch = ClutterBatch(cfg, N)
+    batch = ClutterBatch(cfg, N, threads)
     tasks = [ClutterTask(cfg) for _ in range(N)]
     rngs = [np.random.default_rng(i) for i in range(N)]
     obs = batch.reset(seed=0)
@@ -43,18 +46,21 @@ def _first_difference(kwargs: dict, actions: np.ndarray, flip: tuple[int, int] |
     return None
 
 
-@pytest.mark.parametrize(
-    "kwargs",
-    [
-        {"density": "high", "max_steps": 60},
-        {"density": "medium", "wind": 2.0, "latency": 1, "range_noise": 0.02, "dropout": 0.1,
-         "mass_error": 0.1, "thrust_error": 0.1, "max_steps": 60},
-        {"vehicle": "quadrotor", "density": "high", "max_steps": 40},
-    ],
-)  # fmt: skip
-def test_the_batch_equals_single_tasks_bit_for_bit(kwargs):
+POINT_CASES = [
+    {"density": "high", "max_steps": 60},
+    {"density": "medium", "wind": 2.0, "latency": 1, "range_noise": 0.02, "dropout": 0.1,
+     "mass_error": 0.1, "thrust_error": 0.1, "max_steps": 60},
+]  # fmt: skip
+# threads only change the point mass's way: 1, a compiled call per world; 2, one rollout
+CASES = [(kw, threads) for kw in POINT_CASES for threads in (1, 2)] + [
+    ({"vehicle": "quadrotor", "density": "high", "max_steps": 40}, 1)
+]
+
+
+@pytest.mark.parametrize(("kwargs", "threads"), CASES)
+def test_the_batch_equals_single_tasks_bit_for_bit(kwargs, threads):
     actions = np.random.default_rng(1).integers(0, 6, size=(150, N))
-    assert _first_difference(kwargs, actions) is None
+    assert _first_difference(kwargs, actions, threads=threads) is None
 
 
 def test_the_comparison_catches_one_different_action():
@@ -62,9 +68,10 @@ def test_the_comparison_catches_one_different_action():
     assert _first_difference({"density": "low"}, actions, flip=(5, 2)) is not None
 
 
-def test_the_point_mass_batch_runs_one_rollout_and_the_quadrotor_does_not():
-    assert ClutterBatch(ClutterConfig(), 2).batched
-    assert not ClutterBatch(ClutterConfig(vehicle="quadrotor"), 2).batched
+def test_only_the_point_mass_on_threads_runs_one_rollout():
+    assert ClutterBatch(ClutterConfig(), 2, threads=2).batched
+    assert not ClutterBatch(ClutterConfig(), 2).batched  # a compiled call per world
+    assert not ClutterBatch(ClutterConfig(vehicle="quadrotor"), 2, threads=2).batched
     with pytest.raises(ValueError, match="num_envs"):
         ClutterBatch(ClutterConfig(), 0)
 

@@ -115,6 +115,22 @@ def test_an_offset_sensor_is_caught_by_the_same_check(vehicle):
     assert np.abs(shifted.distances - expected).max() > 0.01
 
 
+@pytest.mark.parametrize("yaw", [0.0, 0.3, -2.9])
+def test_a_scan_into_given_buffers_equals_the_allocating_scan_bit_for_bit(vehicle, yaw):
+    sensor = _sensor(vehicle, fan_directions())
+    o = np.array([2.0, 3.0, 0.8])
+    scan = sensor.scan(vehicle.data, o, yaw)
+    n = sensor.n_rays
+    dist, hit, buf = np.empty(n), np.empty(n, dtype=bool), np.empty((n, 3))
+    dirs = sensor.read_into(vehicle.data, o, yaw, dist, hit, buf)
+    assert np.array_equal(dirs, scan.directions)
+    assert np.array_equal(dist, scan.distances) and np.array_equal(hit, scan.hit)
+    # the sibling: the same comparison sees a heading off by 1e-12 rad
+    if yaw:
+        sensor.read_into(vehicle.data, o, yaw + 1e-12, dist, hit, buf)
+        assert not np.array_equal(buf, scan.directions)
+
+
 def test_the_rays_see_neither_the_vehicle_nor_the_floor(vehicle):
     o = vehicle.position
     down = np.array([[0.0, 0.0, -1.0]])

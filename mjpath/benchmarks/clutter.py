@@ -1,14 +1,16 @@
 """The clutter env's cost above the raw ``mj_step`` physics it must run, on the same models.
 
-For N = 1, 8, 32 point-mass worlds of ``mjpath/UavClutter-v0`` (medium density, 50 rays)
-three ways to advance every world by one 0.1 s control interval (50 substeps of 2 ms),
+For N = 1, 8, 32 worlds of ``mjpath/UavClutter-v0`` (medium density, 50 rays), for
+each vehicle (the point mass, the quadrotor), three ways to advance every world by one 0.1 s control interval (50 substeps of 2 ms),
 in interleaved rounds so that all see the same machine load:
 
 * ``raw`` -- ``mujoco.mj_step(model, data, nstep=50)`` on each world's own model and a
-  copy of its data: the physics alone (PD actuators, drag, contact sensor included);
+  copy of its data: the physics alone (the point mass's PD actuators, drag, contact
+  sensor included; the quadrotor's rotors held, no controller);
 * ``batch`` -- :class:`sim.clutter.batch.ClutterBatch` ``step`` with random actions:
-  setpoint moves, one ``mujoco.rollout`` call for all worlds, one ``mj_multiRay``
-  per world, reward, observation; the time in autoresets (new layouts and their
+  setpoint moves, the flight (the point mass: one ``mujoco.rollout`` call for all
+  worlds; the quadrotor: one compiled call per world, its SE(3) law at every substep),
+  one ``mj_multiRay`` per world, reward, observation; the time in autoresets (new layouts and their
   solvability check) is reported apart and left out of the overhead;
 * ``env`` -- (N = 1 only) ``gymnasium.make`` env ``step`` in a Python loop.
 
@@ -34,6 +36,7 @@ from sim.clutter.batch import ClutterBatch
 from sim.clutter.config import ClutterConfig
 
 SIZES = (1, 8, 32)
+VEHICLES = ("point", "quadrotor")
 TARGET = 0.25
 
 
@@ -65,45 +68,59 @@ def _env_round(env: gym.Env, actions: np.ndarray) -> tuple[float, float]:
     return time.process_time() - t0, resets
 
 
-def run(steps: int = 200, rounds: int = 7, sizes: tuple[int, ...] = SIZES) -> dict:
-    """Median seconds per round of each way, per N, and the overhead ratios."""
-    cfg = ClutterConfig()
-    out: dict = {"config": {"steps": steps, "rounds": rounds, "substeps": cfg.substeps}}
-    for n in sizes:
-        batch = ClutterBatch(cfg, n)
-        batch.reset(seed=0)
-        models = [t.vehicle.model for t in batch.tasks]
-        datas = [copy.copy(t.vehicle.data) for t in batch.tasks]
-        env = gym.make("mjpath/UavClutter-v0") if n == 1 else None
-        if env is not None:
-            env.reset(seed=0)
-        rng = np.random.default_rng(n)
-        raw, bat, bat_resets, single, single_resets = [], [], [], [], []
-        for _ in range(rounds):
-            actions = rng.integers(0, 6, size=(steps, n))
-            raw.append(_raw_round(models, datas, cfg.substeps, steps))
-            seconds, resets = _batch_round(batch, actions)
-            bat.append(seconds - resets)
-            bat_resets.append(resets)
-            if env is not None:
-                seconds, resets = _env_round(env, actions)
-                single.append(seconds - resets)
-                single_resets.append(resets)
-        r, b = statistics.median(raw), statistics.median(bat)
-        row = {
-            "raw_us_per_world_step": 1e6 * r / (steps * n),
-            "batch_us_per_world_step": 1e6 * b / (steps * n),
-            "batch_overhead": b / r - 1.0,
-            "batch_reset_share": statistics.median(
-                x / (x + y) for x, y in zip(bat_resets, bat, strict=True)
-            ),
-        }
-        if env is not None:
-            s = statistics.median(single)
-            row["env_us_per_step"] = 1e6 * s / steps
-            row["env_overhead"] = s / r - 1.0
-        out[f"n{n}"] = row
+def run(
+    steps: int = 200,
+    rounds: int = 7,
+    sizes: tuple[int, ...] = SIZES,
+    vehicles: tuple[str, ...] = VEHICLES,
+) -> dict:
+    """Median seconds per round of each way, per vehicle and N, and the overhead ratios.
+
+    Rows are keyed ``"<vehicle>/n<N>"``.
+    """
+    out: dict = {"config": {"steps": steps, "rounds": rounds}}
+    for vehicle in vehicles:
+        cfg = ClutterConfig(vehicle=vehicle)
+        out["config"]["substeps"] = cfg.substeps
+        for n in sizes:
+            out[f"{vehicle}/n{n}"] = _measure(cfg, n, steps, rounds)
     return out
+
+
+def _measure(cfg: ClutterConfig, n: int, steps: int, rounds: int) -> dict:
+    batch = ClutterBatch(cfg, n)
+    batch.reset(seed=0)
+    models = [t.vehicle.model for t in batch.tasks]
+    datas = [copy.copy(t.vehicle.data) for t in batch.tasks]
+    env = gym.make("mjpath/UavClutter-v0", vehicle=cfg.vehicle) if n == 1 else None
+    if env is not None:
+        env.reset(seed=0)
+    rng = np.random.default_rng(n)
+    raw, bat, bat_resets, single, single_resets = [], [], [], [], []
+    for _ in range(rounds):
+        actions = rng.integers(0, 6, size=(steps, n))
+        raw.append(_raw_round(models, datas, cfg.substeps, steps))
+        seconds, resets = _batch_round(batch, actions)
+        bat.append(seconds - resets)
+        bat_resets.append(resets)
+        if env is not None:
+            seconds, resets = _env_round(env, actions)
+            single.append(seconds - resets)
+            single_resets.append(resets)
+    r, b = statistics.median(raw), statistics.median(bat)
+    row = {
+        "raw_us_per_world_step": 1e6 * r / (steps * n),
+        "batch_us_per_world_step": 1e6 * b / (steps * n),
+        "batch_overhead": b / r - 1.0,
+        "batch_reset_share": statistics.median(
+            x / (x + y) for x, y in zip(bat_resets, bat, strict=True)
+        ),
+    }
+    if env is not None:
+        s = statistics.median(single)
+        row["env_us_per_step"] = 1e6 * s / steps
+        row["env_overhead"] = s / r - 1.0
+    return row
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -111,18 +128,27 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--steps", type=int, default=200, help="control intervals per round")
     parser.add_argument("--rounds", type=int, default=7, help="interleaved rounds (median)")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="worlds N")
+    parser.add_argument(
+        "--vehicles", nargs="+", choices=VEHICLES, default=list(VEHICLES), help="vehicles"
+    )
     args = parser.parse_args(argv)
-    result = run(args.steps, args.rounds, tuple(args.sizes))
-    print("mjpath/UavClutter-v0 (point, medium, 50 rays): us per world-interval (median)")
-    print(f"{'N':>4} {'raw mj_step':>12} {'batch':>10} {'overhead':>9} {'resets':>7} {'env':>8}")
-    for n in args.sizes:
-        row = result[f"n{n}"]
+    result = run(args.steps, args.rounds, tuple(args.sizes), tuple(args.vehicles))
+    print("mjpath/UavClutter-v0 (medium, 50 rays): us per world-interval (median)")
+    print(
+        f"{'vehicle':>9} {'N':>4} {'raw mj_step':>12} {'batch':>10} {'overhead':>9} "
+        f"{'resets':>7} {'env':>8}"
+    )
+    keys = [f"{v}/n{n}" for v in args.vehicles for n in args.sizes]
+    for key in keys:
+        row = result[key]
+        vehicle, n = key.split("/n")
         env = f"{row['env_us_per_step']:8.0f}" if "env_us_per_step" in row else f"{'-':>8}"
         print(
-            f"{n:>4} {row['raw_us_per_world_step']:12.1f} {row['batch_us_per_world_step']:10.1f} "
-            f"{100 * row['batch_overhead']:8.1f}% {100 * row['batch_reset_share']:6.1f}% {env}"
+            f"{vehicle:>9} {n:>4} {row['raw_us_per_world_step']:12.1f} "
+            f"{row['batch_us_per_world_step']:10.1f} {100 * row['batch_overhead']:8.1f}% "
+            f"{100 * row['batch_reset_share']:6.1f}% {env}"
         )
-    worst = max(result[f"n{n}"]["batch_overhead"] for n in args.sizes)
+    worst = max(result[key]["batch_overhead"] for key in keys)
     print(f"target overhead <= {100 * TARGET:.0f} %: {'met' if worst <= TARGET else 'NOT met'}")
     return result
 

@@ -1,16 +1,17 @@
-"""The clutter task batched: N worlds stepped with one ``mujoco.rollout`` call per interval.
+"""The clutter task batched: N worlds, no Python per physics substep.
 
 :class:`ClutterBatch` keeps N :class:`sim.clutter.task.ClutterTask` (one model and data
 per world: the mass and thrust errors are per-world model values) and N generators.
-A step moves each setpoint (NumPy-cheap, per env), then runs every world's
-``substeps`` physics steps in one :func:`mujoco.rollout.rollout` over the list of
-models -- the PD, drag and contact sensor of :class:`sim.clutter.vehicles.PointMass`
-are MuJoCo's own, so no Python runs per substep -- then reads each world's rays
-(one ``mj_multiRay`` per world) and applies the rules.
+A step moves each setpoint (NumPy-cheap, per env), runs every world's ``substeps``
+physics steps, then reads each world's rays (one ``mj_multiRay`` per world) and
+applies the rules. The physics runs one of two ways, with the same numbers:
 
-The quadrotor's controller runs at every substep in Python's loop over
-``mj_step`` (:class:`sim.clutter.vehicles.Quadrotor`); its batch steps the worlds one
-after another (same results, no rollout).
+* one compiled call per world (``Vehicle.fly``: ``mj_step`` and, for the quadrotor,
+  its SE(3) law in one numba loop, :mod:`sim.clutter.kernels`): the default, and the
+  quadrotor's only way;
+* for the point mass with ``threads > 1`` (or where MuJoCo's library is not found for
+  the compiled call), one :func:`mujoco.rollout.rollout` over the list of models on
+  that many threads -- its PD, drag and contact sensor are MuJoCo's own.
 
 Seeds: world i's generator is ``np.random.default_rng(seed + i)``, as
 ``gymnasium.vector.SyncVectorEnv`` seeds env i of :class:`sim.envs.uav_clutter.UavClutterEnv`.
@@ -29,6 +30,8 @@ from mujoco import rollout
 from sim.clutter.config import ClutterConfig
 from sim.clutter.task import ClutterTask
 from sim.clutter.vehicles import CONTROL_SPEC, PointMass
+from sim.core.mjnative import MJ_STEP
+from sim.core.mjutil import raise_on_warnings
 
 
 class ClutterBatch:
@@ -37,7 +40,8 @@ class ClutterBatch:
     Args:
         config: the task's options (every world the same).
         n: number of worlds.
-        threads: MuJoCo rollout threads (1: the calling thread only).
+        threads: MuJoCo rollout threads for the point mass (1: the calling thread only,
+            one compiled call per world).
     """
 
     def __init__(self, config: ClutterConfig, n: int, threads: int = 1) -> None:
@@ -49,7 +53,8 @@ class ClutterBatch:
         self.n = n
         self.tasks = [ClutterTask(config) for _ in range(n)]
         self.rngs = [np.random.default_rng(i) for i in range(n)]
-        self.batched = isinstance(self.tasks[0].vehicle, PointMass)
+        point = isinstance(self.tasks[0].vehicle, PointMass)
+        self.batched = point and (threads > 1 or MJ_STEP is None)  #: one rollout for all
         self.obs_size = self.tasks[0].obs_size
         self.obs = np.zeros((n, self.obs_size), np.float32)
         self.final_obs = np.zeros((n, self.obs_size), np.float32)
@@ -142,10 +147,9 @@ class ClutterBatch:
             skip_checks=True,
         )
         final = self._states[:, -1]
-        if not np.isfinite(final).all():
-            for i, task in enumerate(self.tasks):
-                task.vehicle.settle(final[i])
-                task.vehicle.check_finite(final[i])
+        for data in self._datas:  # the threads' scratch data: a warning is some world's
+            if data.warning.number.any():
+                raise_on_warnings(data, "clutter point mass, a batched world")
         hit_adr = self._hit_adr
         touched = self._sensordata[:, :, hit_adr].max(axis=1) > 0
         hits = [False] * self.n

@@ -94,7 +94,9 @@ class ClutterTask:
         # the latest reading, kept in place; last_scan builds a Scan of it on demand
         self._ranges = np.full(self.n_rays, self.max_range)
         self._hits = np.zeros(self.n_rays, dtype=bool)
+        self._dirs = np.zeros((self.n_rays, 3))  # world directions of the last scan
         self._scan_origin = np.zeros(3)
+        self._yaw = 0.0  # heading at the last scan (rad)
         self._scan_dirs = self.sensor.directions
         self._distance = 0.0
         # hot-path caches: positions of the setpoint and goal cells (kept equal to
@@ -204,8 +206,9 @@ class ClutterTask:
         v = self.vehicle
         a = v.qpos_adr
         self._scan_origin[:] = v.data.qpos[a : a + 3]
+        self._yaw = v.yaw  # the observation's frame too (_fill), read once per interval
         self._scan_dirs = self.sensor.read_into(
-            v.data, self._scan_origin, v.yaw, self._ranges, self._hits
+            v.data, self._scan_origin, self._yaw, self._ranges, self._hits, self._dirs
         )
         self.sensor.corrupt_into(self._ranges, self._hits, self._rng_sensor)
 
@@ -282,7 +285,7 @@ class ClutterTask:
         v = self.vehicle
         return fill_observation(
             v.data.qpos, v.qpos_adr, v.data.qvel, v.dof_adr, self._goal, self._setpoint,
-            v.yaw, self._ranges, self._inv_range, self._low, self._high, out,
+            self._yaw, self._ranges, self._inv_range, self._low, self._high, out,
         )  # fmt: skip
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:

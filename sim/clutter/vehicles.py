@@ -8,11 +8,15 @@
   know a mass error) and ``g`` the thrust factor (1 without thrust error). This is
   the law of :class:`sim.uav.control.UavController` holding a target at rest,
   without its speed clip (a setpoint is never more than a few cells away). One
-  interval is one :func:`mujoco.rollout.rollout` call: the substeps run in C.
+  interval is one compiled call (:func:`sim.clutter.kernels.fly_held`), or one
+  :func:`mujoco.rollout.rollout` call where MuJoCo's library is not found (the same
+  numbers): either way the substeps run in C.
 * :class:`Quadrotor` -- ``models/clutter/quadrotor_scene.xml``: the Crazyflie-class
   quadrotor, its rotors set by :class:`sim.quadrotor.se3.Se3Controller` (numba kernel)
   tracking the setpoint at rest (``v_ref = a_ref = 0``, yaw 0), at every 2 ms
-  substep, nominal mass and thrust in the controller.
+  substep, nominal mass and thrust in the controller. One interval is one compiled
+  call (:func:`sim.clutter.kernels.fly_quadrotor`: the law and ``mj_step`` in one numba
+  loop), or the same loop in Python where MuJoCo's library is not found.
 
 Both: contact is MuJoCo's ``hit`` contact sensor on the vehicle body, read at every
 substep; a reading with ``dist < -CONTACT_TOLERANCE`` is a real contact. Wind enters
@@ -25,6 +29,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from sim.clutter.kernels import fly_held, fly_quadrotor
+from sim.core.mjnative import MJ_STEP
 from sim.core.mjutil import raise_on_warnings
 from sim.core.obstacles import Slots, add_obstacle_slots, disable_midphase, place_obstacles
 from sim.core.paths import model_path
@@ -52,6 +58,7 @@ class Vehicle:
     collision_geom: str
     scene_file: str
     drag: float
+    context: str  #: the vehicle's name in error messages
 
     def __init__(self, capacity: tuple[int, int]) -> None:
         spec = mujoco.MjSpec.from_file(str(model_path(self.scene_file)))
@@ -72,6 +79,7 @@ class Vehicle:
         self.qpos_adr = self._pos_adr  #: qpos address of the vehicle's x
         self.dof_adr = int(self.dofs[0])  #: qvel address of its x velocity
         self.min_contact_dist = np.inf
+        self.warnings = self.data.warning.number  #: MuJoCo's counters, a live view
 
     def customize(self, spec: mujoco.MjSpec) -> None:
         """Edit the spec before compiling (actuators)."""
@@ -91,6 +99,22 @@ class Vehicle:
 
     def set_thrust(self, factors: np.ndarray) -> None:
         raise NotImplementedError
+
+    def raise_if_warned(self, before: int) -> None:
+        """Raise :class:`~sim.core.mjutil.MujocoWarning` if MuJoCo counted a warning since
+        the count was ``before`` (:attr:`warning_count`).
+
+        A state that turns non-finite or huge never shows as NaN: ``mj_step`` counts a
+        warning and resets the data, so the vehicle would reappear at ``qpos0``. Its
+        counters are what is checked.
+        """
+        if int(self.warnings.sum()) > before:
+            raise_on_warnings(self.data, self.context)
+
+    @property
+    def warning_count(self) -> int:
+        """MuJoCo's warnings counted on :attr:`data` so far, all kinds."""
+        return int(self.warnings.sum())
 
     @property
     def position(self) -> np.ndarray:
@@ -125,6 +149,7 @@ class PointMass(Vehicle):
     collision_geom = "uav_collision"
     scene_file = "clutter/point_scene.xml"
     drag = POINT_DRAG
+    context = "clutter point mass"
 
     def __init__(self, capacity: tuple[int, int], gains: UavControlConfig | None = None) -> None:
         self.gains = gains or UavControlConfig()
@@ -145,6 +170,7 @@ class PointMass(Vehicle):
         )  # xfrc_applied row of the body in a control vector
         self.state = np.zeros((1, mujoco.mj_stateSize(self.model, STATE_SPEC)))
         self._states: np.ndarray | None = None  # rollout outputs, allocated per substep count
+        self._min = np.zeros(1)  # the kernel's running min contact distance
         self._sensordata: np.ndarray | None = None
 
     def customize(self, spec: mujoco.MjSpec) -> None:
@@ -202,20 +228,32 @@ class PointMass(Vehicle):
         mujoco.mj_setState(self.model, self.data, final_state, STATE_SPEC)
         self.data.ctrl[:] = self.ctrl
 
-    def check_finite(self, final_state: np.ndarray) -> None:
-        """Raise on a non-finite state (MuJoCo's warnings named when it counted any)."""
-        if not np.isfinite(final_state).all():
-            raise_on_warnings(self.data, "clutter point mass")
-            raise FloatingPointError("clutter point mass: non-finite state after a rollout")
-
     def finish(self, states: np.ndarray, sensordata: np.ndarray) -> bool:
         """Take the rollout's ``(T, nstate)`` states and ``(T, nsensor)`` readings; collided?"""
         self.settle(states[-1])
-        self.check_finite(states[-1])
         return self.contact_in(sensordata)
 
     def fly(self, setpoint: np.ndarray, wrench: np.ndarray, substeps: int) -> bool:
         """One control interval toward ``setpoint`` under the body wrench; collided?"""
+        if MJ_STEP is None:
+            return self.fly_rollout(setpoint, wrench, substeps)
+        data = self.data
+        self.ctrl[self._servo_slice] = setpoint
+        data.ctrl[:] = self.ctrl
+        data.xfrc_applied[self.body] = wrench
+        self._min[0] = self.min_contact_dist
+        code = fly_held(
+            MJ_STEP, self.model._address, data._address, substeps, data.sensordata,
+            self._hit_adr, CONTACT_TOLERANCE, self._min, self.warnings,
+        )  # fmt: skip
+        self.min_contact_dist = float(self._min[0])
+        if code < 0:
+            raise_on_warnings(data, self.context)
+        return code == 1
+
+    def fly_rollout(self, setpoint: np.ndarray, wrench: np.ndarray, substeps: int) -> bool:
+        """:meth:`fly` as one :func:`mujoco.rollout.rollout` call (the same numbers)."""
+        before = self.warning_count
         state, control = self.prepare(setpoint, wrench)
         if self._states is None or self._states.shape[1] != substeps:
             self._states = np.zeros((1, substeps, state.shape[1]))
@@ -231,7 +269,9 @@ class PointMass(Vehicle):
             sensordata=self._sensordata,
             skip_checks=True,
         )
-        return self.finish(self._states[0], self._sensordata[0])
+        hit = self.finish(self._states[0], self._sensordata[0])
+        self.raise_if_warned(before)  # the rollout stepped this very data
+        return hit
 
 
 class Quadrotor(Vehicle):
@@ -241,6 +281,7 @@ class Quadrotor(Vehicle):
     collision_geom = "quad_collision"
     scene_file = "clutter/quadrotor_scene.xml"
     drag = QUADROTOR_DRAG
+    context = "clutter quadrotor"
 
     def __init__(self, capacity: tuple[int, int]) -> None:
         super().__init__(capacity)
@@ -250,13 +291,17 @@ class Quadrotor(Vehicle):
         self._gear0 = self.model.actuator_gear[self.rotors].copy()
         self._zero = np.zeros(3)
         self._row = np.zeros((1, self.model.nsensordata))
+        self._thrust = np.zeros(4)
+        self._min = np.zeros(1)  # the kernel's running min contact distance
 
     def set_thrust(self, factors: np.ndarray) -> None:
         self.model.actuator_gear[self.rotors] = self._gear0 * factors[:, None]
 
     @property
     def yaw(self) -> float:
-        w, x, y, z = self.data.qpos[3:7]
+        # Python floats (NumPy scalars cost more), NumPy's atan2 (math's differs in the
+        # last bit, which would shift every measured flight)
+        w, x, y, z = self.data.qpos[3:7].tolist()
         return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
     def reset(self, position: np.ndarray) -> None:
@@ -270,11 +315,32 @@ class Quadrotor(Vehicle):
 
     def fly(self, setpoint: np.ndarray, wrench: np.ndarray, substeps: int) -> bool:
         """One control interval toward ``setpoint`` under the body wrench; collided?"""
+        if MJ_STEP is None:
+            return self.fly_python(setpoint, wrench, substeps)
+        model, data = self.model, self.data
+        data.xfrc_applied[self.body] = wrench
+        prm, inverse = self.controller.packed
+        self._min[0] = self.min_contact_dist
+        code = fly_quadrotor(
+            MJ_STEP, model._address, data._address, substeps,
+            np.asarray(setpoint, dtype=np.float64), self._zero, data.qpos, data.qvel,
+            data.ctrl, data.sensordata, self.rotors, self._hit_adr, CONTACT_TOLERANCE,
+            prm, inverse, self._thrust, self._min, self.warnings,
+        )  # fmt: skip
+        self.min_contact_dist = float(self._min[0])
+        if code < 0:
+            raise_on_warnings(data, self.context)
+        return code == 1
+
+    def fly_python(self, setpoint: np.ndarray, wrench: np.ndarray, substeps: int) -> bool:
+        """:meth:`fly` with the substep loop in Python (no compiled ``mj_step``): the same
+        numbers, about twice the time."""
         model, data = self.model, self.data
         data.xfrc_applied[self.body] = wrench
         setpoint = np.asarray(setpoint, dtype=np.float64)
         hit = False
         adr = self._hit_adr
+        before = self.warning_count
         for _ in range(substeps):
             thrust, _ = self.controller.step(setpoint, self._zero, self._zero, data.qpos, data.qvel)
             data.ctrl[self.rotors] = thrust
@@ -282,9 +348,7 @@ class Quadrotor(Vehicle):
             if data.sensordata[adr] > 0:
                 self._row[0] = data.sensordata
                 hit |= self.contact_in(self._row)
-        if not np.isfinite(data.qpos).all():
-            raise_on_warnings(data, "clutter quadrotor")
-            raise FloatingPointError("clutter quadrotor: non-finite state")
+        self.raise_if_warned(before)
         return hit
 
 

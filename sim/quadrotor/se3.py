@@ -137,10 +137,17 @@ class Se3Controller:
         the next call.
         """
         jerk = self._zero if j_ref is None else j_ref
-        sat = _control_kernel(
+        sat = control_kernel(
             p_ref, v_ref, a_ref, jerk, qpos, qvel, self._prm, self.mixer.inverse, self._out
         )
         return self._out, sat
+
+    @property
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arguments :func:`control_kernel` takes after the state: the packed gains and
+        limits ``prm`` and the mixer's inverse ``(4, 4)``, for kernels that call the law
+        inside their own compiled loop (``sim.clutter.kernels.fly_quadrotor``)."""
+        return self._prm, self.mixer.inverse
 
 
 @numba.njit(cache=True)
@@ -155,7 +162,7 @@ def _max_step(b: np.ndarray, d: np.ndarray, lo: float, hi: float) -> float:
 
 
 @numba.njit(cache=True)
-def _control_kernel(p_ref, v_ref, a_ref, j_ref, qpos, qvel, prm, inv, out):
+def control_kernel(p_ref, v_ref, a_ref, j_ref, qpos, qvel, prm, inv, out):
     """Scalar form of the law (module docstring) + :meth:`Mixer.mix`; writes ``out``. Its NumPy
     oracle is ``tests/oracles.py``."""
     mass, g, kx, kv = prm[0], prm[1], prm[2], prm[3]

@@ -130,6 +130,7 @@ class RangeSensor:
         self._groups[OBSTACLE_GROUP] = 1
         self._geomid = np.zeros(self.n_rays, dtype=np.int32)
         self._dist = np.zeros(self.n_rays, dtype=np.float64)
+        self._rotation = np.eye(3)  # read_into's yaw rotation, rewritten per scan
 
     def world_directions(self, yaw: float = 0.0) -> np.ndarray:
         """The fan's ``(R, 3)`` directions in the world frame for a vehicle heading ``yaw``."""
@@ -155,11 +156,21 @@ class RangeSensor:
         yaw: float,
         distances: np.ndarray,
         hit: np.ndarray,
+        directions: np.ndarray | None = None,
     ) -> np.ndarray:
         """:meth:`scan` written into ``distances`` ``(R,)`` and ``hit`` ``(R,)`` (the env's
-        hot path: no allocation); returns the world-frame directions used."""
+        hot path); returns the world-frame directions used: ``directions`` ``(R, 3)``
+        C-contiguous when given (filled, so nothing is allocated), else a new array (or
+        the shared read-only fan at yaw 0)."""
         if yaw == 0.0:
             dirs, flat = self._fixed, self._fixed_flat
+        elif directions is not None:
+            # world_directions' own matmul into the buffer: the same bits, no allocation
+            c, s = math.cos(yaw), math.sin(yaw)
+            r = self._rotation
+            r[0, 0], r[0, 1], r[1, 0], r[1, 1] = c, -s, s, c
+            np.matmul(self.directions, r.T, out=directions)
+            dirs, flat = directions, directions.reshape(-1)
         else:
             dirs = self.world_directions(yaw)
             flat = dirs.reshape(-1)
