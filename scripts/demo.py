@@ -38,8 +38,9 @@ import numpy as np
 from learning.dqn.presets import get_preset
 from learning.dqn.train import train as train_dqn
 from learning.env_ids import make_env
-from learning.evaluation.harness import QPolicy, evaluate, run_trials, trial_seeds
+from learning.evaluation.harness import evaluate, run_trials, trial_seeds
 from learning.evaluation.planner_policies import ContinuousPlanner, LatticePlannerPolicy
+from learning.evaluation.policies import trained_policy
 from learning.experiments.report import ReportError, write_report
 from learning.pqn.presets import get_pqn_preset
 from learning.pqn.train import train as train_pqn
@@ -139,8 +140,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   {trained.steps} steps, {trained.episodes} episodes in {trained.wall_time:.0f} s")
 
     env_id, env_kwargs = cfg.env_id, dict(cfg.env_kwargs)
+    # as the checkpoint acts by default: pqn-d4 with its episode memory (learning.dqn.episode_memory)
     policies = {
-        args.algo: QPolicy(trained.q_network, trained.normaliser, name=args.algo),
+        args.algo: trained_policy(
+            trained.q_network, trained.normaliser, cfg.episode_memory, args.algo
+        ),
         "astar": LatticePlannerPolicy("astar"),
         "rrt_connect": ContinuousPlanner("rrt_connect"),
     }

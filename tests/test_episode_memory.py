@@ -1,4 +1,5 @@
-"""The arm's episode memory (learning/dqn/episode_memory.py): a Q-policy that cannot repeat a loop."""
+"""The arm's episode memory (learning/dqn/episode_memory.py): a Q-policy that cannot repeat a
+loop. The UAV's is in tests/test_episode_memory_uav.py."""
 
 from __future__ import annotations
 
@@ -135,11 +136,11 @@ def test_trials_start_with_an_empty_memory():
 def test_the_memory_needs_the_arm_joints():
     with pytest.raises(ValueError, match="observe_joints"):
         joints_section(gym.make(ARM))
-    with pytest.raises(ValueError, match="not an ArmReach env"):
+    with pytest.raises(ValueError, match="neither an ArmReach nor a UavGrid env"):
         joints_section(gym.make("CartPole-v1"))
-    with pytest.raises(ValueError, match="episode_memory needs an ArmReach env"):
-        validate_config(DQNConfig(env_id="mjpath/UavGrid-D1-v0", episode_memory=True))
-    with pytest.raises(ValueError, match="episode_memory needs an ArmReach env"):
+    with pytest.raises(ValueError, match=r"episode_memory: .*neither an ArmReach nor a UavGrid"):
+        validate_config(DQNConfig(env_id="CartPole-v1", episode_memory=True))
+    with pytest.raises(ValueError, match="episode_memory: an ArmReach env needs observe_joints"):
         validate_config(DQNConfig(env_id=ARM, episode_memory=True))
 
 

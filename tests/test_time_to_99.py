@@ -148,6 +148,35 @@ def test_the_peer_policy_is_the_greedy_action_of_the_q_network(sb3):
     assert len(set(acts.tolist())) > 1, "a constant policy would pass any argmax check"
 
 
+@pytest.mark.parametrize("learner", ["sb3-dqn", "sb3-ppo", "sbx-dqn"])
+def test_a_peers_scores_have_its_greedy_action_as_argmax(learner):
+    """The episode memory ranks a peer's moves by these scores: their argmax must be the
+    model's own greedy action (Q-values for the DQNs, the action logits for PPO)."""
+    if reason := peers.missing(learner):
+        pytest.skip(reason)
+    obs = np.random.default_rng(1).uniform(-1, 1, size=(64, 18)).astype(np.float32)
+    policy = peers.PeerPolicy(peers.make_model(learner, seed=0), learner)
+    scores = policy.scores(obs)
+    assert scores.shape == (64, 6)
+    np.testing.assert_array_equal(scores.argmax(1), policy.act(obs, np.arange(64)))
+    other = peers.PeerPolicy(peers.make_model(learner, seed=1), learner).scores(obs)
+    assert not np.array_equal(other.argmax(1), scores.argmax(1)), "the sibling: another model"
+
+
+def test_our_learners_and_the_peers_are_scored_with_the_memory_when_asked(monkeypatch, sb3):
+    monkeypatch.setattr(time_to_99, "FOUND", 0.0)
+    names = []
+    real = time_to_99.evaluate
+    monkeypatch.setattr(time_to_99, "evaluate",
+                        lambda env_id, policy, **kw: names.append(policy.name) or
+                        real(env_id, policy, **kw))  # fmt: skip
+    for learner in ("pqn", "sb3-dqn"):
+        row = time_to_99.time_to_threshold(learner, 0, every=4_096, cap_s=60, trials=5,
+                                           steps=8_192, acting="memory")  # fmt: skip
+        assert row["acting"] == "memory"
+    assert names == ["pqn+memory", "sb3-dqn+memory"]
+
+
 def test_the_benchmark_writes_rows_and_the_plot(tmp_path, sb3):
     # --cap 2: SB3 stops at its first step past 2 s of training (scored there), which keeps
     # its one gradient step per env step out of the default suite's time; pqn's 4096 steps

@@ -114,9 +114,10 @@ class DQNConfig:
     (:class:`learning.dqn.shaping.ArmGeodesicProgress`), so the potential and the expert labels
     never point at a refused move where the arm is. False = the lattice as built."""
     episode_memory: bool = False
-    """ArmReach with ``observe_joints``: the saved policy acts greedily among the moves tried
-    least often from the arm's configuration this trial (:mod:`learning.dqn.episode_memory`), so
-    it cannot repeat a loop. Acting only: training is the same, bit for bit. False = greedy."""
+    """ArmReach with ``observe_joints``, UavGrid with ``obs_mode`` thesis or relative: the saved
+    policy acts greedily among the moves tried least often from its lattice point this trial
+    (:mod:`learning.dqn.episode_memory`), so it cannot repeat a loop. Acting only: training is
+    the same, bit for bit. False = greedy."""
     expert_margin: float = 0.8
     """the large-margin loss' margin (DQfD's 0.8), in Q units (reward units)."""
     log_interval: int = 1_000
@@ -199,6 +200,26 @@ def epsilon_at(cfg: DQNConfig, step: int, episode: int) -> float:
     return cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
 
 
+def episode_memory_problem(env_id: str, env_kwargs: dict[str, Any]) -> str | None:
+    """Why ``episode_memory`` cannot act on this env (None: it can), without making it: the
+    DQN's and PQN's config checks. :func:`learning.dqn.episode_memory.memory_sections` checks
+    the env itself again when the policy acts."""
+    if env_id.startswith("mjpath/ArmReach"):
+        if env_kwargs.get("observe_joints"):
+            return None
+        return "an ArmReach env needs observe_joints=True (the memory keys on the joints)"
+    if env_id.startswith("mjpath/UavGrid"):
+        mode = env_kwargs.get("obs_mode", "thesis")
+        mode = str(getattr(mode, "value", mode))
+        if mode in ("thesis", "relative"):
+            return None
+        return (
+            f"a UavGrid env needs obs_mode 'thesis' or 'relative', not {mode!r} "
+            "(the memory keys on the agent position)"
+        )
+    return f"{env_id} is neither an ArmReach nor a UavGrid env (the memory keys on lattice points)"
+
+
 def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
     """Refuse settings that cannot train, with a message that says why (ValueError)."""
     if (cfg.total_steps is None) == (cfg.total_episodes is None):
@@ -269,10 +290,8 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
             "geodesic_repair needs progress_potential='geodesic' (it repairs that potential)",
         ),
         (
-            not cfg.episode_memory
-            or (cfg.env_id.startswith("mjpath/ArmReach") and cfg.env_kwargs.get("observe_joints")),
-            "episode_memory needs an ArmReach env with observe_joints=True (it remembers the "
-            "arm's configurations)",
+            not cfg.episode_memory or episode_memory_problem(cfg.env_id, cfg.env_kwargs) is None,
+            f"episode_memory: {episode_memory_problem(cfg.env_id, cfg.env_kwargs)}",
         ),
         (cfg.log_interval >= 1, f"log_interval must be >= 1, got {cfg.log_interval}"),
         (cfg.eval_interval >= 0, f"eval_interval must be >= 0 (0 = off), got {cfg.eval_interval}"),

@@ -42,6 +42,7 @@ from typing import Any
 import gymnasium as gym
 
 from learning.dqn.episode_memory import EpisodeMemoryPolicy
+from learning.dqn.networks import ObsNormaliser, QNetwork
 from learning.env_ids import EnvIdError, check_env_id, check_env_kwargs
 from learning.evaluation.harness import Policy, QPolicy
 from learning.experiments import runs
@@ -92,7 +93,7 @@ def load_policy(
             if payload.get("algo") == "pqn":  # the DQN's format, PQN's network: say which
                 policy.name = "pqn"
             if _acting(payload, acting) == "memory":
-                policy = EpisodeMemoryPolicy(policy.q, policy.normalise)
+                policy = EpisodeMemoryPolicy(policy.q, policy.normalise, f"{policy.name}+memory")
             net = payload["network"]
             obs_dim = net["obs_dim"]
             view = _map_view(payload)
@@ -113,6 +114,16 @@ def load_policy(
         if isinstance(exc, CheckpointError):
             raise
         raise CheckpointError(f"checkpoint {path} is inconsistent: {exc}") from None
+
+
+def trained_policy(
+    q: QNetwork, normaliser: ObsNormaliser, episode_memory: bool, name: str = "dqn"
+) -> QPolicy:
+    """The policy a training run's own evaluation scores: as its checkpoint acts by default
+    (the episode memory, named ``name+memory``, when the config asks for it, else greedy)."""
+    if episode_memory:
+        return EpisodeMemoryPolicy(q, normaliser, f"{name}+memory")
+    return QPolicy(q, normaliser, name)
 
 
 def _check_env(tree: dict[str, Any], path: str | os.PathLike[str]) -> None:

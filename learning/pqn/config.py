@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from learning.dqn.config import episode_memory_problem
 from learning.env_ids import check_env_id
 from sim.io.limits import MAX_NUM_ENVS, MAX_STEPS
 
@@ -69,6 +70,10 @@ class PQNConfig:
     ``geodesic_potential``: the labels come from its distance fields). 0: off."""
     expert_margin: float = 0.8
     """that loss' margin, in Q units."""
+    episode_memory: bool = False
+    """the saved policy acts with the episode memory (:mod:`learning.dqn.episode_memory`:
+    greedy among the moves tried least often from its lattice point this trial), as the
+    DQN's field of the same name. Acting only: training is the same, bit for bit."""
     symmetry_augmentation: bool = True
     """UavGrid: each minibatch sample is replaced by a random mirror/rotation of itself
     (:mod:`learning.dqn.symmetry`), as the DQN does."""
@@ -156,6 +161,9 @@ def validate_config(cfg: PQNConfig) -> None:
     for name, ok, want in checks:
         if not ok:
             raise ValueError(f"{name} = {getattr(cfg, name)!r}: must be {want}")
+    problem = episode_memory_problem(cfg.env_id, cfg.env_kwargs) if cfg.episode_memory else None
+    if problem is not None:
+        raise ValueError(f"episode_memory: {problem}")
     if cfg.total_steps < cfg.num_envs * cfg.rollout_steps:
         raise ValueError(
             f"total_steps = {cfg.total_steps} is less than one rollout "

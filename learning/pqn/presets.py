@@ -27,11 +27,13 @@ PQN_PRESETS: dict[str, PQNConfig] = {
                         **{**_BASE, "num_envs": 256, "minibatches": 8}),
     # tuned on seed 0 (eval seed 2024, 1 x 1000): 2M steps 98.9 %; + the expert margin 98.7 %;
     # + 8 minibatches 99.0 %; + 256 envs 99.0 % (docs/results/pqn.md)
+    # acting with the episode memory (learning.dqn.episode_memory; training unchanged): the
+    # greedy policy's failures are loops between a few waypoints (docs/results/pqn.md)
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
                         total_steps=2_000_000, expert_margin_weight=1.0, checkpoint_interval=500_000,
-                        **{**_BASE, "num_envs": 256, "minibatches": 8}),
+                        episode_memory=True, **{**_BASE, "num_envs": 256, "minibatches": 8}),
     "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
-                        total_steps=3_000_000, **_BASE),
+                        total_steps=3_000_000, episode_memory=True, **_BASE),
     # the RL row of the fly-by-sensing table (mjpath sensing): the quadrotor in the
     # medium-density, 2 m/s cell of mjpath/UavClutter-v0, rays, goal and velocity only
     "pqn-clutter": PQNConfig(env_id="mjpath/UavClutter-v0",

@@ -5,7 +5,7 @@
     mjpath evaluate --planner lattice --env mjpath/ArmReachObstacles-v0 --mode dynamic --trials 20
     mjpath evaluate --planner rrt_connect --env mjpath/ArmReachObstacles-v0 --mode dynamic
     mjpath evaluate --checkpoint C --mode dynamic    # also fly the paths in MuJoCo
-    mjpath evaluate --checkpoint C --acting greedy   # an arm checkpoint without its episode memory
+    mjpath evaluate --checkpoint C --acting greedy   # a checkpoint without its episode memory
     mjpath evaluate --checkpoint C --mode dynamic --vehicle quadrotor \
         --set-env robot_radius=0.065    # the rotor-level quadrotor, planned for its radius
 
@@ -66,8 +66,9 @@ def main(argv: list[str] | None = None) -> int:
                         metavar="N", help="the path ratio over the first N trials of each repeat "
                         "(the arm among boxes builds its yardstick lattice in seconds a trial)")  # fmt: skip
     parser.add_argument("--acting", choices=ACTINGS, default=None,
-                        help="a DQN checkpoint's acting rule: greedy, or greedy with the arm's "
-                        "episode memory (learning/dqn/episode_memory.py); default: the checkpoint's")  # fmt: skip
+                        help="a DQN or PQN checkpoint's acting rule: greedy, or greedy with the "
+                        "episode memory (learning/dqn/episode_memory.py; ArmReach with "
+                        "observe_joints, UavGrid); default: the checkpoint's")  # fmt: skip
     parser.add_argument("--json", type=Path, help="write the report here")
     args = parser.parse_args(argv)
     try:

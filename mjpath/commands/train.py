@@ -47,7 +47,8 @@ from learning.dqn.presets import (
     get_preset,
 )
 from learning.dqn.train import train
-from learning.evaluation.harness import QPolicy, evaluate
+from learning.evaluation.harness import evaluate
+from learning.evaluation.policies import trained_policy
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import CheckpointError
 from learning.imitation.gridnav.policy import ENV_ID as GRIDNAV_ID
@@ -211,17 +212,20 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.eval_trials > 0:
             report = evaluate(
-                cfg.env_id, QPolicy(result.q_network, result.normaliser), trials=args.eval_trials,
+                cfg.env_id, trained_policy(result.q_network, result.normaliser, cfg.episode_memory),
+                trials=args.eval_trials,
                 repeats=args.eval_repeats, seed=args.eval_seed, env_kwargs=cfg.env_kwargs,
             )  # fmt: skip
             payload = {
                 **report.to_dict(),
+                "acting": "memory" if cfg.episode_memory else "greedy",
                 "train_wall_time_s": result.wall_time,
                 "train_steps": result.steps,
             }
             write_json_atomic(run_dir / "eval.json", payload)
             print(
-                f"eval: found {report.found_path_rate:.1%}, collisions {report.collision_rate:.1%}, "
+                f"eval{' (episode memory)' if cfg.episode_memory else ''}: "
+                f"found {report.found_path_rate:.1%}, collisions {report.collision_rate:.1%}, "
                 f"mean return {report.mean_return:.2f} ({report.trials} x {len(report.repeats)})",
                 file=sys.stderr,
             )

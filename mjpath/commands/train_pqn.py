@@ -22,7 +22,8 @@ import gymnasium as gym
 
 from learning.devices import DEVICES
 from learning.dqn.presets import set_fields
-from learning.evaluation.harness import QPolicy, evaluate
+from learning.evaluation.harness import evaluate
+from learning.evaluation.policies import trained_policy
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import CheckpointError
 from learning.pqn.config import PQNConfig, config_from_dict, config_to_dict
@@ -96,12 +97,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{cfg.env_id}: {result.steps} steps, {result.episodes} episodes, "
               f"{result.wall_time:.1f} s ({rate:.0f} steps/s) -> {run_dir}", file=sys.stderr)  # fmt: skip
         if args.eval_trials > 0:
-            report = evaluate(cfg.env_id, QPolicy(result.q_network, result.normaliser),
+            policy = trained_policy(result.q_network, result.normaliser, cfg.episode_memory, "pqn")
+            report = evaluate(cfg.env_id, policy,
                               trials=args.eval_trials, repeats=args.eval_repeats,
                               seed=args.eval_seed, env_kwargs=cfg.env_kwargs)  # fmt: skip
             write_json_atomic(run_dir / "eval.json", {**report.to_dict(), "algo": "pqn",
+                              "acting": "memory" if cfg.episode_memory else "greedy",
                               "train_wall_time_s": result.wall_time, "train_steps": result.steps})  # fmt: skip
-            print(f"eval: found {report.found_path_rate:.1%}, collisions {report.collision_rate:.1%} "
+            acting = " (episode memory)" if cfg.episode_memory else ""
+            print(f"eval{acting}: found {report.found_path_rate:.1%}, collisions {report.collision_rate:.1%} "
                   f"({report.trials} x {len(report.repeats)})", file=sys.stderr)  # fmt: skip
     except (ValueError, CheckpointError, gym.error.Error) as exc:
         print(f"mjpath train: error: {exc}", file=sys.stderr)

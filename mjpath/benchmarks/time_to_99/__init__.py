@@ -18,7 +18,10 @@ Learners: ``pqn`` (``pqn-d4``), ``best-d4`` and ``best-d4-margin`` (the DQN), ea
 own preset's env kwargs; the peers ``sb3-dqn``, ``sb3-ppo``, ``sbx-dqn`` (see
 :mod:`mjpath.benchmarks.time_to_99.peers`: rl-zoo3's hyperparameters) where
 ``make setup-bench`` installed them. By default every learner that can run here runs;
-naming a peer that is not installed is an error.
+naming a peer that is not installed is an error. ``--acting memory`` scores every learner
+with the episode memory (:mod:`learning.dqn.episode_memory`: greedy, except a move already
+taken from the same waypoint this trial gives way to the best least-tried one), ours on
+their Q-values, the peers on their models' action scores (Q-values, PPO's logits).
 
     mjpath bench time_to_99 --learners pqn sb3-dqn --seeds 3 4 5 --json t99.json --plot t99.png
 """
@@ -39,7 +42,7 @@ from typing import Any
 from learning.dqn.presets import get_preset
 from learning.dqn.train import train as train_dqn
 from learning.evaluation.harness import Policy, evaluate
-from learning.evaluation.policies import load_policy
+from learning.evaluation.policies import ACTINGS, load_policy
 from learning.pqn.presets import get_pqn_preset
 from learning.pqn.train import train as train_pqn
 from mjpath.benchmarks.time_to_99 import peers
@@ -62,8 +65,9 @@ class _Stop(Exception):
 
 
 def _train_ours(learner: str, seed: int, every: int, steps: int | None, run_dir: Path,
-                on_sync: Callable[[int, Policy, str, dict], None]) -> None:  # fmt: skip
-    """Train one of our learners; its sync points score the checkpoint just saved."""
+                on_sync: Callable[[int, Policy, str, dict], None], acting: str) -> None:  # fmt: skip
+    """Train one of our learners; its sync points score the checkpoint just saved, acting by
+    ``acting`` (``greedy`` or ``memory``), whatever the preset's config says."""
     if learner == "pqn":
         cfg = dataclasses.replace(get_pqn_preset("pqn-d4"), seed=seed, checkpoint_interval=every)
         if steps is not None:
@@ -76,7 +80,7 @@ def _train_ours(learner: str, seed: int, every: int, steps: int | None, run_dir:
         train = train_dqn
 
     def sync(step: int) -> None:
-        policy, payload = load_policy(run_dir / "checkpoint.safetensors")
+        policy, payload = load_policy(run_dir / "checkpoint.safetensors", acting)
         on_sync(step, policy, payload["env_id"], payload["env_kwargs"])
 
     result = train(cfg, run_dir, on_sync=sync)
@@ -84,8 +88,13 @@ def _train_ours(learner: str, seed: int, every: int, steps: int | None, run_dir:
 
 
 def time_to_threshold(learner: str, seed: int, every: int, cap_s: float, trials: int,
-                      steps: int | None = None) -> dict[str, Any]:  # fmt: skip
-    """One learner, one seed: the evaluation curve and the seconds to the bar (or None)."""
+                      steps: int | None = None, acting: str = "greedy") -> dict[str, Any]:  # fmt: skip
+    """One learner, one seed: the evaluation curve and the seconds to the bar (or None).
+
+    ``acting``: how the policies act when scored (``greedy``, or ``memory``:
+    :mod:`learning.dqn.episode_memory`), ours from their checkpoints, a peer's on its
+    model's action scores.
+    """
     curve: list[dict[str, float]] = []
     state = {"eval_s": 0.0, "reached": None}
     start = time.perf_counter()
@@ -113,19 +122,20 @@ def time_to_threshold(learner: str, seed: int, every: int, cap_s: float, trials:
             done, policy = peers.train_peer(
                 learner, seed, steps or peers.BUDGET[learner], every,
                 on_sync=lambda step, policy: score(step, policy, env_id, env_kwargs),
-                past_cap=lambda: train_s() > cap_s,
+                past_cap=lambda: train_s() > cap_s, memory=acting == "memory",
             )  # fmt: skip
             if not curve or curve[-1]["steps"] != done:
                 score(done, policy, env_id, env_kwargs)  # the end of the budget
         else:
             with tempfile.TemporaryDirectory() as folder:
-                _train_ours(learner, seed, every, steps, Path(folder) / "run", score)
+                _train_ours(learner, seed, every, steps, Path(folder) / "run", score, acting)
     except _Stop:
         pass
     wall = time.perf_counter() - start
     hit = state["reached"]
     return {
         "learner": learner, "seed": seed, "reached": hit is not None,
+        "acting": acting,
         "train_s": hit["train_s"] if hit else None,
         "train_with_eval_s": (hit["train_s"] + state["eval_s"]) if hit else None,
         "steps": hit["steps"] if hit else None, "wall_s": wall, "curve": curve,
@@ -158,6 +168,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--cap", type=float, default=900.0, help="seconds of training per run")
     parser.add_argument("--steps", type=bounded_int(MAX_STEPS), help="budget override (tests)")
     parser.add_argument("--plot", metavar="FILE.png", help="also draw found rate against time")
+    parser.add_argument("--acting", choices=ACTINGS, default="greedy",
+                        help="how every policy acts when scored (memory: the episode memory)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.cap <= 0:
         parser.error(f"--cap: expected seconds > 0, got {args.cap}")
@@ -174,7 +186,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             if name in left_out:
                 parser.error(f"--learners: {left_out[name]}")
     every = {name: args.every or EVERY[name] for name in learners}
-    rows = [time_to_threshold(learner, seed, every[learner], args.cap, args.trials, args.steps)
+    rows = [time_to_threshold(learner, seed, every[learner], args.cap, args.trials, args.steps,
+                              args.acting)
             for learner in learners for seed in args.seeds]  # fmt: skip
     print("| learner | seed | reached | train s | train + eval s | env steps |", file=sys.stderr)
     print("|---|---|---|---|---|---|", file=sys.stderr)
@@ -188,6 +201,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         except OutputError as exc:
             parser.error(f"--plot: {exc}")
     return {"threshold": {"found": FOUND, "collisions": COLLISIONS}, "every": every,
+            "acting": args.acting,
             "trials": args.trials, "eval_seed": EVAL_SEED, "cap_s": args.cap,
             "left_out": {name: why for name, why in left_out.items() if name not in learners},
             "peers": {name: peers.settings(name) for name in learners if name in peers.PEERS},

@@ -24,7 +24,8 @@ our learner of the same kind: ``best-d4``'s 560 000 for the DQNs, ``pqn-d4``'s 2
 for PPO; the wall cap of the benchmark usually ends a run first. Torch gets the two
 threads our presets use. The model stays in memory: it is scored through
 :func:`learning.evaluation.harness.evaluate` by :class:`PeerPolicy` (greedy:
-``predict(deterministic=True)``) and never saved or loaded (SB3's files are pickles).
+``predict(deterministic=True)``; or the episode memory on the model's own action scores,
+as ours with ``--acting memory``) and never saved or loaded (SB3's files are pickles).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from learning.dqn.episode_memory import EpisodeMemory
 from learning.dqn.presets import get_preset
 from learning.env_ids import make_env, make_vec_env
 
@@ -84,17 +86,37 @@ def env_spec() -> tuple[str, dict[str, Any]]:
 
 
 class PeerPolicy:
-    """:class:`learning.evaluation.harness.Policy` of an SB3/SBX model: its greedy action."""
+    """:class:`learning.evaluation.harness.Policy` of an SB3/SBX model: its greedy action, or
+    with ``memory`` the episode memory (:class:`learning.dqn.episode_memory.EpisodeMemory`) on
+    its action scores: the DQNs' Q-values, PPO's action logits."""
 
-    def __init__(self, model: Any, name: str) -> None:
-        self.model, self.name = model, name
+    def __init__(self, model: Any, name: str, memory: bool = False) -> None:
+        self.model = model
+        self.memory = EpisodeMemory() if memory else None
+        self.name = f"{name}+memory" if memory else name
 
     def reset(self, slot: int, env: Any, obs: np.ndarray, info: dict[str, Any]) -> None:
-        pass
+        if self.memory is not None:
+            self.memory.reset(slot, env, obs)
 
     def act(self, obs: np.ndarray, slots: np.ndarray) -> np.ndarray:
-        actions, _ = self.model.predict(np.asarray(obs, np.float32), deterministic=True)
+        obs = np.asarray(obs, np.float32)
+        if self.memory is not None:
+            return self.memory.choose(obs, self.scores(obs), slots)
+        actions, _ = self.model.predict(obs, deterministic=True)
         return np.asarray(actions, np.int64).reshape(len(obs))
+
+    def scores(self, obs: np.ndarray) -> np.ndarray:
+        """``(B, n_actions)``: the scores whose argmax is the model's greedy action."""
+        policy = self.model.policy
+        if hasattr(policy, "qf_state"):  # SBX's DQN (JAX)
+            state = policy.qf_state
+            return np.asarray(state.apply_fn(state.params, obs))
+        with torch.no_grad():
+            tensor, _ = policy.obs_to_tensor(obs)
+            if hasattr(policy, "q_net"):  # SB3's DQN
+                return policy.q_net(tensor).cpu().numpy()
+            return policy.get_distribution(tensor).distribution.logits.cpu().numpy()  # PPO
 
 
 def vec_env_adapter(env_id: str, env_kwargs: dict[str, Any], num_envs: int) -> Any:
@@ -167,17 +189,18 @@ def make_model(learner: str, seed: int) -> Any:
 
 def train_peer(learner: str, seed: int, total_steps: int, every: int,
                on_sync: Callable[[int, PeerPolicy], None],
-               past_cap: Callable[[], bool]) -> tuple[int, PeerPolicy]:  # fmt: skip
+               past_cap: Callable[[], bool], memory: bool = False) -> tuple[int, PeerPolicy]:  # fmt: skip
     """Train ``learner`` for ``total_steps`` env steps; ``on_sync(steps, policy)`` every
     ``every`` env steps, and once more as soon as ``past_cap()`` (then it is expected to
-    raise, which ends the training). Returns the env steps done and the policy."""
+    raise, which ends the training). Returns the env steps done and the policy (scored
+    with the episode memory when ``memory``)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     threads = torch.get_num_threads()
     torch.set_num_threads(TORCH_THREADS)
     try:
         model = make_model(learner, seed)
-        policy = PeerPolicy(model, learner)
+        policy = PeerPolicy(model, learner, memory)
 
         class Sync(BaseCallback):
             def __init__(self) -> None:
