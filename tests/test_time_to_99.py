@@ -232,4 +232,7 @@ def test_each_learner_is_scored_at_its_own_default_interval_unless_every_is_give
     seen.clear()
     out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--every", "777"])
     assert seen == [("pqn", 777), ("best-d4", 777)]
-    assert set(time_to_99.EVERY) == set(time_to_99.LEARNERS)
+    seen.clear()
+    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--acting", "memory"])
+    assert seen == [("pqn", 8_192), ("best-d4", 5_000)] and out["acting"] == "memory"
+    assert set(time_to_99.EVERY) == set(time_to_99.EVERY_MEMORY) == set(time_to_99.LEARNERS)

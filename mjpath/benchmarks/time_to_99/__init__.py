@@ -3,7 +3,7 @@
 Lives here: the benchmark (this module), its SB3/SBX peers (``peers``), its plot (``plot``);
 they may import learning, sim and the peers' packages (the ``bench`` extra), nothing of mjpath.
 
-Every ``--every`` env steps (default :data:`EVERY`, per learner; the run's sync points:
+Every ``--every`` env steps (default :data:`EVERY`, per learner, or :data:`EVERY_MEMORY`; the run's sync points:
 ``checkpoint_interval`` is set to it, which changes where the envs are reset, so a
 benchmarked run is not the preset's run bit for bit) the policy is scored on ``--trials`` held-out trials (one repeat, eval seed
 2024) by :func:`learning.evaluation.harness.evaluate`, batched 32 envs at a time: ours
@@ -58,6 +58,11 @@ LEARNERS = (*OURS, *peers.PEERS)
 #: a fast learner is not scored far more often than a slow one (``--every`` overrides)
 EVERY = {"pqn": 100_000, "best-d4": 50_000, "best-d4-margin": 50_000, "sb3-dqn": 25_000,
          "sb3-ppo": 100_000, "sbx-dqn": 25_000}  # fmt: skip
+#: the same with ``--acting memory``: our learners clear the bar within their first 50-100k
+#: steps then (at the first score of EVERY's intervals), so they are scored ten times as
+#: often; a peer about every 5-15 s of its training
+EVERY_MEMORY = {"pqn": 8_192, "best-d4": 5_000, "best-d4-margin": 5_000, "sb3-dqn": 10_000,
+                "sb3-ppo": 50_000, "sbx-dqn": 20_000}  # fmt: skip
 
 
 class _Stop(Exception):
@@ -185,7 +190,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for name in learners:
             if name in left_out:
                 parser.error(f"--learners: {left_out[name]}")
-    every = {name: args.every or EVERY[name] for name in learners}
+    defaults = EVERY_MEMORY if args.acting == "memory" else EVERY
+    every = {name: args.every or defaults[name] for name in learners}
     rows = [time_to_threshold(learner, seed, every[learner], args.cap, args.trials, args.steps,
                               args.acting)
             for learner in learners for seed in args.seeds]  # fmt: skip
