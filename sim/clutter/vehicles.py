@@ -80,6 +80,7 @@ class Vehicle:
         self.dof_adr = int(self.dofs[0])  #: qvel address of its x velocity
         self.min_contact_dist = np.inf
         self.warnings = self.data.warning.number  #: MuJoCo's counters, a live view
+        self._min = np.zeros(1)  # a compiled interval's running min contact distance
 
     def customize(self, spec: mujoco.MjSpec) -> None:
         """Edit the spec before compiling (actuators)."""
@@ -110,6 +111,14 @@ class Vehicle:
         """
         if int(self.warnings.sum()) > before:
             raise_on_warnings(self.data, self.context)
+
+    def _after_kernel(self, code: int) -> bool:
+        """After a compiled interval (:mod:`sim.clutter.kernels`, its return ``code``): the
+        min contact distance it kept, MuJoCo's warnings raised, whether it hit."""
+        self.min_contact_dist = float(self._min[0])
+        if code < 0:
+            raise_on_warnings(self.data, self.context)
+        return code == 1
 
     @property
     def warning_count(self) -> int:
@@ -170,7 +179,6 @@ class PointMass(Vehicle):
         )  # xfrc_applied row of the body in a control vector
         self.state = np.zeros((1, mujoco.mj_stateSize(self.model, STATE_SPEC)))
         self._states: np.ndarray | None = None  # rollout outputs, allocated per substep count
-        self._min = np.zeros(1)  # the kernel's running min contact distance
         self._sensordata: np.ndarray | None = None
 
     def customize(self, spec: mujoco.MjSpec) -> None:
@@ -246,10 +254,7 @@ class PointMass(Vehicle):
             MJ_STEP, self.model._address, data._address, substeps, data.sensordata,
             self._hit_adr, CONTACT_TOLERANCE, self._min, self.warnings,
         )  # fmt: skip
-        self.min_contact_dist = float(self._min[0])
-        if code < 0:
-            raise_on_warnings(data, self.context)
-        return code == 1
+        return self._after_kernel(code)
 
     def fly_rollout(self, setpoint: np.ndarray, wrench: np.ndarray, substeps: int) -> bool:
         """:meth:`fly` as one :func:`mujoco.rollout.rollout` call (the same numbers)."""
@@ -292,7 +297,6 @@ class Quadrotor(Vehicle):
         self._zero = np.zeros(3)
         self._row = np.zeros((1, self.model.nsensordata))
         self._thrust = np.zeros(4)
-        self._min = np.zeros(1)  # the kernel's running min contact distance
 
     def set_thrust(self, factors: np.ndarray) -> None:
         self.model.actuator_gear[self.rotors] = self._gear0 * factors[:, None]
@@ -327,10 +331,7 @@ class Quadrotor(Vehicle):
             data.ctrl, data.sensordata, self.rotors, self._hit_adr, CONTACT_TOLERANCE,
             prm, inverse, self._thrust, self._min, self.warnings,
         )  # fmt: skip
-        self.min_contact_dist = float(self._min[0])
-        if code < 0:
-            raise_on_warnings(data, self.context)
-        return code == 1
+        return self._after_kernel(code)
 
     def fly_python(self, setpoint: np.ndarray, wrench: np.ndarray, substeps: int) -> bool:
         """:meth:`fly` with the substep loop in Python (no compiled ``mj_step``): the same
