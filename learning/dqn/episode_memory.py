@@ -42,7 +42,7 @@ class EpisodeMemory:
     moves taken from each lattice point, and the choice the module docstring describes."""
 
     def __init__(self) -> None:
-        self._joints: slice | None = None  # where the lattice point is read
+        self._point: slice | None = None  # where the lattice point is read
         self._blocked: slice | None = None  # the bump flags, when the env observes them
         self._delta = 0.0
         self._origin: dict[int, np.ndarray] = {}  # slot -> the point's reading at the start
@@ -50,18 +50,18 @@ class EpisodeMemory:
 
     def reset(self, slot: int, env: gym.Env, obs: np.ndarray) -> None:
         """A new trial in ``slot``: forget what was tried there."""
-        if self._joints is None:
-            self._joints, self._delta, self._blocked = memory_sections(env)
-        self._origin[slot] = np.asarray(obs[self._joints], np.float64)
+        if self._point is None:
+            self._point, self._delta, self._blocked = memory_sections(env)
+        self._origin[slot] = np.asarray(obs[self._point], np.float64)
         self._tried[slot] = {}
 
     def choose(self, obs: np.ndarray, scores: np.ndarray, slots: np.ndarray) -> np.ndarray:
         """The actions ``(B,)`` for observations ``(B, obs)`` with ``scores`` ``(B, n_actions)``."""
-        if self._joints is None:
+        if self._point is None:
             raise RuntimeError("the episode memory acts before reset: it needs a trial")
         out = np.empty(len(slots), dtype=np.int64)
         for i, slot in enumerate(slots):
-            steps = (obs[i, self._joints] - self._origin[slot]) / self._delta
+            steps = (obs[i, self._point] - self._origin[slot]) / self._delta
             point = tuple(int(k) for k in np.rint(steps))
             counts = self._tried[slot].setdefault(point, np.zeros(scores.shape[1], np.int64))
             action = int(np.argmax(scores[i]))
