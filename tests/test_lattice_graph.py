@@ -7,7 +7,7 @@ import pytest
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components, shortest_path
 
-from sim.core.lattice_graph import component_labels, distance_field, steps
+from sim.core.lattice_graph import component_labels, distance_field, steps, steps_many
 
 
 def _graph(forward: np.ndarray) -> sparse.csr_matrix:
@@ -51,3 +51,16 @@ def test_searches_equal_scipy_on_random_edge_tables(shape, density):
                 near = ref <= ref[start]
                 np.testing.assert_array_equal(cut[near & (ref >= 0)], ref[near & (ref >= 0)])
                 assert (cut[ref > ref[start]] == -1).all()
+
+
+@pytest.mark.parametrize("shape", [(7, 7, 7), (3, 5, 4)])
+def test_steps_many_equals_steps_lattice_by_lattice(shape):
+    rng = np.random.default_rng(sum(shape))
+    tables = rng.random((5, *shape, 3)) < 0.6
+    envs = np.array([4, 0, 2, 2])
+    ends = np.concatenate([rng.integers(shape, size=(4, 3)), rng.integers(shape, size=(4, 3))], 1)
+    got = steps_many(tables, envs, ends)
+    want = [steps(tables[e], tuple(r[:3]), tuple(r[3:])) for e, r in zip(envs, ends, strict=True)]
+    assert got.tolist() == want and len(set(want)) > 1
+    # the sibling: the same ends on other lattices give other answers
+    assert steps_many(tables, envs[::-1].copy(), ends).tolist() != want

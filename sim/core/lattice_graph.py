@@ -124,6 +124,28 @@ def steps(forward: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...]) ->
     return int(_bfs(forward, _flat(shape, start), goal_flat)[goal_flat])
 
 
+@numba.njit(cache=True)
+def _steps_many(forward: np.ndarray, envs: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    ny, nz = forward.shape[2], forward.shape[3]
+    out = np.empty(len(envs), np.int64)
+    for m in range(len(envs)):
+        s = (ends[m, 0] * ny + ends[m, 1]) * nz + ends[m, 2]
+        g = (ends[m, 3] * ny + ends[m, 4]) * nz + ends[m, 5]
+        out[m] = _bfs(forward[envs[m]], s, g)[g]
+    return out
+
+
+def steps_many(forward: np.ndarray, envs: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """:func:`steps` of many lattices in one compiled call: ``forward`` bool ``(N, nx, ny,
+    nz, 3)``, the lattices ``envs`` int ``(k,)`` asked for, ``ends`` int ``(k, 6)`` each one's
+    start and goal indices; returns int64 ``(k,)`` (-1 where unreachable). A batched env
+    asks this at every step where episodes end, as many searches as ended."""
+    forward = np.ascontiguousarray(forward, dtype=np.bool_)
+    envs = np.ascontiguousarray(envs, dtype=np.int64)
+    ends = np.ascontiguousarray(ends, dtype=np.int64).reshape(len(envs), 6)
+    return _steps_many(forward, envs, ends)
+
+
 def component_labels(forward: np.ndarray) -> np.ndarray:
     """Connected-component label of every waypoint (int64, lattice shape)."""
     forward = np.ascontiguousarray(forward, dtype=np.bool_)

@@ -246,13 +246,13 @@ class UavGridVectorEnv(VectorEnv):
             )  # fmt: skip
         self.reset_seconds += time.perf_counter() - t0
 
-    def _optimal_steps(self, e: int) -> int:
-        """Fewest moves from env ``e``'s start to its goal (UavGridTask.optimal_steps)."""
-        row = self._state[e]
+    def _optimal_steps(self, envs: np.ndarray) -> np.ndarray:
+        """Fewest moves from each of ``envs``' start to its goal (UavGridTask.optimal_steps),
+        one compiled call for them all."""
+        rows = self._state[envs]
         start, goal = kernel.S_START, kernel.S_GOAL
-        return lattice_graph.steps(
-            self._plus[e], tuple(row[start : start + 3]), tuple(row[goal : goal + 3])
-        )
+        ends = np.concatenate([rows[:, start : start + 3], rows[:, goal : goal + 3]], axis=1)
+        return lattice_graph.steps_many(self._plus, envs, ends)
 
     # -- gymnasium API ---------------------------------------------------------------
     def reset(

@@ -62,16 +62,20 @@ def step_info(
 
 
 def add_optimal(
-    info: dict[str, Any], ended: np.ndarray, optimal_steps: Callable[[int], int], delta: float
+    info: dict[str, Any],
+    ended: np.ndarray,
+    optimal_steps: Callable[[np.ndarray], np.ndarray],
+    delta: float,
 ) -> None:
     """Put ``optimal_steps`` / ``optimal_length`` (m) of the envs whose episode ended
-    (bool mask ``ended`` ``(N,)``) into ``info``; ``optimal_steps(e)`` is env ``e``'s
-    fewest moves, asked only for those envs, and ``delta`` the lattice spacing (m)."""
+    (bool mask ``ended`` ``(N,)``) into ``info``; ``optimal_steps(envs)`` is the fewest
+    moves of each of ``envs`` (int ``(k,)``), asked only for those envs, and ``delta`` the
+    lattice spacing (m)."""
     if not ended.any():
         return
     optimal = np.zeros(len(ended), np.int64)
-    for e in np.flatnonzero(ended):
-        optimal[e] = optimal_steps(int(e))
+    envs = np.flatnonzero(ended)
+    optimal[envs] = optimal_steps(envs)
     info["optimal_steps"], info["_optimal_steps"] = optimal, ended.copy()
     info["optimal_length"] = np.where(ended, optimal * delta, 0.0)
     info["_optimal_length"] = ended.copy()
