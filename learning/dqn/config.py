@@ -235,6 +235,7 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
             f"learning_starts={cfg.learning_starts} >= the {max_steps} env steps the budget "
             "allows: the network would never be trained"
         )
+    memory = episode_memory_problem(cfg.env_id, cfg.env_kwargs) if cfg.episode_memory else None
     checks = [
         (cfg.num_envs >= 1, f"num_envs must be >= 1, got {cfg.num_envs}"),
         (
@@ -289,10 +290,7 @@ def validate_config(cfg: DQNConfig, episode_limit: int | None = None) -> None:
             not cfg.geodesic_repair or cfg.progress_potential == ProgressPotential.GEODESIC,
             "geodesic_repair needs progress_potential='geodesic' (it repairs that potential)",
         ),
-        (
-            not cfg.episode_memory or episode_memory_problem(cfg.env_id, cfg.env_kwargs) is None,
-            f"episode_memory: {episode_memory_problem(cfg.env_id, cfg.env_kwargs)}",
-        ),
+        (memory is None, f"episode_memory: {memory}"),
         (cfg.log_interval >= 1, f"log_interval must be >= 1, got {cfg.log_interval}"),
         (cfg.eval_interval >= 0, f"eval_interval must be >= 0 (0 = off), got {cfg.eval_interval}"),
         (cfg.eval_trials >= 1, f"eval_trials must be >= 1, got {cfg.eval_trials}"),

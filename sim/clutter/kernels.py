@@ -9,8 +9,8 @@
   per substep: MuJoCo's ``mj_step`` (:mod:`sim.core.mjnative`) and the contact sensor at
   every substep; the point mass's controls held (its PD is MuJoCo's actuators), the
   quadrotor's set at every substep by the SE(3) law
-  (:func:`sim.quadrotor.se3.control_kernel`). ``tests/test_clutter_task.py`` holds them
-  bit for bit to ``mujoco.rollout`` and to the same loop in Python.
+  (:func:`sim.quadrotor.se3.control_kernel`). ``tests/test_clutter_kernels.py`` holds
+  them bit for bit to ``mujoco.rollout`` and to the same loop in Python.
 """
 
 from __future__ import annotations

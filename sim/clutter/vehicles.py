@@ -109,7 +109,7 @@ class Vehicle:
         warning and resets the data, so the vehicle would reappear at ``qpos0``. Its
         counters are what is checked.
         """
-        if int(self.warnings.sum()) > before:
+        if self.warning_count > before:
             raise_on_warnings(self.data, self.context)
 
     def _after_kernel(self, code: int) -> bool:
