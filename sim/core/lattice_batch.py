@@ -32,9 +32,18 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from sim.core import lattice_batch_kernels as kernels
 from sim.core.lattice import Lattice
 from sim.core.mjutil import raise_on_warnings
-from sim.core.obstacles import PARK, Slots, add_obstacle_slots, disable_midphase, place_obstacles
+from sim.core.obstacles import (
+    PARK,
+    Slots,
+    add_obstacle_slots,
+    disable_midphase,
+    park,
+    place_obstacles,
+    set_geoms,
+)
 from sim.core.probes import CONTACT_TOLERANCE, add_probe_bodies, quat_z_to
 from sim.core.scene import Box, Obstacle
 from sim.core.world_lattice import move_span
@@ -119,9 +128,23 @@ class LatticeBatch:
         self._qpos[:] = self._park
         model.geom_contype[self._sphere] = 0
         model.geom_contype[self._capsule] = 0
+        # a parked probe's body gets contype 0 too: MuJoCo's broadphase then skips the body
+        # (its geoms' contype 0 alone still leaves it in the sweep, ~18 us a call at 128)
+        bodies = model.geom_bodyid[sphere]
+        if not np.array_equal(bodies, np.arange(bodies[0], bodies[0] + probes)):
+            raise RuntimeError("LatticeBatch: probe bodies are not laid out as compiled")
+        self._first_body = int(bodies[0])
+        model.body_contype[bodies] = 0
         self._positions = lattice.positions()
         pos = self._positions  # per-axis coordinates, the same floats as the positions
         self._axes = (pos[:, 0, 0, 0].copy(), pos[0, :, 0, 1].copy(), pos[0, 0, :, 2].copy())
+        self._segment_cache: dict[bytes, tuple[np.ndarray, ...]] = {}
+        # the model arrays every query writes, looked up once (each attribute access of
+        # the bindings makes a new NumPy view)
+        self._probe_arrays = (
+            model.geom_size, model.geom_rbound, model.geom_aabb, model.geom_contype,
+            model.body_contype,
+        )  # fmt: skip
         #: ``mj_collision`` calls made so far (benchmarks and tests read it)
         self.calls = 0
 
@@ -141,8 +164,9 @@ class LatticeBatch:
                 np.concatenate([s.cylinders for s in self.slots[:n_used]]),
             )
             everything = [o for obs in layouts for o in obs]
-            place_obstacles(model, union, everything)
-            ids = union.ids(everything).reshape(n_used, -1)
+            ids = union.ids(everything)
+            set_geoms(model, ids, everything)  # every slot of the groups is used
+            ids = ids.reshape(n_used, -1)
         else:
             for g, obstacles in enumerate(layouts):
                 place_obstacles(model, self.slots[g], obstacles)
@@ -152,8 +176,9 @@ class LatticeBatch:
         else:
             for g in range(n_used):
                 model.geom_conaffinity[self.slots[g].ids(layouts[g])] = 1 << g
-        for g in range(n_used, self._placed):
-            place_obstacles(model, self.slots[g], ())
+        if n_used < self._placed:  # the groups left over from a wider call: parked at once
+            spare = self.slots[n_used : self._placed]
+            park(model, np.concatenate([np.concatenate([s.boxes, s.cylinders]) for s in spare]))
         self._placed = n_used
         mujoco.mj_kinematics(model, data)
         k = max(self.n_total, 1)
@@ -175,58 +200,93 @@ class LatticeBatch:
             high[row, : used.shape[-1]] = center + half + self.radius
         return low, high
 
-    def _collide(self, a: np.ndarray, b: np.ndarray | None, group: np.ndarray) -> np.ndarray:
-        """Collision of each query -> bool ``(Q,)``: the robot sphere at ``a`` (``b`` None)
-        or swept from ``a`` to ``b`` (m, ``(Q, 3)``), against layout group ``group`` (Q,)."""
-        model, data, count = self.model, self.data, self.count
-        out = np.empty(len(a), dtype=bool)
-        if b is not None:
-            # ProbeModel.segments' pose arithmetic, row-wise: the same floats
-            length = np.linalg.norm(b - a, axis=1)
-            half, mid, quat = length / 2, (a + b) / 2, quat_z_to(b - a)
-        else:
-            mid = a
-        first = self._geoms[b is not None]
+    def _collide(
+        self, mid: np.ndarray, group: np.ndarray, half: np.ndarray | None = None,
+        quat: np.ndarray | None = None,
+    ) -> np.ndarray:  # fmt: skip
+        """Collision of each query -> bool ``(Q,)``: the robot sphere at ``mid`` (m, ``(Q,
+        3)``; ``half`` None) or the capsule of half-length ``half`` there, turned by
+        ``quat`` (the segment's pose, :meth:`_segments`), against layout group ``group``."""
+        model, data, count, radius = self.model, self.data, self.count, self.radius
+        size, rbound, aabb, contype, body_contype = self._probe_arrays
+        out = np.empty(len(mid), dtype=bool)
+        first = self._geoms[half is not None]
         bits = np.left_shift(1, group)
-        for start in range(0, len(a), count):
+        bodies = slice(self._first_body, self._first_body + count)
+        hit = np.zeros(count, dtype=bool)
+        for start in range(0, len(mid), count):
             chunk = slice(start, start + count)
             n = len(mid[chunk])
             ids = slice(first, first + 2 * n, 2)
-            self._qpos[:n, :3] = mid[chunk]
-            if b is not None:
-                self._qpos[:n, 3:] = quat[chunk]
+            qpos = self._qpos[:n]
+            qpos[:, :3] = mid[chunk]
+            if half is not None:
+                qpos[:, 3:] = quat[chunk]
                 h = half[chunk]
-                model.geom_size[ids, 1] = h
-                model.geom_rbound[ids] = self.radius + h
-                model.geom_aabb[ids, 3:5] = self.radius
-                model.geom_aabb[ids, 5] = self.radius + h
+                size[ids, 1] = h
+                rbound[ids] = radius + h
+                aabb[ids, 3:5] = radius
+                aabb[ids, 5] = radius + h
             else:
-                self._qpos[:n, 3:] = _IDENTITY
-            model.geom_contype[ids] = bits[chunk]
+                qpos[:, 3:] = _IDENTITY
+            contype[ids] = bits[chunk]
+            body_contype[bodies][:n] = GROUP_BITS
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
             self.calls += 1
-            hit = np.zeros(count, dtype=bool)
+            hit[:] = False
             ncon = data.ncon
             if ncon:
-                deep = data.contact.dist[:ncon] < -CONTACT_TOLERANCE
-                probe = self._probe_of_geom[data.contact.geom[:ncon][deep]].max(axis=1)
-                hit[probe[probe >= 0]] = True
+                contact = data.contact
+                kernels.contact_hits(
+                    contact.dist[:ncon], contact.geom[:ncon], self._probe_of_geom,
+                    CONTACT_TOLERANCE, hit,
+                )  # fmt: skip
             out[chunk] = hit[:n]
-            model.geom_contype[ids] = 0
-            self._qpos[:n] = self._park[:n]
+            contype[ids] = 0
+            body_contype[bodies][:n] = 0
+            qpos[:] = self._park[:n]
         return out
 
     # -- tables ---------------------------------------------------------------------
-    def _near(self, low: np.ndarray, high: np.ndarray, move: np.ndarray | None) -> np.ndarray:
-        """:meth:`LatticeTables._near_lattice` for ``B`` layouts -> bool ``(B, *shape)``."""
-        hits = []
-        for a, coords in enumerate(self._axes):
-            lo, hi = move_span(coords, 0 if move is None else int(move[a]))
-            hits.append((hi >= low[:, :, a, None]) & (lo <= high[:, :, a, None]))
-        x, y, z = hits
-        near = x[:, :, :, None, None] & y[:, :, None, :, None] & z[:, :, None, None, :]
-        return near.any(axis=1)
+    def _segments(self, moves: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Per move, the spans of every lattice index (the kernels' ``lo``/``hi``, move 0
+        the points) and every move's capsule pose from each point: half-length ``(K,
+        size)``, centre ``(K, size, 3)``, quaternion ``(K, size, 4)`` (``ProbeModel.segments``'
+        arithmetic, row-wise: the same floats as computing them per query). Cached per
+        ``moves``."""
+        key = moves.tobytes()
+        if key not in self._segment_cache:
+            shape = self.lattice.shape
+            longest = max(shape)
+            lo = np.zeros((len(moves) + 1, 3, longest))
+            hi = np.zeros((len(moves) + 1, 3, longest))
+            for m, move in enumerate([np.zeros(3, np.int64), *moves]):
+                for a, coords in enumerate(self._axes):
+                    lo[m, a, : len(coords)], hi[m, a, : len(coords)] = move_span(
+                        coords, int(move[a])
+                    )
+            pos = self._positions
+            flat = pos.reshape(-1, 3)
+            half = np.zeros((len(moves), flat.shape[0]))
+            mid = np.zeros((len(moves), flat.shape[0], 3))
+            quat = np.zeros((len(moves), flat.shape[0], 4))
+            index = np.arange(flat.shape[0]).reshape(shape)
+            for m, move in enumerate(moves):
+                src = tuple(
+                    slice(max(0, -d), n - max(0, d)) for d, n in zip(move, shape, strict=True)
+                )
+                dst = tuple(
+                    slice(max(0, d), n - max(0, -d)) for d, n in zip(move, shape, strict=True)
+                )
+                rows = index[src].ravel()
+                a, b = flat[rows], pos[dst].reshape(-1, 3)
+                half[m, rows] = np.linalg.norm(b - a, axis=1) / 2
+                mid[m, rows] = (a + b) / 2
+                if len(rows):
+                    quat[m, rows] = quat_z_to(b - a)
+            self._segment_cache[key] = (lo, hi, half, mid, quat)
+        return self._segment_cache[key]
 
     def tables(
         self, layouts: Sequence[Sequence[Obstacle]], moves: np.ndarray
@@ -237,46 +297,25 @@ class LatticeBatch:
         layout ``b``, ``World(scene with layouts[b]).occupancy()`` and ``.edges_free(moves)``.
         """
         shape, size = self.lattice.shape, self.lattice.size
-        moves = np.asarray(moves, dtype=np.int64).reshape(-1, 3)
+        moves = np.ascontiguousarray(moves, dtype=np.int64).reshape(-1, 3)
+        lo, hi, half, mid, quat = self._segments(moves)
         n_layouts = len(layouts)
-        occupancy = np.zeros((n_layouts, *shape), dtype=bool)
-        legal = np.zeros((n_layouts, len(moves), *shape), dtype=bool)
+        occupancy = np.zeros((n_layouts, size), dtype=bool)
+        legal = np.zeros((n_layouts, size, len(moves)), dtype=bool)
         flat_pos = self._positions.reshape(-1, 3)
-        strides = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
         step = self.groups
         for first in range(0, n_layouts, step):
             group = layouts[first : first + step]
             g_occ, g_legal = occupancy[first : first + step], legal[first : first + step]
             low, high = self._place(group)
-            near = self._near(low, high, None).reshape(len(group), -1)
-            which, where = np.nonzero(near)
+            which, where = kernels.point_queries(low, high, lo, hi, *shape)
             if len(which):
-                g_occ.reshape(len(group), -1)[which, where] = self._collide(
-                    flat_pos[where], None, which
-                )
-            free = ~g_occ
-            groups, sources, targets, cells = [], [], [], []
-            for k, move in enumerate(moves):
-                src = tuple(
-                    slice(max(0, -m), n - max(0, m)) for m, n in zip(move, shape, strict=True)
-                )
-                dst = tuple(
-                    slice(max(0, m), n - max(0, -m)) for m, n in zip(move, shape, strict=True)
-                )
-                if any(s.start >= s.stop for s in src):
-                    continue
-                ok = g_legal[:, k]
-                ok[(slice(None), *src)] = free[(slice(None), *src)] & free[(slice(None), *dst)]
-                which, where = np.nonzero(
-                    (ok & self._near(low, high, move)).reshape(len(group), -1)
-                )
-                groups.append(which)
-                sources.append(where)
-                targets.append(where + int(move @ strides))
-                cells.append(where + k * size)
-            if groups and sum(map(len, groups)):
-                which, src = np.concatenate(groups), np.concatenate(sources)
-                hit = self._collide(flat_pos[src], flat_pos[np.concatenate(targets)], which)
-                g_legal.reshape(len(group), -1)[which, np.concatenate(cells)] = ~hit
+                g_occ[which, where] = self._collide(flat_pos[where], which)
+            which, src, _, move = kernels.edge_queries(
+                g_occ, low, high, lo, hi, moves, *shape, g_legal
+            )
+            if len(which):
+                hit = self._collide(mid[move, src], which, half[move, src], quat[move, src])
+                g_legal[which[hit], src[hit], move[hit]] = False
         raise_on_warnings(self.data, "LatticeBatch")  # e.g. a full contact arena
-        return occupancy, np.moveaxis(legal, 1, -1).copy()
+        return occupancy.reshape(n_layouts, *shape), legal.reshape(n_layouts, *shape, len(moves))

@@ -17,43 +17,44 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True, inline="always")
-def _neighbours(forward: np.ndarray, u: int, out: np.ndarray) -> int:
-    """Write the nodes one legal move from ``u`` into ``out``; returns how many."""
+@numba.njit(cache=True)
+def _moves(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each node's legal moves as bits (+z, -z, +y, -y, +x, -x: bit 0..5), and each
+    move's flat offset. Reading the table once per node into bits, not branching on it
+    per visit, halves a search on D4 T2 (fewer mispredicted branches)."""
     nx, ny, nz = forward.shape[0], forward.shape[1], forward.shape[2]
-    i = u // (ny * nz)
-    j = (u // nz) % ny
-    k = u % nz
-    count = 0
-    if k + 1 < nz and forward[i, j, k, 0]:
-        out[count] = u + 1
-        count += 1
-    if k > 0 and forward[i, j, k - 1, 0]:
-        out[count] = u - 1
-        count += 1
-    if j + 1 < ny and forward[i, j, k, 1]:
-        out[count] = u + nz
-        count += 1
-    if j > 0 and forward[i, j - 1, k, 1]:
-        out[count] = u - nz
-        count += 1
-    if i + 1 < nx and forward[i, j, k, 2]:
-        out[count] = u + ny * nz
-        count += 1
-    if i > 0 and forward[i - 1, j, k, 2]:
-        out[count] = u - ny * nz
-        count += 1
-    return count
+    bits = np.zeros(nx * ny * nz, np.int64)
+    u = 0
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                m = 0
+                if forward[i, j, k, 0] and k + 1 < nz:
+                    m |= 1
+                if k > 0 and forward[i, j, k - 1, 0]:
+                    m |= 2
+                if forward[i, j, k, 1] and j + 1 < ny:
+                    m |= 4
+                if j > 0 and forward[i, j - 1, k, 1]:
+                    m |= 8
+                if forward[i, j, k, 2] and i + 1 < nx:
+                    m |= 16
+                if i > 0 and forward[i - 1, j, k, 2]:
+                    m |= 32
+                bits[u] = m
+                u += 1
+    offsets = np.array([1, -1, nz, -nz, ny * nz, -ny * nz], np.int64)
+    return bits, offsets
 
 
 @numba.njit(cache=True)
 def _bfs(forward: np.ndarray, source: int, stop: int) -> np.ndarray:
     """Flat int32 moves from ``source`` (-1 unreached); ends once every node as close as
     ``stop`` is labelled (``stop`` < 0: never)."""
-    n = forward.shape[0] * forward.shape[1] * forward.shape[2]
+    bits, offsets = _moves(forward)
+    n = bits.shape[0]
     dist = np.full(n, -1, np.int32)
     queue = np.empty(n, np.int64)
-    near = np.empty(6, np.int64)
     dist[source] = 0
     queue[0] = source
     head, tail = 0, 1
@@ -62,22 +63,24 @@ def _bfs(forward: np.ndarray, source: int, stop: int) -> np.ndarray:
         head += 1
         if stop >= 0 and dist[stop] >= 0 and dist[u] == dist[stop]:
             break  # the wavefront of stop's distance is complete
-        for m in range(_neighbours(forward, u, near)):
-            v = near[m]
-            if dist[v] < 0:
-                dist[v] = dist[u] + 1
-                queue[tail] = v
-                tail += 1
+        m = bits[u]
+        for b in range(6):
+            if (m >> b) & 1:
+                v = u + offsets[b]
+                if dist[v] < 0:
+                    dist[v] = dist[u] + 1
+                    queue[tail] = v
+                    tail += 1
     return dist
 
 
 @numba.njit(cache=True)
 def _components(forward: np.ndarray) -> np.ndarray:
     """Flat component labels, numbered in order of each component's smallest node."""
-    n = forward.shape[0] * forward.shape[1] * forward.shape[2]
+    bits, offsets = _moves(forward)
+    n = bits.shape[0]
     labels = np.full(n, -1, np.int64)
     queue = np.empty(n, np.int64)
-    near = np.empty(6, np.int64)
     label = 0
     for s in range(n):
         if labels[s] >= 0:
@@ -88,12 +91,14 @@ def _components(forward: np.ndarray) -> np.ndarray:
         while head < tail:
             u = queue[head]
             head += 1
-            for m in range(_neighbours(forward, u, near)):
-                v = near[m]
-                if labels[v] < 0:
-                    labels[v] = label
-                    queue[tail] = v
-                    tail += 1
+            m = bits[u]
+            for b in range(6):
+                if (m >> b) & 1:
+                    v = u + offsets[b]
+                    if labels[v] < 0:
+                        labels[v] = label
+                        queue[tail] = v
+                        tail += 1
         label += 1
     return labels
 
@@ -116,12 +121,102 @@ def distance_field(
     return _bfs(forward, _flat(shape, goal), stop).reshape(shape)
 
 
+@numba.njit(cache=True)
+def _fewest(forward: np.ndarray, source: int, target: int) -> int:
+    """Fewest moves from ``source`` to ``target`` (-1: unreachable), by A* on the
+    Manhattan distance to ``target``.
+
+    The heuristic is exact on a free lattice and consistent (a move changes it by one),
+    so ``f = g + h`` never falls along a path and rises by 0 (a move toward the target)
+    or 2 (away). The search works one ``f`` level at a time: on level ``f`` every node
+    has ``g = f - h``, whichever way it was reached, so the first time the target is
+    taken off a level, ``f`` is its distance. Within a level a stack (last in, first out)
+    dives toward the target, so an open lattice costs about a path's worth of nodes, not
+    the breadth-first search's whole ball (~20x fewer on D4 T2).
+    """
+    nx, ny, nz = forward.shape[0], forward.shape[1], forward.shape[2]
+    n = nx * ny * nz
+    ti, tj, tk = target // (ny * nz), (target // nz) % ny, target % nz
+    level = np.full(n, -1, np.int64)  # the lowest f a node was queued at (-1: never)
+    done = np.zeros(n, np.bool_)
+    now = np.empty(2 * n + 1, np.int64)  # this level's stack
+    later = np.empty(n + 1, np.int64)  # the next level's (f + 2)
+    near = np.empty(6, np.int64)
+    si, sj, sk = source // (ny * nz), (source // nz) % ny, source % nz
+    f = abs(si - ti) + abs(sj - tj) + abs(sk - tk)
+    level[source] = f
+    now[0] = source
+    top, n_later = 1, 0
+    while top > 0:
+        while top > 0:
+            top -= 1
+            u = now[top]
+            if done[u] or level[u] != f:
+                continue  # expanded already, or queued again lower
+            if u == target:
+                return f
+            done[u] = True
+            i, j, k = u // (ny * nz), (u // nz) % ny, u % nz
+            h = abs(i - ti) + abs(j - tj) + abs(k - tk)
+            count = _neighbours(forward, i, j, k, u, near)
+            for c in range(count):
+                v = near[c]
+                if done[v]:
+                    continue
+                # the move changes one coordinate by one: h changes by exactly one
+                vi, vj, vk = v // (ny * nz), (v // nz) % ny, v % nz
+                fv = f - h + 1 + abs(vi - ti) + abs(vj - tj) + abs(vk - tk)
+                if level[v] >= 0 and level[v] <= fv:
+                    continue
+                level[v] = fv
+                if fv == f:
+                    now[top] = v
+                    top += 1
+                else:
+                    later[n_later] = v
+                    n_later += 1
+        # the next level: f + 2, its nodes those still queued there
+        f += 2
+        for q in range(n_later):
+            v = later[q]
+            if not done[v] and level[v] == f:
+                now[top] = v
+                top += 1
+        n_later = 0
+    return -1
+
+
+@numba.njit(cache=True, inline="always")
+def _neighbours(forward, i, j, k, u, out) -> int:
+    """The nodes one legal move from ``u`` (at lattice index ``i, j, k``) into ``out``."""
+    nx, ny, nz = forward.shape[0], forward.shape[1], forward.shape[2]
+    count = 0
+    if k + 1 < nz and forward[i, j, k, 0]:
+        out[count] = u + 1
+        count += 1
+    if k > 0 and forward[i, j, k - 1, 0]:
+        out[count] = u - 1
+        count += 1
+    if j + 1 < ny and forward[i, j, k, 1]:
+        out[count] = u + nz
+        count += 1
+    if j > 0 and forward[i, j - 1, k, 1]:
+        out[count] = u - nz
+        count += 1
+    if i + 1 < nx and forward[i, j, k, 2]:
+        out[count] = u + ny * nz
+        count += 1
+    if i > 0 and forward[i - 1, j, k, 2]:
+        out[count] = u - ny * nz
+        count += 1
+    return count
+
+
 def steps(forward: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...]) -> int:
     """Fewest moves from ``start`` to ``goal``; -1 if unreachable."""
     forward = np.ascontiguousarray(forward, dtype=np.bool_)
     shape = forward.shape[:3]
-    goal_flat = _flat(shape, goal)
-    return int(_bfs(forward, _flat(shape, start), goal_flat)[goal_flat])
+    return int(_fewest(forward, _flat(shape, start), _flat(shape, goal)))
 
 
 @numba.njit(cache=True)
@@ -131,7 +226,7 @@ def _steps_many(forward: np.ndarray, envs: np.ndarray, ends: np.ndarray) -> np.n
     for m in range(len(envs)):
         s = (ends[m, 0] * ny + ends[m, 1]) * nz + ends[m, 2]
         g = (ends[m, 3] * ny + ends[m, 4]) * nz + ends[m, 5]
-        out[m] = _bfs(forward[envs[m]], s, g)[g]
+        out[m] = _fewest(forward[envs[m]], s, g)
     return out
 
 
@@ -144,6 +239,26 @@ def steps_many(forward: np.ndarray, envs: np.ndarray, ends: np.ndarray) -> np.nd
     envs = np.ascontiguousarray(envs, dtype=np.int64)
     ends = np.ascontiguousarray(ends, dtype=np.int64).reshape(len(envs), 6)
     return _steps_many(forward, envs, ends)
+
+
+@numba.njit(cache=True)
+def _components_many(forward: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    out = np.empty((forward.shape[0], occupied.shape[1]), np.int64)
+    for b in range(forward.shape[0]):
+        out[b] = _components(forward[b])
+        for p in range(occupied.shape[1]):
+            if occupied[b, p]:
+                out[b, p] = -1
+    return out
+
+
+def component_labels_many(forward: np.ndarray, occupied: np.ndarray) -> np.ndarray:
+    """:func:`component_labels` of many lattices in one compiled call, occupied points -1
+    (:func:`sim.core.layouts.components`' labels): ``forward`` bool ``(B, nx, ny, nz,
+    3)``, ``occupied`` bool ``(B, nx, ny, nz)``; returns int64 ``(B, nx, ny, nz)``."""
+    forward = np.ascontiguousarray(forward, dtype=np.bool_)
+    occupied = np.ascontiguousarray(occupied, dtype=np.bool_).reshape(len(forward), -1)
+    return _components_many(forward, occupied).reshape(forward.shape[:4])
 
 
 def component_labels(forward: np.ndarray) -> np.ndarray:

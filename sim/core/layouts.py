@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import StrEnum
 
+import numba
 import numpy as np
 
 from sim.core.lattice import THESIS_MOVES
@@ -123,34 +124,86 @@ def solvable(world: World, start: tuple[float, ...], goal: tuple[float, ...]) ->
     return labels[tuple(si)] >= 0 and labels[tuple(si)] == labels[tuple(gi)]
 
 
+@numba.njit(cache=True)
+def _endpoint_tables(start_faces, goal_faces):
+    """Per layout ``b`` (faces: component labels, int64 ``(B, W)``, C order): the free
+    start cells in C order (``free[b, :count[b]]``), and for the ``i``-th of them the goal
+    cells in its component, in C order: ``goals[b, first[b, i] : first[b, i] + reach[b, i]]``."""
+    n_layouts, width = start_faces.shape
+    free = np.zeros((n_layouts, width), np.int64)
+    count = np.zeros(n_layouts, np.int64)
+    goals = np.zeros((n_layouts, width), np.int64)
+    first = np.zeros((n_layouts, width), np.int64)
+    reach = np.zeros((n_layouts, width), np.int64)
+    for b in range(n_layouts):
+        order = np.argsort(goal_faces[b], kind="mergesort")  # stable: C order within a label
+        sorted_labels = goal_faces[b][order]
+        goals[b] = order
+        k = 0
+        for c in range(width):
+            label = start_faces[b, c]
+            if label < 0:
+                continue
+            free[b, k] = c
+            lo = np.searchsorted(sorted_labels, label, side="left")
+            hi = np.searchsorted(sorted_labels, label, side="right")
+            first[b, k], reach[b, k] = lo, hi - lo
+            k += 1
+        count[b] = k
+    return free, count, goals, first, reach
+
+
+class Endpoints:
+    """:func:`draw_endpoints` for many layouts, their candidate cells found in one compiled
+    call (a batched env draws hundreds of layouts a fill; a kept layout draws again from
+    the same table).
+
+    ``labels`` is int ``(B, nx, ny, nz)``, each layout's :func:`components`;
+    :meth:`draw` ``(b, ...)`` is ``draw_endpoints(labels[b], ...)``, draw for draw.
+    """
+
+    def __init__(self, labels: np.ndarray, cfg: LayoutConfig) -> None:
+        n = round(cfg.side / cfg.delta)
+        labels = np.asarray(labels, dtype=np.int64)
+        self.width = labels.shape[3]
+        faces = labels.reshape(len(labels), labels.shape[1], -1)
+        self._tables = _endpoint_tables(
+            np.ascontiguousarray(faces[:, 0]), np.ascontiguousarray(faces[:, n])
+        )
+        self.delta, self.side = cfg.delta, cfg.side
+
+    def draw(
+        self, b: int, rng: np.random.Generator
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+        """Layout ``b``'s start and goal (m), or None (see :func:`draw_endpoints`)."""
+        free, count, goals, first, reach = self._tables
+        n_free = int(count[b])
+        if n_free == 0:
+            return None
+        i = int(rng.integers(n_free))
+        n_goals = int(reach[b, i])
+        if n_goals == 0:
+            return None
+        sy, sz = divmod(int(free[b, i]), self.width)
+        gy, gz = divmod(int(goals[b, first[b, i] + int(rng.integers(n_goals))]), self.width)
+        d = self.delta
+        start = (0.0, round(sy * d, 9), round(sz * d, 9))
+        goal = (self.side, round(gy * d, 9), round(gz * d, 9))
+        return start, goal
+
+
 def draw_endpoints(
     labels: np.ndarray, cfg: LayoutConfig, rng: np.random.Generator
 ) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
     """A random solvable start and goal (m) on a layout's lattice, or None if it has none.
 
     ``labels`` is :func:`components` of the layout. The start is uniform over the free
-    waypoints of the face x = 0, the goal uniform over the waypoints of x = lambda in
-    the start's component. None when the start face has no free waypoint or the
-    drawn start reaches no goal (the layout is then redrawn).
+    waypoints of the face x = 0 (in C order), the goal uniform over the waypoints of x =
+    lambda in the start's component (in C order): one ``rng.integers`` draw each. None when
+    the start face has no free waypoint or the drawn start reaches no goal (the layout is
+    then redrawn).
     """
-    n = round(cfg.side / cfg.delta)
-    start_face, goal_face = labels[0], labels[n]
-    width = start_face.shape[1]
-    # pick a free start, then a goal in the start's component (flat C-order indices and
-    # Python ints: the order and floats of np.argwhere's rows, at half the cost; every
-    # vector env reset runs this)
-    free_start = np.flatnonzero(start_face >= 0)
-    if len(free_start) == 0:
-        return None
-    sy, sz = divmod(int(free_start[rng.integers(len(free_start))]), width)
-    reachable = np.flatnonzero(goal_face == start_face[sy, sz])
-    if len(reachable) == 0:
-        return None
-    gy, gz = divmod(int(reachable[rng.integers(len(reachable))]), width)
-    d = cfg.delta
-    start = (0.0, round(sy * d, 9), round(sz * d, 9))
-    goal = (cfg.side, round(gy * d, 9), round(gz * d, 9))
-    return start, goal
+    return Endpoints(np.asarray(labels)[None], cfg).draw(0, rng)
 
 
 def random_layout(

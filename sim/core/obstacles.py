@@ -103,20 +103,35 @@ def place_obstacles(model: mujoco.MjModel, slots: Slots, obstacles: Sequence[Obs
             raise ValueError(
                 f"{len(group)} obstacles of one type but only {len(ids)} slots in the model"
             )
-        for gid, obstacle in zip(ids, group, strict=False):
-            if isinstance(obstacle, Box):
-                size = obstacle.half_extents
-                rbound = float(np.linalg.norm(size))
-            else:
-                size = (obstacle.radius, obstacle.height / 2, 0.0)
-                rbound = float(np.hypot(obstacle.radius, obstacle.height / 2))
-            model.geom_pos[gid] = obstacle.center
-            model.geom_size[gid] = size
-            model.geom_rbound[gid] = rbound
-            model.geom_aabb[gid] = (0.0, 0.0, 0.0, *obstacle.half_extents)
-            model.geom_conaffinity[gid] = OBSTACLE_CONAFFINITY
-            model.geom_rgba[gid, 3] = 1.0
-        for gid in ids[len(group) :]:
-            model.geom_pos[gid] = (PARK, PARK, PARK)
-            model.geom_conaffinity[gid] = 0
-            model.geom_rgba[gid, 3] = 0.0
+        set_geoms(model, ids[: len(group)], group)
+        park(model, ids[len(group) :])
+
+
+def park(model: mujoco.MjModel, ids: np.ndarray) -> None:
+    """Park slot geoms ``ids``: far away, inert and invisible."""
+    model.geom_pos[ids] = PARK
+    model.geom_conaffinity[ids] = 0
+    model.geom_rgba[ids, 3] = 0.0
+
+
+def set_geoms(model: mujoco.MjModel, ids: np.ndarray, obstacles: Sequence[Obstacle]) -> None:
+    """Write ``obstacles[i]`` into slot geom ``ids[i]`` (its type's slot), enabled: pose,
+    size, the broadphase bounds, collision bits. One array write per field, whatever the
+    count (a batch of layouts places hundreds at once)."""
+    if len(obstacles) == 0:
+        return
+    ids = np.asarray(ids, dtype=np.int64)
+    half = np.array([o.half_extents for o in obstacles])
+    box = np.array([isinstance(o, Box) for o in obstacles])
+    # a box's size is its half extents; a cylinder's (radius, half height, 0)
+    size = np.where(box[:, None], half, np.stack([half[:, 0], half[:, 2], np.zeros(len(half))], 1))
+    rbound = np.hypot(size[:, 0], size[:, 1])  # a cylinder's bounding sphere
+    for i in np.flatnonzero(box):  # a box's: np.linalg.norm, row by row (its own float)
+        rbound[i] = float(np.linalg.norm(size[i]))
+    model.geom_pos[ids] = [o.center for o in obstacles]
+    model.geom_size[ids] = size
+    model.geom_rbound[ids] = rbound
+    model.geom_aabb[ids, :3] = 0.0
+    model.geom_aabb[ids, 3:] = half
+    model.geom_conaffinity[ids] = OBSTACLE_CONAFFINITY
+    model.geom_rgba[ids, 3] = 1.0

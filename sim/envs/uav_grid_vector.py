@@ -62,15 +62,12 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sim.core import lattice_graph
 from sim.core.layouts import Layout
-from sim.core.scene import Box
 from sim.envs.uav_grid import UavGridEnv
-from sim.envs.uav_grid_vector_info import add_optimal, merge_reset_info, step_info
+from sim.envs.uav_grid_vector_info import add_optimal, merge_reset_info, only, step_info
 from sim.uav import batch as kernel
 from sim.uav.config import ObsMode, StepMode, UavGridConfig
 from sim.uav.layout_pool import LayoutPool
-from sim.uav.task import blocked_table
 
 
 class UavGridVectorEnv(VectorEnv):
@@ -148,6 +145,9 @@ class UavGridVectorEnv(VectorEnv):
         self._state[:, kernel.S_PENDING] = 1  # nothing to step before the first reset
         self._goal = np.zeros((n, 3))
         self._distance = np.zeros(n)
+        # each env's episode's fewest moves, searched when the pool drew it
+        # (sim.uav.layout_pool.Episode.optimal; UavGridTask.optimal_steps)
+        self._optimal = np.zeros(n, np.int64)
         #: every env's seeded stream of episodes; new layouts are built ahead, in bulk
         self._pool = LayoutPool(cfg, self._world.lattice, n)
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
@@ -206,53 +206,33 @@ class UavGridVectorEnv(VectorEnv):
         """The next episode of each env where ``envs`` is True, by
         :meth:`sim.uav.task.UavGridTask.reset`'s rules (drawn by the pool, in bulk)."""
         t0 = time.perf_counter()
-        index = np.flatnonzero(envs).tolist()
-        if not index:
+        index = np.flatnonzero(envs)
+        if not len(index):
             return
-        pool, cfg, d = self._pool, self.config, self.config.delta
-        for e in index:
-            seed = None if seeds is None else seeds[e]
-            if seed is not None or not pool.seeded(e):
-                pool.seed(e, seed)
-        episodes = pool.take(index)
-        for e, episode in zip(index, episodes, strict=True):
+        pool, observe_blocked = self._pool, self.config.observe_blocked
+        envs_list = index.tolist()
+        if seeds is not None or not self._ready:
+            for e in envs_list:
+                seed = None if seeds is None else seeds[e]
+                if seed is not None or not pool.seeded(e):
+                    pool.seed(e, seed)
+        episodes = pool.take(envs_list)
+        for e, episode in zip(envs_list, episodes, strict=True):
             if episode.obstacles is not None:  # a new layout
                 self._plus[e] = episode.plus
-                if cfg.observe_blocked:
-                    self._blocked[e] = blocked_table(episode.plus) > 0
-                b = c = 0
-                for obstacle in episode.obstacles:
-                    if isinstance(obstacle, Box):
-                        self._boxes[e, b] = obstacle.center, obstacle.half_extents
-                        b += 1
-                    else:
-                        self._cylinders[e, c] = (*obstacle.center[:2], obstacle.radius)
-                        c += 1
-        # every env's new state row at once: start (twice: waypoint and start), goal
-        # indices as UavGridTask.reset rounds them (round(c / d): np.rint is also
-        # half-to-even), zero counters
-        ends = np.array([(*ep.start, *ep.goal) for ep in episodes])
-        cells = np.rint(ends / d).astype(np.int64)
-        rows = np.zeros((len(index), kernel.STATE_COLUMNS), np.int64)
-        rows[:, kernel.S_INDEX : kernel.S_INDEX + 3] = cells[:, :3]
-        rows[:, kernel.S_START : kernel.S_START + 3] = cells[:, :3]
-        rows[:, kernel.S_GOAL : kernel.S_GOAL + 3] = cells[:, 3:]
-        self._state[index] = rows
-        self._goal[index] = ends[:, 3:]
-        for e in index:
-            self._distance[e] = kernel.observe(
-                e, self._state, self._goal, self._boxes, self._cylinders, self._blocked,
-                self._params, self._flags, self._obs,
-            )  # fmt: skip
+                if observe_blocked:
+                    self._blocked[e] = episode.blocked
+                self._boxes[e] = episode.boxes
+                self._cylinders[e] = episode.cylinders
+        # the new state rows (start twice: waypoint and start; goal; zero counters), goals,
+        # optimal lengths and observations, in one call
+        kernel.start_episodes(
+            index, np.array([ep.cells for ep in episodes]),
+            np.array([ep.goal for ep in episodes]), np.array([ep.optimal for ep in episodes]),
+            self._state, self._goal, self._optimal, self._boxes, self._cylinders,
+            self._blocked, self._params, self._flags, self._obs, self._distance,
+        )  # fmt: skip
         self.reset_seconds += time.perf_counter() - t0
-
-    def _optimal_steps(self, envs: np.ndarray) -> np.ndarray:
-        """Fewest moves from each of ``envs``' start to its goal (UavGridTask.optimal_steps),
-        one compiled call for them all."""
-        rows = self._state[envs]
-        start, goal = kernel.S_START, kernel.S_GOAL
-        ends = np.concatenate([rows[:, start : start + 3], rows[:, goal : goal + 3]], axis=1)
-        return lattice_graph.steps_many(self._plus, envs, ends)
 
     # -- gymnasium API ---------------------------------------------------------------
     def reset(
@@ -325,20 +305,22 @@ class UavGridVectorEnv(VectorEnv):
         reward = out_f[kernel.O_REWARD]
         ended = (terminated | truncated) if n_ended else None
         if self.autoreset_mode is AutoresetMode.SAME_STEP:
-            info = step_info(out_f, out_b, collisions, None if ended is None else ~ended)
-            if ended is not None:
+            if ended is None:
+                info = step_info(out_f, out_b, collisions, None)
+            else:
+                info = step_info(*only(out_f, out_b, collisions, ~ended), ~ended)
                 final_obs = np.full(n, None, dtype=object)
                 for e in np.flatnonzero(ended):
                     final_obs[e] = self._obs[e].copy()
-                final_info = step_info(out_f, out_b, collisions, ended)
-                add_optimal(final_info, ended, self._optimal_steps, self.config.delta)
+                final_info = step_info(*only(out_f, out_b, collisions, ended), ended)
+                add_optimal(final_info, ended, self._optimal, self.config.delta)
                 info.update(final_obs=final_obs, _final_obs=ended.copy())
                 info.update(final_info=final_info, _final_info=ended.copy())
             resetting = ended
         else:
             info = step_info(out_f, out_b, collisions, None if pending is None else ~pending)
             if ended is not None:
-                add_optimal(info, ended, self._optimal_steps, self.config.delta)
+                add_optimal(info, ended, self._optimal, self.config.delta)
             resetting = pending
         self._ended_at = resetting if self.autoreset_mode is AutoresetMode.SAME_STEP else None
         if resetting is not None:

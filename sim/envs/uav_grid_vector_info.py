@@ -10,7 +10,6 @@ only where an episode ended; a reset reports ``distance`` and ``collisions`` onl
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -29,6 +28,7 @@ INFO_KEYS = (
     "collisions",
 )
 INFO_MASKS = tuple(f"_{key}" for key in INFO_KEYS)
+INFO_KEYS_AND_MASKS = INFO_KEYS + INFO_MASKS
 
 
 def step_info(
@@ -37,48 +37,42 @@ def step_info(
     collisions: np.ndarray,
     stepped: np.ndarray | None,
 ) -> dict[str, Any]:
-    """The step ``info`` of the envs in the bool mask ``stepped`` (None: all), zero
-    elsewhere; empty when no env stepped.
+    """The step ``info`` of the envs in the bool mask ``stepped`` (None: all); empty when
+    no env stepped.
 
     Args:
         out_f, out_b, collisions: ``step_batch``'s float ``(8, N)``, bool ``(5, N)``
-            and int64 ``(N,)`` outputs.
+            and int64 ``(N,)`` outputs, zero outside ``stepped`` (as ``step_batch``
+            leaves the envs it did not step; :func:`only` zeroes the others).
         stepped: bool ``(N,)``, or None when every env stepped.
     """
     num_envs = len(collisions)
     if stepped is None:  # the common case: every env stepped
-        masks = np.ones((len(INFO_KEYS), num_envs), bool)
+        masks = list(np.ones((len(INFO_KEYS), num_envs), bool))
     elif not stepped.any():
         return {}
     else:
-        masks = np.repeat(stepped[None], len(INFO_KEYS), axis=0)
-        out_f, out_b = np.where(stepped, out_f, 0.0), np.where(stepped, out_b, False)
-        collisions = np.where(stepped, collisions, 0)
+        masks = list(np.repeat(stepped[None], len(INFO_KEYS), axis=0))
     # rows of fresh arrays: each key gets its own (N,) array, as SyncVectorEnv's info
     values = [*out_f[: kernel.O_REWARD], *out_b[kernel.B_COLLISION :], collisions]
-    info = dict(zip(INFO_KEYS, values, strict=True))
-    info.update(zip(INFO_MASKS, masks, strict=True))
-    return info
+    return dict(zip(INFO_KEYS_AND_MASKS, values + masks, strict=True))
 
 
-def add_optimal(
-    info: dict[str, Any],
-    ended: np.ndarray,
-    optimal_steps: Callable[[np.ndarray], np.ndarray],
-    delta: float,
-) -> None:
+def only(
+    out_f: np.ndarray, out_b: np.ndarray, collisions: np.ndarray, envs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``step_batch``'s outputs with every env outside the bool mask ``envs`` zeroed
+    (copies), for :func:`step_info`."""
+    return np.where(envs, out_f, 0.0), np.where(envs, out_b, False), np.where(envs, collisions, 0)
+
+
+def add_optimal(info: dict[str, Any], ended: np.ndarray, optimal: np.ndarray, delta: float) -> None:
     """Put ``optimal_steps`` / ``optimal_length`` (m) of the envs whose episode ended
-    (bool mask ``ended`` ``(N,)``) into ``info``; ``optimal_steps(envs)`` is the fewest
-    moves of each of ``envs`` (int ``(k,)``), asked only for those envs, and ``delta`` the
-    lattice spacing (m)."""
-    if not ended.any():
-        return
-    optimal = np.zeros(len(ended), np.int64)
-    envs = np.flatnonzero(ended)
-    optimal[envs] = optimal_steps(envs)
-    info["optimal_steps"], info["_optimal_steps"] = optimal, ended.copy()
-    info["optimal_length"] = np.where(ended, optimal * delta, 0.0)
-    info["_optimal_length"] = ended.copy()
+    (bool mask ``ended`` ``(N,)``) into ``info``, zero elsewhere; ``optimal`` is every
+    env's fewest moves (int ``(N,)``) and ``delta`` the lattice spacing (m)."""
+    steps = np.where(ended, optimal, 0)
+    info["optimal_steps"], info["_optimal_steps"] = steps, ended.copy()
+    info["optimal_length"], info["_optimal_length"] = steps * delta, ended.copy()
 
 
 def merge_reset_info(info: dict[str, Any], envs: np.ndarray, distance: np.ndarray) -> None:

@@ -193,6 +193,27 @@ def observe(n, state, goal, boxes, cylinders, blocked, params, flags, out) -> fl
 
 
 @numba.njit(cache=True)
+def start_episodes(
+    envs, cells, goals, optimal, state, goal, optimal_out, boxes, cylinders, blocked, params,
+    flags, obs, distance,
+) -> None:  # fmt: skip
+    """Start a new episode in each env of ``envs`` (int64 ``(k,)``): its state row zeroed
+    but for the waypoint and start (``cells[m, :3]``) and goal (``cells[m, 3:]``) indices,
+    its goal (m, ``goals[m]``) and optimal length, then its observation and goal
+    distance (:func:`observe`), as ``UavGridTask.reset`` leaves them."""
+    for m in range(envs.shape[0]):
+        n = envs[m]
+        state[n, :] = 0
+        for a in range(3):
+            state[n, S_INDEX + a] = cells[m, a]
+            state[n, S_START + a] = cells[m, a]
+            state[n, S_GOAL + a] = cells[m, 3 + a]
+            goal[n, a] = goals[m, a]
+        optimal_out[n] = optimal[m]
+        distance[n] = observe(n, state, goal, boxes, cylinders, blocked, params, flags, obs)
+
+
+@numba.njit(cache=True)
 def step_batch(
     actions, state, distance, goal, plus, blocked, boxes, cylinders, params, flags,
     obs, out_f, out_b, out_collisions,

@@ -45,12 +45,12 @@ from gymnasium.utils import seeding
 
 from sim.core.lattice import Lattice
 from sim.core.lattice_batch import GROUPS, LatticeBatch
-from sim.core.lattice_graph import component_labels
-from sim.core.layouts import Layout, LayoutError, draw_endpoints, draw_obstacles
-from sim.core.scene import Obstacle
+from sim.core.lattice_graph import component_labels_many, steps_many
+from sim.core.layouts import Endpoints, Layout, LayoutError, draw_obstacles
+from sim.core.scene import Box, Obstacle
 from sim.uav.config import UavGridConfig
 from sim.uav.planning import FORWARD_MOVES
-from sim.uav.task import keeps_layout
+from sim.uav.task import blocked_table, keeps_layout
 
 #: Edge-table bytes the queues may hold before ``depth`` is cut (the default depth).
 QUEUE_BYTES = 32 * 2**20
@@ -60,9 +60,9 @@ MAX_DEPTH = 4
 FINE_LATTICE, FINE_GROUPS = 4096, 2
 
 
-@dataclass(frozen=True)
+@dataclass
 class Episode:
-    """One reset's draws.
+    """One reset's draws, and what the env reads off them.
 
     Attributes:
         start, goal: the endpoints (m), lattice points on x = 0 and x = lambda.
@@ -70,6 +70,15 @@ class Episode:
         plus: a new layout's forward edge table, bool ``(nx, ny, nz, 3)``
             (:func:`sim.uav.planning.forward_edges`), or None when kept.
         rng_state: the generator's ``bit_generator.state`` after this episode's draws.
+        blocked: a new layout's refused-move flags, bool ``(nx, ny, nz, 6)``
+            (:func:`sim.uav.task.blocked_table` > 0), when the task observes them.
+        optimal: the fewest moves from start to goal (``UavGridTask.optimal_steps``),
+            searched for every episode of a fill in one compiled call.
+        cells: start and goal lattice indices, int64 ``(6,)``, rounded as
+            ``UavGridTask.reset`` rounds them (``round(c / delta)``, half to even).
+        cylinders, boxes: a new layout's obstacles as the batched step kernel reads them
+            (:mod:`sim.uav.batch`): ``(n, 3)`` centre x, y and radius; ``(n, 2, 3)``
+            centre and half extents.
     """
 
     start: tuple[float, float, float]
@@ -77,6 +86,11 @@ class Episode:
     obstacles: tuple[Obstacle, ...] | None
     plus: np.ndarray | None
     rng_state: dict[str, Any]
+    blocked: np.ndarray | None = None
+    optimal: int = -1
+    cells: np.ndarray | None = None
+    cylinders: np.ndarray | None = None
+    boxes: np.ndarray | None = None
 
 
 class _Stream:
@@ -86,7 +100,8 @@ class _Stream:
         self.rng = seeding.np_random(seed)[0]
         self.queue: deque[Episode] = deque()
         self.uses = 0  # episodes the last drawn layout serves so far (0: none drawn)
-        self.labels: np.ndarray | None = None  # its component labels
+        self.endpoints: tuple[Endpoints, int] | None = None  # its start/goal table, row
+        self.table: np.ndarray | None = None  # its forward edge table
         self.need_layout = True  # the next draw is a new layout (a seed asks for one)
         self.tries = 0  # failed layouts of the current new-layout draw
         self.taken = 0  # episodes taken since the seed
@@ -176,33 +191,37 @@ class LayoutPool:
     def _fill(self, streams: list[_Stream]) -> None:
         """Top ``streams`` up to their targets, drawing in each env's own order."""
         cfg, lcfg = self.config, self.layout_config
+        fresh: list[tuple[Episode, np.ndarray]] = []  # every new episode, with its table
         while streams:
             build = []
             for s in streams:
                 while len(s.queue) < self._target(s):
                     if not s.need_layout:
                         if keeps_layout(s.uses, cfg.layout_episodes, new_layout=False):
-                            ends = draw_endpoints(s.labels, lcfg, s.rng)
+                            table, row = s.endpoints
+                            ends = table.draw(row, s.rng)
                             if ends is not None:
                                 s.uses += 1
-                                s.queue.append(
-                                    Episode(*ends, None, None, s.rng.bit_generator.state)
-                                )
+                                episode = Episode(*ends, None, None, s.rng.bit_generator.state)
+                                s.queue.append(episode)
+                                fresh.append((episode, s.table))
                                 continue
                         s.need_layout = True
                     build.append(s)
                     break
             if not build:
-                return
+                break
             layouts = [tuple(draw_obstacles(cfg.layout, lcfg, s.rng)) for s in build]
             occupancy, plus = self.batch.tables(layouts, FORWARD_MOVES)
             self.rounds += 1
             self.layouts_built += len(build)
-            for s, obstacles, occ, table in zip(build, layouts, occupancy, plus, strict=True):
-                # sim.core.layouts.components, on the batch's tables
-                labels = component_labels(table)
-                labels[occ] = -1
-                ends = draw_endpoints(labels, lcfg, s.rng)
+            # sim.core.layouts.components, on the batch's tables
+            endpoints = Endpoints(component_labels_many(plus, occupancy), lcfg)
+            blocked = blocked_table(plus) > 0 if cfg.observe_blocked else [None] * len(build)
+            for row, (s, obstacles, table, refused) in enumerate(
+                zip(build, layouts, plus, blocked, strict=True)
+            ):
+                ends = endpoints.draw(row, s.rng)
                 if ends is None:
                     s.tries += 1
                     if s.tries >= lcfg.max_tries:
@@ -210,6 +229,24 @@ class LayoutPool:
                             f"no solvable {cfg.layout.value} layout in {lcfg.max_tries} tries"
                         )
                     continue
-                s.tries, s.uses, s.labels, s.need_layout = 0, 1, labels, False
-                s.queue.append(Episode(*ends, obstacles, table, s.rng.bit_generator.state))
+                s.tries, s.uses, s.table, s.need_layout = 0, 1, table, False
+                s.endpoints = (endpoints, row)
+                episode = Episode(*ends, obstacles, table, s.rng.bit_generator.state, refused)
+                episode.boxes = np.array(
+                    [(o.center, o.half_extents) for o in obstacles if isinstance(o, Box)]
+                ).reshape(-1, 2, 3)
+                episode.cylinders = np.array(
+                    [(*o.center[:2], o.radius) for o in obstacles if not isinstance(o, Box)]
+                ).reshape(-1, 3)
+                s.queue.append(episode)
+                fresh.append((episode, table))
             streams = [s for s in streams if len(s.queue) < self._target(s)]
+        if fresh:
+            # every new episode's optimal length in one compiled call (the single env
+            # searches at the episode's end; the same search, the same number)
+            ends = np.array([(*episode.start, *episode.goal) for episode, _ in fresh])
+            cells = np.rint(ends / cfg.delta).astype(np.int64)  # as the env's reset rounds them
+            tables = np.stack([table for _, table in fresh])
+            optimal = steps_many(tables, np.arange(len(fresh)), cells)
+            for (episode, _), moves, row in zip(fresh, optimal.tolist(), cells, strict=True):
+                episode.optimal, episode.cells = moves, row

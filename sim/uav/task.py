@@ -39,18 +39,20 @@ ACTION_AXES: tuple[tuple[int, int, int], ...] = tuple(
 def blocked_table(plus: np.ndarray) -> np.ndarray:
     """Refused-move flags of every waypoint, float32 ``(nx, ny, nz, 6)`` in action order.
 
-    ``plus`` is the forward edge table (:func:`sim.uav.planning.forward_edges`); a move off
+    ``plus`` is the forward edge table (:func:`sim.uav.planning.forward_edges`), or a
+    stack of them ``(..., nx, ny, nz, 3)`` (then ``(..., nx, ny, nz, 6)``); a move off
     the lattice is refused too.
     """
-    free = np.zeros((*plus.shape[:3], 6), bool)
+    free = np.zeros((*plus.shape[:-1], 6), bool)
+    lead = (slice(None),) * (plus.ndim - 4)
     for action, (axis, sign, column) in enumerate(ACTION_AXES):
         edge = plus[..., column]
         low = [slice(None)] * 3
         high = [slice(None)] * 3
         low[axis], high[axis] = slice(0, -1), slice(1, None)
         # a +axis move from i is edge[i]; a -axis move from i is edge[i - e_axis]
-        target = tuple(low) if sign > 0 else tuple(high)
-        free[(*target, action)] = edge[tuple(low)]
+        target = (*lead, *low) if sign > 0 else (*lead, *high)
+        free[(*target, action)] = edge[(*lead, *low)]
     return (~free).astype(np.float32)
 
 
