@@ -64,3 +64,20 @@ def test_steps_many_equals_steps_lattice_by_lattice(shape):
     assert got.tolist() == want and len(set(want)) > 1
     # the sibling: the same ends on other lattices give other answers
     assert steps_many(tables, envs[::-1].copy(), ends).tolist() != want
+
+
+def test_steps_around_a_wall_with_one_hole_equal_scipy():
+    """The fewest-moves search (A* on the Manhattan bound) where the bound is far off: a
+    wall across the lattice whose one hole sits in a corner, so the path detours."""
+    shape = (9, 9, 9)
+    forward = np.ones((*shape, 3), bool)
+    forward[4, :, :, 2] = False  # no +x move from x = 4 ...
+    forward[4, 8, 8, 2] = True  # ... but at one corner
+    graph = _graph(forward)
+    flat = np.arange(graph.shape[0]).reshape(shape)
+    ref = shortest_path(graph, directed=False, unweighted=True, indices=int(flat[8, 0, 0]))
+    for start in [(0, 0, 0), (4, 0, 0), (3, 4, 4), (0, 8, 8)]:
+        assert steps(forward, start, (8, 0, 0)) == ref[flat[start]]
+    assert steps(forward, (0, 0, 0), (8, 0, 0)) == 8 + 2 * 16  # over to the hole and back
+    forward[4, 8, 8, 2] = False  # the sibling: no hole, no path
+    assert steps(forward, (0, 0, 0), (8, 0, 0)) == -1

@@ -102,3 +102,24 @@ def test_draw_endpoints_are_solvable_and_none_when_the_start_face_is_blocked():
     slab = Box((0.15, 1.5, 1.5), (0.3, 3.0, 3.0))  # covers the whole face x = 0
     wall = Scene((3.0,) * 3, 0.5, (1.5, 1.5, 1.5), (3.0, 1.5, 1.5), (slab,), 0.05)
     assert draw_endpoints(components(World(wall)), cfg, rng) is None
+
+
+def test_draw_endpoints_draws_free_starts_then_goals_in_their_component_in_c_order():
+    """The known answer: one integer draw picks the start among the free start-face cells
+    in C order, a second the goal among the goal-face cells of the start's component."""
+    cfg = LayoutConfig(delta=0.5)  # 7 x 7 x 7
+    labels = np.full((7, 7, 7), -1)
+    labels[0, 1, 2], labels[0, 4, 0] = 3, 5  # start face: two free cells
+    labels[6, 0, 6], labels[6, 2, 2], labels[6, 5, 1] = 5, 3, 5  # goal face
+    for seed in range(20):
+        replay = np.random.default_rng(seed)
+        first = [(1, 2), (4, 0)][int(replay.integers(2))]
+        goals = {(1, 2): [(2, 2)], (4, 0): [(0, 6), (5, 1)]}[first]
+        second = goals[int(replay.integers(len(goals)))]
+        start, goal = draw_endpoints(labels, cfg, np.random.default_rng(seed))
+        assert start == (0.0, first[0] * 0.5, first[1] * 0.5)
+        assert goal == (3.0, second[0] * 0.5, second[1] * 0.5)
+    labels[6, 2, 2] = 4  # the sibling: the start in component 3 then reaches no goal
+    rng = np.random.default_rng(0)
+    outcomes = {draw_endpoints(labels, cfg, rng) is None for _ in range(40)}
+    assert outcomes == {True, False}
