@@ -139,6 +139,10 @@ class LatticeBatch:
         pos = self._positions  # per-axis coordinates, the same floats as the positions
         self._axes = (pos[:, 0, 0, 0].copy(), pos[0, :, 0, 1].copy(), pos[0, 0, :, 2].copy())
         self._segment_cache: dict[bytes, tuple[np.ndarray, ...]] = {}
+        # a model of one obstacle kind: every group's slots of it, group by group
+        self._one_kind = np.concatenate(
+            [np.concatenate([s.boxes, s.cylinders]) for s in self.slots]
+        ).astype(np.int64)
         # the model arrays every query writes, looked up once (each attribute access of
         # the bindings makes a new NumPy view)
         self._probe_arrays = (
@@ -159,12 +163,15 @@ class LatticeBatch:
             for obs in layouts
         )
         if full:  # every layout fills its slots: one call places them all, group by group
-            union = Slots(
-                np.concatenate([s.boxes for s in self.slots[:n_used]]),
-                np.concatenate([s.cylinders for s in self.slots[:n_used]]),
-            )
             everything = [o for obs in layouts for o in obs]
-            ids = union.ids(everything)
+            if self.n_boxes == 0 or self.n_cylinders == 0:  # one kind: its slots in order
+                ids = self._one_kind[: len(everything)]
+            else:
+                union = Slots(
+                    np.concatenate([s.boxes for s in self.slots[:n_used]]),
+                    np.concatenate([s.cylinders for s in self.slots[:n_used]]),
+                )
+                ids = union.ids(everything)
             set_geoms(model, ids, everything)  # every slot of the groups is used
             ids = ids.reshape(n_used, -1)
         else:
@@ -210,27 +217,19 @@ class LatticeBatch:
         model, data, count, radius = self.model, self.data, self.count, self.radius
         size, rbound, aabb, contype, body_contype = self._probe_arrays
         out = np.empty(len(mid), dtype=bool)
-        first = self._geoms[half is not None]
+        capsule = half is not None
+        first = int(self._geoms[capsule])
         bits = np.left_shift(1, group)
-        bodies = slice(self._first_body, self._first_body + count)
+        if not capsule:
+            half, quat = np.zeros(0), np.zeros((0, 4))
         hit = np.zeros(count, dtype=bool)
+        qpos, park, body = self._qpos, self._park, self._first_body
         for start in range(0, len(mid), count):
-            chunk = slice(start, start + count)
-            n = len(mid[chunk])
-            ids = slice(first, first + 2 * n, 2)
-            qpos = self._qpos[:n]
-            qpos[:, :3] = mid[chunk]
-            if half is not None:
-                qpos[:, 3:] = quat[chunk]
-                h = half[chunk]
-                size[ids, 1] = h
-                rbound[ids] = radius + h
-                aabb[ids, 3:5] = radius
-                aabb[ids, 5] = radius + h
-            else:
-                qpos[:, 3:] = _IDENTITY
-            contype[ids] = bits[chunk]
-            body_contype[bodies][:n] = GROUP_BITS
+            n = min(count, len(mid) - start)
+            kernels.arm_probes(
+                qpos, size, rbound, aabb, contype, body_contype, first, body, mid, quat, half,
+                bits, radius, GROUP_BITS, start, n, capsule,
+            )  # fmt: skip
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
             self.calls += 1
@@ -242,10 +241,8 @@ class LatticeBatch:
                     contact.dist[:ncon], contact.geom[:ncon], self._probe_of_geom,
                     CONTACT_TOLERANCE, hit,
                 )  # fmt: skip
-            out[chunk] = hit[:n]
-            contype[ids] = 0
-            body_contype[bodies][:n] = 0
-            qpos[:] = self._park[:n]
+            out[start : start + n] = hit[:n]
+            kernels.park_probes(qpos, park, contype, body_contype, first, body, n)
         return out
 
     # -- tables ---------------------------------------------------------------------

@@ -110,3 +110,39 @@ def contact_hits(dist, geom, probe_of_geom, tolerance, hit):
             probe = max(probe_of_geom[geom[c, 0]], probe_of_geom[geom[c, 1]])
             if probe >= 0:
                 hit[probe] = True
+
+
+@numba.njit(cache=True)
+def arm_probes(qpos, size, rbound, aabb, contype, body_contype, geom, body, mid, quat, half,
+               bits, radius, group_bits, start, n, capsule):  # fmt: skip
+    """Pose probes ``0..n-1`` for queries ``start..start+n-1`` and let them collide: the
+    sphere (``capsule`` False) at ``mid`` or the capsule of half-length ``half`` turned
+    by ``quat``; geom ``contype`` the query's layout bit, body contype every group's.
+    ``geom`` is the first probe's sphere or capsule id (a probe's two geoms alternate),
+    ``body`` the first probe body's id; the model arrays are written in place."""
+    for p in range(n):
+        q = start + p
+        g = geom + 2 * p
+        qpos[p, 0], qpos[p, 1], qpos[p, 2] = mid[q, 0], mid[q, 1], mid[q, 2]
+        if capsule:
+            qpos[p, 3], qpos[p, 4], qpos[p, 5], qpos[p, 6] = quat[q, 0], quat[q, 1], quat[q, 2], quat[q, 3]
+            h = half[q]
+            size[g, 1] = h
+            rbound[g] = radius + h
+            aabb[g, 3] = radius
+            aabb[g, 4] = radius
+            aabb[g, 5] = radius + h
+        else:
+            qpos[p, 3], qpos[p, 4], qpos[p, 5], qpos[p, 6] = 1.0, 0.0, 0.0, 0.0
+        contype[g] = bits[q]
+        body_contype[body + p] = group_bits
+
+
+@numba.njit(cache=True)
+def park_probes(qpos, park, contype, body_contype, geom, body, n):
+    """Undo :func:`arm_probes` for probes ``0..n-1``: parked, colliding with nothing."""
+    for p in range(n):
+        contype[geom + 2 * p] = 0
+        body_contype[body + p] = 0
+        for c in range(7):
+            qpos[p, c] = park[p, c]

@@ -83,8 +83,8 @@ def draw_obstacles(layout: Layout, cfg: LayoutConfig, rng: np.random.Generator) 
         return [Box(tuple(low + cfg.cube_edge / 2), (cfg.cube_edge,) * 3)]
     if layout is Layout.D4:
         theta = cfg.cylinder_radius
-        centres = rng.uniform(theta, lam - theta, size=(cfg.n_cylinders, 2))
-        return [Cylinder((float(x), float(y), lam / 2), theta, lam) for x, y in centres]
+        centres = rng.uniform(theta, lam - theta, size=(cfg.n_cylinders, 2)).tolist()
+        return [Cylinder((x, y, lam / 2), theta, lam) for x, y in centres]
     obstacles: list[Obstacle] = []
     volume, target = 0.0, cfg.density * lam**3
     while volume < target:

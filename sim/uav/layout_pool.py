@@ -217,6 +217,13 @@ class LayoutPool:
             self.layouts_built += len(build)
             # sim.core.layouts.components, on the batch's tables
             endpoints = Endpoints(component_labels_many(plus, occupancy), lcfg)
+            # the kernel's obstacle rows of every layout (a kind's layouts have one count)
+            boxes = np.array(
+                [[(o.center, o.half_extents) for o in obs if isinstance(o, Box)] for obs in layouts]
+            ).reshape(len(build), -1, 2, 3)
+            cylinders = np.array(
+                [[(*o.center[:2], o.radius) for o in obs if not isinstance(o, Box)] for obs in layouts]
+            ).reshape(len(build), -1, 3)
             blocked = blocked_table(plus) > 0 if cfg.observe_blocked else [None] * len(build)
             for row, (s, obstacles, table, refused) in enumerate(
                 zip(build, layouts, plus, blocked, strict=True)
@@ -232,12 +239,7 @@ class LayoutPool:
                 s.tries, s.uses, s.table, s.need_layout = 0, 1, table, False
                 s.endpoints = (endpoints, row)
                 episode = Episode(*ends, obstacles, table, s.rng.bit_generator.state, refused)
-                episode.boxes = np.array(
-                    [(o.center, o.half_extents) for o in obstacles if isinstance(o, Box)]
-                ).reshape(-1, 2, 3)
-                episode.cylinders = np.array(
-                    [(*o.center[:2], o.radius) for o in obstacles if not isinstance(o, Box)]
-                ).reshape(-1, 3)
+                episode.boxes, episode.cylinders = boxes[row], cylinders[row]
                 s.queue.append(episode)
                 fresh.append((episode, table))
             streams = [s for s in streams if len(s.queue) < self._target(s)]
