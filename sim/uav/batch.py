@@ -97,7 +97,7 @@ def _add(csum: float, frac: float, x: float) -> tuple[float, float]:
     return csum, frac + ((old - csum) + x)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _norm(x0: float, x1: float, x2: float, n: int) -> float:
     """CPython 3.11's ``vector_norm`` of the first ``n`` (2 or 3) of ``|x0|, |x1|, |x2|``
     (scalars, so that the step kernel allocates nothing). Finite, normal inputs (the
