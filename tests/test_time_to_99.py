@@ -184,7 +184,7 @@ def test_the_benchmark_writes_rows_and_the_plot(tmp_path, sb3):
     png = tmp_path / "t99.png"
     out = time_to_99.main(["--learners", "pqn", "sb3-dqn", "--seeds", "0", "--steps", "4096",
                            "--every", "4096", "--trials", "20", "--cap", "2",
-                           "--plot", str(png)])  # fmt: skip
+                           "--plot", str(png), "--no-warm-up"])  # fmt: skip
     assert [(r["learner"], r["seed"]) for r in out["runs"]] == [("pqn", 0), ("sb3-dqn", 0)]
     pqn, sb3_dqn = out["runs"]
     assert [p["steps"] for p in pqn["curve"]] == [4096]
@@ -227,12 +227,34 @@ def test_each_learner_is_scored_at_its_own_default_interval_unless_every_is_give
     monkeypatch.setattr(time_to_99, "time_to_threshold",
                         lambda learner, seed, every, *rest: seen.append((learner, every)) or
                         {"learner": learner, "seed": seed, "reached": False, "curve": []})  # fmt: skip
-    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0"])
+    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--no-warm-up"])
     assert seen == [("pqn", 100_000), ("best-d4", 50_000)] and out["every"] == dict(seen)
     seen.clear()
-    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--every", "777"])
+    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--every", "777",
+                           "--no-warm-up"])  # fmt: skip
     assert seen == [("pqn", 777), ("best-d4", 777)]
     seen.clear()
-    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--acting", "memory"])
+    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "0", "--acting", "memory",
+                           "--no-warm-up"])  # fmt: skip
     assert seen == [("pqn", 8_192), ("best-d4", 5_000)] and out["acting"] == "memory"
     assert set(time_to_99.EVERY) == set(time_to_99.EVERY_MEMORY) == set(time_to_99.LEARNERS)
+
+
+def test_every_learner_warms_up_once_untimed_before_the_timed_runs(monkeypatch):
+    """One-off start-up falls on no learner's clock: each learner runs once, briefly, on
+    the warm-up seed before any timed run; the sibling (--no-warm-up) runs none."""
+    seen = []
+
+    def fake(learner, seed, every, cap_s, trials, steps=None, acting="greedy"):
+        seen.append((learner, seed, steps))
+        return {"learner": learner, "seed": seed, "reached": False, "curve": []}
+
+    monkeypatch.setattr(time_to_99, "time_to_threshold", fake)
+    out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "3", "4"])
+    warm = [(name, time_to_99.WARM_SEED, min(time_to_99.EVERY[name], time_to_99.WARM_STEPS))
+            for name in ("pqn", "best-d4")]  # fmt: skip
+    assert seen[:2] == warm and seen[2:] == [(n, s, None) for n in ("pqn", "best-d4") for s in (3, 4)]
+    assert set(out["warm_up_s"]) == {"pqn", "best-d4"}
+    seen.clear()
+    time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "3", "4", "--no-warm-up"])
+    assert all(seed != time_to_99.WARM_SEED for _, seed, _ in seen) and len(seen) == 4

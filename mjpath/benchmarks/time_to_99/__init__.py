@@ -147,6 +147,24 @@ def time_to_threshold(learner: str, seed: int, every: int, cap_s: float, trials:
     }  # fmt: skip
 
 
+#: the warm-up: seed, env steps at most, trials of its one score
+WARM_SEED, WARM_STEPS, WARM_TRIALS = 0, 20_000, 64
+
+
+def warm_up(learners: list[str], every: dict[str, int], acting: str) -> dict[str, float]:
+    """Run each learner once, briefly and untimed, before any timed run: one-off start-up
+    (loading compiled kernels, torch's and JAX's first calls) then falls on no learner's
+    clock -- the first timed run of a session had paid it alone (~1 s). Returns each warm
+    run's wall seconds."""
+    out = {}
+    for learner in learners:
+        steps = min(every[learner], WARM_STEPS)
+        t = time.perf_counter()
+        time_to_threshold(learner, WARM_SEED, steps, float("inf"), WARM_TRIALS, steps, acting)
+        out[learner] = time.perf_counter() - t
+    return out
+
+
 def check_plot_path(parser: argparse.ArgumentParser, plot: str) -> None:
     """Exit through ``parser.error`` unless ``plot`` is a ``.png`` in a writable folder."""
     if not plot.lower().endswith(".png"):
@@ -173,6 +191,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--cap", type=float, default=900.0, help="seconds of training per run")
     parser.add_argument("--steps", type=bounded_int(MAX_STEPS), help="budget override (tests)")
     parser.add_argument("--plot", metavar="FILE.png", help="also draw found rate against time")
+    parser.add_argument("--no-warm-up", dest="warm_up", action="store_false",
+                        help="skip the untimed warm-up run of each learner")  # fmt: skip
     parser.add_argument("--acting", choices=ACTINGS, default="greedy",
                         help="how every policy acts when scored (memory: the episode memory)")  # fmt: skip
     args = parser.parse_args(argv)
@@ -192,6 +212,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 parser.error(f"--learners: {left_out[name]}")
     defaults = EVERY_MEMORY if args.acting == "memory" else EVERY
     every = {name: args.every or defaults[name] for name in learners}
+    warm = warm_up(learners, every, args.acting) if args.warm_up else {}
     rows = [time_to_threshold(learner, seed, every[learner], args.cap, args.trials, args.steps,
                               args.acting)
             for learner in learners for seed in args.seeds]  # fmt: skip
@@ -209,6 +230,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     return {"threshold": {"found": FOUND, "collisions": COLLISIONS}, "every": every,
             "acting": args.acting,
             "trials": args.trials, "eval_seed": EVAL_SEED, "cap_s": args.cap,
+            "warm_up_s": warm,
             "left_out": {name: why for name, why in left_out.items() if name not in learners},
             "peers": {name: peers.settings(name) for name in learners if name in peers.PEERS},
             "runs": rows}  # fmt: skip
