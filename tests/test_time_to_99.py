@@ -253,7 +253,9 @@ def test_every_learner_warms_up_once_untimed_before_the_timed_runs(monkeypatch):
     out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "3", "4"])
     warm = [(name, time_to_99.WARM_SEED, min(time_to_99.EVERY[name], time_to_99.WARM_STEPS))
             for name in ("pqn", "best-d4")]  # fmt: skip
-    assert seen[:2] == warm and seen[2:] == [(n, s, None) for n in ("pqn", "best-d4") for s in (3, 4)]
+    assert seen[:2] == warm and seen[2:] == [
+        (n, s, None) for n in ("pqn", "best-d4") for s in (3, 4)
+    ]
     assert set(out["warm_up_s"]) == {"pqn", "best-d4"}
     seen.clear()
     time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "3", "4", "--no-warm-up"])

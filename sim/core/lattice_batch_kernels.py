@@ -125,7 +125,12 @@ def arm_probes(qpos, size, rbound, aabb, contype, body_contype, geom, body, mid,
         g = geom + 2 * p
         qpos[p, 0], qpos[p, 1], qpos[p, 2] = mid[q, 0], mid[q, 1], mid[q, 2]
         if capsule:
-            qpos[p, 3], qpos[p, 4], qpos[p, 5], qpos[p, 6] = quat[q, 0], quat[q, 1], quat[q, 2], quat[q, 3]
+            qpos[p, 3], qpos[p, 4], qpos[p, 5], qpos[p, 6] = (
+                quat[q, 0],
+                quat[q, 1],
+                quat[q, 2],
+                quat[q, 3],
+            )
             h = half[q]
             size[g, 1] = h
             rbound[g] = radius + h

@@ -222,7 +222,10 @@ class LayoutPool:
                 [[(o.center, o.half_extents) for o in obs if isinstance(o, Box)] for obs in layouts]
             ).reshape(len(build), -1, 2, 3)
             cylinders = np.array(
-                [[(*o.center[:2], o.radius) for o in obs if not isinstance(o, Box)] for obs in layouts]
+                [
+                    [(*o.center[:2], o.radius) for o in obs if not isinstance(o, Box)]
+                    for obs in layouts
+                ]
             ).reshape(len(build), -1, 3)
             blocked = blocked_table(plus) > 0 if cfg.observe_blocked else [None] * len(build)
             for row, (s, obstacles, table, refused) in enumerate(
