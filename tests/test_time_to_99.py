@@ -251,8 +251,7 @@ def test_every_learner_warms_up_once_untimed_before_the_timed_runs(monkeypatch):
 
     monkeypatch.setattr(time_to_99, "time_to_threshold", fake)
     out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "3", "4"])
-    warm = [(name, time_to_99.WARM_SEED, min(time_to_99.EVERY[name], time_to_99.WARM_STEPS))
-            for name in ("pqn", "best-d4")]  # fmt: skip
+    warm = [(name, time_to_99.WARM_SEED, time_to_99.WARM_STEPS) for name in ("pqn", "best-d4")]
     assert seen[:2] == warm and seen[2:] == [
         (n, s, None) for n in ("pqn", "best-d4") for s in (3, 4)
     ]

@@ -147,8 +147,9 @@ def time_to_threshold(learner: str, seed: int, every: int, cap_s: float, trials:
     }  # fmt: skip
 
 
-#: the warm-up: seed, env steps at most, trials of its one score
-WARM_SEED, WARM_STEPS, WARM_TRIALS = 0, 20_000, 64
+#: the warm-up: seed, env steps (past every learner's learning start), trials of a score,
+#: and its cap (seconds of training: a slow peer stops at its first score past it)
+WARM_SEED, WARM_STEPS, WARM_TRIALS, WARM_CAP_S = 0, 20_000, 64, 3.0
 
 
 def warm_up(learners: list[str], every: dict[str, int], acting: str) -> dict[str, float]:
@@ -158,9 +159,9 @@ def warm_up(learners: list[str], every: dict[str, int], acting: str) -> dict[str
     run's wall seconds."""
     out = {}
     for learner in learners:
-        steps = min(every[learner], WARM_STEPS)
         t = time.perf_counter()
-        time_to_threshold(learner, WARM_SEED, steps, float("inf"), WARM_TRIALS, steps, acting)
+        time_to_threshold(learner, WARM_SEED, min(every[learner], WARM_STEPS), WARM_CAP_S,
+                          WARM_TRIALS, WARM_STEPS, acting)  # fmt: skip
         out[learner] = time.perf_counter() - t
     return out
 
