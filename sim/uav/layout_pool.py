@@ -11,7 +11,12 @@ is fixed by its seed, and :class:`LayoutPool` draws it *ahead*: when an env asks
 for an episode and has none ready, every env that streams tops up its queue to
 ``depth`` episodes, in rounds, and each round's new layouts are tabled together
 by one :class:`sim.core.lattice_batch.LatticeBatch` call (many layouts per
-``mj_collision``; the tables equal ``World``'s, entry for entry).
+``mj_collision``; the tables equal ``World``'s, entry for entry). What the env then reads
+off an episode is made per fill too, each in one call over the fill: the component labels
+and the start/goal candidates (:class:`sim.core.layouts.Endpoints`, kept with the layout
+for its later episodes), the refused-move tables, the kernel's obstacle rows, and every
+new episode's fewest moves (:func:`sim.core.lattice_graph.steps_many`, which the single
+env searches at the episode's end: the same search, the same number).
 
 Seed-to-episode mapping (the same as the single env's, so nothing that depends on it
 changed): after :meth:`LayoutPool.seed` ``(e, s)``, env ``e``'s k-th episode from
