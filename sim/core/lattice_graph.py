@@ -245,10 +245,9 @@ def steps_many(forward: np.ndarray, envs: np.ndarray, ends: np.ndarray) -> np.nd
 def _components_many(forward: np.ndarray, occupied: np.ndarray) -> np.ndarray:
     out = np.empty((forward.shape[0], occupied.shape[1]), np.int64)
     for b in range(forward.shape[0]):
-        out[b] = _components(forward[b])
-        for p in range(occupied.shape[1]):
-            if occupied[b, p]:
-                out[b, p] = -1
+        labels = _components(forward[b])
+        for p in range(occupied.shape[1]):  # element by element: a row assignment's shape
+            out[b, p] = -1 if occupied[b, p] else labels[p]  # check costs ~1 s to compile
     return out
 
 

@@ -136,18 +136,31 @@ def _endpoint_tables(start_faces, goal_faces):
     first = np.zeros((n_layouts, width), np.int64)
     reach = np.zeros((n_layouts, width), np.int64)
     for b in range(n_layouts):
-        order = np.argsort(goal_faces[b], kind="mergesort")  # stable: C order within a label
-        sorted_labels = goal_faces[b][order]
-        goals[b] = order
+        # the goal face's cells grouped by label, C order within a label (a counting sort:
+        # offsets[label] .. offsets[label + 1])
+        top = -1
+        for c in range(width):
+            top = max(top, goal_faces[b, c])
+        offsets = np.zeros(top + 2, np.int64)
+        for c in range(width):
+            if goal_faces[b, c] >= 0:
+                offsets[goal_faces[b, c] + 1] += 1
+        for label in range(top + 1):
+            offsets[label + 1] += offsets[label]
+        fill = offsets.copy()
+        for c in range(width):
+            label = goal_faces[b, c]
+            if label >= 0:
+                goals[b, fill[label]] = c
+                fill[label] += 1
         k = 0
         for c in range(width):
             label = start_faces[b, c]
             if label < 0:
                 continue
             free[b, k] = c
-            lo = np.searchsorted(sorted_labels, label, side="left")
-            hi = np.searchsorted(sorted_labels, label, side="right")
-            first[b, k], reach[b, k] = lo, hi - lo
+            if label <= top:
+                first[b, k], reach[b, k] = offsets[label], offsets[label + 1] - offsets[label]
             k += 1
         count[b] = k
     return free, count, goals, first, reach
