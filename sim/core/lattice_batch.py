@@ -4,7 +4,9 @@
 :class:`~sim.core.world.World` holds. A vector env that draws a new layout per episode
 spends most of its reset there, and mostly in Python around MuJoCo (~0.4 ms a D4 T2
 layout, of which ``mj_collision`` is ~40 us). :class:`LatticeBatch` asks MuJoCo the
-same questions for many layouts per ``mj_collision`` call.
+same questions for many layouts per ``mj_collision`` call, and decides which questions
+to ask, and poses the probes for them, in compiled loops
+(:mod:`sim.core.lattice_batch_kernels`): ~30 us a D4 T2 layout, two thirds of it MuJoCo.
 
 How many layouts share one model without seeing each other: collision bitmasks. The
 model has :data:`GROUPS` copies of the obstacle slots; the slots of group ``g`` have
@@ -52,7 +54,6 @@ from sim.core.world_lattice import move_span
 GROUPS = 30
 #: Every group's bit: what the probes are compiled with (body_contype is their OR).
 GROUP_BITS = (1 << GROUPS) - 1
-_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 class LatticeBatch:
@@ -308,7 +309,7 @@ class LatticeBatch:
             which, where = kernels.point_queries(low, high, lo, hi, *shape)
             if len(which):
                 g_occ[which, where] = self._collide(flat_pos[where], which)
-            which, src, _, move = kernels.edge_queries(
+            which, src, move = kernels.edge_queries(
                 g_occ, low, high, lo, hi, moves, *shape, g_legal
             )
             if len(which):

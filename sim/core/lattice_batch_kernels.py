@@ -63,7 +63,7 @@ def point_queries(low, high, lo, hi, nx, ny, nz):
 def edge_queries(occupied, low, high, lo, hi, moves, nx, ny, nz, legal):
     """Fill ``legal`` (bool ``(B, size, K)``, zeroed) with the moves that stay inside the
     lattice between two free points, and return the ones of them a MuJoCo query must
-    settle, ``(layout, source, target, move)`` int64 arrays, move-major then as
+    settle, ``(layout, source, move)`` int64 arrays, move-major then as
     :func:`point_queries`. ``occupied`` is bool ``(B, size)``; move ``m`` uses spans
     ``m + 1``."""
     n_layouts = occupied.shape[0]
@@ -71,7 +71,6 @@ def edge_queries(occupied, low, high, lo, hi, moves, nx, ny, nz, legal):
     total = n_layouts * size * moves.shape[0]
     which = np.empty(total, np.int64)
     source = np.empty(total, np.int64)
-    target = np.empty(total, np.int64)
     move = np.empty(total, np.int64)
     count = 0
     for m in range(moves.shape[0]):
@@ -95,10 +94,9 @@ def edge_queries(occupied, low, high, lo, hi, moves, nx, ny, nz, legal):
                         if _near(low, high, lo, hi, b, m + 1, i, j, k):
                             which[count] = b
                             source[count] = src
-                            target[count] = dst
                             move[count] = m
                             count += 1
-    return which[:count], source[:count], target[:count], move[:count]
+    return which[:count], source[:count], move[:count]
 
 
 @numba.njit(cache=True)
