@@ -17,34 +17,48 @@ import numba
 import numpy as np
 
 
+@numba.njit(cache=True, inline="always")
+def _node_moves(forward: np.ndarray, i: int, j: int, k: int) -> int:
+    """The legal moves from lattice index ``i, j, k`` as bits: +z, -z, +y, -y, +x, -x are
+    bits 0..5 (a -axis move is the +axis move of the node below)."""
+    nx, ny, nz = forward.shape[0], forward.shape[1], forward.shape[2]
+    m = 0
+    if k + 1 < nz and forward[i, j, k, 0]:
+        m |= 1
+    if k > 0 and forward[i, j, k - 1, 0]:
+        m |= 2
+    if j + 1 < ny and forward[i, j, k, 1]:
+        m |= 4
+    if j > 0 and forward[i, j - 1, k, 1]:
+        m |= 8
+    if i + 1 < nx and forward[i, j, k, 2]:
+        m |= 16
+    if i > 0 and forward[i - 1, j, k, 2]:
+        m |= 32
+    return m
+
+
+@numba.njit(cache=True, inline="always")
+def _offsets(forward: np.ndarray) -> np.ndarray:
+    """Each move bit's flat offset, in :func:`_node_moves`' order."""
+    ny, nz = forward.shape[1], forward.shape[2]
+    return np.array([1, -1, nz, -nz, ny * nz, -ny * nz], np.int64)
+
+
 @numba.njit(cache=True)
 def _moves(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each node's legal moves as bits (+z, -z, +y, -y, +x, -x: bit 0..5), and each
-    move's flat offset. Reading the table once per node into bits, not branching on it
-    per visit, halves a search on D4 T2 (fewer mispredicted branches)."""
+    """Every node's :func:`_node_moves` bits, and each bit's flat offset. Reading the
+    table once per node into bits, not branching on it per visit, halves a search on D4
+    T2 (fewer mispredicted branches)."""
     nx, ny, nz = forward.shape[0], forward.shape[1], forward.shape[2]
     bits = np.zeros(nx * ny * nz, np.int64)
     u = 0
     for i in range(nx):
         for j in range(ny):
             for k in range(nz):
-                m = 0
-                if forward[i, j, k, 0] and k + 1 < nz:
-                    m |= 1
-                if k > 0 and forward[i, j, k - 1, 0]:
-                    m |= 2
-                if forward[i, j, k, 1] and j + 1 < ny:
-                    m |= 4
-                if j > 0 and forward[i, j - 1, k, 1]:
-                    m |= 8
-                if forward[i, j, k, 2] and i + 1 < nx:
-                    m |= 16
-                if i > 0 and forward[i - 1, j, k, 2]:
-                    m |= 32
-                bits[u] = m
+                bits[u] = _node_moves(forward, i, j, k)
                 u += 1
-    offsets = np.array([1, -1, nz, -nz, ny * nz, -ny * nz], np.int64)
-    return bits, offsets
+    return bits, _offsets(forward)
 
 
 @numba.njit(cache=True)
@@ -141,7 +155,7 @@ def _fewest(forward: np.ndarray, source: int, target: int) -> int:
     done = np.zeros(n, np.bool_)
     now = np.empty(2 * n + 1, np.int64)  # this level's stack
     later = np.empty(n + 1, np.int64)  # the next level's (f + 2)
-    near = np.empty(6, np.int64)
+    offsets = _offsets(forward)
     si, sj, sk = source // (ny * nz), (source // nz) % ny, source % nz
     f = abs(si - ti) + abs(sj - tj) + abs(sk - tk)
     level[source] = f
@@ -158,9 +172,11 @@ def _fewest(forward: np.ndarray, source: int, target: int) -> int:
             done[u] = True
             i, j, k = u // (ny * nz), (u // nz) % ny, u % nz
             h = abs(i - ti) + abs(j - tj) + abs(k - tk)
-            count = _neighbours(forward, i, j, k, u, near)
-            for c in range(count):
-                v = near[c]
+            m = _node_moves(forward, i, j, k)
+            for b in range(6):
+                if not (m >> b) & 1:
+                    continue
+                v = u + offsets[b]
                 if done[v]:
                     continue
                 # the move changes one coordinate by one: h changes by exactly one
@@ -184,32 +200,6 @@ def _fewest(forward: np.ndarray, source: int, target: int) -> int:
                 top += 1
         n_later = 0
     return -1
-
-
-@numba.njit(cache=True, inline="always")
-def _neighbours(forward, i, j, k, u, out) -> int:
-    """The nodes one legal move from ``u`` (at lattice index ``i, j, k``) into ``out``."""
-    nx, ny, nz = forward.shape[0], forward.shape[1], forward.shape[2]
-    count = 0
-    if k + 1 < nz and forward[i, j, k, 0]:
-        out[count] = u + 1
-        count += 1
-    if k > 0 and forward[i, j, k - 1, 0]:
-        out[count] = u - 1
-        count += 1
-    if j + 1 < ny and forward[i, j, k, 1]:
-        out[count] = u + nz
-        count += 1
-    if j > 0 and forward[i, j - 1, k, 1]:
-        out[count] = u - nz
-        count += 1
-    if i + 1 < nx and forward[i, j, k, 2]:
-        out[count] = u + ny * nz
-        count += 1
-    if i > 0 and forward[i - 1, j, k, 2]:
-        out[count] = u - ny * nz
-        count += 1
-    return count
 
 
 def steps(forward: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...]) -> int:
