@@ -179,3 +179,43 @@ def test_a_safetensors_header_whose_length_looks_like_a_pickle_marker_loads(tmp_
             break
     assert path.read_bytes()[: len(marker)] == marker
     assert load_checkpoint(path)["format"] == "t"
+
+
+def _episode_rows(n: int) -> list[dict]:
+    return [{"episode": i + 1, "step": 15 * i + 3, "return": 0.1 * i - 1.0, "length": 15,
+             "epsilon": 1.0 / (i + 1), "loss": float("nan") if i == 0 else 0.5 ** i,
+             "success": i % 2, "collisions": 0} for i in range(n)]  # fmt: skip
+
+
+def test_resume_metrics_are_columns_and_come_back_value_for_value(tmp_path):
+    from learning.experiments import runs
+
+    rows = _episode_rows(50) + [dict(_episode_rows(1)[0], loss=1)]  # one int among floats
+    path = tmp_path / "r.safetensors"
+    save_checkpoint(path, {"format": "r", "metrics": runs.metrics_to_state(rows)})
+    stored = load_checkpoint(path, kind="r")["metrics"]["columns"]
+    assert stored["step"].dtype == np.int64 and stored["return"].dtype == np.float64
+    assert isinstance(stored["loss"], list)  # the mixed column stays as JSON holds it
+    back = runs.metrics_from_state(load_checkpoint(path)["metrics"], path)
+    assert [{k: (type(v), repr(v)) for k, v in r.items()} for r in back] == [
+        {k: (type(v), repr(v)) for k, v in r.items()} for r in rows
+    ]  # types too: metrics.csv writes str() of each value
+    assert runs.metrics_from_state(rows, path) == rows  # a state written before the columns
+    assert runs.metrics_from_state(runs.metrics_to_state([]), path) == []
+
+
+def test_damaged_resume_metrics_are_one_error_naming_the_file_and_field(tmp_path):
+    from learning.experiments import runs
+
+    good = runs.metrics_to_state(_episode_rows(4))["columns"]
+    short = {**good, "length": good["length"][:3]}
+    wrong = {**good, "success": np.zeros((4, 2))}
+    missing = {k: v for k, v in good.items() if k != "loss"}
+    for columns, words in (
+        (short, "differ in length"),
+        (wrong, "'success'"),
+        (missing, "expected"),
+    ):
+        with pytest.raises(CheckpointError, match=words) as caught:
+            runs.metrics_from_state({"columns": columns}, tmp_path / "r.safetensors")
+        assert "r.safetensors" in str(caught.value)

@@ -335,7 +335,7 @@ def _save(run_dir: Path, cfg: DQNConfig, collector: Collector | VectorCollector,
         "format": runs.RESUME_FORMAT, "config": config_to_dict(cfg), **learner.state_dict(),
         "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
         "step": run.step, "vstep": run.vstep, "updates": run.updates, "episode": run.episode,
-        "metrics": run.metrics, "reset_seeds": seeds, "losses": list(run.losses),
+        "metrics": runs.metrics_to_state(run.metrics), "reset_seeds": seeds, "losses": list(run.losses),
     })  # fmt: skip
 
 
@@ -364,7 +364,10 @@ def _restore(path: Path, cfg: DQNConfig, learner: Learner, run: Progress,
         run.step, run.vstep, run.updates, run.episode = (
             int(state[k]) for k in ("step", "vstep", "updates", "episode")
         )
-        run.metrics, run.losses = list(state["metrics"]), list(state["losses"])
+        run.metrics, run.losses = (
+            runs.metrics_from_state(state["metrics"], path),
+            list(state["losses"]),
+        )
         run.reset_seeds = np.asarray(state["reset_seeds"], np.int64)
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise CheckpointError(f"{path} is inconsistent: {exc.__class__.__name__}: {exc}") from None

@@ -102,6 +102,63 @@ def resume_metrics_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, An
     append_metrics_csv(path, rows[kept:])
 
 
+def metrics_to_state(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The episode rows of a resume state as columns, one per :data:`METRIC_FIELDS` entry:
+    an int64 or float64 array (stored in the safetensors body) where every value of the
+    field is an ``int`` or every one a ``float``, the JSON list of values otherwise.
+
+    A long run's resume state holds every episode it has had (~130k rows at 2M steps of
+    ``pqn-d4``), and it is saved at every sync point: as JSON rows that cost ~2 s a save,
+    as arrays ~10 ms. :func:`metrics_from_state` gives the rows back, value types included,
+    so metrics.csv and a resumed run's metrics are unchanged byte for byte.
+    """
+    columns: dict[str, Any] = {}
+    for name in METRIC_FIELDS:
+        values = [row[name] for row in rows]
+        kinds = {type(v) for v in values}
+        if kinds == {int}:
+            columns[name] = np.array(values, np.int64)
+        elif kinds == {float}:
+            columns[name] = np.array(values, np.float64)
+        else:  # mixed, bool, numpy scalars, or no rows: as the JSON tree holds them
+            columns[name] = values
+    return {"columns": columns}
+
+
+def metrics_from_state(state: Any, path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The rows :func:`metrics_to_state` stored (or an older state's JSON list of rows).
+
+    Raises:
+        CheckpointError: naming ``path`` and the field, for columns that are missing, of
+            unequal lengths or of another type.
+    """
+    if isinstance(state, list):  # resume states written before the columns
+        return list(state)
+    columns = state.get("columns") if isinstance(state, dict) else None
+    if not isinstance(columns, dict) or set(columns) != set(METRIC_FIELDS):
+        raise CheckpointError(f"{path}: metrics: expected the columns {', '.join(METRIC_FIELDS)}")
+    lists = {}
+    for name in METRIC_FIELDS:
+        column = columns[name]
+        if (
+            isinstance(column, np.ndarray)
+            and column.ndim == 1
+            and column.dtype in (np.int64, np.float64)
+        ):
+            lists[name] = column.tolist()
+        elif isinstance(column, list):
+            lists[name] = column
+        else:
+            raise CheckpointError(f"{path}: metrics column {name!r} is not a list of values")
+    lengths = {len(v) for v in lists.values()}
+    if len(lengths) != 1:
+        raise CheckpointError(f"{path}: metrics columns differ in length ({sorted(lengths)})")
+    return [
+        dict(zip(METRIC_FIELDS, values, strict=True))
+        for values in zip(*lists.values(), strict=True)
+    ]
+
+
 def save_policy_checkpoint(
     path: str | os.PathLike[str],
     q_network: QNetwork,

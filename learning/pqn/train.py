@@ -281,7 +281,7 @@ def _save(run_dir: Path, cfg: PQNConfig, source: VecSource, q: QNetwork, policy:
         "policy": _on_cpu(policy.state_dict()),
         "optimizer": _on_cpu(optimizer.state_dict()), "rng": rng.bit_generator.state,
         "torch_rng": torch.get_rng_state(), "step": run.step, "rollout": run.rollout,
-        "updates": run.updates, "episode": run.episode, "metrics": run.metrics,
+        "updates": run.updates, "episode": run.episode, "metrics": runs.metrics_to_state(run.metrics),
         "losses": list(run.losses), "reset_seeds": seeds,
     })  # fmt: skip
 
@@ -308,7 +308,10 @@ def _restore(path: Path, cfg: PQNConfig, q: QNetwork, policy: QNetwork, optimize
         run.step, run.rollout, run.updates, run.episode = (
             int(state[k]) for k in ("step", "rollout", "updates", "episode")
         )
-        run.metrics, run.losses = list(state["metrics"]), [float(x) for x in state["losses"]]
+        run.metrics, run.losses = (
+            runs.metrics_from_state(state["metrics"], path),
+            [float(x) for x in state["losses"]],
+        )
         run.reset_seeds = np.asarray(state["reset_seeds"], np.int64)
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise CheckpointError(f"{path} is inconsistent: {exc.__class__.__name__}: {exc}") from None
