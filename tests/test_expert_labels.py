@@ -17,7 +17,7 @@ from learning.dqn.expert_labels import vector_expert_actions
 from learning.dqn.networks import QNetwork
 from learning.dqn.presets import get_preset
 from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
-from learning.dqn.td_step import TDStep
+from learning.dqn.td_step import TDStep, add_margin_
 from learning.dqn.train import Learner, train
 from learning.env_ids import make_env
 from sim.core import lattice_graph
@@ -95,10 +95,8 @@ def test_labels_walk_an_optimal_path():
 
 # -- the large-margin loss ---------------------------------------------------------------
 def _margin(q, expert, weight=1.0, margin=0.8):
-    step = TDStep.__new__(TDStep)
-    step.expert_weight, step.expert_margin = weight, margin
     dq = torch.zeros_like(q)
-    return float(step._add_margin(q, expert, dq)), dq
+    return float(add_margin_(q, expert, dq, weight, margin)), dq
 
 
 def test_margin_loss_is_zero_when_the_expert_action_leads_by_the_margin():

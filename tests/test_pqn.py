@@ -181,7 +181,10 @@ def test_any_env_through_the_sync_vector_fallback():
 
 
 def test_margin_loss_by_hand_and_its_sibling():
-    from learning.pqn.train import margin_loss
+    from learning.dqn.td_step import add_margin_
+
+    def margin_loss(q, expert, margin):  # PQN's weight is 1 here; add_margin_ returns the mean
+        return add_margin_(q, expert, torch.zeros_like(q), 1.0, margin)
 
     q = torch.tensor([[1.0, 0.5, 0.2], [0.0, 2.0, 1.9], [3.0, 0.0, 0.0]])
     expert = torch.tensor([[False, True, False], [False, True, False], [True, True, True]])

@@ -79,8 +79,8 @@ def test_public_fallback_gives_the_private_kernels_weights(dueling, public_optim
     public_opt = torch.optim.Adam(public_net.parameters(), lr=1e-2, **{public_optimizer: True})
     public = TDStep(public_net, target, public_opt, double_dqn=True, max_grad_norm=0.5,
                     kernels=PUBLIC)  # fmt: skip
-    assert td_step.KERNELS == Kernels(True, True, True), "the tested torch has every kernel"
-    assert fast._fused_adam and not public._fused_adam
+    assert td_step.KERNELS == Kernels(True, True, True, True), "the tested torch has every kernel"
+    assert fast._optimizer_step.fused and not public._optimizer_step.fused
     generator = torch.Generator().manual_seed(1)
     for i in range(8):
         batch = _batch(generator, 33, 7, 5, scale=3.0 if i % 2 else 0.1)
@@ -95,11 +95,13 @@ def test_public_fallback_gives_the_private_kernels_weights(dueling, public_optim
 
 
 def test_missing_private_kernels_are_detected(monkeypatch):
-    assert Kernels.detect() == Kernels(True, True, True)
+    assert Kernels.detect() == Kernels(True, True, True, True)
     monkeypatch.delattr(torch, "_fused_adam_")
-    assert Kernels.detect() == Kernels(foreach=True, fused_adam=False, threshold_backward=True)
+    assert Kernels.detect() == Kernels(foreach=True, fused_adam=False, threshold_backward=True,
+                                       layer_norm=True)  # fmt: skip
     monkeypatch.delattr(torch, "_foreach_lerp_")
-    assert Kernels.detect() == Kernels(foreach=False, fused_adam=False, threshold_backward=True)
+    assert Kernels.detect() == Kernels(foreach=False, fused_adam=False, threshold_backward=True,
+                                       layer_norm=True)  # fmt: skip
 
 
 def test_lerp_and_make_adam_fall_back_to_public_calls(monkeypatch):

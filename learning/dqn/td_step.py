@@ -57,6 +57,9 @@ class Kernels:
     foreach: bool  #: torch._foreach_norm / _foreach_mul_ / _foreach_add_ / _foreach_lerp_
     fused_adam: bool  #: torch._fused_adam_ (needs ``foreach`` too, for the step counters)
     threshold_backward: bool  #: torch.ops.aten.threshold_backward (ReLU's gradient)
+    #: torch.ops.aten.native_layer_norm / native_layer_norm_backward (PQN's LayerNorm,
+    #: :mod:`learning.pqn.q_step`); the DQN's networks have none
+    layer_norm: bool = False
 
     @classmethod
     def detect(cls) -> Kernels:
@@ -68,13 +71,17 @@ class Kernels:
             foreach=foreach,
             fused_adam=foreach and hasattr(torch, "_fused_adam_"),
             threshold_backward=hasattr(torch.ops.aten, "threshold_backward"),
+            layer_norm=all(
+                hasattr(torch.ops.aten, name)
+                for name in ("native_layer_norm", "native_layer_norm_backward")
+            ),
         )
 
 
 #: What this torch provides, detected once at import.
 KERNELS = Kernels.detect()
 #: Every route public: what a torch without the private kernels runs.
-PUBLIC = Kernels(foreach=False, fused_adam=False, threshold_backward=False)
+PUBLIC = Kernels(foreach=False, fused_adam=False, threshold_backward=False, layer_norm=False)
 
 
 def make_adam(params: Iterable[torch.Tensor], lr: float) -> torch.optim.Adam:
@@ -99,6 +106,75 @@ def lerp_(
     else:
         for d, s in zip(dst, src, strict=True):
             d.lerp_(s, weight)
+
+
+def relu_backward(dh: torch.Tensor, out: torch.Tensor, kernels: Kernels) -> torch.Tensor:
+    """The gradient through a ReLU whose output was ``out``."""
+    if kernels.threshold_backward:
+        return torch.ops.aten.threshold_backward(dh, out, 0.0)
+    return dh * (out > 0)
+
+
+def clip_grads_(
+    params: Sequence[torch.Tensor], grads: list[torch.Tensor], max_norm: float, kernels: Kernels
+) -> None:
+    """``torch.nn.utils.clip_grad_norm_``'s rule: scale by max_norm / (norm + 1e-6) when below 1."""
+    if kernels.foreach:
+        norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+        torch._foreach_mul_(grads, (max_norm / (norm + 1e-6)).clamp_(max=1.0))
+    else:
+        torch.nn.utils.clip_grad_norm_(params, max_norm)
+
+
+def add_margin_(
+    q: torch.Tensor, expert: torch.Tensor, dq: torch.Tensor, weight: float, margin: float
+) -> torch.Tensor:
+    """Add ``weight * d J_E / d q`` (per row, before the batch mean) into ``dq``; return
+    ``weight * mean(J_E)`` (the large-margin loss of the module docstring)."""
+    best_expert = q.masked_fill(~expert, float("-inf")).max(dim=1)
+    best_other = (q + margin).masked_fill(expert, float("-inf")).max(dim=1)
+    gap = best_other.values - best_expert.values  # +inf without an expert action
+    active = (gap > 0) & expert.any(dim=1)
+    row_weight = (active.to(q.dtype) * weight).unsqueeze(1)
+    dq.scatter_add_(1, best_other.indices.unsqueeze(1), row_weight)
+    dq.scatter_add_(1, best_expert.indices.unsqueeze(1), -row_weight)
+    return weight * torch.where(active, gap, 0.0).mean()
+
+
+class AdamStep:
+    """``optimizer.step()`` for gradients written into bound ``.grad`` tensors: a fused
+    Adam is stepped by its kernel directly (``Optimizer.step``'s hooks, profiler records
+    and tensor grouping cost ~0.2 ms, as much as the kernel at these sizes)."""
+
+    def __init__(self, optimizer: torch.optim.Optimizer, params: list[torch.Tensor],
+                 kernels: Kernels) -> None:  # fmt: skip
+        self.optimizer, self.params = optimizer, params
+        self.grads = [p.grad for p in params]
+        group = optimizer.param_groups[0]
+        self.fused = (
+            kernels.fused_adam
+            and type(optimizer) is torch.optim.Adam
+            and len(optimizer.param_groups) == 1
+            and bool(group["fused"])
+            and not (group["amsgrad"] or group["maximize"] or group["weight_decay"])
+        )
+
+    def __call__(self) -> None:
+        state = self.optimizer.state
+        if not self.fused or not state:  # the first step creates Adam's state
+            self.optimizer.step()
+            return
+        group = self.optimizer.param_groups[0]
+        states = [state[p] for p in self.params]
+        steps = [s["step"] for s in states]
+        torch._foreach_add_(steps, 1)
+        beta1, beta2 = group["betas"]
+        torch._fused_adam_(
+            self.params, self.grads, [s["exp_avg"] for s in states],
+            [s["exp_avg_sq"] for s in states], [], steps, amsgrad=False, lr=group["lr"],
+            beta1=beta1, beta2=beta2, weight_decay=0.0, eps=group["eps"], maximize=False,
+            grad_scale=None, found_inf=None,
+        )  # fmt: skip
 
 
 def _linears(net: QNetwork) -> tuple[list[nn.Linear], list[nn.Linear]]:
@@ -138,16 +214,7 @@ class TDStep:
                 p.grad = torch.zeros_like(p)
         self.params = list(q_network.parameters())
         self.grads = [p.grad for p in self.params]
-        group = optimizer.param_groups[0]
-        # a fused Adam is stepped by its kernel directly: Optimizer.step's hooks, profiler
-        # records and tensor grouping cost ~0.2 ms, as much as the kernel at these sizes
-        self._fused_adam = (
-            kernels.fused_adam
-            and type(optimizer) is torch.optim.Adam
-            and len(optimizer.param_groups) == 1
-            and bool(group["fused"])
-            and not (group["amsgrad"] or group["maximize"] or group["weight_decay"])
-        )
+        self._optimizer_step = AdamStep(optimizer, self.params, kernels)
 
     @staticmethod
     def _forward(body, head, dueling: bool, x: torch.Tensor, keep: list | None = None):
@@ -186,7 +253,7 @@ class TDStep:
         # d loss / d q: the clipped error on the taken action, spread over the batch mean
         dq = torch.zeros_like(q).scatter_(1, taken, error.clamp(-1.0, 1.0).unsqueeze(1))
         if self.expert_weight > 0 and batch.expert is not None:
-            loss = loss + self._add_margin(q, batch.expert, dq)
+            loss = loss + add_margin_(q, batch.expert, dq, self.expert_weight, self.expert_margin)
         dq.div_(len(error))
         grads = iter(self.grads)
         h = hidden[-1]
@@ -205,49 +272,12 @@ class TDStep:
             torch.sum(d, dim=0, out=next(grads))
             dh = d @ module.weight if dh is None else dh.addmm_(d, module.weight)
         for i in range(len(self.body) - 1, -1, -1):
-            if self.kernels.threshold_backward:
-                dh = torch.ops.aten.threshold_backward(dh, hidden[i], 0.0)  # ReLU's gradient
-            else:
-                dh = dh * (hidden[i] > 0)
+            dh = relu_backward(dh, hidden[i], self.kernels)
             weight_grad, bias_grad = body_grads[i]
             torch.mm(dh.t(), hidden[i - 1] if i > 0 else batch.obs, out=weight_grad)
             torch.sum(dh, dim=0, out=bias_grad)
             if i > 0:
                 dh = dh @ self.body[i].weight
-        # torch.nn.utils.clip_grad_norm_'s rule: scale by max_norm / (norm + 1e-6) when below 1
-        if self.kernels.foreach:
-            norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(self.grads)))
-            torch._foreach_mul_(self.grads, (self.max_grad_norm / (norm + 1e-6)).clamp_(max=1.0))
-        else:
-            torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
+        clip_grads_(self.params, self.grads, self.max_grad_norm, self.kernels)
         self._optimizer_step()
         return float(loss)
-
-    def _add_margin(self, q: torch.Tensor, expert: torch.Tensor, dq: torch.Tensor) -> torch.Tensor:
-        """Add ``expert_weight * d J_E / d q`` (per row, before the batch mean) into ``dq``;
-        return ``expert_weight * mean(J_E)`` (see the module docstring)."""
-        best_expert = q.masked_fill(~expert, float("-inf")).max(dim=1)
-        best_other = (q + self.expert_margin).masked_fill(expert, float("-inf")).max(dim=1)
-        gap = best_other.values - best_expert.values  # +inf without an expert action
-        active = (gap > 0) & expert.any(dim=1)
-        weight = (active.to(q.dtype) * self.expert_weight).unsqueeze(1)
-        dq.scatter_add_(1, best_other.indices.unsqueeze(1), weight)
-        dq.scatter_add_(1, best_expert.indices.unsqueeze(1), -weight)
-        return self.expert_weight * torch.where(active, gap, 0.0).mean()
-
-    def _optimizer_step(self) -> None:
-        state = self.optimizer.state
-        if not self._fused_adam or not state:  # the first step creates Adam's state
-            self.optimizer.step()
-            return
-        group = self.optimizer.param_groups[0]
-        states = [state[p] for p in self.params]
-        steps = [s["step"] for s in states]
-        torch._foreach_add_(steps, 1)
-        beta1, beta2 = group["betas"]
-        torch._fused_adam_(
-            self.params, self.grads, [s["exp_avg"] for s in states],
-            [s["exp_avg_sq"] for s in states], [], steps, amsgrad=False, lr=group["lr"],
-            beta1=beta1, beta2=beta2, weight_decay=0.0, eps=group["eps"], maximize=False,
-            grad_scale=None, found_inf=None,
-        )  # fmt: skip

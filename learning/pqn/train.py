@@ -12,7 +12,8 @@ Gallici et al. 2024, "Simplifying Deep Temporal Difference Learning" (CleanRL's
    (:func:`learning.pqn.returns.q_lambda_targets`).
 3. **Learn.** ``epochs`` passes of ``minibatches`` shuffled minibatches:
    ``0.5 * (Q(s, a) - G)^2``, Adam, the gradient norm clipped, the step size annealed
-   linearly to 0. The rollout is then dropped.
+   linearly to 0 (the step written out, :class:`learning.pqn.q_step.QStep`, checked
+   against autograd). The rollout is then dropped.
 
 Exact resume. Every ``checkpoint_interval`` env steps (rounded to whole rollouts) the
 loop reaches a *sync point*: it draws one reset seed per env from the run's generator,
@@ -43,6 +44,7 @@ from torch import nn
 from learning.devices import torch_device
 from learning.dqn.config import max_torch_threads
 from learning.dqn.networks import ObsNormaliser, QNetwork
+from learning.dqn.td_step import make_adam
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import (
     CheckpointError,
@@ -52,6 +54,7 @@ from learning.experiments.checkpoint_file import (
 )
 from learning.pqn.config import PQNConfig, config_to_dict, epsilon_at, validate_config
 from learning.pqn.envs import VecSource
+from learning.pqn.q_step import QStep
 from learning.pqn.returns import q_lambda_targets
 from learning.seeding import seed_everything
 from sim.io.atomic import write_json_atomic
@@ -127,7 +130,9 @@ def train(
     dev = torch_device(device)
     source = VecSource(cfg)
     q = QNetwork(source.obs_dim, source.n_actions, cfg.hidden, layer_norm=cfg.layer_norm).to(dev)
-    optimizer = torch.optim.Adam(q.parameters(), lr=cfg.learning_rate)
+    optimizer = make_adam(q.parameters(), cfg.learning_rate)
+    learn = QStep(q, optimizer, max_grad_norm=cfg.max_grad_norm,
+                  expert_weight=cfg.expert_margin_weight, expert_margin=cfg.expert_margin)  # fmt: skip
     policy = copy.deepcopy(q) if cfg.policy_ema > 0 else q  # what the run saves and returns
     run = Progress()
     run_dir = Path(run_dir) if run_dir is not None else None
@@ -167,9 +172,8 @@ def train(
             run.reset_seeds = None
 
         # --- rollout: the network is fixed, so the acting pass gives the next values -----
-        q.eval()
         with torch.inference_mode():
-            q_now = q(torch.from_numpy(source.obs).to(dev))
+            q_now = learn.q_values(torch.from_numpy(source.obs).to(dev))
             for t in range(T):
                 epsilon = epsilon_at(cfg, run.step)
                 explore = rng.random(n) < epsilon
@@ -177,10 +181,10 @@ def train(
                 actions[t] = np.where(explore, random_actions, q_now.argmax(dim=1).cpu().numpy())
                 obs[t] = source.obs
                 step = source.step(actions[t])
-                q_now = q(torch.from_numpy(source.obs).to(dev))
+                q_now = learn.q_values(torch.from_numpy(source.obs).to(dev))
                 values = q_now.max(dim=1).values.cpu().numpy().copy()
                 if len(step.ended):
-                    final = q(torch.from_numpy(step.final_obs).to(dev))
+                    final = learn.q_values(torch.from_numpy(step.final_obs).to(dev))
                     values[step.ended] = final.max(dim=1).values.cpu().numpy()
                 rewards[t], next_values[t] = step.reward, values
                 if expert is not None:
@@ -201,7 +205,6 @@ def train(
         )
 
         # --- learn: epochs of shuffled minibatches, then the rollout is dropped ----------
-        q.train()
         if cfg.anneal_lr:
             optimizer.param_groups[0]["lr"] = cfg.learning_rate * (1.0 - run.rollout / total)
         flat_obs = torch.from_numpy(obs.reshape(n * T, -1))
@@ -218,23 +221,13 @@ def train(
                     o, a, labels = source.augment.states(o, a, labels, rng)
                 o, a, target = o.to(dev), a.to(dev), flat_targets[index].to(dev)
                 labels = None if labels is None else labels.to(dev)
-                values = q(o)
-                chosen = values.gather(1, a.unsqueeze(1)).squeeze(1)
-                loss = 0.5 * (chosen - target).pow(2).mean()
-                if labels is not None:
-                    loss = loss + cfg.expert_margin_weight * margin_loss(
-                        values, labels, cfg.expert_margin
-                    )
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(q.parameters(), cfg.max_grad_norm)
-                optimizer.step()
+                loss = learn(o, a, target, labels)  # the gradient step (learning.pqn.q_step)
                 if policy is not q:
                     with torch.no_grad():
                         for p_avg, p in zip(policy.parameters(), q.parameters(), strict=True):
                             p_avg.lerp_(p, cfg.policy_ema)
                 run.updates += 1
-                run.losses.append(loss.item())
+                run.losses.append(loss)
         log.rollout(run, cfg, optimizer.param_groups[0]["lr"], time.perf_counter())
         run.rollout += 1
 
@@ -250,18 +243,6 @@ def train(
                           title=f"{cfg.env_id} PQN (seed {cfg.seed})")  # fmt: skip
     return TrainResult(policy, source.normalise, run.metrics, run.step, run.episode, run.updates,
                        time.perf_counter() - start, run_dir)  # fmt: skip
-
-
-def margin_loss(q: torch.Tensor, expert: torch.Tensor, margin: float) -> torch.Tensor:
-    """DQfD's large-margin loss over a set of expert actions, per row then averaged:
-    ``max(0, max_{a not in E} Q(s, a) + margin - max_{a in E} Q(s, a))`` (0 where a row
-    has no expert action, or only expert actions), as :mod:`learning.dqn.td_step` writes it
-    out by hand."""
-    best_expert = q.masked_fill(~expert, float("-inf")).max(dim=1).values
-    best_other = (q + margin).masked_fill(expert, float("-inf")).max(dim=1).values
-    gap = best_other - best_expert
-    active = (gap > 0) & expert.any(dim=1) & ~expert.all(dim=1)
-    return torch.where(active, gap, torch.zeros_like(gap)).mean()
 
 
 def _save(run_dir: Path, cfg: PQNConfig, source: VecSource, q: QNetwork, policy: QNetwork,
