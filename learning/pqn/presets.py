@@ -26,11 +26,15 @@ PQN_PRESETS: dict[str, PQNConfig] = {
                         total_steps=1_000_000, expert_margin_weight=1.0, checkpoint_interval=500_000,
                         **{**_BASE, "num_envs": 256, "minibatches": 8}),
     # tuned on seed 0 (eval seed 2024, 1 x 1000): 2M steps 98.9 %; + the expert margin 98.7 %;
-    # + 8 minibatches 99.0 %; + 256 envs 99.0 % (docs/results/pqn.md)
+    # + 8 minibatches 99.0 %; + 256 envs 99.0 % (docs/results/pqn.md); then on seeds 0-2
+    # (eval seed 77, greedy, scored every 100k steps): epsilon to 0.01 over the first quarter
+    # and 1.5M steps reach 99 % on 3 of 3 seeds at 0.9-1.3M steps, the 2M schedule above on
+    # 1 of 3 (at 1.6M)
     # acting with the episode memory (learning.dqn.episode_memory; training unchanged): the
     # greedy policy's failures are loops between a few waypoints (docs/results/pqn.md)
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
-                        total_steps=2_000_000, expert_margin_weight=1.0, checkpoint_interval=500_000,
+                        total_steps=1_500_000, exploration_fraction=0.25, epsilon_end=0.01,
+                        expert_margin_weight=1.0, checkpoint_interval=500_000,
                         episode_memory=True, **{**_BASE, "num_envs": 256, "minibatches": 8}),
     "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
                         total_steps=3_000_000, episode_memory=True, **_BASE),
