@@ -8,6 +8,9 @@ They live here, not in the library, because nothing but a test calls them:
 * :func:`snap_cost_matrix` -- the minimum-snap cost ``Q`` of one segment, the yardstick of
   :func:`sim.quadrotor.min_snap.solve_spline`'s optimality.
 * :func:`read_metrics_csv` -- a run's ``metrics.csv`` as floats (training only appends).
+* :func:`autograd_step` / :func:`margin_loss` -- a gradient step through autograd and
+  ``torch.optim`` and the large-margin loss as tensor ops: what the written-out steps
+  (:class:`learning.dqn.td_step.TDStep`, :class:`learning.pqn.q_step.QStep`) must equal.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from math import factorial
 
 import mujoco
 import numpy as np
+import torch
 
 from sim.quadrotor.min_snap import N_COEFF
 from sim.quadrotor.se3 import Se3Controller
@@ -102,3 +106,25 @@ def read_metrics_csv(path: str | os.PathLike[str]) -> list[dict[str, float]]:
     """Every row of a run's ``metrics.csv``, each value a float."""
     with open(path, newline="") as f:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def autograd_step(q, optimizer, loss, max_grad_norm: float):
+    """Backpropagate ``loss`` (a tensor built from ``q``), clip as
+    ``torch.nn.utils.clip_grad_norm_`` does and step ``optimizer``; returns the loss and
+    the clipped gradients, in ``q.parameters()`` order."""
+    optimizer.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(q.parameters(), max_grad_norm)
+    grads = [p.grad.clone() for p in q.parameters()]
+    optimizer.step()
+    return loss.item(), grads
+
+
+def margin_loss(q, expert, margin: float):
+    """DQfD's large-margin loss over a set of expert actions, per row then averaged
+    (0 for rows with no expert action, or only expert ones)."""
+    best_expert = q.masked_fill(~expert, float("-inf")).max(dim=1).values
+    best_other = (q + margin).masked_fill(expert, float("-inf")).max(dim=1).values
+    gap = best_other - best_expert
+    active = (gap > 0) & expert.any(dim=1) & ~expert.all(dim=1)
+    return torch.where(active, gap, torch.zeros_like(gap)).mean()

@@ -10,17 +10,9 @@ import torch
 from learning.dqn.networks import QNetwork
 from learning.dqn.td_step import KERNELS, PUBLIC
 from learning.pqn.q_step import QStep
+from tests.oracles import autograd_step, margin_loss
 
 OBS, ACTIONS = 7, 6
-
-
-def margin_loss(q, expert, margin):
-    """DQfD's large-margin loss through autograd (0 for rows with no or only expert actions)."""
-    best_expert = q.masked_fill(~expert, float("-inf")).max(dim=1).values
-    best_other = (q + margin).masked_fill(expert, float("-inf")).max(dim=1).values
-    gap = best_other - best_expert
-    active = (gap > 0) & expert.any(dim=1) & ~expert.all(dim=1)
-    return torch.where(active, gap, torch.zeros_like(gap)).mean()
 
 
 def _autograd_step(q, optimizer, obs, actions, targets, expert, weight, max_grad_norm):
@@ -28,12 +20,7 @@ def _autograd_step(q, optimizer, obs, actions, targets, expert, weight, max_grad
     loss = 0.5 * (values.gather(1, actions.unsqueeze(1)).squeeze(1) - targets).pow(2).mean()
     if expert is not None:
         loss = loss + weight * margin_loss(values, expert, 0.8)
-    optimizer.zero_grad()
-    loss.backward()
-    torch.nn.utils.clip_grad_norm_(q.parameters(), max_grad_norm)
-    grads = [p.grad.clone() for p in q.parameters()]
-    optimizer.step()
-    return loss.item(), grads
+    return autograd_step(q, optimizer, loss, max_grad_norm)
 
 
 def _minibatch(generator, size, scale):

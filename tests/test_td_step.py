@@ -12,6 +12,7 @@ from learning.dqn import td_step
 from learning.dqn.buffers import ReplaySamples
 from learning.dqn.networks import QNetwork
 from learning.dqn.td_step import PUBLIC, Kernels, TDStep, lerp_, make_adam
+from tests.oracles import autograd_step
 
 
 def _autograd_step(q, target, optimizer, batch, double_dqn, max_grad_norm):
@@ -23,12 +24,7 @@ def _autograd_step(q, target, optimizer, batch, double_dqn, max_grad_norm):
             next_value = next_q.max(dim=1).values
         y = batch.rewards + batch.discounts * next_value
     loss = F.smooth_l1_loss(q(batch.obs).gather(1, batch.actions.unsqueeze(1)).squeeze(1), y)
-    optimizer.zero_grad()
-    loss.backward()
-    torch.nn.utils.clip_grad_norm_(q.parameters(), max_grad_norm)
-    grads = [p.grad.clone() for p in q.parameters()]
-    optimizer.step()
-    return loss.item(), grads
+    return autograd_step(q, optimizer, loss, max_grad_norm)
 
 
 def _batch(generator, size, obs_dim, n_actions, scale):

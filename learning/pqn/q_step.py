@@ -33,11 +33,9 @@ from learning.dqn.td_step import KERNELS, AdamStep, Kernels, add_margin_, clip_g
 
 
 class QStep:
-    """Gradient steps of ``q_network`` towards given targets (PQN's Q(lambda) returns).
-
-    The optimiser must hold exactly ``q_network``'s parameters. Gradients are written into
-    tensors bound to each parameter's ``.grad`` once, so do not ``zero_grad(set_to_none=True)``.
-    """
+    """Gradient steps of ``q_network`` towards given targets (PQN's Q(lambda) returns),
+    on the terms of :class:`learning.dqn.td_step.TDStep`: an optimiser over exactly these
+    parameters, and ``.grad`` tensors bound once (never ``zero_grad(set_to_none=True)``)."""
 
     def __init__(
         self,
