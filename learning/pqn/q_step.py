@@ -2,7 +2,7 @@
 pass written out (as :class:`learning.dqn.td_step.TDStep` does for the DQN).
 
 At PQN's sizes (two 256-wide layers with LayerNorm, minibatches of 512, two CPU
-threads) an autograd step costs ~3.9 ms, of which ~1 ms is bookkeeping (module calls,
+threads) an autograd step costs ~3.8 ms, of which ~1 ms is bookkeeping (module calls,
 the graph and its engine, ``zero_grad``, the generic clipping) and ~0.45 ms the
 single-tensor Adam. :class:`QStep` computes the same step with a few dozen tensor
 calls into gradient tensors allocated once:
