@@ -23,6 +23,7 @@ from learning.env_ids import make_env
 from sim.core import lattice_graph
 from sim.core.lattice import THESIS_MOVES
 from sim.uav.planning import optimal_thesis_actions
+from tests.oracles import autograd_step
 
 #: best-d4 made small, with the expert's labels and the margin loss on
 D4 = dataclasses.replace(
@@ -139,12 +140,7 @@ def _autograd_step(q, target, optimizer, batch, weight, margin):
     labelled = batch.expert.any(dim=1)
     gap = torch.where(labelled, best_other - torch.where(labelled, best_expert, 0.0), 0.0)
     loss = loss + weight * gap.clamp(min=0).mean()
-    optimizer.zero_grad()
-    loss.backward()
-    torch.nn.utils.clip_grad_norm_(q.parameters(), 10.0)
-    grads = [p.grad.clone() for p in q.parameters()]
-    optimizer.step()
-    return loss.item(), grads
+    return autograd_step(q, optimizer, loss, 10.0)
 
 
 @pytest.mark.parametrize("dueling", [False, True])
