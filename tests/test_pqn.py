@@ -202,6 +202,42 @@ def test_the_expert_margin_and_the_averaged_policy_change_the_run():
         train(dataclasses.replace(cfg, geodesic_potential=False))
 
 
+def test_the_averaged_policy_is_the_ema_of_every_gradient_step(monkeypatch):
+    """The returned policy equals an EMA written out over the learning network's weights
+    after each update (the sibling: the same EMA at another rate is told apart); with
+    ``policy_ema = 0`` nothing is averaged and the policy is the learning network."""
+    import learning.pqn.train as pqn_train
+
+    start, seen, rates, real = [], [], [], pqn_train.lerp_
+
+    def recording(dst, src, weight, *args):
+        if not start:
+            start.extend(d.detach().clone() for d in dst)
+        seen.append([s.detach().clone() for s in src])
+        rates.append(weight)
+        real(dst, src, weight, *args)
+
+    monkeypatch.setattr(pqn_train, "lerp_", recording)
+    cfg = dataclasses.replace(TINY, policy_ema=0.05)
+    result = train(cfg)
+    assert len(seen) == result.updates == 96 and set(rates) == {0.05}
+
+    def by_hand(rate):
+        out = [p.clone() for p in start]
+        for weights in seen:
+            out = [p + rate * (w - p) for p, w in zip(out, weights, strict=True)]
+        return out
+
+    policy = list(result.q_network.parameters())
+    for rate, same in ((0.05, True), (0.1, False)):
+        hand = by_hand(rate)
+        close = [torch.allclose(p, h, atol=1e-6) for p, h in zip(policy, hand, strict=True)]
+        assert all(close) if same else not any(close), rate
+    seen.clear()
+    plain = train(TINY)
+    assert not seen and plain.updates == 96
+
+
 def test_the_cli_trains_and_the_report_reads_the_run(tmp_path):
     from mjpath.cli import main as mjpath
 

@@ -30,12 +30,17 @@ PQN_PRESETS: dict[str, PQNConfig] = {
     # (eval seed 77, greedy, scored every 100k steps): epsilon to 0.01 over the first quarter
     # and 1.5M steps reach 99 % on 3 of 3 seeds at 0.9-1.3M steps, the 2M schedule above on
     # 1 of 3 (at 1.6M)
-    # acting with the episode memory (learning.dqn.episode_memory; training unchanged): the
+    # + the averaged policy (policy_ema 0.003, about 85k steps' memory; 0.002-0.01 tried): its
+    # greedy score over the last 0.5M steps is 99.15 % on seeds 0-2, against 98.74 % without;
+    # + hidden 512 x 512: 99.4 % over the last 0.4M steps, 99 % first at 0.8-0.9M steps, so the
+    # budget is 1.2M (1M: 98.9-99.1 % at the end; 1.5M: 99.3-99.8 %, 25 % longer).
+    # The saved policy acts with the episode memory (learning.dqn.episode_memory; training unchanged): the
     # greedy policy's failures are loops between a few waypoints (docs/results/pqn.md)
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
-                        total_steps=1_500_000, exploration_fraction=0.25, epsilon_end=0.01,
-                        expert_margin_weight=1.0, checkpoint_interval=500_000,
-                        episode_memory=True, **{**_BASE, "num_envs": 256, "minibatches": 8}),
+                        total_steps=1_200_000, exploration_fraction=0.25, epsilon_end=0.01,
+                        expert_margin_weight=1.0, policy_ema=0.003, checkpoint_interval=400_000,
+                        episode_memory=True,
+                        **{**_BASE, "num_envs": 256, "minibatches": 8, "hidden": (512, 512)}),
     "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
                         total_steps=3_000_000, episode_memory=True, **_BASE),
     # the RL row of the fly-by-sensing table (mjpath sensing): the quadrotor in the

@@ -44,7 +44,7 @@ from torch import nn
 from learning.devices import torch_device
 from learning.dqn.config import max_torch_threads
 from learning.dqn.networks import ObsNormaliser, QNetwork
-from learning.dqn.td_step import make_adam
+from learning.dqn.td_step import lerp_, make_adam
 from learning.experiments import runs
 from learning.experiments.checkpoint_file import (
     CheckpointError,
@@ -134,6 +134,7 @@ def train(
     learn = QStep(q, optimizer, max_grad_norm=cfg.max_grad_norm,
                   expert_weight=cfg.expert_margin_weight, expert_margin=cfg.expert_margin)  # fmt: skip
     policy = copy.deepcopy(q) if cfg.policy_ema > 0 else q  # what the run saves and returns
+    avg_params, q_params = list(policy.parameters()), list(q.parameters())
     run = Progress()
     run_dir = Path(run_dir) if run_dir is not None else None
     if run_dir is not None:
@@ -222,10 +223,8 @@ def train(
                 o, a, target = o.to(dev), a.to(dev), flat_targets[index].to(dev)
                 labels = None if labels is None else labels.to(dev)
                 loss = learn(o, a, target, labels)  # the gradient step (learning.pqn.q_step)
-                if policy is not q:
-                    with torch.no_grad():
-                        for p_avg, p in zip(policy.parameters(), q.parameters(), strict=True):
-                            p_avg.lerp_(p, cfg.policy_ema)
+                if policy is not q:  # the averaged policy follows (one foreach call)
+                    lerp_(avg_params, q_params, cfg.policy_ema)
                 run.updates += 1
                 run.losses.append(loss)
         log.rollout(run, cfg, optimizer.param_groups[0]["lr"], time.perf_counter())
