@@ -164,7 +164,8 @@ def test_a_peers_scores_have_its_greedy_action_as_argmax(learner):
 
 
 def test_our_learners_and_the_peers_are_scored_with_the_memory_when_asked(monkeypatch, sb3):
-    monkeypatch.setattr(time_to_99, "FOUND", 0.0)
+    monkeypatch.setattr(time_to_99, "FOUND", 0.0)  # every first score clears the bar
+    monkeypatch.setattr(time_to_99, "COLLISIONS", 1.0)
     names = []
     real = time_to_99.evaluate
     monkeypatch.setattr(time_to_99, "evaluate",
@@ -242,7 +243,9 @@ def test_each_learner_is_scored_at_its_own_default_interval_unless_every_is_give
 
 def test_every_learner_warms_up_once_untimed_before_the_timed_runs(monkeypatch):
     """One-off start-up falls on no learner's clock: each learner runs once, briefly, on
-    the warm-up seed before any timed run; the sibling (--no-warm-up) runs none."""
+    the warm-up seed before any timed run; the sibling (--no-warm-up) runs none. The timed
+    runs go seed by seed (a drift in machine speed falls on every learner alike) and are
+    listed learner by learner."""
     seen = []
 
     def fake(learner, seed, every, cap_s, trials, steps=None, acting="greedy"):
@@ -253,8 +256,10 @@ def test_every_learner_warms_up_once_untimed_before_the_timed_runs(monkeypatch):
     out = time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "3", "4"])
     warm = [(name, time_to_99.WARM_SEED, time_to_99.WARM_STEPS) for name in ("pqn", "best-d4")]
     assert seen[:2] == warm and seen[2:] == [
-        (n, s, None) for n in ("pqn", "best-d4") for s in (3, 4)
+        (n, s, None) for s in (3, 4) for n in ("pqn", "best-d4")
     ]
+    listed = [(r["learner"], r["seed"]) for r in out["runs"]]
+    assert listed == [(n, s) for n in ("pqn", "best-d4") for s in (3, 4)]
     assert set(out["warm_up_s"]) == {"pqn", "best-d4"}
     seen.clear()
     time_to_99.main(["--learners", "pqn", "best-d4", "--seeds", "3", "4", "--no-warm-up"])

@@ -11,7 +11,9 @@ from the checkpoint the run has just saved, a peer's from its model in memory. T
 stops at the first evaluation with found >= 99 % and collisions <= 1 %; a run that has
 not got there by ``--cap`` seconds of training (a peer is also scored, and stopped, the
 first step past the cap), or by the end of its budget, is "not reached". Training time is
-reported with the evaluations excluded and included. ``--plot F.png`` draws found rate
+reported with the evaluations excluded and included. The runs go seed by seed (every
+learner on a seed, then the next seed), so that a drift in the machine's speed during the
+benchmark falls on every learner alike; the table and JSON list them learner by learner. ``--plot F.png`` draws found rate
 against training seconds (evaluations excluded) per learner, median and range over seeds.
 
 Learners: ``pqn`` (``pqn-d4``), ``best-d4`` and ``best-d4-margin`` (the DQN), each on its
@@ -214,9 +216,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     defaults = EVERY_MEMORY if args.acting == "memory" else EVERY
     every = {name: args.every or defaults[name] for name in learners}
     warm = warm_up(learners, every, args.acting) if args.warm_up else {}
-    rows = [time_to_threshold(learner, seed, every[learner], args.cap, args.trials, args.steps,
-                              args.acting)
-            for learner in learners for seed in args.seeds]  # fmt: skip
+    # seed by seed, every learner on a seed before the next: a shared host's speed drifts
+    # within a run, and this way the drift falls on every learner alike
+    done = {(learner, seed): time_to_threshold(learner, seed, every[learner], args.cap,
+                                               args.trials, args.steps, args.acting)
+            for seed in args.seeds for learner in learners}  # fmt: skip
+    rows = [done[learner, seed] for learner in learners for seed in args.seeds]
     print("| learner | seed | reached | train s | train + eval s | env steps |", file=sys.stderr)
     print("|---|---|---|---|---|---|", file=sys.stderr)
     for r in rows:
