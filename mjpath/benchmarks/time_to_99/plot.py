@@ -68,7 +68,10 @@ def plot_found_against_time(rows: Sequence[dict[str, Any]], out_png: str | os.Pa
         ax.axhline(threshold, color="0.4", linestyle="--", linewidth=1)
         ax.set_xlabel("training wall time (s), evaluations excluded")
         ax.set_ylabel("found rate (held-out trials)")
-        ax.set_ylim(0.0, 1.02)
+        # from a little under the lowest score (in 0.05 steps): the race is decided in the
+        # last few points below 1, which a 0-1 axis squeezes into a line
+        lowest = min((p["found"] for r in rows for p in r["curve"]), default=0.0)
+        ax.set_ylim(max(0.0, np.floor((min(lowest, threshold) - 0.02) / 0.05) * 0.05), 1.005)
         ax.set_xlim(0.0, end)
         ax.set_title("D4 (delta 0.5): time to 99 % found; median and range over seeds")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # off the curves
