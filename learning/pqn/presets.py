@@ -31,11 +31,12 @@ PQN_PRESETS: dict[str, PQNConfig] = {
     # and 1.5M steps reach 99 % on 3 of 3 seeds at 0.9-1.3M steps, the 2M schedule above on
     # 1 of 3 (at 1.6M)
     # + the averaged policy (policy_ema 0.003, about 85k steps' memory; 0.002-0.01 tried): its
-    # greedy score over the last 0.5M steps is 99.15 % on seeds 0-2, against 98.74 % without;
-    # + hidden 512 x 512: 99.4 % over the last 0.4M steps, 99 % first at 0.8-0.9M steps, so the
-    # budget is 1.2M (1M: 98.9-99.1 % at the end; 1.5M: 99.3-99.8 %, 25 % longer).
-    # The saved policy acts with the episode memory (learning.dqn.episode_memory; training unchanged): the
-    # greedy policy's failures are loops between a few waypoints (docs/results/pqn.md)
+    # greedy score over the last 0.4M steps is 99.21 % on seeds 0-2, against 98.72 % without;
+    # + hidden 512 x 512: 99.4 % over the last 0.4M steps, 99 % first at 0.7-0.8M steps, so
+    # the budget is 1.2M (99 % first at 0.8-0.9M, 99.3-99.7 % at the end; 1M: 98.9-99.1 %).
+    # The saved policy acts with the episode memory (learning.dqn.episode_memory; training
+    # unchanged): the greedy policy's failures are loops between a few waypoints
+    # (docs/results/pqn.md, "The width and the average")
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
                         total_steps=1_200_000, exploration_fraction=0.25, epsilon_end=0.01,
                         expert_margin_weight=1.0, policy_ema=0.003, checkpoint_interval=400_000,

@@ -13,8 +13,9 @@ not got there by ``--cap`` seconds of training (a peer is also scored, and stopp
 first step past the cap), or by the end of its budget, is "not reached". Training time is
 reported with the evaluations excluded and included. The runs go seed by seed (every
 learner on a seed, then the next seed), so that a drift in the machine's speed during the
-benchmark falls on every learner alike; the table and JSON list them learner by learner. ``--plot F.png`` draws found rate
-against training seconds (evaluations excluded) per learner, median and range over seeds.
+benchmark falls on every learner alike; the table and JSON list them learner by learner.
+``--plot F.png`` draws found rate against training seconds (evaluations excluded) per
+learner, median and range over seeds.
 
 Learners: ``pqn`` (``pqn-d4``), ``best-d4`` and ``best-d4-margin`` (the DQN), each on its
 own preset's env kwargs; the peers ``sb3-dqn``, ``sb3-ppo``, ``sbx-dqn`` (see
