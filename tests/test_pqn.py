@@ -204,8 +204,9 @@ def test_the_expert_margin_and_the_averaged_policy_change_the_run():
 
 def test_the_averaged_policy_is_the_ema_of_every_gradient_step(monkeypatch):
     """The returned policy equals an EMA written out over the learning network's weights
-    after each update (the sibling: the same EMA at another rate is told apart); with
-    ``policy_ema = 0`` nothing is averaged and the policy is the learning network."""
+    after each update, at 9 / (10 + n) until that falls to ``policy_ema`` (the sibling: the
+    EMA at the constant rate is told apart); with ``policy_ema = 0`` nothing is averaged and
+    the policy is the learning network."""
     import learning.pqn.train as pqn_train
 
     start, seen, rates, real = [], [], [], pqn_train.lerp_
@@ -220,19 +221,20 @@ def test_the_averaged_policy_is_the_ema_of_every_gradient_step(monkeypatch):
     monkeypatch.setattr(pqn_train, "lerp_", recording)
     cfg = dataclasses.replace(TINY, policy_ema=0.05)
     result = train(cfg)
-    assert len(seen) == result.updates == 96 and set(rates) == {0.05}
+    warm = [max(0.05, 9 / (10 + n)) for n in range(96)]  # 0.9, 0.82, ... 0.05 from n = 170
+    assert len(seen) == result.updates == 96 and rates == pytest.approx(warm)
 
-    def by_hand(rate):
+    def by_hand(schedule):
         out = [p.clone() for p in start]
-        for weights in seen:
+        for rate, weights in zip(schedule, seen, strict=True):
             out = [p + rate * (w - p) for p, w in zip(out, weights, strict=True)]
         return out
 
     policy = list(result.q_network.parameters())
-    for rate, same in ((0.05, True), (0.1, False)):
-        hand = by_hand(rate)
+    for schedule, same in ((warm, True), ([0.05] * 96, False)):
+        hand = by_hand(schedule)
         close = [torch.allclose(p, h, atol=1e-6) for p, h in zip(policy, hand, strict=True)]
-        assert all(close) if same else not any(close), rate
+        assert all(close) if same else not any(close), same
     seen.clear()
     plain = train(TINY)
     assert not seen and plain.updates == 96

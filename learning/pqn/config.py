@@ -51,8 +51,10 @@ class PQNConfig:
     policy_ema: float = 0.0
     """the policy the run saves and returns is an exponential moving average of the learning
     network's weights, updated by this fraction after every gradient step (Polyak
-    averaging, as the DQN's ``policy_ema``); 0: the learning network itself. Acting during
-    training always uses the learning network."""
+    averaging, as the DQN's ``policy_ema``); 0: the learning network itself. The first
+    updates use a larger fraction, ``9 / (10 + n)`` after ``n`` updates, until it falls to
+    this one (:func:`average_rate`), so that the average is not held back by the random
+    initial weights. Acting during training always uses the learning network."""
     max_grad_norm: float = 10.0
     """the gradient's global norm is clipped to this."""
     epsilon_start: float = 1.0
@@ -169,6 +171,13 @@ def validate_config(cfg: PQNConfig) -> None:
             f"total_steps = {cfg.total_steps} is less than one rollout "
             f"(num_envs * rollout_steps = {cfg.num_envs * cfg.rollout_steps}): nothing would be learned"
         )
+
+
+def average_rate(cfg: PQNConfig, updates: int) -> float:
+    """The averaged policy's step after ``updates`` gradient steps: ``policy_ema``, or more
+    at first (``9 / (10 + updates)``: a window growing with the run, as timm's ModelEma
+    warms up), so the average follows the learning network from the start."""
+    return max(cfg.policy_ema, 9.0 / (10.0 + updates))
 
 
 def epsilon_at(cfg: PQNConfig, step: int) -> float:

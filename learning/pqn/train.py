@@ -52,7 +52,13 @@ from learning.experiments.checkpoint_file import (
     load_weights,
     save_checkpoint,
 )
-from learning.pqn.config import PQNConfig, config_to_dict, epsilon_at, validate_config
+from learning.pqn.config import (
+    PQNConfig,
+    average_rate,
+    config_to_dict,
+    epsilon_at,
+    validate_config,
+)
 from learning.pqn.envs import VecSource
 from learning.pqn.q_step import QStep
 from learning.pqn.returns import q_lambda_targets
@@ -224,7 +230,7 @@ def train(
                 labels = None if labels is None else labels.to(dev)
                 loss = learn(o, a, target, labels)  # the gradient step (learning.pqn.q_step)
                 if policy is not q:  # the averaged policy follows (one foreach call)
-                    lerp_(avg_params, q_params, cfg.policy_ema)
+                    lerp_(avg_params, q_params, average_rate(cfg, run.updates))
                 run.updates += 1
                 run.losses.append(loss)
         log.rollout(run, cfg, optimizer.param_groups[0]["lr"], time.perf_counter())
