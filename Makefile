@@ -19,13 +19,16 @@ setup: $(STAMP)
 # configured sources (scripts/pip_sources.py); `make setup INSTALLER=pip` installs the
 # same lock with pip alone, ~4x slower. The lock's torch is 2.13.0+cpu: it comes from a
 # configured find-links or an index of CPU wheels (PIP_EXTRA_INDEX_URL=https://download.pytorch.org/whl/cpu).
+# --compile-bytecode: uv writes no .pyc by default, and with PYTHONDONTWRITEBYTECODE set (as on
+# our CI machines) nothing else does, so every process compiled torch's sources again: importing
+# learning.pqn.train took 5.4 s, 2.0 s compiled (2026-12-24, 2 cores); setup takes ~10 s more.
 INSTALLER ?= uv
 $(STAMP): $(LOCK) requirements-uv.lock pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 ifeq ($(INSTALLER),uv)
 	$(BIN)/pip install -q --require-hashes -r requirements-uv.lock
 	$(BIN)/uv pip install -q --python $(BIN)/python $$($(BIN)/python scripts/pip_sources.py) \
-	  --require-hashes -r $(LOCK)
+	  --require-hashes --compile-bytecode -r $(LOCK)
 	$(BIN)/uv pip install -q --python $(BIN)/python --no-deps --no-build-isolation -e .
 else
 	$(BIN)/pip install -q --require-hashes -r $(LOCK)
@@ -40,7 +43,7 @@ BENCH_LOCK := requirements-bench.lock
 setup-bench: $(VENV)/.installed-bench
 $(VENV)/.installed-bench: $(STAMP) $(BENCH_LOCK)
 	$(BIN)/uv pip install -q --python $(BIN)/python $$($(BIN)/python scripts/pip_sources.py) \
-	  --require-hashes -r $(BENCH_LOCK)
+	  --require-hashes --compile-bytecode -r $(BENCH_LOCK)
 	touch $@
 
 # Re-resolve the lock to the newest versions pyproject's ranges allow (MuJoCo is pinned

@@ -167,13 +167,20 @@ def _imported_top_level(roots: list[str]) -> set[str]:
     return names - local - set(sys.stdlib_module_names)
 
 
+#: import names unlike their distribution's, for when that distribution is not installed
+#: (the bench extra, without `make setup-bench`); installed ones are looked up
+_NOT_INSTALLED = {"sbx": "sbx-rl"}
+
+
 def test_every_imported_distribution_is_declared():
     # a past bug: sim/render/frames.py imported PIL while pyproject.toml did not declare Pillow
     declared = _declared()
     owners = importlib.metadata.packages_distributions()
     missing = {}
     for module in sorted(_imported_top_level(["sim", "learning", "planners", "mjpath", "scripts"])):
-        dists = {canonicalize_name(d) for d in owners.get(module, [module])}
+        dists = {
+            canonicalize_name(d) for d in owners.get(module, [_NOT_INSTALLED.get(module, module)])
+        }
         if not dists & declared.keys():
             missing[module] = sorted(dists)
     assert not missing, f"imported but not declared in pyproject.toml: {missing}"

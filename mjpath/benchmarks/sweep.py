@@ -32,7 +32,7 @@ t2 = time.perf_counter()
 @ray.remote
 def warm():
     import learning.dqn.train, learning.experiments.registry, learning.seeding, torch
-    torch.use_deterministic_algorithms(True)  # seed_everything's call imports torch._dynamo
+    torch.set_deterministic_debug_mode("warn")  # seed_everything's call
     return 0
 ray.get(warm.remote())
 t3 = time.perf_counter()
