@@ -19,16 +19,18 @@ setup: $(STAMP)
 # configured sources (scripts/pip_sources.py); `make setup INSTALLER=pip` installs the
 # same lock with pip alone, ~4x slower. The lock's torch is 2.13.0+cpu: it comes from a
 # configured find-links or an index of CPU wheels (PIP_EXTRA_INDEX_URL=https://download.pytorch.org/whl/cpu).
-# --compile-bytecode: uv writes no .pyc by default, and with PYTHONDONTWRITEBYTECODE set (as on
-# our CI machines) nothing else does, so every process compiled torch's sources again: importing
-# learning.pqn.train took 5.4 s, 2.0 s compiled (2026-12-24, 2 cores); setup takes ~10 s more.
+# No --compile-bytecode: Python writes each .pyc on first import, and uv's compiling all of
+# site-packages added 17 s to setup (2026-12-24, 2 cores). Where PYTHONDONTWRITEBYTECODE is set,
+# as on our CI machines, every process compiles torch's sources again (importing
+# learning.pqn.train 4.6 s against 2.2 s compiled), and make test gained only 7 s from it
+# (4 min 8 s against 4 min 1 s, one pair of runs): setup would cost more than it saves.
 INSTALLER ?= uv
 $(STAMP): $(LOCK) requirements-uv.lock pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 ifeq ($(INSTALLER),uv)
 	$(BIN)/pip install -q --require-hashes -r requirements-uv.lock
 	$(BIN)/uv pip install -q --python $(BIN)/python $$($(BIN)/python scripts/pip_sources.py) \
-	  --require-hashes --compile-bytecode -r $(LOCK)
+	  --require-hashes -r $(LOCK)
 	$(BIN)/uv pip install -q --python $(BIN)/python --no-deps --no-build-isolation -e .
 else
 	$(BIN)/pip install -q --require-hashes -r $(LOCK)
@@ -43,7 +45,7 @@ BENCH_LOCK := requirements-bench.lock
 setup-bench: $(VENV)/.installed-bench
 $(VENV)/.installed-bench: $(STAMP) $(BENCH_LOCK)
 	$(BIN)/uv pip install -q --python $(BIN)/python $$($(BIN)/python scripts/pip_sources.py) \
-	  --require-hashes --compile-bytecode -r $(BENCH_LOCK)
+	  --require-hashes -r $(BENCH_LOCK)
 	touch $@
 
 # Re-resolve the lock to the newest versions pyproject's ranges allow (MuJoCo is pinned
