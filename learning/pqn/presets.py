@@ -15,7 +15,8 @@ _BASE = dict(num_envs=128, rollout_steps=16, hidden=(256, 256))
 
 #: Measured on seed 3 (never tuned on), 3 x 1000 trials of eval seed 2024, 2026-12-23, 2 cores:
 #: pqn-d1 100.0 % found in 4 s of training, pqn-d2 99.9 % in 12 s, pqn-d3 99.8 % (0.1 %
-#: collisions) in 82 s, pqn-t1 97.4 % in 372 s; pqn-d4 on seeds 3-5: docs/results/pqn.md.
+#: collisions) in 82 s; pqn-d4 and pqn-t1 on seeds 3-5 (greedy 99.1-99.2 % and 98.6-98.9 %,
+#: in 47-52 s and 206-261 s): docs/results/pqn.md.
 PQN_PRESETS: dict[str, PQNConfig] = {
     "pqn-d1": PQNConfig(env_id="mjpath/UavGrid-D1-v0", env_kwargs=dict(NAV_KWARGS),
                         total_steps=100_000, **_BASE),
@@ -33,17 +34,24 @@ PQN_PRESETS: dict[str, PQNConfig] = {
     # + the averaged policy (policy_ema 0.003, about 85k steps' memory; 0.002-0.01 tried): its
     # greedy score over the last 0.4M steps is 99.21 % on seeds 0-2, against 98.72 % without;
     # + hidden 512 x 512: 99.4 % over the last 0.4M steps, 99 % first at 0.7-0.8M steps, so
-    # the budget is 1.2M (99 % first at 0.8-0.9M, 99.3-99.7 % at the end; 1M: 98.9-99.1 %).
+    # the budget is 1.2M (99 % first at 0.8-0.9M, 99.3-99.7 % at the end; 1M: 98.9-99.1 %);
+    # + the margin's weight 3 (1 before): 99 % first at 0.72M on each seed, the same 99.3 %
+    # over the last 0.4M (weight 10, seed 0: 98.9 % at the end; a 0.8M budget: 98.7-99.4 %).
     # The saved policy acts with the episode memory (learning.dqn.episode_memory; training
     # unchanged): the greedy policy's failures are loops between a few waypoints
     # (docs/results/pqn.md, "The width and the average")
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
                         total_steps=1_200_000, exploration_fraction=0.25, epsilon_end=0.01,
-                        expert_margin_weight=1.0, policy_ema=0.003, checkpoint_interval=400_000,
+                        expert_margin_weight=3.0, policy_ema=0.003, checkpoint_interval=400_000,
                         episode_memory=True,
                         **{**_BASE, "num_envs": 256, "minibatches": 8, "hidden": (512, 512)}),
+    # pqn-d4's recipe on the finer lattice (was PQN's defaults: 97.4 % greedy on seed 3);
+    # seed 0, eval seed 77, greedy: 96.5 % at 1M steps, 97.5 % at 1.5M, 98.3 % at 3M
     "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
-                        total_steps=3_000_000, episode_memory=True, **_BASE),
+                        total_steps=3_000_000, exploration_fraction=0.25, epsilon_end=0.01,
+                        expert_margin_weight=3.0, policy_ema=0.003, checkpoint_interval=500_000,
+                        episode_memory=True,
+                        **{**_BASE, "num_envs": 256, "minibatches": 8, "hidden": (512, 512)}),
     # the RL row of the fly-by-sensing table (mjpath sensing): the quadrotor in the
     # medium-density, 2 m/s cell of mjpath/UavClutter-v0, rays, goal and velocity only
     "pqn-clutter": PQNConfig(env_id="mjpath/UavClutter-v0",
