@@ -2,8 +2,9 @@
 
 1. Train a Q-learner on the thesis' D4 task (two cylinders, lambda = 3 m, delta =
    0.5 m): by default PQN's ``pqn-d4`` (:mod:`learning.pqn`), the fastest of our
-   learners to 99 % (``mjpath bench time_to_99``); ``--algo dqn`` trains the DQN's
-   ``best-d4`` instead (``--preset`` picks another preset of that learner).
+   learners to 99 % (``mjpath bench time_to_99``), on a budget of 409,600 env steps
+   (:data:`LEARNERS`); ``--algo dqn`` trains the DQN's ``best-d4`` instead
+   (``--preset`` picks another preset of that learner, trained on its own budget).
 2. Reliability table on the same random trials: the learner vs A* (planners.astar on
    the occupancy lattice; it can plan a move that clips a cylinder between two
    free waypoints, which the env refuses) vs RRT-Connect (OMPL) -- lattice
@@ -55,11 +56,26 @@ from sim.render.gl import RenderError
 from sim.render.plots import plot_path_3d
 from sim.render.video import RenderConfig, render_compare_video, render_path_video
 
-#: ``--algo``: (preset name -> config, train, the default preset)
+#: ``--algo``: (preset name -> config, train, the default preset, the demo's budget for that
+#: preset; None: its own). ``pqn-d4`` on 409,600 steps, a third of its 1.2M: acting with its
+#: episode memory, as its checkpoint does, it found 99.9 % on each of seeds 0-2 (1000 trials,
+#: greedy 97.8-98.2 %) in 16-19 s of training; greedy >= 99 % takes the preset's budget
+#: (docs/results/pqn.md, "The demo's budget")
 LEARNERS = {
-    "pqn": (get_pqn_preset, train_pqn, "pqn-d4"),
-    "dqn": (lambda name: get_preset(name).config, train_dqn, "best-d4"),
+    "pqn": (get_pqn_preset, train_pqn, "pqn-d4", 409_600),
+    "dqn": (lambda name: get_preset(name).config, train_dqn, "best-d4", None),
 }
+
+
+def training_config(algo: str, preset: str | None, steps: int | None, seed: int):
+    """``(preset name, config)`` that ``main`` trains: ``preset`` (None: the learner's
+    default) with ``seed``, on ``steps`` if given, else on the demo's budget for the default
+    preset (:data:`LEARNERS`), else on the preset's own; ValueError for an unknown preset."""
+    get_config, _, default_preset, demo_steps = LEARNERS[algo]
+    preset = preset or default_preset
+    cfg = dataclasses.replace(get_config(preset), seed=seed)
+    steps = steps or (demo_steps if preset == default_preset else None)
+    return preset, dataclasses.replace(cfg, total_steps=steps) if steps else cfg
 
 
 def _pct(x: float | None) -> str:
@@ -114,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--algo", choices=sorted(LEARNERS), default="pqn",
                         help="the learner (default pqn)")  # fmt: skip
     parser.add_argument("--preset", help="a preset of that learner (default pqn-d4 / best-d4)")
-    parser.add_argument("--steps", type=int, help="training env steps (default: the preset's)")
+    parser.add_argument("--steps", type=int,
+                        help="training env steps (default: 409600 for pqn-d4, else the preset's)")  # fmt: skip
     parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
     parser.add_argument("--physics-trials", type=bounded_int(MAX_TRIALS), default=50)
     args = parser.parse_args(argv)
@@ -122,15 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
 
-    get_config, train, default_preset = LEARNERS[args.algo]
-    preset = args.preset or default_preset
+    train = LEARNERS[args.algo][1]
     try:
-        cfg = dataclasses.replace(get_config(preset), seed=args.seed)
+        preset, cfg = training_config(args.algo, args.preset, args.steps, args.seed)
     except ValueError as exc:  # an unknown preset: the message lists the known ones
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    if args.steps:
-        cfg = dataclasses.replace(cfg, total_steps=args.steps)
     print(f"== 1. training {args.algo} ({preset}, {cfg.total_steps} steps) on {cfg.env_id} ==")
     try:
         trained = train(cfg, out / "train", progress=True)

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
 
+import pytest
+
+from learning.dqn.presets import get_preset
 from learning.experiments.report import check_report
+from learning.pqn.presets import get_pqn_preset
 from sim.render.gl import gl_available
 from tests.conftest import REPO
 
@@ -86,3 +91,26 @@ def test_render_records_two_policy_episodes_from_a_checkpoint(tmp_path):
     )  # fmt: skip
     assert failed.returncode == 1 and "checkpoint" in failed.stderr
     assert not (tmp_path / "x.mp4").exists()
+
+
+def _demo_script():
+    spec = importlib.util.spec_from_file_location("demo", REPO / "scripts" / "demo.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_demo_trains_pqn_d4_on_its_budget_and_any_other_preset_on_its_own():
+    """``pqn-d4`` on 409,600 steps (a third of its own budget), unless --steps says; another
+    preset, or the DQN's default, on its own budget; an unknown preset is a ValueError."""
+    demo = _demo_script()
+    preset, cfg = demo.training_config("pqn", None, None, 0)
+    assert (preset, cfg.total_steps, cfg.seed) == ("pqn-d4", 409_600, 0)
+    assert get_pqn_preset("pqn-d4").total_steps == 1_200_000  # the budget is the demo's own
+    assert demo.training_config("pqn", "pqn-d4", 6000, 3)[1].total_steps == 6000
+    d3 = demo.training_config("pqn", "pqn-d3", None, 0)[1]
+    assert d3.total_steps == get_pqn_preset("pqn-d3").total_steps
+    preset, dqn = demo.training_config("dqn", None, None, 1)
+    assert (preset, dqn.total_steps) == ("best-d4", get_preset("best-d4").config.total_steps)
+    with pytest.raises(ValueError, match="pqn-d9"):
+        demo.training_config("pqn", "pqn-d9", None, 0)
