@@ -32,6 +32,7 @@ def seed_everything(seed: int, *, deterministic_torch: bool = True) -> np.random
     torch.manual_seed(seed)
     if deterministic_torch:
         # = use_deterministic_algorithms(True, warn_only=True), less its import of
-        # torch._inductor (for torch.compile, unused here): 1.1 s a process, 4.4 s uncompiled
+        # torch._inductor (for torch.compile, unused here): 1.1 s in a process that builds
+        # no optimizer (an Adam imports torch._dynamo, 0.7 of it), 4.4 s uncompiled
         torch.set_deterministic_debug_mode("warn")
     return np.random.default_rng(seed)

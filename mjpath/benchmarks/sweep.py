@@ -32,7 +32,7 @@ t2 = time.perf_counter()
 @ray.remote
 def warm():
     import learning.dqn.train, learning.experiments.registry, learning.seeding, torch
-    torch.set_deterministic_debug_mode("warn")  # seed_everything's call
+    torch.set_deterministic_debug_mode("warn")  # as seed_everything does
     return 0
 ray.get(warm.remote())
 t3 = time.perf_counter()
