@@ -12,6 +12,10 @@ from learning.pqn.config import PQNConfig
 
 #: what every PQN preset shares (defaults of PQNConfig otherwise)
 _BASE = dict(num_envs=128, rollout_steps=16, hidden=(256, 256))
+#: pqn-d4's recipe (the comment above its row), which pqn-t1 shares
+_D4_RECIPE = dict(_BASE, num_envs=256, minibatches=8, hidden=(512, 512),
+                  exploration_fraction=0.25, epsilon_end=0.01, expert_margin_weight=3.0,
+                  policy_ema=0.003, episode_memory=True)  # fmt: skip
 
 #: Measured on seed 3 (never tuned on), 3 x 1000 trials of eval seed 2024, 2026-12-23, 2 cores:
 #: pqn-d1 100.0 % found in 4 s of training, pqn-d2 99.9 % in 12 s, pqn-d3 99.8 % (0.1 %
@@ -41,17 +45,11 @@ PQN_PRESETS: dict[str, PQNConfig] = {
     # unchanged): the greedy policy's failures are loops between a few waypoints
     # (docs/results/pqn.md, "The width and the average")
     "pqn-d4": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_KWARGS),
-                        total_steps=1_200_000, exploration_fraction=0.25, epsilon_end=0.01,
-                        expert_margin_weight=3.0, policy_ema=0.003, checkpoint_interval=400_000,
-                        episode_memory=True,
-                        **{**_BASE, "num_envs": 256, "minibatches": 8, "hidden": (512, 512)}),
-    # pqn-d4's recipe on the finer lattice (was PQN's defaults: 97.4 % greedy on seed 3);
+                        total_steps=1_200_000, checkpoint_interval=400_000, **_D4_RECIPE),
+    # _D4_RECIPE on the finer lattice (was PQN's defaults: 97.4 % greedy on seed 3);
     # seed 0, eval seed 77, greedy: 96.5 % at 1M steps, 97.5 % at 1.5M, 98.3 % at 3M
     "pqn-t1": PQNConfig(env_id="mjpath/UavGrid-D4-v0", env_kwargs=dict(BEST_D4_T1_KWARGS),
-                        total_steps=3_000_000, exploration_fraction=0.25, epsilon_end=0.01,
-                        expert_margin_weight=3.0, policy_ema=0.003, checkpoint_interval=500_000,
-                        episode_memory=True,
-                        **{**_BASE, "num_envs": 256, "minibatches": 8, "hidden": (512, 512)}),
+                        total_steps=3_000_000, checkpoint_interval=500_000, **_D4_RECIPE),
     # the RL row of the fly-by-sensing table (mjpath sensing): the quadrotor in the
     # medium-density, 2 m/s cell of mjpath/UavClutter-v0, rays, goal and velocity only
     "pqn-clutter": PQNConfig(env_id="mjpath/UavClutter-v0",

@@ -31,8 +31,8 @@ ray.get(noop.remote())
 t2 = time.perf_counter()
 @ray.remote
 def warm():
-    import learning.dqn.train, learning.experiments.registry, learning.seeding, torch
-    torch.set_deterministic_debug_mode("warn")  # as seed_everything does
+    import learning.dqn.train, learning.experiments.registry, learning.seeding
+    learning.seeding.seed_everything(0)  # its torch switches, as a run's start pays them
     return 0
 ray.get(warm.remote())
 t3 = time.perf_counter()
