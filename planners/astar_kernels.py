@@ -167,9 +167,10 @@ def search_grid(
                 hf2 = np.empty(cap, np.float64)
                 hg2 = np.empty(cap, np.float64)
                 hn2 = np.empty(cap, np.int64)
-                hf2[:size] = hf[:size]
-                hg2[:size] = hg[:size]
-                hn2[:size] = hn[:size]
+                for k in range(size):  # a loop, not slices: numba's slice copy compiles
+                    hf2[k] = hf[k]  # its shape-mismatch error path (~1.8 s a fresh cache)
+                    hg2[k] = hg[k]
+                    hn2[k] = hn[k]
                 hf, hg, hn = hf2, hg2, hn2
             # sift up with a hole; ties: larger g wins (deeper node first)
             nf = ng + h

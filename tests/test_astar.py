@@ -170,6 +170,18 @@ def test_free_space_costs_match_closed_forms():
     assert r26.expanded <= len(r26.path) + 3
 
 
+def test_large_free_field_matches_closed_form():
+    """Dijkstra's open set from the centre of a free 48^3 grid passes the kernel's first
+    heap capacity (4096 entries: the wavefront's sphere holds ~7000 cells), so the heap's
+    growth is exercised; the field is the closed form of 26-connected moves."""
+    n, centre = 48, (24, 24, 24)
+    field = distance_field(np.zeros((n, n, n), bool), centre, connectivity=26)
+    a = np.sort(np.abs(np.indices((n, n, n)) - np.array(centre)[:, None, None, None]), axis=0)
+    low, mid, high = a  # per cell: the smallest, middle and largest axis offset
+    expected = math.sqrt(3) * low + math.sqrt(2) * (mid - low) + (high - mid)
+    np.testing.assert_allclose(field, expected, rtol=0, atol=1e-9)
+
+
 def test_unreachable_goal_fails_cleanly():
     occ = np.zeros((5, 5), bool)
     occ[:, 2] = True

@@ -80,7 +80,11 @@ def kernel_constants(config: UavGridConfig) -> tuple[np.ndarray, np.ndarray]:
     return params, flags
 
 
-@numba.njit(cache=True, inline="always")
+# _split and _add are compiled as functions of their own: inlined into _norm by numba
+# (inline="always") they cost each caller's first compile ~0.9 s more, at the same speed
+# of step_batch (2026-12-24: 150 ns an env step at N = 64 either way); _norm and observe
+# stay inlined, which halves step_batch's time
+@numba.njit(cache=True)
 def _split(x: float) -> tuple[float, float]:
     """Veltkamp split ``x = hi + lo`` into two 26-bit halves."""
     t = x * 134217729.0  # 2**27 + 1
@@ -88,7 +92,7 @@ def _split(x: float) -> tuple[float, float]:
     return hi, x - hi
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _add(csum: float, frac: float, x: float) -> tuple[float, float]:
     """Neumaier step ``csum += x`` with the lost low part added to ``frac``
     (``|csum| >= |x|`` holds by construction: csum starts at 1)."""
