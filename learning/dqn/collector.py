@@ -20,19 +20,19 @@ A collector owns what is per env during training: reward shaping
 (:mod:`learning.dqn.shaping`, :mod:`learning.dqn.shaping_vector`), exploring starts, the
 lattice expert's labels (``expert_margin_weight > 0``: :mod:`learning.dqn.expert_labels`;
 ``step``'s transitions then end with an ``(num_envs, n_actions)`` bool array), and the
-running episode statistics.
+running episode statistics (:class:`learning.dqn.episode_stats.EpisodeStats`).
 """
 
 from __future__ import annotations
 
 import importlib
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
 
 from learning.dqn.config import DQNConfig, ProgressPotential, validate_config
+from learning.dqn.episode_stats import EpisodeStats
 from learning.dqn.expert_labels import vector_expert_actions
 from learning.dqn.networks import ObsNormaliser
 from learning.dqn.shaping import (
@@ -88,10 +88,8 @@ class Collector:
         self.normalise = ObsNormaliser.from_space(
             envs[0].observation_space, enabled=cfg.normalize_obs
         )
-        n = cfg.num_envs
-        self.obs = np.zeros((n, self.obs_dim), np.float32)
-        self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)
-        self.ep_success, self.ep_collisions = np.zeros(n, bool), np.zeros(n, np.int64)
+        self.obs = np.zeros((cfg.num_envs, self.obs_dim), np.float32)
+        self.stats = EpisodeStats(cfg.num_envs)
 
     def reset(self, e: int, seed: int | None = None) -> np.ndarray:
         """Reset env ``e`` (exploring start, shaping state); its normalised observation."""
@@ -101,12 +99,7 @@ class Collector:
             o = exploring_start(env, self.rng)[0]
         if self.shapers is not None:
             self.shapers[e].reset(env)
-        self.ep_return[e], self.ep_length[e], self.ep_success[e], self.ep_collisions[e] = (
-            0,
-            0,
-            False,
-            0,
-        )
+        self.stats.clear(e)
         return self.normalise(o)
 
     def reset_all(self, seeds: np.ndarray) -> None:
@@ -142,13 +135,11 @@ class Collector:
                 r = self.shapers[e].reward(r, info)
             real_next[e] = o
             rewards[e], terminated[e], truncated[e] = r, term, trunc
-            self.ep_return[e] += r
-            self.ep_length[e] += 1
-            self.ep_success[e] |= bool(info.get("is_success", False))
-            self.ep_collisions[e] += bool(info.get("collision", False))
+            self.stats.add_one(
+                e, r, bool(info.get("is_success", False)), bool(info.get("collision", False))
+            )
             if term or trunc:
-                finished.append((e, float(self.ep_return[e]), int(self.ep_length[e]),
-                                 int(self.ep_success[e]), int(self.ep_collisions[e])))  # fmt: skip
+                finished.append(self.stats.finish(e))
                 resets[e] = self.reset(e)
         real_next = self.normalise(real_next)
         transitions = (self.obs, actions, rewards, real_next, terminated, truncated)
@@ -195,10 +186,8 @@ class VectorCollector:
         if cfg.progress_potential == ProgressPotential.GEODESIC:
             self.shaper = VectorGeodesicProgress(self.envs)
         self.label_experts = cfg.expert_margin_weight > 0
-        n = cfg.num_envs
-        self.obs = np.zeros((n, self.obs_dim), np.float32)
-        self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)
-        self.ep_success, self.ep_collisions = np.zeros(n, bool), np.zeros(n, np.int64)
+        self.obs = np.zeros((cfg.num_envs, self.obs_dim), np.float32)
+        self.stats = EpisodeStats(cfg.num_envs)
 
     @staticmethod
     def supports(cfg: DQNConfig) -> bool:
@@ -226,9 +215,7 @@ class VectorCollector:
         if self.shaper is not None:
             self.shaper.reset()
         self.obs = self.normalise(o)
-        self.ep_return[:], self.ep_length[:], self.ep_success[:], self.ep_collisions[:] = (
-            0, 0, False, 0,
-        )  # fmt: skip
+        self.stats.clear()
 
     def act(self, td_step: TDStep, epsilon: float) -> np.ndarray:
         """Epsilon-greedy actions ``(num_envs,)`` on the online network."""
@@ -251,17 +238,7 @@ class VectorCollector:
         ended = np.flatnonzero(done)
         if len(ended):
             real_next[done] = np.stack(info["final_obs"][done])
-        self.ep_return += r  # float64 adds, as the list's per-env ``+= r``
-        self.ep_length += 1
-        self.ep_success |= step_info(info, "is_success", done, bool)
-        self.ep_collisions += step_info(info, "collision", done, np.int64)
-        finished = [
-            (int(e), float(self.ep_return[e]), int(self.ep_length[e]),
-             int(self.ep_success[e]), int(self.ep_collisions[e]))
-            for e in ended
-        ]  # fmt: skip
-        self.ep_return[ended], self.ep_length[ended] = 0, 0
-        self.ep_success[ended], self.ep_collisions[ended] = False, 0
+        finished = self.stats.add_vector(r, info, done)
         transitions = (self.obs, actions, r.astype(np.float32), self.normalise(real_next),
                        terminated, truncated)  # fmt: skip
         if expert is not None:
@@ -296,24 +273,6 @@ def _epsilon_greedy(
         greedy = td_step.q_values(torch.from_numpy(obs)).argmax(dim=1).numpy()
     explore = rng.random(n) < epsilon
     return np.where(explore, rng.integers(n_actions, size=n), greedy)
-
-
-def step_info(info: dict[str, Any], key: str, ended: np.ndarray, dtype: type) -> np.ndarray:
-    """A step ``info`` key of every env of a same-step-autoreset vector step, as ``dtype``.
-
-    An ended env's value is in ``final_info`` (the top level holds its reset info, or lacks
-    the key when every env ended); zeros where no env reports the key (envs without it,
-    e.g. CartPole's ``is_success`` under PQN's ``SyncVectorEnv``).
-    """
-    n = len(ended)
-    now = info.get(key)
-    now = np.zeros(n, dtype) if now is None else np.where(info.get(f"_{key}", True), now, 0)
-    if not ended.any() or "final_info" not in info:
-        return now.astype(dtype)
-    final = info["final_info"].get(key)
-    if final is None:
-        return now.astype(dtype)
-    return np.where(ended, final, now).astype(dtype)
 
 
 def _spaces(env: gym.Env) -> tuple[int, int]:

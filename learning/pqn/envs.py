@@ -6,7 +6,7 @@
 step's true final observation (``info["final_obs"]``) is at hand for the Q(lambda)
 bootstrap of a truncated episode. It keeps the observations normalised, applies the
 geodesic potential on UavGrid (:class:`learning.dqn.shaping_vector.VectorGeodesicProgress`)
-and the running episode statistics.
+and the running episode statistics (:class:`learning.dqn.episode_stats.EpisodeStats`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from learning.dqn.collector import step_info
+from learning.dqn.episode_stats import EpisodeStats, Finished
 from learning.dqn.expert_labels import vector_expert_actions
 from learning.dqn.networks import ObsNormaliser
 from learning.dqn.shaping_vector import VectorGeodesicProgress
@@ -35,7 +35,7 @@ class Step:
     truncated: np.ndarray  #: bool
     final_obs: np.ndarray  #: the ended envs' true last observations ``(k, obs_dim)``
     ended: np.ndarray  #: int64 indices of the envs whose episode ended (the rows of final_obs)
-    finished: list[tuple[int, float, int, int, int]]  #: (env, return, length, success, collisions)
+    finished: list[Finished]  #: (env, return, length, success, collisions)
     expert: (
         np.ndarray | None
     )  #: bool ``(N, n_actions)``: the lattice expert's moves from the step's states
@@ -76,10 +76,8 @@ class VecSource:
         self.label_experts = cfg.expert_margin_weight > 0
         if self.label_experts and self.shaper is None:
             raise ValueError("expert_margin_weight > 0 needs a UavGrid env with geodesic_potential")
-        n = cfg.num_envs
-        self.obs = np.zeros((n, self.obs_dim), np.float32)
-        self.ep_return, self.ep_length = np.zeros(n), np.zeros(n, np.int64)
-        self.ep_success, self.ep_collisions = np.zeros(n, bool), np.zeros(n, np.int64)
+        self.obs = np.zeros((cfg.num_envs, self.obs_dim), np.float32)
+        self.stats = EpisodeStats(cfg.num_envs)
 
     def reset_all(self, seeds: np.ndarray) -> None:
         """A sync point: every env reset from ``seeds`` (one per env), statistics cleared."""
@@ -87,8 +85,7 @@ class VecSource:
         if self.shaper is not None:
             self.shaper.reset()
         self.obs = self.normalise(obs)
-        self.ep_return[:], self.ep_length[:] = 0, 0
-        self.ep_success[:], self.ep_collisions[:] = False, 0
+        self.stats.clear()
 
     def step(self, actions: np.ndarray) -> Step:
         """Step every env; ``self.obs`` moves on to the next (possibly reset) observations."""
@@ -108,14 +105,7 @@ class VecSource:
             if len(ended)
             else np.zeros((0, self.obs_dim), np.float32)
         )
-        self.ep_return += reward
-        self.ep_length += 1
-        self.ep_success |= step_info(info, "is_success", done, bool)
-        self.ep_collisions += step_info(info, "collision", done, np.int64)
-        finished = [(int(e), float(self.ep_return[e]), int(self.ep_length[e]),
-                     int(self.ep_success[e]), int(self.ep_collisions[e])) for e in ended]  # fmt: skip
-        self.ep_return[ended], self.ep_length[ended] = 0, 0
-        self.ep_success[ended], self.ep_collisions[ended] = False, 0
+        finished = self.stats.add_vector(reward, info, done)
         self.obs = self.normalise(obs)
         return Step(np.asarray(reward, np.float32), np.asarray(terminated, bool),
                     np.asarray(truncated, bool), final, ended, finished, expert)  # fmt: skip
