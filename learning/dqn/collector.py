@@ -20,7 +20,7 @@ A collector owns what is per env during training: reward shaping
 (:mod:`learning.dqn.shaping`, :mod:`learning.dqn.shaping_vector`), exploring starts, the
 lattice expert's labels (``expert_margin_weight > 0``: :mod:`learning.dqn.expert_labels`;
 ``step``'s transitions then end with an ``(num_envs, n_actions)`` bool array), and the
-running episode statistics (:class:`learning.dqn.episode_stats.EpisodeStats`).
+running episode statistics (:class:`learning.episode_stats.EpisodeStats`).
 """
 
 from __future__ import annotations
@@ -32,7 +32,6 @@ import numpy as np
 import torch
 
 from learning.dqn.config import DQNConfig, ProgressPotential, validate_config
-from learning.dqn.episode_stats import EpisodeStats
 from learning.dqn.expert_labels import vector_expert_actions
 from learning.dqn.networks import ObsNormaliser
 from learning.dqn.shaping import (
@@ -45,6 +44,7 @@ from learning.dqn.shaping_vector import VectorGeodesicProgress
 from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
 from learning.dqn.td_step import TDStep
 from learning.env_ids import make_env, make_vec_env
+from learning.episode_stats import EpisodeStats
 from sim.uav.planning import optimal_thesis_actions
 
 

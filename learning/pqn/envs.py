@@ -6,7 +6,7 @@
 step's true final observation (``info["final_obs"]``) is at hand for the Q(lambda)
 bootstrap of a truncated episode. It keeps the observations normalised, applies the
 geodesic potential on UavGrid (:class:`learning.dqn.shaping_vector.VectorGeodesicProgress`)
-and the running episode statistics (:class:`learning.dqn.episode_stats.EpisodeStats`).
+and the running episode statistics (:class:`learning.episode_stats.EpisodeStats`).
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from learning.dqn.episode_stats import EpisodeStats, Finished
 from learning.dqn.expert_labels import vector_expert_actions
 from learning.dqn.networks import ObsNormaliser
 from learning.dqn.shaping_vector import VectorGeodesicProgress
 from learning.dqn.symmetry import BatchAugmenter, uav_symmetries
 from learning.env_ids import make_env, make_vec_env
+from learning.episode_stats import EpisodeStats, Finished
 from learning.pqn.config import PQNConfig
 
 
