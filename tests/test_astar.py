@@ -172,8 +172,9 @@ def test_free_space_costs_match_closed_forms():
 
 def test_large_free_field_matches_closed_form():
     """Dijkstra's open set from the centre of a free 48^3 grid passes the kernel's first
-    heap capacity (4096 entries: the wavefront's sphere holds ~7000 cells), so the heap's
-    growth is exercised; the field is the closed form of 26-connected moves."""
+    heap capacity of 4096 entries (the heap grows twice, to 16,384: checked once with a
+    print in the kernel), so the growth is exercised; the field is the closed form of
+    26-connected moves."""
     n, centre = 48, (24, 24, 24)
     field = distance_field(np.zeros((n, n, n), bool), centre, connectivity=26)
     a = np.sort(np.abs(np.indices((n, n, n)) - np.array(centre)[:, None, None, None]), axis=0)

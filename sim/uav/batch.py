@@ -81,7 +81,7 @@ def kernel_constants(config: UavGridConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 # _split and _add are compiled as functions of their own: inlined into _norm by numba
-# (inline="always") they cost each caller's first compile ~0.9 s more, at the same speed
+# (inline="always") they cost each caller's first compile ~0.9 s more, for the same speed
 # of step_batch (2026-12-24: 150 ns an env step at N = 64 either way); _norm and observe
 # stay inlined, which halves step_batch's time
 @numba.njit(cache=True)
