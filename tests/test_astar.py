@@ -181,6 +181,12 @@ def test_large_free_field_matches_closed_form():
     low, mid, high = a  # per cell: the smallest, middle and largest axis offset
     expected = math.sqrt(3) * low + math.sqrt(2) * (mid - low) + (high - mid)
     np.testing.assert_allclose(field, expected, rtol=0, atol=1e-9)
+    # the sibling: the check catches a field that is wrong somewhere (18-connected moves
+    # differ from the closed form exactly where all three offsets are nonzero)
+    wrong = distance_field(np.zeros((n, n, n), bool), centre, connectivity=18)
+    assert not np.allclose(wrong, expected, rtol=0, atol=1e-9)
+    assert np.all(wrong[low > 0] > expected[low > 0] + 0.05)  # longer by 0.096 at least
+    np.testing.assert_allclose(wrong[low == 0], expected[low == 0], rtol=0, atol=1e-9)
 
 
 def test_unreachable_goal_fails_cleanly():
