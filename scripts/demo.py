@@ -131,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="the learner (default pqn)")  # fmt: skip
     parser.add_argument("--preset", help="a preset of that learner (default pqn-d4 / best-d4)")
     parser.add_argument("--steps", type=int,
-                        help="training env steps (default: 409600 for pqn-d4, else the preset's)")  # fmt: skip
+                        help=f"training env steps (default: {LEARNERS['pqn'][3]} for pqn-d4, "
+                             "else the preset's)")  # fmt: skip
     parser.add_argument("--trials", type=bounded_int(MAX_TRIALS), default=1000)
     parser.add_argument("--physics-trials", type=bounded_int(MAX_TRIALS), default=50)
     args = parser.parse_args(argv)

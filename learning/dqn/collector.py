@@ -235,8 +235,7 @@ class VectorCollector:
             r = self.shaper.reward(r, info)
         done = terminated | truncated
         real_next = next_obs.copy()
-        ended = np.flatnonzero(done)
-        if len(ended):
+        if done.any():
             real_next[done] = np.stack(info["final_obs"][done])
         finished = self.stats.add_vector(r, info, done)
         transitions = (self.obs, actions, r.astype(np.float32), self.normalise(real_next),
